@@ -1,0 +1,1 @@
+"""Analysis of the lake: DuckDB views, the paper's metrics and statistics, reports."""

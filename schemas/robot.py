@@ -1,0 +1,69 @@
+"""The robot's state and the trial lifecycle."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from teleassist.schemas.header import Header
+from teleassist.schemas.types import Count, Document, Finite, Name, NonNegative
+
+
+class RobotState(Header, tag="robot_state", kw_only=True):
+    """The point robot's continuous and discrete state, published at a fixed rate."""
+
+    trial_id: Name = ""
+    """The running trial ("" between trials)."""
+    x: Finite
+    """Position x, world units."""
+    y: Finite
+    """Position y, world units."""
+    theta: Finite
+    """Heading, radians."""
+    vx: Finite = 0.0
+    """Velocity along x, units/s."""
+    vy: Finite = 0.0
+    """Velocity along y, units/s."""
+    omega: Finite = 0.0
+    """Angular velocity, rad/s."""
+    mode: Name
+    """Active mode: x, y or t on the point robot."""
+    location: Name = ""
+    """Discrete waypoint label p0 … pN+1 (the last waypoint reached)."""
+    orientation: Finite = 0.0
+    """Discrete orientation (the last snapped heading), radians."""
+    moving: bool = False
+    """True while a motion command is being applied."""
+    elapsed_s: NonNegative = 0.0
+    """Time since the trial's start marker, seconds."""
+
+
+TrialEventKind = Literal["start", "end", "restart", "timeout", "success"]
+
+
+class TrialEvent(Header, tag="trial_event", kw_only=True):
+    """A trial lifecycle marker; ``end`` carries the outcome, ``timeout`` and ``success`` say why it ended."""
+
+    kind: TrialEventKind
+    """start, end, restart, timeout or success."""
+    trial_id: Name
+    """Unique id of this trial run."""
+    participant: Name = ""
+    """Pseudonymous participant id."""
+    condition: Name = ""
+    """Assistance condition: none, filter or corrective."""
+    block: int = -1
+    """Block index within the session (-1 = not in a block)."""
+    trial: int = -1
+    """Index of the trial configuration (the study's 0-35), or -1 for generated trials."""
+    config: Document = ""
+    """The trial configuration as JSON, so the lake is self-describing."""
+    time_s: NonNegative = 0.0
+    """Trial time so far (end: end marker - start marker), seconds."""
+    final_distance: NonNegative = 0.0
+    """Manhattan distance to the goal at the end, world units."""
+    success: bool = False
+    """Distance <= 0.1 and time <= the limit."""
+    mode_switches: Count = 0
+    """Mode switches made by the user in this trial."""
+    steps: Count = 0
+    """Commands applied in this trial."""

@@ -1,0 +1,38 @@
+"""Messages about the system itself: heartbeats and latency probes."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import msgspec
+
+from teleassist.schemas.header import Header
+from teleassist.schemas.types import Count, Name, NonNegative
+
+ServiceState = Literal["starting", "running", "stopping"]
+
+
+class Heartbeat(Header, tag="heartbeat", kw_only=True):
+    """Published by every service at a fixed interval; the simulator's watchdog stops the robot without it."""
+
+    service: Name
+    """Service kind (adapter, inference, policy, simulator, logger, …)."""
+    instance: Name
+    """Instance name, unique per session."""
+    state: ServiceState = "running"
+    """Lifecycle state of the service."""
+    pid: Count = 0
+    """OS process id."""
+    uptime_s: NonNegative = 0.0
+    """Seconds since the service started."""
+    interval_s: NonNegative = 0.05
+    """The heartbeat period, so a watcher knows when one is late."""
+
+
+class LatencyProbe(Header, tag="latency_probe", kw_only=True):
+    """An opaque payload relayed hop by hop to measure bus latency (benchmarks, `teleassist doctor`)."""
+
+    hop: Count = 0
+    """How many relays the probe has passed."""
+    payload: Annotated[bytes, msgspec.Meta(max_length=1 << 20)] = b""
+    """Filler bytes that set the message size."""
