@@ -1,0 +1,1 @@
+"""Readers for data of earlier studies, in their own formats."""
