@@ -1,0 +1,24 @@
+"""Helpers shared by the benchmark scripts: percentiles, free ports and the BENCH output line."""
+
+from __future__ import annotations
+
+import socket
+
+import numpy as np
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def percentiles_us(samples_ns: list[int] | np.ndarray) -> dict[str, float]:
+    a = np.asarray(samples_ns, dtype=np.float64) / 1e3
+    return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "p99.9": float(np.percentile(a, 99.9)), "n": float(a.size)}
+
+
+def bench_line(name: str, target: str, measured: float, unit: str, ratio: float | None = None) -> str:
+    """The machine-readable line `make bench` collects into its summary table."""
+    r = "-" if ratio is None else f"{ratio:.3f}"
+    return f"BENCH name={name} target={target.replace(' ', '_')} measured={measured:.6g} unit={unit} ratio={r}"

@@ -1,0 +1,214 @@
+"""Bus latency through the teleassist runtime against bare eclipse-zenoh, in the same run.
+
+Two set-ups, each run with the runtime (typed decode and validation,
+sequence checks, metrics, header stamping and encode at every hop) and
+bare (zenoh put of the same bytes, FIFO channel receive):
+
+* ping-pong: this process publishes a probe, an echo process returns it;
+  the round trip is timed here.
+* relay chain: this process publishes, three relay processes forward it hop
+  by hop (3 hops), and this process receives the last hop.
+
+Blocks of the two variants alternate so that machine noise hits both alike.
+Prints p50/p99/p99.9 in µs and the runtime/bare ratio at p50 (target <= 1.2).
+
+    python benchmarks/bus_latency.py [--rounds 4000] [--payload 128]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import zenoh
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import bench_line, free_port, percentiles_us  # noqa: E402
+
+from teleassist.bus import BusConfig, Node, Received  # noqa: E402
+from teleassist.schemas import LatencyProbe, Stream, encode  # noqa: E402
+from teleassist.schemas import keys as K  # noqa: E402
+
+SESSION = "bench"
+
+
+def bare_key(hop: int) -> str:
+    return f"benchbare/hop{hop}"
+
+
+# --- relay processes --------------------------------------------------------------------------
+def relay_runtime(bus: BusConfig, hop_in: int, hop_out: int) -> None:
+    node = Node(service="relay", instance=f"relay{hop_in}", session=SESSION, bus=bus)
+    node.install_signal_handlers()
+    with node:
+        node.subscribe(Stream.PROBE, name=f"hop{hop_in}")
+        pub = node.publisher(Stream.PROBE, f"hop{hop_out}")
+
+        def relay(ev: object) -> None:
+            if isinstance(ev, Received):
+                msg = ev.msg
+                pub.publish(LatencyProbe(hop=msg.hop + 1, payload=msg.payload), origin_ns=msg.origin_ns)
+
+        print("ready", flush=True)
+        node.run(relay)
+
+
+def relay_bare(bus: BusConfig, hop_in: int, hop_out: int) -> None:
+    """The plainest zenoh relay: blocking FIFO receive, put. SIGTERM's default action ends it."""
+    s = zenoh.open(bus.zenoh())
+    pub = s.declare_publisher(bare_key(hop_out), congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+    sub = s.declare_subscriber(bare_key(hop_in), zenoh.handlers.FifoChannel(65536))
+    print("ready", flush=True)
+    while True:
+        pub.put(sub.recv().payload)
+
+
+# --- the driver -------------------------------------------------------------------------------
+class RuntimeEnd:
+    """Sends the next probe from the handler of the previous one, as a service would."""
+
+    def __init__(self, bus: BusConfig, first_hop: int, last_hop: int) -> None:
+        self.node = Node(service="bench", session=SESSION, bus=bus).open()
+        self.node.subscribe(Stream.PROBE, name=f"hop{last_hop}")
+        self.pub = self.node.publisher(Stream.PROBE, f"hop{first_hop}")
+        self._done = threading.Event()
+        self._left = 0
+        self._times: list[int] = []
+        self._payload = b""
+        self._t0 = 0
+        self._thread = threading.Thread(target=self.node.run, args=(self._on_event,), daemon=True)
+        self._thread.start()
+
+    def _send(self) -> None:
+        self._t0 = time.perf_counter_ns()
+        self.pub.publish(LatencyProbe(payload=self._payload), origin_ns=time.time_ns())
+
+    def _on_event(self, ev: object) -> None:
+        if isinstance(ev, Received):
+            self._times.append(time.perf_counter_ns() - self._t0)
+            self._left -= 1
+            if self._left > 0:
+                self._send()
+            else:
+                self._done.set()
+
+    def block(self, payload: bytes, n: int) -> list[int]:
+        self._payload, self._left, self._times = payload, n, []
+        self._done.clear()
+        self._send()
+        if not self._done.wait(10.0):
+            raise RuntimeError(f"probe lost: {n - self._left} of {n} came back")
+        return self._times
+
+    def close(self) -> None:
+        self.node.request_stop()
+        self._thread.join()
+        self.node.close()
+
+
+class BareEnd:
+    def __init__(self, bus: BusConfig, first_hop: int, last_hop: int) -> None:
+        self.s = zenoh.open(bus.zenoh())
+        self.sub = self.s.declare_subscriber(bare_key(last_hop), zenoh.handlers.FifoChannel(65536))
+        self.pub = self.s.declare_publisher(bare_key(first_hop), congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+
+    def block(self, payload: bytes, n: int) -> list[int]:
+        out = []
+        for _ in range(n):
+            t0 = time.perf_counter_ns()
+            self.pub.put(payload)
+            self.sub.recv()
+            out.append(time.perf_counter_ns() - t0)
+        return out
+
+    def close(self) -> None:
+        self.sub.undeclare()
+        self.pub.undeclare()
+        self.s.close()
+
+
+def spawn_relay(kind: str, bus: BusConfig, hop_in: int, hop_out: int) -> subprocess.Popen[str]:
+    proc = subprocess.Popen(
+        [sys.executable, __file__, "--relay", kind, "--rendezvous", bus.rendezvous, "--hop-in", str(hop_in), "--hop-out", str(hop_out)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+    return proc
+
+
+def measure(bus: BusConfig, hops: int, rounds: int, payload_size: int, block: int = 250) -> dict[str, list[int]]:
+    """``hops`` relays; ping-pong is one echo relay from hop0 back to hop1."""
+    relays = []
+    for kind in ("runtime", "bare"):
+        for h in range(hops):
+            relays.append(spawn_relay(kind, bus, h, h + 1))
+    ends = {"runtime": RuntimeEnd(bus, 0, hops), "bare": BareEnd(bus, 0, hops)}
+    time.sleep(0.5)
+    probe_bytes = len(encode(LatencyProbe(session=SESSION, source="bench", payload=b"x" * payload_size)))
+    payload = b"x" * payload_size
+    bare_payload = b"x" * probe_bytes  # bare zenoh carries as many bytes as the runtime's encoded probe
+    try:
+        ends["runtime"].block(payload, 200)  # warm-up
+        ends["bare"].block(bare_payload, 200)
+        out: dict[str, list[int]] = {"runtime": [], "bare": []}
+        while len(out["runtime"]) < rounds:
+            out["runtime"] += ends["runtime"].block(payload, block)
+            out["bare"] += ends["bare"].block(bare_payload, block)
+        return out
+    finally:
+        for end in ends.values():
+            end.close()
+        for r in relays:
+            r.terminate()
+        for r in relays:
+            r.wait(5)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--rounds", type=int, default=4000, help="measured messages per variant and set-up (default 4000)")
+    ap.add_argument("--payload", type=int, default=128, help="probe payload bytes (default 128)")
+    ap.add_argument("--relay", choices=["runtime", "bare"], help=argparse.SUPPRESS)
+    ap.add_argument("--rendezvous", help=argparse.SUPPRESS)
+    ap.add_argument("--hop-in", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--hop-out", type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.relay:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG: never outlive the driver
+        bus = BusConfig(rendezvous=args.rendezvous)
+        (relay_runtime if args.relay == "runtime" else relay_bare)(bus, args.hop_in, args.hop_out)
+        return 0
+
+    bus = BusConfig(rendezvous=f"tcp/127.0.0.1:{free_port()}")
+    holder = zenoh.open(bus.zenoh())  # holds the rendezvous for the whole run
+    results = {}
+    try:
+        for name, hops in (("pingpong", 1), ("relay3", 3)):
+            r = measure(bus, hops, args.rounds, args.payload)
+            rt, bare = percentiles_us(r["runtime"]), percentiles_us(r["bare"])
+            ratio = rt["p50"] / bare["p50"]
+            results[name] = {"runtime_us": rt, "bare_us": bare, "ratio_p50": ratio}
+            print(f"{name:9} {'':8} {'p50':>9} {'p99':>9} {'p99.9':>9}   (µs, {int(rt['n'])} messages each)")
+            for kind, p in (("runtime", rt), ("bare", bare)):
+                print(f"{'':9} {kind:8} {p['p50']:9.1f} {p['p99']:9.1f} {p['p99.9']:9.1f}")
+            print(f"{'':9} overhead ratio at p50: {ratio:.3f} (target <= 1.2)")
+    finally:
+        holder.close()
+    for name, r in results.items():
+        print(bench_line(f"bus_{name}_p50_ratio", "<=1.2", r["ratio_p50"], "ratio", r["ratio_p50"]))
+        print(bench_line(f"bus_{name}_p99_us", "-", r["runtime_us"]["p99"], "us"))
+    print(json.dumps({k: {"ratio_p50": v["ratio_p50"]} for k, v in results.items()}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

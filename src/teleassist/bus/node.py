@@ -1,0 +1,451 @@
+"""A service's handle on the bus: one Zenoh session, its publishers, and its events.
+
+Each subscription is a Zenoh FIFO channel read by a thread of its own, which
+decodes and checks each payload and hands the event to the service while
+holding the node's lock. So a service sees one event at a time
+(``node.run(handle, tick_s=0.05)``), no message waits for a second thread
+hop, and nothing ever calls Zenoh from inside a Zenoh callback (which has
+deadlocked). A full channel blocks the network thread, which pushes back on
+publishers using blocking congestion control instead of dropping messages.
+``node.events()`` yields the same events as a generator for tools and tests.
+
+A message that does not decode is counted and logged and the service
+carries on; sequence gaps are counted; duplicates, out-of-order and stale
+messages are counted and dropped, so a replayed or reordered command never
+moves the robot.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
+
+import msgspec
+import zenoh
+from prometheus_client import CollectorRegistry
+
+from teleassist.bus.config import BusConfig
+from teleassist.bus.metrics import BusMetrics
+from teleassist.bus.sequence import Observation, SequenceTracker, Verdict
+from teleassist.schemas import STREAM_TYPES, Header, Stream, decoder, encode
+from teleassist.schemas import keys as K
+
+M = TypeVar("M", bound=Header)
+
+MAX_PAYLOAD = 2 << 20
+"""Payloads above 2 MiB are rejected before decoding (the largest message, a user model, is a few kB)."""
+
+#: Streams whose latency matters more than batching efficiency.
+_EXPRESS = frozenset({Stream.RAW, Stream.MEASURED, Stream.INFERENCE, Stream.DECISION, Stream.COMMAND, Stream.CONTROL, Stream.HEARTBEAT, Stream.PROBE})
+
+
+class Received(msgspec.Struct, frozen=True, gc=False):
+    """A decoded, validated message and where it came from."""
+
+    key_expr: str
+    msg: Any
+    recv_ns: int
+    observation: Observation
+
+
+class Tick(msgspec.Struct, frozen=True, gc=False):
+    """The timer fired (see ``Node.run(..., tick_s=...)``)."""
+
+    now_ns: int
+
+
+class QueryReceived(msgspec.Struct, frozen=True):
+    """A query on one of the node's queryables; reply with ``node.reply(event, msg)``."""
+
+    key_expr: str
+    query: Any
+    payload: bytes
+
+
+Event = Received | Tick | QueryReceived
+
+
+@dataclass(frozen=True, slots=True)
+class _KeyCounters:
+    """The metric children of one concrete key, looked up once (``labels()`` costs µs per call)."""
+
+    label: str
+    received: Any
+    latency: Any | None
+    """None unless the subscription measures latency (a histogram observation costs µs per message)."""
+
+
+_SESSION_OFFSET = len(K.ROOT) + 1
+_UNCHECKED = Observation(Verdict.FIRST)
+
+
+@dataclass(slots=True)
+class _Subscription:
+    key_expr: str
+    stream: Stream | None
+    decoder: msgspec.msgpack.Decoder[Any] | None
+    drop_stale: bool
+    latency: bool = False
+    handle: Any = None
+
+
+class _RateLimitedLog:
+    """At most one line per key and second, with the number of suppressed repeats."""
+
+    def __init__(self, log: logging.Logger) -> None:
+        self._log = log
+        self._last: dict[str, tuple[float, int]] = {}
+
+    def warning(self, key: str, message: str) -> None:
+        now = time.monotonic()
+        last, suppressed = self._last.get(key, (0.0, 0))
+        if now - last >= 1.0:
+            extra = f" ({suppressed} similar suppressed)" if suppressed else ""
+            self._log.warning("%s%s", message, extra)
+            self._last[key] = (now, 0)
+        else:
+            self._last[key] = (last, suppressed + 1)
+
+
+class Publisher(Generic[M]):
+    """Publishes one stream's messages on one key, stamping the header (source, boot, seq, time)."""
+
+    __slots__ = ("_allowed", "_node", "_pub", "_published", "_seq", "key_expr", "stream")
+
+    def __init__(self, node: Node, stream: Stream, key_expr: str, pub: zenoh.Publisher) -> None:
+        self._node = node
+        self._pub = pub
+        self._seq = 0
+        self._allowed = STREAM_TYPES[stream]
+        self._published = node.metrics.published.labels(K.metric_label(key_expr))
+        self.stream = stream
+        self.key_expr = key_expr
+
+    def publish(self, msg: M, *, origin_ns: int | None = None) -> M:
+        """Stamp and send ``msg``; ``origin_ns`` carries the raw sample's time end to end. Returns msg."""
+        if type(msg) not in self._allowed:
+            raise TypeError(f"{type(msg).__name__} cannot be published on stream {self.stream.value!r}")
+        node = self._node
+        msg.session = node.session_id
+        msg.source = node.source
+        msg.boot_ns = node.boot_ns
+        msg.seq = self._seq
+        msg.t_ns = time.time_ns()
+        if origin_ns is not None:
+            msg.origin_ns = origin_ns
+        self._seq += 1
+        self._pub.put(encode(msg))
+        self._published.inc()
+        return msg
+
+    @property
+    def matched(self) -> bool:
+        """True when at least one subscriber matches this publisher."""
+        return bool(self._pub.matching_status.matching)
+
+    def wait_matched(self, timeout_s: float) -> bool:
+        """Wait (polling, bounded) until a subscriber matches; False on timeout or stop."""
+        deadline = time.monotonic() + timeout_s
+        while not self.matched:
+            if self._node.stopping or time.monotonic() >= deadline:
+                return False
+            time.sleep(0.005)
+        return True
+
+    def undeclare(self) -> None:
+        self._pub.undeclare()
+
+
+class Node:
+    """One service instance on the bus. Use as a context manager; it always closes its session."""
+
+    def __init__(
+        self,
+        *,
+        service: str,
+        instance: str | None = None,
+        session: str,
+        bus: BusConfig | None = None,
+        registry: CollectorRegistry | None = None,
+        channel_capacity: int = 8192,
+        log: logging.Logger | None = None,
+    ) -> None:
+        self.service = K.check_segment(service, "service")
+        self.instance = K.check_segment(instance or service, "instance")
+        self.session_id = K.check_segment(session, "session id")
+        self.source = self.instance
+        self.bus = bus or BusConfig()
+        self.boot_ns = time.time_ns()
+        self.metrics = BusMetrics(registry or CollectorRegistry(), self.service)
+        self.log = log or logging.getLogger(f"teleassist.{self.instance}")
+        self._warn = _RateLimitedLog(self.log)
+        self._capacity = channel_capacity
+        self._subs: list[_Subscription] = []
+        self._publishers: list[Publisher[Any]] = []
+        self._queryables: list[Any] = []
+        self._lock = threading.Lock()
+        self._deliver: Callable[[Event], None] | None = None
+        self._readers: list[threading.Thread] = []
+        self._events: queue.SimpleQueue[Event] | None = None
+        self._tracker = SequenceTracker()
+        self._key_counters: dict[str, _KeyCounters] = {}
+        self._stop = threading.Event()
+        self._zs: zenoh.Session | None = None
+        self._token: zenoh.LivelinessToken | None = None
+
+    # --- lifecycle -------------------------------------------------------
+    def open(self) -> Node:
+        self._zs = zenoh.open(self.bus.zenoh())
+        self._token = self._zs.liveliness().declare_token(K.alive_key(self.session_id, self.service, self.instance))
+        return self
+
+    def __enter__(self) -> Node:
+        return self.open()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def zenoh_session(self) -> zenoh.Session:
+        if self._zs is None:
+            raise RuntimeError("node is not open")
+        return self._zs
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop.is_set()
+
+    def request_stop(self) -> None:
+        """Ask ``run``/``events`` to end (safe from signal handlers and other threads)."""
+        self._stop.set()
+
+    def install_signal_handlers(self) -> None:
+        """SIGINT and SIGTERM end the loop cleanly (main thread only)."""
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, lambda *_: self.request_stop())
+
+    def close(self) -> None:
+        """Undeclare everything, then close the session. Idempotent; an unclosed session hangs at exit."""
+        self._stop.set()
+        zs, self._zs = self._zs, None
+        if zs is None:
+            return
+        self._stop_readers()
+        for pub in self._publishers:
+            pub.undeclare()
+        self._publishers.clear()
+        if self._token is not None:
+            self._token.undeclare()
+            self._token = None
+        zs.close()
+
+    # --- publishing ------------------------------------------------------
+    def publisher(self, stream: Stream, name: str | None = None, *, session: str | None = None, express: bool | None = None) -> Publisher[Any]:
+        """A publisher on ``teleassist/<session>/<stream>[/<name>]``: reliable, blocking congestion control."""
+        key_expr = K.key(session or self.session_id, stream, name)
+        pub = self.zenoh_session.declare_publisher(
+            key_expr,
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            reliability=zenoh.Reliability.RELIABLE,
+            priority=zenoh.Priority.INTERACTIVE_HIGH if stream in (Stream.COMMAND, Stream.CONTROL) else zenoh.Priority.DATA,
+            express=(stream in _EXPRESS) if express is None else express,
+        )
+        p: Publisher[Any] = Publisher(self, Stream(stream), key_expr, pub)
+        self._publishers.append(p)
+        return p
+
+    def put_raw(self, key_expr: str, payload: bytes) -> None:
+        """Put already-encoded bytes (replay of logged messages keeps their original header)."""
+        self.zenoh_session.put(key_expr, payload, congestion_control=zenoh.CongestionControl.BLOCK)
+
+    # --- subscribing -----------------------------------------------------
+    def subscribe(
+        self, stream: Stream, *, name: str | None = "*", session: str | None = None, drop_stale: bool = True, latency: bool | None = None
+    ) -> None:
+        """Receive ``stream`` (any name, or one ``name``) of this session, decoded by the stream's typed decoder.
+
+        ``latency`` records origin-to-receipt time in ``teleassist_pipeline_latency_seconds``; by
+        default only for commands, the end of the pipeline.
+        """
+        sess = session or self.session_id
+        if name is None:
+            key_expr = K.key(sess, stream)
+        elif name == "*":
+            key_expr = K.pattern(sess, stream)
+        else:
+            key_expr = K.key(sess, stream, name)
+        measure = (stream is Stream.COMMAND) if latency is None else latency
+        self._declare(key_expr, _Subscription(key_expr, Stream(stream), decoder(stream), drop_stale, measure))
+
+    def subscribe_bytes(self, key_expr: str) -> None:
+        """Receive raw payloads on any key (the logger decodes and records everything itself)."""
+        self._declare(key_expr, _Subscription(key_expr, None, None, drop_stale=False))
+
+    def _declare(self, key_expr: str, sub: _Subscription) -> None:
+        sub.handle = self.zenoh_session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(self._capacity))
+        self._subs.append(sub)
+
+    def serve(self, key_expr: str) -> None:
+        """Declare a queryable; queries arrive as :class:`QueryReceived` events."""
+        self._queryables.append(self.zenoh_session.declare_queryable(key_expr, zenoh.handlers.FifoChannel(self._capacity)))
+
+    def reply(self, event: QueryReceived, msg: Header) -> None:
+        event.query.reply(event.key_expr, encode(msg))
+
+    def query(self, key_expr: str, payload: bytes = b"", *, timeout_s: float = 1.0) -> list[bytes]:
+        """Ask a queryable; the payloads of all replies received within ``timeout_s``."""
+        replies = self.zenoh_session.get(key_expr, payload=payload, timeout=timeout_s)
+        return [r.ok.payload.to_bytes() for r in replies if r.ok is not None]
+
+    def alive(self, pattern: str | None = None, *, timeout_s: float = 1.0) -> list[str]:
+        """Key expressions of the liveliness tokens currently declared (default: this session's services)."""
+        replies = self.zenoh_session.liveliness().get(pattern or K.alive_pattern(self.session_id), timeout=timeout_s)
+        return sorted(str(r.ok.key_expr) for r in replies if r.ok is not None)
+
+    # --- delivery -------------------------------------------------------
+    def run(self, handle: Callable[[Event], None], *, tick_s: float | None = None) -> None:
+        """Hand every event to ``handle``, one at a time, until a stop is requested.
+
+        Ticks come from the calling thread every ``tick_s``; messages and queries
+        from the readers. On stop the subscriptions are undeclared, what their
+        channels still hold is delivered, and then ``run`` returns.
+        """
+        lock = self._lock
+
+        def deliver(event: Event) -> None:
+            with lock:
+                handle(event)
+
+        self._start_readers(deliver)
+        try:
+            while not self._stop.wait(tick_s):
+                deliver(Tick(time.time_ns()))
+        finally:
+            self._stop_readers()
+
+    def events(self, *, tick_s: float | None = None) -> Iterator[Event]:
+        """The events of ``run`` as a generator (tools, tests): one extra thread hop per message.
+
+        Events keep queueing between generators, so a caller may break out and call again.
+        """
+        if self._events is None:
+            self._events = queue.SimpleQueue()
+            self._start_readers(self._events.put)
+        q = self._events
+        next_tick = time.monotonic() + tick_s if tick_s else None
+        while not self._stop.is_set():
+            timeout = 0.1 if next_tick is None else min(0.1, max(0.0, next_tick - time.monotonic()))
+            try:
+                yield q.get(timeout=timeout)
+            except queue.Empty:
+                pass
+            if next_tick is not None and time.monotonic() >= next_tick:
+                next_tick = max(next_tick + tick_s, time.monotonic())  # type: ignore[operator]
+                yield Tick(time.time_ns())
+
+    def inject(self, event: Event) -> None:
+        """Deliver an event from another thread (e.g. a device reader) under the node's lock."""
+        if self._deliver is not None:
+            self._deliver(event)
+
+    def _start_readers(self, deliver: Callable[[Event], None]) -> None:
+        self._deliver = deliver
+        for sub in self._subs:
+            t = threading.Thread(target=self._read, args=(sub,), name=f"sub:{sub.key_expr}", daemon=True)
+            self._readers.append(t)
+        for q in self._queryables:
+            self._readers.append(threading.Thread(target=self._read_queries, args=(q,), name=f"query:{q.key_expr}", daemon=True))
+        for t in self._readers:
+            t.start()
+
+    def _stop_readers(self) -> None:
+        for sub in self._subs:
+            if sub.handle is not None:
+                sub.handle.undeclare()
+                sub.handle = None
+        for q in self._queryables:
+            q.undeclare()
+        self._queryables.clear()
+        for t in self._readers:
+            t.join(2.0)
+        self._readers.clear()
+
+    def _read(self, sub: _Subscription) -> None:
+        accept = self._accept
+        for sample in sub.handle.handler:
+            try:
+                event = accept(sub, str(sample.key_expr), sample.payload.to_bytes(), time.time_ns())
+                if event is not None and self._deliver is not None:
+                    self._deliver(event)
+            except Exception:  # a failing handler must not end the subscription
+                self.log.exception("delivery of a message on %s failed", sub.key_expr)
+
+    def _read_queries(self, queryable: Any) -> None:
+        for query in queryable.handler:
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            try:
+                if self._deliver is not None:
+                    self._deliver(QueryReceived(str(query.key_expr), query, payload))
+            except Exception:
+                self.log.exception("handling of a query on %s failed", query.key_expr)
+
+    def _counters(self, key_expr: str, sub: _Subscription) -> _KeyCounters:
+        label = K.metric_label(key_expr)
+        m = self.metrics
+        latency = m.latency.labels(sub.stream.value) if sub.latency and sub.stream else None
+        c = _KeyCounters(label, m.received.labels(label), latency)
+        self._key_counters[key_expr] = c
+        return c
+
+    def _accept(self, sub: _Subscription, key_expr: str, payload: bytes, recv_ns: int) -> Received | None:
+        """Decode and check one payload; None (counted, logged) when it must not reach the service."""
+        if sub.decoder is None:
+            return Received(key_expr, payload, recv_ns, _UNCHECKED)
+        c = self._key_counters.get(key_expr) or self._counters(key_expr, sub)
+        if len(payload) > MAX_PAYLOAD:
+            return self._reject(c.label, "oversized", f"rejected {len(payload)}-byte payload on {key_expr}: over {MAX_PAYLOAD} bytes")
+        try:
+            msg = sub.decoder.decode(payload)
+        except msgspec.ValidationError as exc:
+            return self._reject(c.label, "invalid", f"rejected message on {key_expr}: {exc}")
+        except msgspec.DecodeError as exc:
+            return self._reject(c.label, "undecodable", f"rejected message on {key_expr}: {exc}")
+        if not key_expr.startswith(msg.session, _SESSION_OFFSET) or key_expr[_SESSION_OFFSET + len(msg.session)] != "/":
+            return self._reject(c.label, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
+        obs = self._tracker.observe(key_expr, msg.source, msg.boot_ns, msg.seq)
+        verdict = obs.verdict
+        if verdict is Verdict.GAP:
+            self.metrics.gaps.labels(c.label).inc(obs.missing)
+        elif not verdict.accepted:
+            self.metrics.rejected.labels(c.label, verdict.value).inc()
+            if sub.drop_stale:
+                self._warn.warning(c.label + verdict.value, f"dropped {verdict.value} message seq={msg.seq} from {msg.source} on {key_expr}")
+                return None
+        c.received.inc()
+        if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
+            c.latency.observe((recv_ns - msg.origin_ns) * 1e-9)
+        return Received(key_expr, msg, recv_ns, obs)
+
+    def _reject(self, label: str, reason: str, message: str) -> None:
+        self.metrics.decode_errors.labels(label, reason).inc()
+        self._warn.warning(label + reason, message)
+        return None
+
+
+def wait_until(predicate: Callable[[], bool], timeout_s: float, interval_s: float = 0.01) -> bool:
+    """Poll ``predicate`` until true or ``timeout_s`` passes (tests and start-up handshakes)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        if predicate():
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(interval_s)
+

@@ -1,0 +1,76 @@
+"""Per-publisher sequence tracking: gaps, duplicates and out-of-order messages.
+
+A publisher incarnation is (source, boot_ns) and counts ``seq`` from 0 on each
+key expression. A restart shows up as a new boot_ns, not as a gap; a message
+from an older incarnation than the newest one seen is stale.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import msgspec
+
+
+class Verdict(enum.Enum):
+    FIRST = "first"
+    """The first message seen from this publisher incarnation."""
+    IN_ORDER = "in_order"
+    GAP = "gap"
+    """Accepted, but messages before it were never received."""
+    DUPLICATE = "duplicate"
+    OUT_OF_ORDER = "out_of_order"
+    STALE = "stale"
+    """From an incarnation older than the newest one seen for this source and key."""
+
+    @property
+    def accepted(self) -> bool:
+        return self in (Verdict.FIRST, Verdict.IN_ORDER, Verdict.GAP)
+
+
+class Observation(msgspec.Struct, frozen=True, gc=False):
+    """The verdict on one message; all but GAP are shared singletons (this runs per message)."""
+
+    verdict: Verdict
+    missing: int = 0
+    """For GAP: how many sequence numbers were skipped."""
+
+
+_FIRST = Observation(Verdict.FIRST)
+_IN_ORDER = Observation(Verdict.IN_ORDER)
+_DUPLICATE = Observation(Verdict.DUPLICATE)
+_OUT_OF_ORDER = Observation(Verdict.OUT_OF_ORDER)
+_STALE = Observation(Verdict.STALE)
+
+
+@dataclass(slots=True)
+class _Track:
+    boot_ns: int
+    last_seq: int
+
+
+class SequenceTracker:
+    """Classifies each (key, source, boot_ns, seq) against what was seen before. Pure state, no I/O."""
+
+    __slots__ = ("_tracks",)
+
+    def __init__(self) -> None:
+        self._tracks: dict[tuple[str, str], _Track] = {}
+
+    def observe(self, key_expr: str, source: str, boot_ns: int, seq: int) -> Observation:
+        track = self._tracks.get((key_expr, source))
+        if track is None or boot_ns > track.boot_ns:
+            self._tracks[(key_expr, source)] = _Track(boot_ns, seq)
+            # a first message with seq > 0 means we joined late: that is not a loss we caused
+            return _FIRST
+        if boot_ns < track.boot_ns:
+            return _STALE
+        expected = track.last_seq + 1
+        if seq == expected:
+            track.last_seq = seq
+            return _IN_ORDER
+        if seq > expected:
+            track.last_seq = seq
+            return Observation(Verdict.GAP, missing=seq - expected)
+        return _DUPLICATE if seq == track.last_seq else _OUT_OF_ORDER

@@ -1,0 +1,58 @@
+"""`teleassist up`: start the configured services as supervised processes on the embedded default."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+from pathlib import Path
+
+from teleassist.cli import Command
+from teleassist.cli.run_cmd import add_deployment_arguments, deployment_overrides
+
+
+def _add(parser: argparse.ArgumentParser) -> None:
+    add_deployment_arguments(parser)
+    parser.add_argument("--duration", type=float, metavar="SECONDS", help="stop everything after this many seconds (default: run until Ctrl-C)")
+    parser.add_argument("--only", action="append", metavar="INSTANCE", help="start only these service instances (repeatable)")
+    parser.add_argument("--log-dir", type=Path, metavar="DIR", help="where each service's log goes (default: <lake>/../.teleassist/logs/<session>)")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from teleassist.bus import Node
+    from teleassist.errors import UsageError
+    from teleassist.runtime.config import load_deployment
+    from teleassist.runtime.service import service_classes
+    from teleassist.runtime.supervisor import ChildSpec, Supervisor, alive_checker, child_argv
+
+    deployment = load_deployment(args.config, overrides=deployment_overrides(args))
+    installed = service_classes()
+    specs = []
+    for instance, table in deployment.services.items():
+        if not table.get("enabled", True) or (args.only and instance not in args.only):
+            continue
+        kind = deployment.kind_of(instance)
+        if kind not in installed:
+            raise UsageError(f"service instance '{instance}' names unknown service {kind!r}; installed: {', '.join(sorted(installed))}")
+        argv = child_argv(kind, instance, config=args.config, session=deployment.session, lake=Path(deployment.lake))
+        if args.mode:
+            argv += ["--mode", args.mode]
+        for endpoint in args.connect or []:
+            argv += ["--connect", endpoint]
+        if args.rendezvous:
+            argv += ["--rendezvous", args.rendezvous]
+        specs.append(ChildSpec(instance, kind, argv))
+    if not specs:
+        raise UsageError("no service to start: the configuration enables none (or --only matched none)")
+    lake = Path(deployment.lake)
+    log_dir = args.log_dir or lake.resolve().parent / ".teleassist" / "logs" / deployment.session
+    with Node(service="supervisor", session=deployment.session, bus=deployment.bus) as node:
+        sup = Supervisor(specs, log_dir=log_dir, is_alive=alive_checker(lambda k: node.alive(k, timeout_s=0.5), deployment.session))
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda *_: sup.request_stop())
+        sup.say(f"session {deployment.session}: starting {len(specs)} services; logs in {log_dir}")
+        code = sup.run(args.duration)
+        sup.say("all services stopped\n" + sup.summary())
+    return code
+
+
+COMMAND = Command(help="start the configured services as supervised processes; Ctrl-C stops them", add_arguments=_add, run=_run)

@@ -1,0 +1,1 @@
+"""The service runtime: configuration, the service base class and runner, logging, the supervisor."""

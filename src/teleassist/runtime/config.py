@@ -1,0 +1,151 @@
+"""Configuration: one TOML file for a whole deployment, overridden by environment and flags.
+
+Layout of the file (see ``teleassist/runtime/default.toml``)::
+
+    session = "demo"            # session id (key-expression safe)
+    lake = "lake"               # where the logger writes
+    [bus]                       # teleassist.bus.BusConfig
+    mode = "peer"
+    [services.policy]           # one table per service instance; the key is the instance name
+    service = "policy"          # the service kind (defaults to the instance name)
+    policy = "corrective"       # the kind's own fields, validated by its Config Struct
+
+Precedence, lowest first: the Struct defaults, the file, environment variables,
+command-line flags. Environment: ``TELEASSIST_SESSION``, ``TELEASSIST_LAKE``,
+``TELEASSIST_BUS_<FIELD>`` (lists comma-separated) and
+``TELEASSIST__<INSTANCE>__<FIELD>`` for one service instance. A value from the
+environment or a ``--set FIELD=VALUE`` flag is read as a TOML value when it
+parses as one (``0.8``, ``true``, ``["a", "b"]``) and as a string otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from collections.abc import Mapping, Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal, TypeVar
+
+import msgspec
+
+from teleassist.bus.config import BusConfig
+from teleassist.errors import ConfigError
+from teleassist.schemas import keys as K
+
+S = TypeVar("S", bound=msgspec.Struct)
+
+ENV_PREFIX = "TELEASSIST_"
+
+
+class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """Fields every service has; a service kind's Config subclasses this."""
+
+    service: str = ""
+    """The service kind (defaults to the instance name)."""
+    enabled: bool = True
+    """``teleassist up`` skips disabled instances."""
+    metrics_host: str = "127.0.0.1"
+    """Address of the Prometheus /metrics endpoint. Loopback unless you mean to expose it."""
+    metrics_port: int = 0
+    """Port of /metrics; 0 picks a free one (logged at start), -1 disables the endpoint."""
+    heartbeat_interval_s: float = 0.05
+    """Heartbeat period, seconds; the simulator's watchdog trips after 200 ms without input."""
+    log_level: Literal["debug", "info", "warning", "error"] = "info"
+    """Log level of this service."""
+
+
+class DeploymentConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """The whole file."""
+
+    session: str = "default"
+    lake: str = "lake"
+    bus: BusConfig = msgspec.field(default_factory=BusConfig)
+    services: dict[str, dict[str, Any]] = {}
+
+    def __post_init__(self) -> None:
+        try:
+            K.check_segment(self.session, "session id")
+            for name in self.services:
+                K.check_segment(name, "service instance name")
+        except ValueError as exc:
+            raise msgspec.ValidationError(str(exc)) from None
+
+    def kind_of(self, instance: str) -> str:
+        return str(self.services.get(instance, {}).get("service") or instance)
+
+
+def default_config_path() -> Path:
+    """The embedded default: all services on loopback Zenoh, lake in ./lake."""
+    return Path(str(resources.files("teleassist.runtime").joinpath("default.toml")))
+
+
+def parse_value(text: str) -> Any:
+    """A flag or environment value: TOML if it parses as a TOML value, else the plain string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _env_bus(environ: Mapping[str, str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for field in msgspec.structs.fields(BusConfig):
+        raw = environ.get(f"{ENV_PREFIX}BUS_{field.name.upper()}")
+        if raw is None:
+            continue
+        out[field.name] = [v.strip() for v in raw.split(",") if v.strip()] if field.name in ("listen", "connect") else parse_value(raw)
+    return out
+
+
+def load_deployment(path: Path | None, *, environ: Mapping[str, str] | None = None, overrides: Mapping[str, Any] | None = None) -> DeploymentConfig:
+    """Read and validate a deployment file (the embedded default when ``path`` is None)."""
+    environ = os.environ if environ is None else environ
+    path = path or default_config_path()
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"configuration file {path} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    for key in ("session", "lake"):
+        if f"{ENV_PREFIX}{key.upper()}" in environ:
+            data[key] = environ[f"{ENV_PREFIX}{key.upper()}"]
+    bus = dict(data.get("bus", {}))
+    bus.update(_env_bus(environ))
+    for key, value in (overrides or {}).items():
+        if key.startswith("bus."):
+            bus[key[4:]] = value
+        else:
+            data[key] = value
+    data["bus"] = bus
+    try:
+        return msgspec.convert(data, DeploymentConfig, strict=False)
+    except msgspec.ValidationError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def service_config(
+    deployment: DeploymentConfig,
+    instance: str,
+    config_type: type[S],
+    *,
+    environ: Mapping[str, str] | None = None,
+    settings: Sequence[str] = (),
+) -> S:
+    """The validated config of one service instance: file table < environment < ``--set`` flags."""
+    environ = os.environ if environ is None else environ
+    data = dict(deployment.services.get(instance, {}))
+    prefix = f"{ENV_PREFIX}_{instance.upper().replace('-', '_').replace('.', '_')}__"
+    for name, raw in environ.items():
+        if name.startswith(prefix):
+            data[name[len(prefix):].lower()] = parse_value(raw)
+    for setting in settings:
+        field, sep, raw = setting.partition("=")
+        if not sep or not field:
+            raise ConfigError(f"--set expects FIELD=VALUE, got {setting!r}")
+        data[field.strip()] = parse_value(raw.strip())
+    try:
+        return msgspec.convert(data, config_type, strict=False)
+    except msgspec.ValidationError as exc:
+        raise ConfigError(f"configuration of service '{instance}': {exc}") from None

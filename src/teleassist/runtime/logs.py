@@ -1,0 +1,44 @@
+"""Structured logging: one logfmt line per event (``t=… level=… service=… msg="…" key=value``).
+
+logfmt is greppable by humans and parsable by Loki/Vector without a schema;
+extra fields come from ``log.info("...", extra={"fields": {...}})``.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+
+
+def _quote(value: object) -> str:
+    text = str(value)
+    if text and not any(c in text for c in ' "=\n\t'):
+        return text
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+class LogfmtFormatter(logging.Formatter):
+    def __init__(self, service: str) -> None:
+        super().__init__()
+        self.service = service
+
+    def format(self, record: logging.LogRecord) -> str:
+        t = time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime(record.created)) + f".{int(record.msecs):03d}Z"
+        parts = [f"t={t}", f"level={record.levelname.lower()}", f"service={_quote(self.service)}", f"msg={_quote(record.getMessage())}"]
+        for key, value in getattr(record, "fields", {}).items():
+            parts.append(f"{key}={_quote(value)}")
+        if record.exc_info:
+            parts.append(f"exc={_quote(self.formatException(record.exc_info))}")
+        return " ".join(parts)
+
+
+def configure(service: str, level: str = "info") -> logging.Logger:
+    """Route the ``teleassist`` loggers to stderr in logfmt; returns the service's logger."""
+    root = logging.getLogger("teleassist")
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(LogfmtFormatter(service))
+    root.handlers[:] = [handler]
+    root.setLevel(level.upper())
+    root.propagate = False
+    return logging.getLogger(f"teleassist.{service}")

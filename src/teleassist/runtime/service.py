@@ -1,0 +1,144 @@
+"""The service base class and the runner behind ``teleassist run SERVICE``.
+
+A service is a short loop over events (dora-rs style)::
+
+    class Echo(Service[EchoConfig]):
+        kind = "echo"
+        Config = EchoConfig
+
+        def setup(self) -> None:
+            self.node.subscribe(Stream.MEASURED)
+
+        def handle(self, event: Event) -> None:
+            ...
+
+The runner owns the lifecycle: open the node (liveliness token), start the
+/metrics endpoint, ``setup``, heartbeats and the loop, and on SIGINT/SIGTERM
+``teardown`` and close the session, so the process always exits.
+Services are found by entry point (group ``teleassist.services``), built-ins
+included.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import ClassVar, Generic, TypeVar
+
+from prometheus_client import CollectorRegistry, Counter, start_http_server
+
+from teleassist.bus import Event, Node, Tick
+from teleassist.errors import PluginError
+from teleassist.runtime.config import DeploymentConfig, ServiceConfig
+from teleassist.schemas import Heartbeat, Stream
+
+C = TypeVar("C", bound=ServiceConfig)
+
+SERVICE_GROUP = "teleassist.services"
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a service knows about the deployment it runs in."""
+
+    session: str
+    instance: str
+    lake: Path
+    deployment: DeploymentConfig
+
+
+class Service(Generic[C]):
+    """Base of every service. Subclasses set ``kind`` and ``Config`` and implement ``setup``/``handle``."""
+
+    kind: ClassVar[str]
+    Config: ClassVar[type[ServiceConfig]]
+    tick_s: ClassVar[float | None] = None
+    """Extra timer period for ``handle(Tick)``; heartbeats tick anyway."""
+
+    def __init__(self, node: Node, config: C, context: Context) -> None:
+        self.node = node
+        self.config = config
+        self.context = context
+        self.log = node.log
+        self.errors = Counter(
+            "teleassist_service_errors_total", "Events whose handling raised; the event was dropped.", registry=node.metrics.registry
+        )
+
+    def setup(self) -> None:
+        """Declare subscriptions and publishers."""
+
+    def handle(self, event: Event) -> None:
+        """React to one message, query or tick."""
+
+    def teardown(self) -> None:
+        """Flush what must not be lost; the session is still open."""
+
+
+def service_classes() -> dict[str, type[Service[ServiceConfig]]]:
+    """Every installed service kind by name (entry points, validated)."""
+    found: dict[str, type[Service[ServiceConfig]]] = {}
+    for ep in entry_points(group=SERVICE_GROUP):
+        try:
+            cls = ep.load()
+        except Exception as exc:
+            raise PluginError(f"service '{ep.name}' ({ep.value}) failed to load: {exc}") from exc
+        if not (isinstance(cls, type) and issubclass(cls, Service) and issubclass(getattr(cls, "Config", object), ServiceConfig)):
+            raise PluginError(f"service '{ep.name}' ({ep.value}) is not a teleassist Service with a ServiceConfig")
+        found[ep.name] = cls
+    return found
+
+
+def service_class(kind: str) -> type[Service[ServiceConfig]]:
+    classes = service_classes()
+    try:
+        return classes[kind]
+    except KeyError:
+        raise PluginError(f"unknown service {kind!r}; installed: {', '.join(sorted(classes)) or 'none'}") from None
+
+
+def run_service(cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger) -> int:
+    """Run one service until SIGINT/SIGTERM; returns the exit code."""
+    registry = CollectorRegistry()
+    node = Node(service=cls.kind, instance=context.instance, session=context.session, bus=context.deployment.bus, registry=registry, log=log)
+    node.install_signal_handlers()
+    started = time.monotonic()
+    server = None
+    with node:
+        if config.metrics_port >= 0:
+            server, _ = start_http_server(config.metrics_port, addr=config.metrics_host, registry=registry)
+            log.info("metrics endpoint up", extra={"fields": {"url": f"http://{config.metrics_host}:{server.server_port}/metrics"}})
+        try:
+            service = cls(node, config, context)
+            service.setup()
+            beats = node.publisher(Stream.HEARTBEAT, context.instance)
+            interval = config.heartbeat_interval_s
+            tick = min(interval, cls.tick_s) if cls.tick_s else interval
+            next_beat = 0.0
+
+            def handle(event: Event) -> None:
+                nonlocal next_beat
+                if isinstance(event, Tick) and time.monotonic() >= next_beat:
+                    next_beat = time.monotonic() + interval
+                    beats.publish(
+                        Heartbeat(service=cls.kind, instance=context.instance, pid=os.getpid(), uptime_s=time.monotonic() - started, interval_s=interval)
+                    )
+                try:
+                    service.handle(event)
+                except Exception:
+                    service.errors.inc()
+                    log.exception("event handling failed; event dropped")
+
+            log.info("running", extra={"fields": {"session": context.session, "pid": os.getpid()}})
+            node.run(handle, tick_s=tick)
+            log.info("stopping")
+            service.teardown()
+            beats.publish(Heartbeat(service=cls.kind, instance=context.instance, state="stopping", pid=os.getpid(), interval_s=interval))
+        finally:
+            if server is not None:
+                server.shutdown()
+                server.server_close()
+    return 0

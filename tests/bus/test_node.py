@@ -1,0 +1,204 @@
+"""The bus runtime on a real Zenoh over loopback: round trips, bad input, sequence checks, shutdown."""
+
+from __future__ import annotations
+
+import copy
+import math
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import msgspec
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from teleassist.bus import MAX_PAYLOAD, Node, Received, Tick, Verdict, wait_until
+from teleassist.schemas import MeasuredAction, Stream, encode, stream_of, tag_of
+from teleassist.schemas import keys as K
+from teleassist.schemas.examples import EXAMPLES
+
+
+def collect(node: Node, until: int, timeout_s: float = 5.0) -> list[Received]:
+    """Received events until ``until`` of them arrived or the timeout passed."""
+    out: list[Received] = []
+    deadline = time.monotonic() + timeout_s
+    for ev in node.events(tick_s=0.05):
+        if isinstance(ev, Received):
+            out.append(ev)
+        if len(out) >= until or time.monotonic() > deadline:
+            break
+    return out
+
+
+def test_every_message_type_round_trips_over_zenoh(node_pair: tuple[Node, Node]) -> None:
+    a, b = node_pair
+    for stream in Stream:
+        b.subscribe(stream)
+    pubs = {}
+    for example in EXAMPLES:
+        stream = stream_of(example)
+        name = getattr(example, "interface", None) or "x"
+        if (stream, name) not in pubs:
+            pubs[(stream, name)] = a.publisher(stream, name)
+    for p in pubs.values():
+        assert p.wait_matched(5.0)
+    sent = []
+    for example in EXAMPLES:
+        msg = copy.deepcopy(example)
+        pubs[(stream_of(msg), getattr(msg, "interface", None) or "x")].publish(msg, origin_ns=time.time_ns())
+        sent.append(msg)
+    got = collect(b, len(sent))
+    assert sorted(encode(r.msg) for r in got) == sorted(encode(m) for m in sent)
+    for r in got:
+        assert r.msg.session == a.session_id and r.msg.source == "pub" and r.msg.boot_ns == a.boot_ns
+        assert r.msg.t_ns >= r.msg.origin_ns > 0
+        assert r.key_expr.startswith(f"teleassist/{a.session_id}/{stream_of(r.msg).value}")
+
+
+def test_publisher_refuses_a_message_of_another_stream(node_pair: tuple[Node, Node]) -> None:
+    a, _ = node_pair
+    pub = a.publisher(Stream.COMMAND, "snp")
+    with pytest.raises(TypeError, match="MeasuredAction cannot be published on stream 'command'"):
+        pub.publish(MeasuredAction(interface="snp", action="Soft Puff"))
+
+
+class BadInputRig:
+    """Puts arbitrary bytes on a subscribed key, then a valid sentinel, and reports what got through."""
+
+    def __init__(self, a: Node, b: Node) -> None:
+        self.a, self.b = a, b
+        self.key = K.key(a.session_id, Stream.MEASURED, "snp")
+        b.subscribe(Stream.MEASURED)
+        self.pub = a.publisher(Stream.MEASURED, "snp")
+        assert self.pub.wait_matched(5.0)
+        self.n = 0
+
+    def rejected(self) -> float:
+        reg = self.b.metrics.registry
+        return sum(
+            reg.get_sample_value("teleassist_bus_decode_errors_total", {"key_expr": "teleassist/*/measured/snp", "reason": r}) or 0.0
+            for r in ("undecodable", "invalid", "oversized", "session_mismatch")
+        )
+
+    def send(self, payload: bytes) -> list[Received]:
+        self.a.put_raw(self.key, payload)
+        self.n += 1
+        self.pub.publish(MeasuredAction(interface="snp", action="Soft Puff", event_id=self.n))
+        got = collect(self.b, 1)
+        while got and got[-1].msg.event_id != self.n:
+            got += collect(self.b, 1)
+        return got[:-1]  # everything but the sentinel
+
+
+@pytest.fixture
+def rig(node_pair: tuple[Node, Node]) -> BadInputRig:
+    return BadInputRig(*node_pair)
+
+
+def _valid_map(session: str) -> dict[str, object]:
+    return {"type": "measured_action", "session": session, "interface": "snp", "action": "Soft Puff"}
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    payload=st.one_of(
+        st.binary(max_size=512),
+        st.builds(lambda v: msgspec.msgpack.encode(v), st.recursive(st.none() | st.booleans() | st.floats() | st.text(max_size=8), lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=6), c, max_size=4), max_leaves=12)),
+    )
+)
+def test_random_bytes_never_crash_and_are_counted(rig: BadInputRig, payload: bytes) -> None:
+    before = rig.rejected()
+    leaked = rig.send(payload)
+    assert leaked == []
+    assert rig.rejected() == before + 1
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    field=st.sampled_from(["magnitude", "event_id", "action", "end"]),
+    value=st.one_of(st.just(math.nan), st.just(math.inf), st.just(-math.inf), st.just(-1), st.just(2.5), st.text(min_size=200, max_size=300), st.lists(st.integers(-(2**63), 2**63 - 1), max_size=3)),
+)
+def test_wrong_types_nan_and_out_of_range_are_rejected_with_a_reason(rig: BadInputRig, field: str, value: object) -> None:
+    data = _valid_map(rig.a.session_id)
+    data[field] = value
+    before = rig.rejected()
+    assert rig.send(msgspec.msgpack.encode(data)) == []  # every value drawn is invalid for every field drawn
+    assert rig.rejected() == before + 1
+
+
+def test_messages_of_another_stream_and_oversized_payloads_are_rejected(rig: BadInputRig) -> None:
+    state = next(e for e in EXAMPLES if tag_of(e) == "robot_state")
+    before = rig.rejected()
+    assert rig.send(encode(msgspec.structs.replace(state, session=rig.a.session_id))) == []
+    assert rig.send(b"\x00" * (MAX_PAYLOAD + 1)) == []
+    assert rig.send(msgspec.msgpack.encode({**_valid_map("another"), "seq": 1})) == []  # header session != key session
+    assert rig.rejected() == before + 3
+
+
+def test_gaps_duplicates_and_stale_incarnations(rig: BadInputRig) -> None:
+    """Hand-made headers: a gap is counted and accepted; duplicates, reordering and an old boot are dropped."""
+    sess = rig.a.session_id
+
+    def msg(seq: int, boot: int, event: int) -> bytes:
+        return msgspec.msgpack.encode({**_valid_map(sess), "source": "forged", "boot_ns": boot, "seq": seq, "event_id": 1000 + event})
+
+    verdicts = []
+    for seq, boot in [(0, 10), (1, 10), (4, 10), (4, 10), (2, 10), (0, 5), (0, 20)]:
+        for r in rig.send(msg(seq, boot, seq)):
+            verdicts.append((r.msg.seq, r.msg.boot_ns, r.observation.verdict))
+    assert verdicts == [(0, 10, Verdict.FIRST), (1, 10, Verdict.IN_ORDER), (4, 10, Verdict.GAP), (0, 20, Verdict.FIRST)]
+    reg = rig.b.metrics.registry
+    label = {"key_expr": "teleassist/*/measured/snp"}
+    assert reg.get_sample_value("teleassist_bus_sequence_gaps_total", label) == 2
+    for verdict in ("duplicate", "out_of_order", "stale"):
+        assert reg.get_sample_value("teleassist_bus_sequence_rejected_total", {**label, "verdict": verdict}) == 1
+
+
+def test_ticks_arrive_without_traffic(node_pair: tuple[Node, Node]) -> None:
+    _, b = node_pair
+    t0 = time.monotonic()
+    ticks = 0
+    for ev in b.events(tick_s=0.02):
+        ticks += isinstance(ev, Tick)
+        if ticks == 5:
+            break
+    assert 0.08 <= time.monotonic() - t0 < 2.0
+
+
+def test_liveliness_tokens_come_and_go(node_pair: tuple[Node, Node], bus, session_id: str) -> None:
+    a, _ = node_pair
+    token = K.alive_key(session_id, "extra", "extra-1")
+    with Node(service="extra", instance="extra-1", session=session_id, bus=bus):
+        assert wait_until(lambda: token in a.alive(), 5.0)
+    assert wait_until(lambda: token not in a.alive(), 5.0)
+
+
+_CHILD = textwrap.dedent(
+    """
+    import sys
+    from teleassist.bus import BusConfig, Node
+    from teleassist.schemas import Stream
+    node = Node(service="child", session="shutdown", bus=BusConfig(rendezvous=sys.argv[1]))
+    node.install_signal_handlers()
+    with node:
+        node.subscribe(Stream.MEASURED)
+        print("ready", flush=True)
+        for _ in node.events(tick_s=0.05):
+            pass
+    print("closed", flush=True)
+    """
+)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_node_process_exits_promptly_on_signal(bus, sig: signal.Signals) -> None:
+    proc = subprocess.Popen([sys.executable, "-c", _CHILD, bus.rendezvous], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+    t0 = time.monotonic()
+    proc.send_signal(sig)
+    out, _ = proc.communicate(timeout=10)
+    assert proc.returncode == 0 and "closed" in out
+    assert time.monotonic() - t0 < 3.0
