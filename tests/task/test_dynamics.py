@@ -8,9 +8,9 @@ import msgspec
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from teleassist.schemas import RobotState, encode
 
 from teleassist.model.vocabulary import POINT_ROBOT, SIP_AND_PUFF, SNP_POINT_ROBOT
-from teleassist.schemas import RobotState, encode
 from teleassist.task import NO_INPUT, DynamicsParams, PointRobot, PointRobotState, RobotInput, make_trial, trial_grid
 
 GRID = trial_grid()

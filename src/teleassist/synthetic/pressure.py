@@ -19,16 +19,20 @@ logs); ``tests/synthetic/test_pressure_realism.py`` re-measures them:
   when the level changes: 85 % of changes are one level; inside blows the
   median interval is 4 ms (the "~250 Hz bursts"), and a saturated hold at 1.0
   sends nothing for seconds.
-- **Hard blows** cross the soft band (0.002 → 0.3) in 34 ms median (10–90 %:
-  18–142 ms) in the trials, 20–54 ms median in calibration; they hold at 0.95
-  median and mostly saturate at 1.0; in the trials they last 0.39 s median
-  (0.23–0.81 s) and fall from the hold to zero in 0.1–0.25 s.
-- **Soft blows** ramp at 0.3–0.7 units/s median, hold at 0.21–0.26 median with
-  a ±1–2 level wobble sending 15–75 samples/s, and last 0.60 s median in the
-  trials (0.12–4.1 s).
-- **End of blow.** "Input stopped" follows the return to zero after 19 ms
-  median (11–35 ms); just before the pressure rises the side button closes with
-  a zero-pressure sample.
+- **Hard blows** (no-assistance trials, p10 / median / p90) cross the soft
+  band (0.002 → 0.3) in 18 / 34 / 142 ms (20–54 ms median in calibration),
+  last 0.23 / 0.39 / 0.81 s, peak at full scale 1.0 in half of the blows and
+  at 0.58 or more in 90 %.
+- **Soft blows** peak at 0.06 / 0.15 / 0.27 and last 0.09 / 0.55 / 4.5 s in
+  the trials (the motion blows); in calibration they ramp at 0.3–0.7 units/s
+  median and hold with a ±1–2 level wobble that sends 15–75 samples/s.
+- **End of blow.** "Input stopped" follows the last sample above the zero band
+  after 11 / 19 / 35 ms (hard) and 17 / 42 / 197 ms (soft); just before the
+  pressure rises the side button closes with a zero-pressure sample.
+
+The default shapes reproduce these within the recorded p10–p90 (synthetic hard
+blows: 18 / 28 / 82 ms through the soft band, 0.25 / 0.40 / 0.60 s long, 48 %
+at full scale; soft: peak 0.08 / 0.16 / 0.25, 0.21 / 0.55 / 0.86 s long).
 
 Each blow draws its level, rates and durations uniformly from the ranges of a
 :class:`BlowShape`, inside the study's bands so that the trace thresholds back
@@ -85,10 +89,10 @@ class BlowShape:
         _check_range("hold_s", self.hold_s)
 
 
-SOFT_BLOW = BlowShape(level=(0.10, 0.27), saturate=0.0, rise_rate=(0.2, 1.5), fall_rate=(0.2, 2.0), hold_s=(0.2, 1.0))
+SOFT_BLOW = BlowShape(level=(0.05, 0.27), saturate=0.0, rise_rate=(0.3, 3.0), fall_rate=(0.3, 3.0), hold_s=(0.0, 0.6))
 """Soft sips and puffs: held inside the soft band with room for the wobble."""
-HARD_BLOW = BlowShape(level=(0.6, 0.98), saturate=0.6, rise_rate=(2.0, 17.0), fall_rate=(2.0, 10.0), hold_s=(0.05, 0.4))
-"""Hard sips and puffs: a fast ramp through the soft band (18–150 ms), mostly saturating."""
+HARD_BLOW = BlowShape(level=(0.6, 0.98), saturate=0.5, rise_rate=(2.0, 17.0), fall_rate=(3.0, 12.0), hold_s=(0.02, 0.3))
+"""Hard sips and puffs: a fast ramp through the soft band (18–150 ms), at full scale half of the time."""
 
 
 @dataclass(frozen=True)
@@ -105,7 +109,7 @@ class SipPuffDevice:
     """Levels above ``first_level`` before full scale: first_level + k·step for k = 0 … n_steps, then 1.0."""
     wobble: float = 0.1
     """Probability per poll that a held level moves by one level (±1 around the target); none at full scale."""
-    stop_lag_s: Range = (0.011, 0.035)
+    stop_lag_s: Range = (0.006, 0.03)
     """Delay from the return to zero to the "input stopped" sample, seconds."""
     soft: BlowShape = SOFT_BLOW
     hard: BlowShape = HARD_BLOW

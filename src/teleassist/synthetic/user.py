@@ -156,7 +156,8 @@ class UserSampler:
             raise ConfigError("a UserSampler needs at least one user")
         for user in self.users:
             if user.mapping is not graph.mapping and user.mapping != graph.mapping:
-                raise ConfigError(f"user {user.name!r} uses mapping {user.mapping.interface.name}, the graph {graph.mapping.interface.name}")
+                m = graph.mapping
+                raise ConfigError(f"user {user.name!r} uses another control mapping than the task graph's {m.interface.name}->{m.task.name}")
         self.n_actions = len(POINT_ROBOT.actions)
         self.n_phi = len(graph.mapping.interface.actions)
         self.n_modes = len(POINT_ROBOT.modes)
