@@ -8,10 +8,10 @@ import msgspec
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from teleassist.schemas import RobotState, encode
+from teleassist.schemas import RobotState, TrialEvent, encode
 
 from teleassist.model.vocabulary import POINT_ROBOT, SIP_AND_PUFF, SNP_POINT_ROBOT
-from teleassist.task import NO_INPUT, DynamicsParams, PointRobot, PointRobotState, RobotInput, make_trial, trial_grid
+from teleassist.task import NO_INPUT, DynamicsParams, PointRobot, PointRobotState, RobotInput, Trial, make_trial, trial_grid
 
 GRID = trial_grid()
 HP, HS, SP, SS = (SIP_AND_PUFF.index(a) for a in ("Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip"))
@@ -176,3 +176,13 @@ def test_state_becomes_a_valid_robot_state_message() -> None:
     assert back == msg
     assert (back.mode, back.location, back.moving, back.vx) == ("x", "p0", True, -3.9)
     assert back.orientation == trial.start_orientation
+
+
+def test_outcome_fills_a_trial_end_event() -> None:
+    trial = make_trial(turns=2, direction="y", start_mode="x", turn_corner=1)
+    robot = PointRobot(trial)
+    outcome = robot.outcome(drive_optimally(robot, robot.reset()))
+    event = TrialEvent(kind="end", trial_id="t9", config=trial.to_json(), **outcome.event_fields())
+    back = msgspec.msgpack.decode(encode(event), type=TrialEvent)
+    assert (back.success, back.mode_switches, back.steps, back.final_distance) == (True, 4, 8, 0.0)
+    assert msgspec.json.decode(back.config, type=Trial) == trial
