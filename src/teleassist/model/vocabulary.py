@@ -29,14 +29,31 @@ def _index(items: tuple[str, ...], label: str, what: str, owner: str) -> int:
 
 @dataclass(frozen=True)
 class InterfaceSpec:
-    """The interface-level actions Φ of one interface type, in canonical order."""
+    """The interface-level actions Φ of one interface type, in canonical order.
+
+    ``channels`` names the physical channel of each action (sip-and-puff:
+    ``puff`` or ``sip``), so a safety rule such as "never correct across
+    sip/puff polarity" is a property the interface declares rather than code
+    that knows about sip-and-puff; empty means one channel for all actions.
+    ``deadbands`` lists measured-only labels that carry no command, each with
+    the action it is merged into when a distortion model is fitted with
+    deadband samples counted as that action (the 2020 study merged them into
+    Hard); a fitted model may also keep them as measured classes of their own.
+    """
 
     name: str
     actions: tuple[str, ...]
+    channels: tuple[str, ...] = ()
+    deadbands: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         if len(set(self.actions)) != len(self.actions) or not self.actions:
             raise ValueError(f"interface {self.name!r}: actions must be non-empty and distinct")
+        if self.channels and len(self.channels) != len(self.actions):
+            raise ValueError(f"interface {self.name!r}: {len(self.channels)} channels for {len(self.actions)} actions")
+        for label, merged_into in self.deadbands:
+            if label in self.actions or merged_into not in self.actions:
+                raise ValueError(f"interface {self.name!r}: deadband {label!r} must be a new label merged into one of its actions")
 
     def index(self, label: str) -> int:
         """Position of ``label`` in Φ; :class:`UnknownLabel` names the valid labels."""
@@ -45,14 +62,44 @@ class InterfaceSpec:
     def __len__(self) -> int:
         return len(self.actions)
 
+    @property
+    def deadband_labels(self) -> tuple[str, ...]:
+        """The measured-only labels, in declaration order."""
+        return tuple(label for label, _ in self.deadbands)
+
+    def merged_action(self, label: str) -> str:
+        """The action a measured label counts as when deadbands are merged: itself for an action of Φ."""
+        if label in self.actions:
+            return label
+        for deadband, merged_into in self.deadbands:
+            if deadband == label:
+                return merged_into
+        raise UnknownLabel(f"unknown measured label {label!r} for interface {self.name!r}; expected one of {', '.join(self.actions + self.deadband_labels)}")
+
+    def channel(self, label: str) -> str:
+        """The physical channel of an action or deadband label ("" when the interface declares none)."""
+        if not self.channels:
+            return ""
+        return self.channels[self.index(self.merged_action(label))]
+
 
 @dataclass(frozen=True)
 class TaskSpec:
-    """The task-level actions A and the control modes of one task."""
+    """The task-level actions A and the control modes of one task.
+
+    ``mode_switches`` names the actions that change the mode rather than move
+    the robot, so a safety rule such as "never turn a motion command into a
+    mode switch" can be stated for any task.
+    """
 
     name: str
     actions: tuple[str, ...]
     modes: tuple[str, ...]
+    mode_switches: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not set(self.mode_switches) <= set(self.actions):
+            raise ValueError(f"task {self.name!r}: mode switches {self.mode_switches} are not all task actions")
 
     def action_index(self, action: str) -> int:
         return _index(self.actions, action, "task action", f"task {self.name!r}")
@@ -109,10 +156,15 @@ class ControlMapping:
 
 # --- Well-known vocabularies -------------------------------------------------
 
-SIP_AND_PUFF = InterfaceSpec("sip_and_puff", ("Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip"))
-"""Φ of a sip-and-puff, canonical order HP, HS, SP, SS (the 2020 study's order)."""
+SIP_AND_PUFF = InterfaceSpec(
+    "sip_and_puff",
+    ("Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip"),
+    channels=("puff", "sip", "puff", "sip"),
+    deadbands=(("Soft-Hard Puff Deadband", "Hard Puff"), ("Soft-Hard Sip Deadband", "Hard Sip")),
+)
+"""Φ of a sip-and-puff, canonical order HP, HS, SP, SS (the 2020 study's order), with its two deadbands."""
 
-POINT_ROBOT = TaskSpec("point_robot", actions=("move_p", "move_n", "mode_r", "mode_l"), modes=("x", "y", "t"))
+POINT_ROBOT = TaskSpec("point_robot", actions=("move_p", "move_n", "mode_r", "mode_l"), modes=("x", "y", "t"), mode_switches=("mode_r", "mode_l"))
 """The paper's 3-DoF point robot: motion along the active mode, and cyclic mode switches x→y→t→x."""
 
 SNP_POINT_ROBOT = ControlMapping(
@@ -125,3 +177,17 @@ SNP_POINT_ROBOT = ControlMapping(
     },
 )
 """f for sip-and-puff on the point robot (domain notes §1); in mode t a soft sip turns counter-clockwise (+θ)."""
+
+
+KNOWN_MAPPINGS: Mapping[tuple[str, str], ControlMapping] = MappingProxyType({(SIP_AND_PUFF.name, POINT_ROBOT.name): SNP_POINT_ROBOT})
+"""The well-known (interface, task) pairs, for files that name them."""
+
+
+def mapping_for(interface: str, task: str, *, extra: Mapping[tuple[str, str], ControlMapping] | None = None) -> ControlMapping:
+    """The control mapping for an (interface, task) pair named in a file; ``extra`` adds pairs from installed plugins."""
+    known = {**KNOWN_MAPPINGS, **(extra or {})}
+    try:
+        return known[(interface, task)]
+    except KeyError:
+        pairs = ", ".join(f"{i}/{t}" for i, t in sorted(known))
+        raise UnknownLabel(f"no control mapping for interface {interface!r} and task {task!r}; known pairs: {pairs}") from None

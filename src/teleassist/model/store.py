@@ -1,0 +1,177 @@
+"""The model store: user models on disk keyed by participant and interface, every version kept.
+
+Layout::
+
+    STORE/<participant>/<interface>/v0001.json   # immutable once written
+                                   /v0002.json
+                                   /current      # the version in use, e.g. "2"
+
+A saved model is never overwritten: each save takes the next version number
+(created exclusively, so two writers cannot collide) and, by default, becomes
+current. Saving a model whose file is byte-identical to the current version
+returns that version instead of adding a copy. ``current`` lets a lab keep
+using an earlier version, for instance when a new fit failed the proficiency
+check. Store ids are ``participant/interface/version``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from teleassist.model.errors import StoreError
+from teleassist.model.user_model import PARTICIPANT_PATTERN, UserModel, load_model
+
+DEFAULT_STORE_ENV = "TELEASSIST_MODEL_STORE"
+DEFAULT_STORE = Path(".teleassist") / "models"
+"""Used when neither ``--store`` nor ``$TELEASSIST_MODEL_STORE`` is given."""
+
+_VERSION_FILE = re.compile(r"^v(\d{4,})\.json$")
+_NAME = re.compile(PARTICIPANT_PATTERN)
+
+
+def default_store() -> Path:
+    return Path(os.environ.get(DEFAULT_STORE_ENV) or DEFAULT_STORE)
+
+
+@dataclass(frozen=True)
+class StoredModel:
+    """One version of one participant's model for one interface."""
+
+    participant: str
+    interface: str
+    version: int
+    path: Path
+
+    @property
+    def ref(self) -> str:
+        return f"{self.participant}/{self.interface}/{self.version}"
+
+
+class ModelStore:
+    """A folder of versioned user models."""
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+
+    def _folder(self, participant: str, interface: str) -> Path:
+        for value, what in ((participant, "participant"), (interface, "interface")):
+            if not _NAME.match(value):
+                raise StoreError(f"{what} {value!r} is not a valid store key (letters, digits, '.', '_', '-'; not starting with '.')")
+        return self.root / participant / interface
+
+    def versions(self, participant: str, interface: str) -> list[StoredModel]:
+        """Every version, oldest first."""
+        folder = self._folder(participant, interface)
+        found = []
+        if folder.is_dir():
+            for p in folder.iterdir():
+                m = _VERSION_FILE.match(p.name)
+                if m:
+                    found.append(StoredModel(participant, interface, int(m[1]), p))
+        return sorted(found, key=lambda s: s.version)
+
+    def current(self, participant: str, interface: str) -> StoredModel | None:
+        """The version in use: the one named in ``current``, else the latest; None when there is none."""
+        versions = self.versions(participant, interface)
+        if not versions:
+            return None
+        pointer = self._folder(participant, interface) / "current"
+        if pointer.is_file():
+            text = pointer.read_text().strip()
+            chosen = [v for v in versions if str(v.version) == text]
+            if not chosen:
+                raise StoreError(f"{pointer}: names version {text!r}, which is not in the store")
+            return chosen[0]
+        return versions[-1]
+
+    def entries(self) -> Iterator[tuple[str, str]]:
+        """Every (participant, interface) with at least one version."""
+        if not self.root.is_dir():
+            return
+        for p in sorted(self.root.iterdir()):
+            if p.is_dir() and _NAME.match(p.name):
+                for i in sorted(p.iterdir()):
+                    if i.is_dir() and _NAME.match(i.name) and self.versions(p.name, i.name):
+                        yield p.name, i.name
+
+    def save(self, model: UserModel, *, make_current: bool = True) -> tuple[StoredModel, bool]:
+        """Store ``model`` as a new version; returns it and whether it was new (False: identical to the current one)."""
+        folder = self._folder(model.participant, model.interface)
+        data = model.to_json()
+        latest = self.current(model.participant, model.interface)
+        if latest is not None and latest.path.read_bytes() == data:
+            return latest, False
+        folder.mkdir(parents=True, exist_ok=True)
+        versions = self.versions(model.participant, model.interface)
+        version = versions[-1].version + 1 if versions else 1
+        while True:
+            path = folder / f"v{version:04d}.json"
+            try:
+                with open(path, "xb") as f:
+                    f.write(data)
+                    f.flush()
+                    os.fsync(f.fileno())
+                break
+            except FileExistsError:
+                version += 1
+        stored = StoredModel(model.participant, model.interface, version, path)
+        if make_current:
+            self.set_current(stored)
+        return stored, True
+
+    def set_current(self, stored: StoredModel) -> None:
+        """Make ``stored`` the version in use (written atomically)."""
+        folder = self._folder(stored.participant, stored.interface)
+        tmp = folder / f".current.{os.getpid()}"
+        tmp.write_text(f"{stored.version}\n")
+        os.replace(tmp, folder / "current")
+
+    def find(self, participant: str, interface: str, version: int | None = None) -> StoredModel:
+        """A version (default: the current one); the error lists what exists."""
+        if version is None:
+            found = self.current(participant, interface)
+            if found is None:
+                have = ", ".join(f"{p}/{i}" for p, i in self.entries()) or "none"
+                raise StoreError(f"no model for {participant}/{interface} in {self.root}; stored: {have}")
+            return found
+        for v in self.versions(participant, interface):
+            if v.version == version:
+                return v
+        have = ", ".join(str(v.version) for v in self.versions(participant, interface)) or "none"
+        raise StoreError(f"no version {version} of {participant}/{interface} in {self.root}; versions: {have}")
+
+    def load(self, participant: str, interface: str, version: int | None = None) -> UserModel:
+        """The model, labelled with its store id."""
+        stored = self.find(participant, interface, version)
+        return load_model(stored.path).with_ref(stored.ref)
+
+    def resolve(self, ref: str, *, interface: str | None = None) -> StoredModel:
+        """``participant[/interface[/version]]`` (interface defaults to the only one stored, or ``interface``)."""
+        parts = ref.split("/")
+        if not 1 <= len(parts) <= 3:
+            raise StoreError(f"model reference {ref!r} is not participant[/interface[/version]]")
+        participant = parts[0]
+        if len(parts) >= 2:
+            iface = parts[1]
+        elif interface:
+            iface = interface
+        else:
+            entries = list(self.entries())
+            stored = [i for p, i in entries if p == participant]
+            if not stored:
+                have = ", ".join(f"{p}/{i}" for p, i in entries) or "none"
+                raise StoreError(f"no model for participant {participant!r} in {self.root}; stored: {have}")
+            if len(stored) > 1:
+                raise StoreError(f"participant {participant!r} has models for {', '.join(stored)} in {self.root}; name one as {participant}/<interface>")
+            iface = stored[0]
+        version = None
+        if len(parts) == 3:
+            try:
+                version = int(parts[2].lstrip("v"))
+            except ValueError:
+                raise StoreError(f"model reference {ref!r}: version {parts[2]!r} is not a number") from None
+        return self.find(participant, iface, version)

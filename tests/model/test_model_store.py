@@ -1,0 +1,69 @@
+"""The model store: versions kept, identical saves deduplicated, the current pointer, references and bad keys."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from model_strategies import one_hot_model
+
+from teleassist.model.errors import StoreError
+from teleassist.model.noise import synthetic_model
+from teleassist.model.store import ModelStore
+
+
+def test_versions_are_kept_and_never_overwritten(tmp_path: Path) -> None:
+    store = ModelStore(tmp_path)
+    first, new = store.save(one_hot_model("P01"))
+    assert new and first.ref == "P01/sip_and_puff/1" and first.path.name == "v0001.json"
+    same, new = store.save(one_hot_model("P01"))
+    assert not new and same == first
+    second, new = store.save(synthetic_model("paper", 0.2, 0.2, participant="P01"))
+    assert new and second.version == 2
+    assert [v.version for v in store.versions("P01", "sip_and_puff")] == [1, 2]
+    assert store.current("P01", "sip_and_puff") == second
+    loaded = store.load("P01", "sip_and_puff")
+    assert loaded.ref == "P01/sip_and_puff/2" and loaded.metadata.method == "synthetic:paper"
+    assert first.path.read_bytes() == one_hot_model("P01").to_json()
+
+
+def test_the_current_version_can_be_chosen_and_a_failed_fit_kept_aside(tmp_path: Path) -> None:
+    store = ModelStore(tmp_path)
+    v1, _ = store.save(one_hot_model("P01"))
+    v2, _ = store.save(synthetic_model("paper", 0.2, 0.2, participant="P01"), make_current=False)
+    assert store.current("P01", "sip_and_puff") == v1  # the failed fit is stored, not used
+    store.set_current(v2)
+    assert store.resolve("P01").version == 2
+    store.set_current(v1)
+    assert store.current("P01", "sip_and_puff") == v1
+    (tmp_path / "P01" / "sip_and_puff" / "current").unlink()
+    assert store.current("P01", "sip_and_puff") == v2  # without a pointer: the latest
+    assert store.resolve("P01/sip_and_puff/2") == v2
+    assert store.resolve("P01/sip_and_puff/v2") == v2
+    assert list(store.entries()) == [("P01", "sip_and_puff")]
+
+
+def test_store_errors_say_what_exists(tmp_path: Path) -> None:
+    store = ModelStore(tmp_path)
+    store.save(one_hot_model("P01"))
+    with pytest.raises(StoreError, match=r"no model for participant 'P02' in .*; stored: P01/sip_and_puff"):
+        store.resolve("P02")
+    with pytest.raises(StoreError, match=r"no version 7 of P01/sip_and_puff .*; versions: 1"):
+        store.resolve("P01/sip_and_puff/7")
+    with pytest.raises(StoreError, match=r"participant '\.\.' is not a valid store key"):
+        store.versions("..", "sip_and_puff")
+    with pytest.raises(StoreError, match="is not participant"):
+        store.resolve("a/b/c/d")
+    (tmp_path / "P01" / "sip_and_puff" / "current").write_text("9\n")
+    with pytest.raises(StoreError, match="names version '9', which is not in the store"):
+        store.current("P01", "sip_and_puff")
+
+
+def test_a_taken_version_number_is_skipped_not_overwritten(tmp_path: Path) -> None:
+    store = ModelStore(tmp_path)
+    store.save(one_hot_model("P01"))
+    folder = tmp_path / "P01" / "sip_and_puff"
+    (folder / "v0002.json").write_bytes(b"written by another process")
+    stored, _ = store.save(synthetic_model("paper", 0.1, 0.1, participant="P01"))
+    assert stored.version == 3
+    assert (folder / "v0002.json").read_bytes() == b"written by another process"
