@@ -1,0 +1,71 @@
+"""Synthetic noise definitions by name, and the vectorised sampler of the generative model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from teleassist.model.inference import InferenceTables
+from teleassist.model.noise import NOISE_MODELS, noise_model, synthetic_arrays, synthetic_model
+from teleassist.model.sampling import Sampler
+from teleassist.model.vocabulary import SNP_POINT_ROBOT
+
+ONE_HOT_UI = np.eye(4)[SNP_POINT_ROBOT.phi_of]
+
+
+def test_paper_noise_runs_from_delta_to_uniform() -> None:
+    ui, um = synthetic_arrays("paper", 0.0, 1.0)
+    assert np.array_equal(ui[0], ONE_HOT_UI)
+    assert np.allclose(um[0], 0.25)
+    ui, _ = synthetic_arrays("paper", 0.4, 0.0)
+    assert np.allclose(ui[0], 0.6 * ONE_HOT_UI + 0.1)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(0.0, 1.0), st.integers(0, 2**32 - 1))
+def test_argallab_noise_keeps_the_true_entry_largest_and_is_seeded(eta: float, seed: int) -> None:
+    ui, um = synthetic_arrays("argallab-2020", eta, eta, count=3, seed=seed)
+    assert np.allclose(ui.sum(-1), 1.0) and np.allclose(um.sum(-1), 1.0)
+    assert np.array_equal(np.argmax(ui, -1), np.broadcast_to(SNP_POINT_ROBOT.phi_of, (3, 3, 4)))
+    true_entry = np.take_along_axis(ui, SNP_POINT_ROBOT.phi_of[None, :, :, None].astype(np.intp).repeat(3, 0), -1)[..., 0]
+    assert np.all(true_entry >= 1.0 / (1.0 + 3 * eta) - 1e-12)  # other entries are at most η each before normalising
+    again = synthetic_arrays("argallab-2020", eta, eta, count=3, seed=seed)
+    assert np.array_equal(again[0], ui) and np.array_equal(again[1], um)
+
+
+def test_noise_models_by_name() -> None:
+    assert set(NOISE_MODELS) == {"paper", "argallab-2020"}
+    with pytest.raises(ValueError, match="unknown noise definition 'gauss'; expected one of paper, argallab-2020"):
+        noise_model("gauss")
+    with pytest.raises(ValueError, match="eta_um must be in"):
+        synthetic_arrays("paper", 0.1, 1.5)
+    model = synthetic_model("argallab-2020", 0.3, 0.5, seed=4, participant="sim-3")
+    assert model.metadata.method == "synthetic:argallab-2020" and model.metadata.options["eta_um"] == "0.5"
+
+
+def test_sampled_frequencies_match_the_model() -> None:
+    models = [synthetic_model("paper", 0.5, 0.3, seed=1), synthetic_model("argallab-2020", 0.7, 0.7, seed=2)]
+    tables = InferenceTables.from_models(models)
+    sampler = Sampler(tables)
+    rng = np.random.default_rng(0)
+    n = 400_000
+    k, m, a = rng.integers(0, 2, n), rng.integers(0, 3, n), rng.integers(0, 4, n)
+    intended = sampler.intended(m, a, rng.random(n), k)
+    measured = sampler.measured(intended, rng.random(n), k)
+    for kk in range(2):
+        for mm in range(3):
+            for aa in range(4):
+                lanes = (k == kk) & (m == mm) & (a == aa)
+                freq = np.bincount(intended[lanes], minlength=4) / lanes.sum()
+                assert freq == pytest.approx(tables.p_ui_given_a[kk, mm, aa], abs=0.02)
+                freq_m = np.bincount(measured[lanes], minlength=4) / lanes.sum()
+                assert freq_m == pytest.approx(tables.likelihood[kk, mm, aa], abs=0.02)
+
+
+def test_a_delta_model_samples_exactly() -> None:
+    sampler = Sampler(InferenceTables.from_model(synthetic_model("paper", 0.0, 0.0)))
+    m, a = np.repeat(np.arange(3), 4), np.tile(np.arange(4), 3)
+    assert np.array_equal(sampler.intended(m, a, np.full(12, 0.999999)), SNP_POINT_ROBOT.phi_of[m, a])
+    assert np.array_equal(sampler.measured(np.arange(4), np.zeros(4)), np.arange(4))
