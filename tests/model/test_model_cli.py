@@ -72,6 +72,11 @@ def test_import_list_show_diff_use_check(tmp_path: Path, capsys: pytest.CaptureF
     code, out, _ = run(capsys, "model", "use", "007/sip_and_puff/1", "--store", store)
     assert out.strip() == "007/sip_and_puff: now using version 1"
     assert ModelStore(store).current("007", "sip_and_puff").version == 1
+    code, out, _ = run(capsys, "model", "export", str(tmp_path / "out"), "--store", store)
+    assert out.strip() == f"007/sip_and_puff/1 -> {tmp_path / 'out' / '007.json'}"
+    run(capsys, "model", "use", "007/sip_and_puff/2", "--store", store)
+    code, _, err = run(capsys, "model", "export", str(tmp_path / "out"), "--store", store)
+    assert code == 2 and "exists and differs from 007/sip_and_puff/2; use --force" in err
     bad = tmp_path / "bad.json"
     bad.write_text('{"format": "teleassist.user_model", "format_version": 1}')
     code, out, _ = run(capsys, "model", "check", str(src), str(Path(store) / "007/sip_and_puff/v0002.json"), str(bad))

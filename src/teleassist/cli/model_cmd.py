@@ -10,8 +10,10 @@ from typing import TYPE_CHECKING
 from teleassist.cli import Command
 
 if TYPE_CHECKING:
+    from teleassist.model.fitting import DistortionTrial, MappingTrial
     from teleassist.model.store import ModelStore
     from teleassist.model.user_model import UserModel
+    from teleassist.model.vocabulary import ControlMapping
 
 DESCRIPTION = """\
 Personalised models live in a model store, STORE/<participant>/<interface>/vNNNN.json, every version kept.
@@ -75,6 +77,12 @@ def _add(parser: argparse.ArgumentParser) -> None:
     p.add_argument("ref", metavar="REF", help="participant/interface/version")
     _store_flag(p)
 
+    p = sub.add_parser("export", help="write the version in use of every participant's model to DIR/<participant>.json")
+    p.add_argument("dir", type=Path, metavar="DIR", help="output folder (created if missing)")
+    p.add_argument("--interface", default="sip_and_puff", help="the interface whose models to export (default sip_and_puff)")
+    p.add_argument("-f", "--force", action="store_true", help="overwrite files that differ (default: refuse)")
+    _store_flag(p)
+
     p = sub.add_parser("check", help="validate model files (teleassist or 2020-study format)")
     p.add_argument("files", nargs="+", type=Path, metavar="FILE")
 
@@ -128,7 +136,7 @@ def _print_model(model: UserModel, label: str) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    return {"list": _list, "show": _show, "import": _import, "fit": _fit, "diff": _diff, "use": _use, "check": _check, "synth": _synth}[args.action](args)
+    return {"list": _list, "show": _show, "import": _import, "fit": _fit, "diff": _diff, "use": _use, "export": _export, "check": _check, "synth": _synth}[args.action](args)
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -198,7 +206,8 @@ def _fit(args: argparse.Namespace) -> int:
         from teleassist.studies.argallab2020.calibration import read_calibration
 
         recording = read_calibration(args.src)
-        mapping, internal, distortion = SNP_POINT_ROBOT, recording.internal, recording.distortion
+        mapping: ControlMapping = SNP_POINT_ROBOT
+        internal, distortion = recording.internal, recording.distortion
         source = {"recording": str(args.src), **{f"sha256:{k}": v for k, v in recording.files.items()}}
     else:
         internal, distortion, mapping, source = _read_messages(args)
@@ -215,7 +224,7 @@ def _fit(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_messages(args: argparse.Namespace) -> tuple[list, list, object, dict[str, str]]:
+def _read_messages(args: argparse.Namespace) -> tuple[list[MappingTrial], list[DistortionTrial], ControlMapping, dict[str, str]]:
     import hashlib
 
     import msgspec
@@ -270,6 +279,24 @@ def _use(args: argparse.Namespace) -> int:
     stored = store.resolve(args.ref)
     store.set_current(stored)
     print(f"{stored.participant}/{stored.interface}: now using version {stored.version}")
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from teleassist.errors import UsageError
+
+    store = _store(args)
+    chosen = [(p, store.find(p, i)) for p, i in store.entries() if i == args.interface]
+    if not chosen:
+        raise UsageError(f"no {args.interface} models in {store.root}")
+    args.dir.mkdir(parents=True, exist_ok=True)
+    for participant, stored in chosen:
+        target = args.dir / f"{participant}.json"
+        data = stored.path.read_bytes()
+        if target.exists() and target.read_bytes() != data and not args.force:
+            raise UsageError(f"{target} exists and differs from {stored.ref}; use --force to overwrite")
+        target.write_bytes(data)
+        print(f"{stored.ref} -> {target}")
     return 0
 
 

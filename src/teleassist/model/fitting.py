@@ -214,7 +214,7 @@ def fit_distortion(trials: Sequence[DistortionTrial], interface: InterfaceSpec, 
         column.update({d: interface.index(interface.merged_action(d)) for d in deadbands})
     J = len(labels)
     weights = {label: [0.0] * J for label in interface.actions}
-    stats = {label: Counter() for label in interface.actions}
+    stats: dict[str, Counter[str]] = {label: Counter() for label in interface.actions}
     for n, t in enumerate(trials):
         if t.intended not in stats:
             raise FitError(f"phase 2 prompt {n + 1}: unknown interface action {t.intended!r}; expected one of {', '.join(interface.actions)}")

@@ -29,7 +29,7 @@ import numpy as np
 from teleassist.model.errors import ModelError
 from teleassist.model.vocabulary import ControlMapping, UnknownLabel, mapping_for
 
-FORMAT = "teleassist.user_model"
+FORMAT: Literal["teleassist.user_model"] = "teleassist.user_model"
 FORMAT_VERSION = 1
 ROW_TOLERANCE = 1e-6
 """How far from 1 a row of probabilities may sum (the 2020 study's rows are within 3e-16)."""
