@@ -16,7 +16,7 @@ from teleassist.cli import main
 from teleassist.model.noise import synthetic_model
 from teleassist.model.vocabulary import SNP_POINT_ROBOT
 from teleassist.studies.argallab2020 import fixture_pack
-from teleassist.studies.argallab2020.trials import BASE_COLUMNS, INFERENCE_COLUMNS, TrialFile, find_trials, logged_inferences
+from teleassist.studies.argallab2020.trials import BASE_COLUMNS, INFERENCE_COLUMNS, TrialFile, button_label, find_trials, logged_inferences, read_trial
 from teleassist.studies.argallab2020.verify import verify_decisions
 
 PACK = fixture_pack()
@@ -149,3 +149,20 @@ def test_fixture_subjects_match_every_logged_decision(capsys: pytest.CaptureFixt
         assert all(k.startswith("at p4") or k.endswith("cut off by the end marker") for k in s.unanswered)
     code = main(["verify-decisions", "--trials", str(PACK / "trials"), "--models", str(PACK / "models")])
     assert code == 0 and capsys.readouterr().out.splitlines()[-1] == "matched 129688 of 129688 decisions (100%)"
+
+
+def test_button_order_is_not_the_canonical_order() -> None:
+    assert button_label("[0, 0, 0, 1]") == "Hard Sip" and button_label("[0, 1, 0, 0]") == "Soft Puff" and button_label("[0, 0, 0, 0]") is None
+    with pytest.raises(Exception, match="not a one-hot list of 4"):
+        button_label("[1, 1, 0, 0]")
+
+
+@pytest.mark.fixtures
+@needs_pack
+def test_fixture_buttons_agree_with_the_after_labels() -> None:
+    assert PACK is not None
+    frame = read_trial(PACK / "trials" / "002" / "002_corrective_assistance_0_5.csv.gz")
+    rows = frame.filter(frame["sip_puff_buttons"].is_not_null()).select("sip_puff_frame_id", "sip_puff_buttons").rows()
+    assert len(rows) > 1000
+    for label, buttons in rows:
+        assert button_label(buttons) == (label if label in LABELS else None)

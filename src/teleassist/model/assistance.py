@@ -45,7 +45,9 @@ NO_COMMAND = -1
 NO_ACTION = -1
 """Optimal-action index meaning "the task has no optimal action" (at the goal)."""
 DEFAULT_EPSILON = 0.9
-"""The 2020 study's entropy threshold ε."""
+"""The 2020 study's entropy threshold ε (domain notes). Its logs only bracket it: every logged event whose
+inferred action differed from the measured one was intervened on, up to H = 0.8071, and the study's three
+fitted models never give a larger H, so any ε in (0.8071, 1] reproduces them, with < or <=. We use <=."""
 
 _SAFETY_NOTES = {
     1: "; the correction would cross the {channels} channel, so it was blocked instead (safety: same channel)",
@@ -302,7 +304,8 @@ class Assistant:
 
     Every known-goal decision is built when the assistant is made, so
     :meth:`decide` is a dictionary lookup (plus the per-event cap when that
-    option is on). The assistant is stateful only through that cap.
+    option is on). The assistant is stateful only through that cap: use one
+    per stream of measured actions.
     """
 
     def __init__(self, model: UserModel | InferenceTables, policy: AssistancePolicy, *, epsilon: float = DEFAULT_EPSILON, safety: SafetyOptions = SafetyOptions()) -> None:

@@ -48,6 +48,8 @@ BASE_COLUMNS = (
 INFERENCE_COLUMNS = ("optimal_a", "u_intended", "normalized_h", "u_corrected", "is_corrected_or_filtered", "is_u_intended_equals_um")
 NO_COMMAND = "Zero Band"
 """The study's label for "no command", also its ``u_corrected`` for a filtered sample."""
+BUTTON_ORDER = ("Hard Puff", "Soft Puff", "Soft Sip", "Hard Sip")
+"""The one-hot order of ``sip_puff_buttons``; not the canonical HP, HS, SP, SS."""
 DEFAULT_PAIR_WINDOW = 0.25
 """Seconds a measured sample may wait for its inference event (the fixtures' longest wait is 43 ms)."""
 
@@ -79,6 +81,17 @@ class TrialFile:
         if not m:
             return None
         return cls(path, m["subject"], m["condition"], int(m["block"]), int(m["trial"]))
+
+
+def button_label(buttons: str) -> str | None:
+    """The command of a ``sip_puff_buttons`` cell, e.g. ``"[0, 1, 0, 0]"`` is Soft Puff; None when no button is set."""
+    try:
+        bits = [int(b) for b in buttons.strip("[]").split(",")]
+    except ValueError:
+        raise DataError(f"sip_puff_buttons {buttons!r} is not a bracketed list of 0/1") from None
+    if len(bits) != len(BUTTON_ORDER) or sum(bits) > 1 or any(b not in (0, 1) for b in bits):
+        raise DataError(f"sip_puff_buttons {buttons!r} is not a one-hot list of {len(BUTTON_ORDER)}")
+    return BUTTON_ORDER[bits.index(1)] if 1 in bits else None
 
 
 def find_trials(root: str | Path) -> dict[str, list[TrialFile]]:
