@@ -88,3 +88,5 @@ class MeasuredAction(Header, tag="measured_action", kw_only=True):
     """|pressure| or deflection, for proportional motion paradigms."""
     end: bool = False
     """True on the sample that ends a blow or press."""
+    saturated: bool = False
+    """True when the reading was at the sensor's full scale (a hard blow may be stronger than measured)."""
