@@ -1,0 +1,209 @@
+"""The interface plugin contract: what a plugin declares and the objects it hands the host.
+
+The host (adapter, simulator, calibration runner, contract kit) never probes a
+plugin with ``getattr``: it loads it through :func:`teleassist.plugins.load_interface`,
+which validates the required members and fills every optional capability
+with the default of :class:`InterfacePlugin`. Capabilities are sized like
+rosbag2's storage plugins: an interface with no device backend, no keyboard
+emulation or no calibration recipe is still a valid interface.
+
+Growth rule: the contract grows only by adding optional methods with a
+default here, or keyword arguments that a method may ignore. Every method
+is keyword-only, and the host passes an implementation only the keyword
+arguments it declares (pluggy's rule), so a plugin written against an older
+contract keeps working.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, ClassVar, Protocol, runtime_checkable
+
+import msgspec
+
+from teleassist.model.vocabulary import POINT_ROBOT, ControlMapping, InterfaceSpec, TaskSpec
+from teleassist.schemas import GenericSample, MeasuredAction, RawSample, RobotCommand
+
+if TYPE_CHECKING:  # only for annotations: the modules import this one
+    from teleassist.plugins._calibration import CalibrationRecipe
+    from teleassist.plugins._devices import DeviceBackend, DeviceState
+    from teleassist.plugins._keyboard import KeyboardEmulation
+    from teleassist.plugins._paradigms import MotionParadigm
+
+CONTRACT_VERSION = 1
+"""Bumped when an optional capability is added; a plugin may state the version it was written for."""
+
+
+@runtime_checkable
+class Discretiser(Protocol):
+    """Raw samples in, measured actions (φm) out: the adapter's per-sample core.
+
+    ``step`` is called once per raw sample, in arrival order, and returns the
+    measured actions that sample causes (usually exactly one, labelled with
+    the band it fell in; an extra one with ``end=True`` when it closes a blow
+    or press). ``tick`` is called between samples so time-based rules (ramp
+    windows, auto-toggle timers) can fire while an event-driven device is
+    silent; :meth:`deadline` says when the next one may. ``reset`` ends any
+    open event, e.g. when the device went away. No method may raise on bad
+    input: a sample the discretiser cannot trust yields ``action=""``.
+    """
+
+    rejected: int
+    """Samples refused as out of range or of the wrong type (the adapter exports it as a counter)."""
+
+    def step(self, sample: RawSample) -> list[MeasuredAction]: ...
+
+    def tick(self, *, t_ns: int) -> list[MeasuredAction]: ...
+
+    def deadline(self) -> int | None: ...
+
+    def reset(self, *, t_ns: int) -> list[MeasuredAction]: ...
+
+
+@dataclass(frozen=True)
+class InterfaceTraits:
+    """Physical facts about Φ that the assistance safety options need.
+
+    ``polarity[φ]`` names the physical side of φ (sip or puff; a stick
+    direction; a pad): "never correct across polarity" compares these.
+    ``switches`` are the φ that the default mapping uses as mode switches
+    (one per blow or press): "never turn a motion command into a mode switch"
+    tests membership. ``proportional`` are the φ whose magnitude is meaningful.
+    """
+
+    polarity: Mapping[str, str]
+    switches: frozenset[str] = frozenset()
+    proportional: frozenset[str] = frozenset()
+
+    def same_polarity(self, a: str, b: str) -> bool:
+        return self.polarity.get(a) == self.polarity.get(b)
+
+
+@dataclass(frozen=True)
+class Example:
+    """A named raw stream with the actions it must produce: the plugin's own conformance cases.
+
+    ``actions`` is the expected sequence of non-empty measured actions with
+    consecutive repeats collapsed (``["Soft Puff", "Hard Puff"]``).
+    ``ticks_ns`` are extra clock ticks to deliver after the samples, for
+    rules that fire on time.
+    """
+
+    name: str
+    samples: Sequence[RawSample]
+    actions: Sequence[str]
+    config: msgspec.Struct | None = None
+    ticks_ns: Sequence[int] = field(default=())
+
+
+class Interface(Protocol):
+    """What every interface plugin must provide (the rest has defaults in :class:`InterfacePlugin`)."""
+
+    name: str
+    """The entry-point name; also the default interface instance name."""
+    spec: InterfaceSpec
+    """Φ in canonical order."""
+    config_type: type[msgspec.Struct]
+    """The configuration schema; every field has a default, so ``config_type()`` is the default config."""
+
+    def default_mapping(self, *, task: TaskSpec, config: msgspec.Struct) -> ControlMapping: ...
+
+    def discretiser(self, *, config: msgspec.Struct, instance: str) -> Discretiser: ...
+
+
+class InterfacePlugin:
+    """Base class with the default of every optional capability; subclass it, or implement :class:`Interface` directly."""
+
+    name: ClassVar[str]
+    spec: ClassVar[InterfaceSpec]
+    config_type: ClassVar[type[msgspec.Struct]]
+    raw_type: ClassVar[type[msgspec.Struct]] = GenericSample
+    """The raw sample message the discretiser consumes."""
+    tasks: ClassVar[tuple[TaskSpec, ...]] = (POINT_ROBOT,)
+    """Tasks :meth:`default_mapping` knows; the contract kit checks each."""
+    contract_version: ClassVar[int] = CONTRACT_VERSION
+
+    def default_mapping(self, *, task: TaskSpec, config: msgspec.Struct) -> ControlMapping:
+        raise NotImplementedError
+
+    def discretiser(self, *, config: msgspec.Struct, instance: str) -> Discretiser:
+        raise NotImplementedError
+
+    def traits(self, *, config: msgspec.Struct) -> InterfaceTraits:
+        """Default: every φ its own polarity, no switches, nothing proportional."""
+        return InterfaceTraits(polarity={a: a for a in self.spec.actions})
+
+    def backends(self) -> Sequence[DeviceBackend]:
+        """Device backends that can read this interface's hardware (default: none)."""
+        return ()
+
+    def from_device(self, state: DeviceState, *, instance: str, config: msgspec.Struct) -> RawSample:
+        """Turn one backend reading into this interface's raw sample (default: a GenericSample)."""
+        return GenericSample(
+            interface=instance, device=state.device, t_ns=state.t_ns, origin_ns=state.t_ns,
+            axes=list(state.axes) if state.connected else [], buttons=list(state.buttons) if state.connected else [],
+        )
+
+    def keyboard(self, *, config: msgspec.Struct, instance: str) -> KeyboardEmulation | None:
+        """A pure key-events → raw-samples emulation so a newcomer can drive without hardware (default: none)."""
+        return None
+
+    def calibration(self, *, task: TaskSpec, config: msgspec.Struct) -> CalibrationRecipe | None:
+        """Which prompts calibration phases 1 and 2 show (default: none)."""
+        return None
+
+    def motion(self, *, config: msgspec.Struct) -> MotionParadigm:
+        """The motion paradigm the simulator's teleoperation layer applies to this interface's commands (default: momentary)."""
+        from teleassist.plugins._paradigms import Momentary
+
+        return Momentary(switches=self.traits(config=config).switches)
+
+    def examples(self, *, instance: str) -> Sequence[Example]:
+        """Raw streams with the actions they must produce; the contract kit runs them (default: none)."""
+        return ()
+
+
+def measured(
+    sample: RawSample | None,
+    *,
+    instance: str,
+    action: str = "",
+    label: str = "",
+    event_id: int = 0,
+    magnitude: float = 0.0,
+    end: bool = False,
+    saturated: bool = False,
+    t_ns: int = 0,
+) -> MeasuredAction:
+    """A measured action that descends from ``sample`` (its origin time is carried over); the bus runtime fills the rest of the header."""
+    origin = t_ns
+    if sample is not None:
+        origin = _int_or_zero(getattr(sample, "origin_ns", 0)) or _int_or_zero(getattr(sample, "t_ns", 0)) or t_ns
+    return MeasuredAction(
+        interface=instance, action=action, label=label, event_id=event_id,
+        magnitude=min(max(magnitude, 0.0), 1.0), end=end, saturated=saturated, origin_ns=origin,
+    )
+
+
+def finite(value: object, lo: float = -1.0, hi: float = 1.0) -> bool:
+    """True for a real number within [lo, hi]: what a discretiser checks before trusting a value handed to it directly."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and lo <= value <= hi
+
+
+def sample_time(sample: RawSample) -> int:
+    """The time a discretiser reasons with: the raw sample's origin time, else its publication time."""
+    return _int_or_zero(getattr(sample, "origin_ns", 0)) or _int_or_zero(getattr(sample, "t_ns", 0))
+
+
+def _int_or_zero(value: object) -> int:
+    return value if isinstance(value, int) and value > 0 else 0
+
+
+def command_of(action: MeasuredAction, *, outcome: str = "passed") -> RobotCommand:
+    """The robot command a measured action becomes when assistance passes it unchanged."""
+    return RobotCommand(
+        interface=action.interface, event_id=action.event_id, action=action.action,
+        magnitude=action.magnitude if action.action else 0.0, end=action.end, outcome=outcome, origin_ns=action.origin_ns,  # type: ignore[arg-type]
+    )

@@ -1,0 +1,85 @@
+"""The recorded-raw player: a raw device stream fed through an interface's discretiser, offline.
+
+A :class:`RawSource` is anything that yields raw samples in recorded order
+(the 2020 study's calibration recordings today; the lake's raw tables once
+they exist: a source only has to yield the same Structs). :func:`play` runs
+them through a discretiser exactly as the adapter does live, including the
+clock ticks between samples that time-based rules need, so a recording
+replays deterministically.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+from teleassist.plugins._contract import Discretiser, sample_time
+from teleassist.schemas import MeasuredAction, RawSample, SipPuffSample
+
+
+class RawSource(Protocol):
+    """A recorded raw stream; ``name`` says where it came from."""
+
+    name: str
+
+    def samples(self) -> Iterator[RawSample]: ...
+
+
+@dataclass(frozen=True)
+class Played:
+    """One raw sample and what the discretiser made of it (clock-fired actions first, then the sample's own)."""
+
+    sample: RawSample
+    actions: list[MeasuredAction]
+
+    @property
+    def label(self) -> str:
+        """The band the sample itself fell in: the label of its last non-end measured action ("" if none)."""
+        own = [a.label for a in self.actions if not a.end]
+        return own[-1] if own else ""
+
+    @property
+    def end_label(self) -> str | None:
+        """The label of the end-of-event marker this sample caused, or None."""
+        ends = [a.label for a in self.actions if a.end]
+        return ends[-1] if ends else None
+
+
+def play(samples: Iterable[RawSample], discretiser: Discretiser) -> Iterator[Played]:
+    """Feed ``samples`` in order; before each one, deliver the ticks that would have fired during the silence before it."""
+    for sample in samples:
+        t = sample_time(sample)
+        ticked: list[MeasuredAction] = []
+        deadline = discretiser.deadline()
+        while deadline is not None and t and deadline <= t:
+            fired = discretiser.tick(t_ns=deadline)
+            ticked.extend(fired)
+            following = discretiser.deadline()
+            if following == deadline and not fired:
+                break  # a deadline that does not move would loop forever; the step below resolves it
+            deadline = following
+        yield Played(sample, ticked + discretiser.step(sample))
+
+
+@dataclass(frozen=True)
+class Argallab2020Calibration:
+    """The raw ``/joy`` stream of one subject's phase-2 calibration in the 2020 study, as sip-and-puff samples."""
+
+    pack: Path
+    subject: str
+    instance: str = "sip_and_puff"
+
+    @property
+    def name(self) -> str:
+        return f"argallab-2020:{self.subject}"
+
+    def samples(self) -> Iterator[SipPuffSample]:
+        from teleassist.studies.argallab2020.raw import read_joy, recording
+
+        for row in read_joy(recording(self.pack, self.subject)):
+            yield SipPuffSample(
+                interface=self.instance, device="breeze", pressure=row.pressure + 0.0, buttons=list(row.buttons[:2]),
+                origin_ns=row.stamp_ns, t_ns=row.stamp_ns,
+            )

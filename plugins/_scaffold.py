@@ -1,0 +1,238 @@
+"""``teleassist plugins new``: a separate, installable package for a new interface, ready to run.
+
+The scaffold is a working four-button switch interface (a common adapted
+switch box), written only against the public door :mod:`teleassist.plugins`,
+with its own entry point and a first test that asserts it shows up in
+``teleassist plugins list`` and passes the contract kit. A plugin author
+edits it from there.
+"""
+
+from __future__ import annotations
+
+import keyword
+import re
+from pathlib import Path
+from string import Template
+
+from teleassist.errors import UsageError
+
+_NAME = re.compile(r"^[a-z][a-z0-9_]{0,39}$")
+
+PYPROJECT = Template('''\
+[build-system]
+requires = ["setuptools>=68"]
+build-backend = "setuptools.build_meta"
+
+[project]
+name = "$dist"
+version = "0.1.0"
+description = "The $name interface for teleassist."
+requires-python = ">=3.11"
+dependencies = ["teleassist>=0.1"]
+
+[project.optional-dependencies]
+test = ["pytest>=8"]
+
+# The entry point is the whole registration: teleassist finds the interface by this name.
+[project.entry-points."teleassist.interfaces"]
+$name = "$module:INTERFACE"
+
+[tool.setuptools]
+package-dir = { "" = "src" }
+packages = ["$module"]
+''')
+
+MODULE = Template('''\
+"""The $name interface: four switches (an adapted switch box), one command per press.
+
+Everything here comes from the public door, ``teleassist.plugins``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import msgspec
+
+from teleassist.plugins import (
+    POINT_ROBOT,
+    CalibrationRecipe,
+    ControlMapping,
+    DeviceState,
+    Example,
+    GenericSample,
+    InterfacePlugin,
+    InterfaceSpec,
+    InterfaceTraits,
+    KeyEvent,
+    MeasuredAction,
+    RawSample,
+    TaskSpec,
+    finite,
+    measured,
+    standard_recipe,
+)
+
+SPEC = InterfaceSpec("$name", ("Button 1", "Button 2", "Button 3", "Button 4"))
+
+
+class ${cls}Config(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    device_buttons: tuple[int, int, int, int] = (0, 1, 2, 3)
+    """Device button indices of Button 1-4."""
+
+
+class ${cls}Discretiser:
+    """A press is an event: only its first sample carries the command; the release ends it."""
+
+    def __init__(self, *, instance: str) -> None:
+        self.instance = instance
+        self.rejected = 0
+        self.event_id = 0
+        self._held: int | None = None
+
+    def step(self, sample: RawSample) -> list[MeasuredAction]:
+        buttons = getattr(sample, "buttons", None)
+        if not isinstance(sample, GenericSample) or not isinstance(buttons, list) or not all(finite(b, 0, 1) for b in buttons):
+            self.rejected += 1
+            return self.reset(t_ns=0) or [measured(None, instance=self.instance, label="invalid", event_id=self.event_id)]
+        pressed = [i for i, b in enumerate(buttons[:4]) if b]
+        if self._held is not None:
+            if self._held in pressed:
+                return [measured(sample, instance=self.instance, label="held", event_id=self.event_id)]
+            self._held = None
+            return [measured(sample, instance=self.instance, label="released", event_id=self.event_id, end=True)]
+        if not pressed:
+            return [measured(sample, instance=self.instance, label="idle", event_id=self.event_id)]
+        self._held = pressed[0]
+        self.event_id += 1
+        phi = SPEC.actions[pressed[0]]
+        return [measured(sample, instance=self.instance, action=phi, label=phi, event_id=self.event_id, magnitude=1.0)]
+
+    def tick(self, *, t_ns: int) -> list[MeasuredAction]:
+        return []
+
+    def deadline(self) -> int | None:
+        return None
+
+    def reset(self, *, t_ns: int) -> list[MeasuredAction]:
+        if self._held is None:
+            return []
+        self._held = None
+        return [measured(None, instance=self.instance, label="reset", event_id=self.event_id, end=True, t_ns=t_ns)]
+
+
+class ${cls}Keyboard:
+    bindings = {"1": "Button 1", "2": "Button 2", "3": "Button 3", "4": "Button 4"}
+    rate_hz = 100.0
+
+    def __init__(self, *, instance: str) -> None:
+        self.instance = instance
+        self.held: set[str] = set()
+
+    def handle(self, event: KeyEvent) -> list[GenericSample]:
+        if event.key not in self.bindings:
+            return []
+        (self.held.add if event.down else self.held.discard)(event.key)
+        buttons = [int(k in self.held) for k in self.bindings]
+        return [GenericSample(interface=self.instance, device="keyboard", buttons=buttons, t_ns=event.t_ns, origin_ns=event.t_ns)]
+
+    def tick(self, *, t_ns: int) -> list[GenericSample]:
+        return []
+
+
+class $cls(InterfacePlugin):
+    name = "$name"
+    spec = SPEC
+    config_type = ${cls}Config
+    raw_type = GenericSample
+    tasks = (POINT_ROBOT,)
+
+    def default_mapping(self, *, task: TaskSpec) -> ControlMapping:
+        row = {"move_p": "Button 1", "move_n": "Button 2", "mode_r": "Button 3", "mode_l": "Button 4"}
+        return ControlMapping(SPEC, task, {mode: row for mode in task.modes})
+
+    def discretiser(self, *, instance: str) -> ${cls}Discretiser:
+        return ${cls}Discretiser(instance=instance)
+
+    def traits(self) -> InterfaceTraits:
+        return InterfaceTraits(polarity={a: a for a in SPEC.actions}, switches=frozenset({"Button 3", "Button 4"}))
+
+    def from_device(self, state: DeviceState, *, instance: str, config: ${cls}Config) -> GenericSample:
+        def button(i: int) -> int:
+            return 1 if state.connected and i < len(state.buttons) and state.buttons[i] else 0
+
+        return GenericSample(interface=instance, device=state.device, buttons=[button(i) for i in config.device_buttons], t_ns=state.t_ns, origin_ns=state.t_ns)
+
+    def keyboard(self, *, instance: str) -> ${cls}Keyboard:
+        return ${cls}Keyboard(instance=instance)
+
+    def calibration(self, *, task: TaskSpec) -> CalibrationRecipe:
+        return standard_recipe(self.default_mapping(task=task))
+
+    def examples(self, *, instance: str) -> Sequence[Example]:
+        def s(ms: int, *buttons: int) -> GenericSample:
+            return GenericSample(interface=instance, buttons=list(buttons), origin_ns=ms * 1_000_000)
+
+        return [
+            Example("one command per press", [s(0, 0, 0, 0, 0), s(10, 1, 0, 0, 0), s(20, 1, 0, 0, 0), s(30, 0, 0, 0, 0)], ["Button 1"]),
+            Example("presses in turn", [s(0, 0, 0, 1, 0), s(10, 0, 0, 0, 0), s(20, 0, 0, 0, 1), s(30, 0, 0, 0, 0)], ["Button 3", "Button 4"]),
+        ]
+
+
+INTERFACE = $cls()
+''')
+
+TEST = Template('''\
+"""The first tests of the $name interface: it is installed, found, and conforms."""
+
+from teleassist.cli import main
+from teleassist.plugins.testing import InterfaceContract
+
+
+def test_shows_up_in_plugins_list(capsys) -> None:
+    assert main(["plugins", "list"]) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()]
+    assert ["interface", "$name", "$dist", "0.1.0", "ok"] in [row[:5] for row in rows]
+
+
+class TestContract(InterfaceContract):
+    plugin = "$name"
+''')
+
+README = Template('''\
+# $dist
+
+The `$name` interface for [teleassist](https://pypi.org/project/teleassist/), scaffolded by
+`teleassist plugins new $name`.
+
+```
+pip install -e '.[test]'
+teleassist plugins list            # shows $name
+teleassist plugins check $name     # runs the contract kit
+pytest
+```
+
+Edit `src/$module/__init__.py`: Φ (`SPEC`), the default mapping, the discretiser and the
+keyboard emulation. The contract is documented in teleassist's `plugins/README.md`.
+''')
+
+
+def scaffold(name: str, directory: Path, *, force: bool = False) -> list[Path]:
+    """Write the package ``teleassist-<name>`` into ``directory``; returns the files written."""
+    if not _NAME.match(name) or keyword.iskeyword(name):
+        raise UsageError(f"invalid interface name {name!r}: use 1-40 characters a-z, 0-9 and _, starting with a letter")
+    root = directory / f"teleassist-{name.replace('_', '-')}"
+    if root.exists() and any(root.iterdir()) and not force:
+        raise UsageError(f"{root} already exists and is not empty; pass --force to overwrite")
+    module = f"teleassist_{name}"
+    values = {"name": name, "dist": f"teleassist-{name.replace('_', '-')}", "module": module, "cls": "".join(p.capitalize() for p in name.split("_"))}
+    files = {
+        root / "pyproject.toml": PYPROJECT,
+        root / "src" / module / "__init__.py": MODULE,
+        root / "tests" / f"test_{name}.py": TEST,
+        root / "README.md": README,
+    }
+    for path, template in files.items():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(template.substitute(values))
+    return list(files)

@@ -1,0 +1,34 @@
+"""Head-array configuration: pad type, reverse method and device layout."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import msgspec
+
+from teleassist.plugins.sip_and_puff.config import Paradigm
+
+Fraction = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
+
+
+class HeadArrayConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    pads: Literal["switch", "proportional"] = "switch"
+    """switch: a pad is on or off; proportional: its proximity sets the magnitude."""
+    threshold: Fraction = 0.5
+    """A pad is active at or above this reading (switch pads report 0 or 1)."""
+    full: Fraction = 1.0
+    """proportional: the reading that gives full magnitude; between threshold and full, rescaled from 0."""
+    reverse: Literal["auto_toggle", "double_click"] = "auto_toggle"
+    """auto_toggle: pressing the back pad again within ``toggle_s`` of releasing it flips the direction, after that it is forward again;
+    double_click: two back-pad activations within ``double_click_s`` drive in reverse while the second is held."""
+    toggle_s: Annotated[float, msgspec.Meta(ge=0.25, le=5.0)] = 2.0
+    """Auto-toggle window, seconds (clinical range 0.25-5)."""
+    double_click_s: Annotated[float, msgspec.Meta(ge=0.1, le=2.0)] = 0.4
+    source: Literal["buttons", "axes"] = "buttons"
+    """Device layout for from_device: pads on buttons 0-2 (switch pads behind a USB switch box) or axes 0-2 (proportional, -1..1 mapped to 0..1); the user switch is button 3."""
+    paradigm: Paradigm = "momentary"
+    latch_s: Annotated[float, msgspec.Meta(gt=0.0, le=60.0)] = 2.0
+
+    def __post_init__(self) -> None:
+        if not self.threshold < self.full:
+            raise ValueError(f"threshold {self.threshold} must be below full {self.full}")

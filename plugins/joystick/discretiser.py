@@ -1,0 +1,151 @@
+"""Two axes and two buttons → directions and button presses, one event per deflection or press.
+
+Processing order per sample: validate, low-pass, subtract the centre estimate,
+deadzone (radial or per axis) with the live range rescaled from 0, then the
+dominant axis names the direction (a measured action carries one φ).
+
+Events: a deflection opens an event that ends when the stick is back in the
+deadzone. A button press ends any deflection and is its own event: only the
+press carries ``Button k`` (one mode switch per press); while it is held,
+and afterwards until the stick has been back at the centre, deflection is
+ignored, so a switch never turns into motion.
+"""
+
+from __future__ import annotations
+
+import math
+
+from teleassist.plugins._contract import finite, measured, sample_time
+from teleassist.plugins.joystick.config import JoystickConfig
+from teleassist.schemas import JoystickSample, MeasuredAction, RawSample
+
+CENTRE, INVALID, RESET, HELD = "Centre", "invalid", "reset", "held"
+BUTTONS = ("Button 1", "Button 2")
+
+
+def deadzone(x: float, y: float, *, inner: float, outer: float, radial: bool) -> tuple[float, float]:
+    """Deflection with the inner deadzone removed and the live range rescaled to [0, 1] from its edge."""
+    def scale(r: float) -> float:
+        return 0.0 if r < inner else min((r - inner) / (outer - inner), 1.0)
+
+    if radial:
+        r = math.hypot(x, y)
+        if r == 0.0:
+            return 0.0, 0.0
+        k = scale(r) / r
+        return x * k, y * k
+    return math.copysign(scale(abs(x)), x), math.copysign(scale(abs(y)), y)
+
+
+def direction(x: float, y: float) -> tuple[str, float]:
+    """The dominant axis as a label and its magnitude; ("", 0) at the centre. Ties go to x."""
+    if x == 0.0 and y == 0.0:
+        return "", 0.0
+    if abs(x) >= abs(y):
+        return ("Right" if x > 0 else "Left"), abs(x)
+    return ("Forward" if y > 0 else "Back"), abs(y)
+
+
+class JoystickDiscretiser:
+    def __init__(self, config: JoystickConfig, *, instance: str) -> None:
+        self.config, self.instance = config, instance
+        self.rejected = 0
+        self.event_id = 0
+        self.centre: tuple[float, float] | None = None if config.recenter else (0.0, 0.0)
+        self._filtered: tuple[float, float] | None = None
+        self._last_t = 0
+        self._dt = 0
+        self._open = False  # a deflection or press event is open
+        self._button: int | None = None  # index of the held button that opened the event
+        self._need_centre = False
+
+    def recenter(self, x: float, y: float) -> None:
+        """Adopt (x, y), in device units after filtering, as the centre (e.g. on a clinician's command)."""
+        self.centre = (x, y)
+
+    def _end(self, sample: RawSample | None, label: str, t: int) -> MeasuredAction:
+        self._open = False
+        self._button = None
+        return measured(sample, instance=self.instance, label=label, event_id=self.event_id, end=True, t_ns=t)
+
+    def _valid(self, sample: RawSample) -> bool:
+        return (
+            isinstance(sample, JoystickSample)
+            and isinstance(sample.axes, list) and len(sample.axes) >= 2 and all(finite(a) for a in sample.axes[:2])
+            and isinstance(sample.buttons, list)
+            and all(isinstance(b, int) and not isinstance(b, bool) and 0 <= b <= 1 for b in sample.buttons)
+        )
+
+    def step(self, sample: RawSample) -> list[MeasuredAction]:
+        t = sample_time(sample) if isinstance(sample, JoystickSample) else 0
+        if not self._valid(sample):
+            self.rejected += 1
+            self._need_centre = True
+            if self._open:
+                return [self._end(None, INVALID, t)]
+            return [measured(None, instance=self.instance, label=INVALID, event_id=self.event_id, t_ns=t)]
+        assert isinstance(sample, JoystickSample)
+        x, y = self._filter(float(sample.axes[0]), float(sample.axes[1]), t)
+        pressed = [i for i, b in enumerate(sample.buttons[:2]) if b]
+        out: list[MeasuredAction] = []
+        if self._button is not None:
+            if self._button in pressed:
+                return [measured(sample, instance=self.instance, label=f"{BUTTONS[self._button]} {HELD}", event_id=self.event_id)]
+            out.append(self._end(sample, CENTRE, t))
+        elif pressed:
+            if self._open:
+                out.append(self._end(sample, CENTRE, t))
+            self.event_id += 1
+            self._open, self._button, self._need_centre = True, pressed[0], True
+            out.append(measured(sample, instance=self.instance, action=BUTTONS[pressed[0]], label=BUTTONS[pressed[0]], event_id=self.event_id, magnitude=1.0))
+            return out
+        cx, cy = self._track_centre(x, y, t)
+        dx, dy = deadzone(x - cx, y - cy, inner=self.config.inner, outer=self.config.outer, radial=self.config.shape == "radial")
+        label, magnitude = direction(dx, dy)
+        if not label:
+            self._need_centre = False
+            if self._open:
+                out.append(self._end(sample, CENTRE, t))
+            elif not out:
+                out.append(measured(sample, instance=self.instance, label=CENTRE, event_id=self.event_id))
+            return out
+        if self._need_centre:  # after a press or bad data: motion resumes only from the centre
+            out.append(measured(sample, instance=self.instance, label=f"{label} (locked)", event_id=self.event_id))
+            return out
+        if not self._open:
+            self.event_id += 1
+            self._open = True
+        out.append(measured(sample, instance=self.instance, action=label, label=label, event_id=self.event_id, magnitude=magnitude))
+        return out
+
+    def _filter(self, x: float, y: float, t: int) -> tuple[float, float]:
+        hz = self.config.lowpass_hz
+        if not hz or self._filtered is None or t <= self._last_t:
+            self._filtered = (x, y)
+        else:
+            a = 1.0 - math.exp(-2.0 * math.pi * hz * (t - self._last_t) / 1e9)
+            fx, fy = self._filtered
+            self._filtered = (fx + a * (x - fx), fy + a * (y - fy))
+        self._dt = (t - self._last_t) if self._last_t and t > self._last_t else 0
+        self._last_t = t
+        return self._filtered
+
+    def _track_centre(self, x: float, y: float, t: int) -> tuple[float, float]:
+        c = self.config
+        if self.centre is None:
+            # first reading: adopt it as the centre if it is plausibly a stick at rest
+            self.centre = (x, y) if math.hypot(x, y) <= c.recenter_band else (0.0, 0.0)
+        elif c.recenter and self._dt and math.hypot(x - self.centre[0], y - self.centre[1]) < c.inner:
+            a = 1.0 - math.exp(-self._dt / 1e9 / c.recenter_tau_s)
+            self.centre = (self.centre[0] + a * (x - self.centre[0]), self.centre[1] + a * (y - self.centre[1]))
+        return self.centre
+
+    def tick(self, *, t_ns: int) -> list[MeasuredAction]:
+        return []
+
+    def deadline(self) -> int | None:
+        return None
+
+    def reset(self, *, t_ns: int) -> list[MeasuredAction]:
+        self._need_centre = True
+        return [self._end(None, RESET, t_ns)] if self._open else []

@@ -1,0 +1,420 @@
+"""The interface contract kit: conformance rules any interface plugin package runs against itself.
+
+Use it from a plugin's own tests::
+
+    from teleassist.plugins.testing import InterfaceContract
+
+    class TestContract(InterfaceContract):
+        plugin = "chin_switch"        # the entry-point name
+
+or from the command line: ``teleassist plugins check chin_switch``.
+
+The rules (LCM-style: raw samples in, measured actions out, what must hold):
+
+C1  load        The plugin loads by name through the ``teleassist.interfaces`` entry points and passes
+                validation: its name, Φ, a config schema whose defaults build, keyword-only methods
+                without stray arguments, a default mapping over Φ for every declared task, a
+                discretiser with step/tick/deadline/reset and a ``rejected`` counter, traits over Φ.
+C2  config      The default configuration round-trips through JSON, has a JSON Schema, and an unknown
+                field is rejected with a ConfigError (a typo in a config file never passes silently).
+C3  examples    Every example the plugin ships produces exactly its expected actions.
+C4  output      On every input stream (examples, keyboard emulation): each raw sample is a valid wire
+                message of the plugin's raw type; ``step`` returns a list of MeasuredAction whose
+                interface is the instance name, action is in Φ or "", magnitude in [0, 1]; event ids never
+                decrease; an end marker carries no command; no command reuses the id of an ended event.
+C5  determinism Two fresh discretisers fed the same stream produce byte-identical outputs.
+C6  garbage     A sample with NaN, infinite or out-of-range values, a wrong type, or None, handed
+                directly to ``step`` mid-stream: no exception, no command, the ``rejected`` counter grows.
+C7  reset       After any prefix of a stream, ``reset`` yields no command, and the discretiser goes on.
+C8  keyboard    (if any) every bound key produces valid raw samples; releasing every key and ticking
+                leaves no command in force.
+C9  calibration (if any) phase 1 shows every (mode, action) of each task, phase 2 asks only for actions
+                of Φ, and both phases build valid CalibrationPrompt messages.
+C10 motion      The motion paradigm turns the commands of every stream into at most one mode switch per
+                event, stops on every end marker, and ``stop`` stops.
+C11 device      A reading from a lost device becomes a raw sample that leaves no command in force;
+                every backend has a unique name and lists devices without raising.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import msgspec
+
+from teleassist.errors import ConfigError, PluginError
+from teleassist.plugins._contract import Example, command_of
+from teleassist.plugins._devices import DeviceState
+from teleassist.plugins._keyboard import KeyEvent
+from teleassist.plugins._player import play
+from teleassist.plugins._registry import LoadedInterface, load_interface, validate_interface
+from teleassist.schemas import STREAM_TYPES, CalibrationPrompt, MeasuredAction, Stream, decoder, encode
+
+__all__ = ["RULES", "ContractViolation", "InterfaceContract", "RuleResult", "assert_conforms", "check_interface", "corruptions", "keyboard_streams"]
+
+INSTANCE = "contract"
+_BAD_FLOATS = (math.nan, math.inf, -math.inf, 2.0, -3.0, 1e300)
+_POSITIONS = 24
+"""Stream positions at which garbage and reset are tried (spread evenly, first and last included)."""
+
+
+class ContractViolation(AssertionError):
+    """A plugin broke a rule of the contract; the message names the rule and what happened."""
+
+
+@dataclass(frozen=True)
+class RuleResult:
+    rule: str
+    title: str
+    ok: bool
+    detail: str = ""
+
+
+def _compress(actions: Sequence[str]) -> list[str]:
+    out: list[str] = []
+    for a in actions:
+        if a and (not out or out[-1] != a):
+            out.append(a)
+    return out
+
+
+def keyboard_streams(plugin: LoadedInterface, *, config: msgspec.Struct | None = None) -> list[Example]:
+    """For each bound key: press it, let the emulation tick for 0.6 s at its rate, release it, tick until quiet."""
+    out: list[Example] = []
+    for key in plugin.keyboard(config=config, instance=INSTANCE).bindings if plugin.keyboard(config=config, instance=INSTANCE) else ():
+        kb = plugin.keyboard(config=config, instance=INSTANCE)
+        step_ns = int(1e9 / kb.rate_hz)
+        t = 1_000_000_000
+        samples = list(kb.handle(KeyEvent(key=key, down=True, t_ns=t)))
+        for _ in range(int(0.6 * kb.rate_hz)):
+            t += step_ns
+            samples += kb.tick(t_ns=t)
+        t += step_ns
+        samples += kb.handle(KeyEvent(key=key, down=False, t_ns=t))
+        for _ in range(int(0.6 * kb.rate_hz)):
+            t += step_ns
+            samples += kb.tick(t_ns=t)
+        out.append(Example(f"key {key!r}", samples, actions=()))
+    return out
+
+
+def corruptions(sample: Any) -> Iterator[tuple[str, Any]]:
+    """Garbage variants of a raw sample: every float field or element replaced by NaN, ±inf, out-of-range values, or the wrong type."""
+    if not isinstance(sample, msgspec.Struct):
+        return
+    for name in sample.__struct_fields__:
+        value = getattr(sample, name)
+        if name in ("interface", "device", "session", "source"):
+            continue
+        if isinstance(value, float):
+            for bad in _BAD_FLOATS:
+                yield f"{name}={bad}", msgspec.structs.replace(sample, **{name: bad})
+            yield f"{name}='x'", msgspec.structs.replace(sample, **{name: "x"})
+        elif isinstance(value, bool):
+            yield f"{name}=None", msgspec.structs.replace(sample, **{name: None})
+        elif isinstance(value, list) and value:
+            for bad in (*_BAD_FLOATS, None, 7):
+                yield f"{name}[0]={bad}", msgspec.structs.replace(sample, **{name: [bad, *value[1:]]})
+            yield f"{name}=None", msgspec.structs.replace(sample, **{name: None})
+    yield "None", None
+
+
+def _streams(plugin: LoadedInterface) -> list[Example]:
+    return [*plugin.examples(instance=INSTANCE), *keyboard_streams(plugin)]
+
+
+def _positions(n: int) -> list[int]:
+    if n <= _POSITIONS:
+        return list(range(n))
+    return sorted({round(i * (n - 1) / (_POSITIONS - 1)) for i in range(_POSITIONS)})
+
+
+def _prefixes(plugin: LoadedInterface, ex: Example, positions: Sequence[int]) -> Iterator[tuple[int, Any]]:
+    """A discretiser that has seen exactly ``samples[:i]``, for each i in ``positions`` (a copy each time, so the caller may use it up)."""
+    disc, fed = _disc(plugin, ex), 0
+    for i in positions:
+        for s in ex.samples[fed:i]:
+            disc.step(s)
+        fed = i
+        try:
+            yield i, copy.deepcopy(disc)
+        except Exception:  # a discretiser that cannot be copied is replayed instead
+            fresh = _disc(plugin, ex)
+            for s in ex.samples[:i]:
+                fresh.step(s)
+            yield i, fresh
+
+
+def _disc(plugin: LoadedInterface, ex: Example) -> Any:
+    return plugin.discretiser(config=ex.config, instance=INSTANCE)
+
+
+def _run(plugin: LoadedInterface, ex: Example) -> list[MeasuredAction]:
+    disc = _disc(plugin, ex)
+    out = [a for p in play(ex.samples, disc) for a in p.actions]
+    for t in ex.ticks_ns:
+        out += disc.tick(t_ns=t)
+    return out
+
+
+def _check_outputs(plugin: LoadedInterface, name: str, actions: Any) -> None:
+    if not isinstance(actions, list) or not all(isinstance(a, MeasuredAction) for a in actions):
+        raise ContractViolation(f"{name}: step returned {type(actions).__name__}, not a list of MeasuredAction")
+    valid = set(plugin.spec.actions) | {""}
+    for a in actions:
+        if a.interface != INSTANCE:
+            raise ContractViolation(f"{name}: measured action for interface {a.interface!r}, not the instance {INSTANCE!r}")
+        if a.action not in valid:
+            raise ContractViolation(f"{name}: action {a.action!r} is not in Φ ({', '.join(plugin.spec.actions)}) nor ''")
+        if not 0.0 <= a.magnitude <= 1.0:
+            raise ContractViolation(f"{name}: magnitude {a.magnitude} outside [0, 1]")
+        if a.end and a.action:
+            raise ContractViolation(f"{name}: end marker of event {a.event_id} carries the command {a.action!r}")
+
+
+def rule_load(plugin: LoadedInterface) -> None:
+    validate_interface(plugin.plugin, info=plugin.info)
+
+
+def rule_config(plugin: LoadedInterface) -> None:
+    cfg = plugin.config()
+    again = plugin.config(msgspec.json.encode(cfg))
+    if msgspec.to_builtins(again) != msgspec.to_builtins(cfg):
+        raise ContractViolation("the default configuration does not survive a JSON round trip")
+    msgspec.json.schema(plugin.config_type)
+    try:
+        plugin.config({"no_such_setting_xyz": 1})
+    except ConfigError:
+        return
+    raise ContractViolation("an unknown configuration field was accepted; declare the config Struct with forbid_unknown_fields=True")
+
+
+def rule_examples(plugin: LoadedInterface) -> None:
+    for ex in plugin.examples(instance=INSTANCE):
+        got = _compress([a.action for a in _run(plugin, ex)])
+        if got != list(ex.actions):
+            raise ContractViolation(f"example {ex.name!r}: expected actions {list(ex.actions)}, got {got}")
+
+
+def rule_output(plugin: LoadedInterface) -> None:
+    raw = decoder(Stream.RAW)
+    for ex in _streams(plugin):
+        disc = _disc(plugin, ex)
+        last_id, ended = 0, set()
+        for i, sample in enumerate(ex.samples):
+            if type(sample) is not plugin.raw_type:
+                raise ContractViolation(f"{ex.name} sample {i}: {type(sample).__name__} is not the plugin's raw_type {plugin.raw_type.__name__}")
+            try:
+                raw.decode(encode(sample))
+            except msgspec.ValidationError as exc:
+                raise ContractViolation(f"{ex.name} sample {i} is not a valid raw message: {exc}") from None
+            actions = disc.step(sample)
+            _check_outputs(plugin, f"{ex.name} sample {i}", actions)
+            for a in actions:
+                if a.event_id < last_id:
+                    raise ContractViolation(f"{ex.name} sample {i}: event id went back from {last_id} to {a.event_id}")
+                last_id = a.event_id
+                if a.action and a.event_id in ended:
+                    raise ContractViolation(f"{ex.name} sample {i}: command {a.action!r} in event {a.event_id}, which had ended")
+                if a.end:
+                    ended.add(a.event_id)
+
+
+def rule_determinism(plugin: LoadedInterface) -> None:
+    for ex in _streams(plugin):
+        a, b = _run(plugin, ex), _run(plugin, ex)
+        if [encode(x) for x in a] != [encode(x) for x in b]:
+            raise ContractViolation(f"{ex.name}: two fresh discretisers gave different outputs for the same samples")
+
+
+def rule_garbage(plugin: LoadedInterface) -> None:
+    for ex in _streams(plugin):
+        for i in _positions(len(ex.samples)):
+            for what, bad in corruptions(ex.samples[i]):
+                _, disc = next(_prefixes(plugin, ex, [i]))
+                before = disc.rejected
+                try:
+                    actions = disc.step(bad)
+                except Exception as exc:
+                    raise ContractViolation(f"{ex.name} sample {i} with {what}: step raised {type(exc).__name__}: {exc}") from None
+                _check_outputs(plugin, f"{ex.name} sample {i} with {what}", actions)
+                if any(a.action for a in actions):
+                    raise ContractViolation(f"{ex.name} sample {i} with {what}: garbage produced the command {[a.action for a in actions if a.action]}")
+                if disc.rejected <= before:
+                    raise ContractViolation(f"{ex.name} sample {i} with {what}: the rejected counter did not grow")
+
+
+def rule_reset(plugin: LoadedInterface) -> None:
+    for ex in _streams(plugin):
+        for i, disc in _prefixes(plugin, ex, [*_positions(len(ex.samples)), len(ex.samples)]):
+            out = disc.reset(t_ns=10**18)
+            _check_outputs(plugin, f"{ex.name} reset after {i} samples", out)
+            if any(a.action for a in out):
+                raise ContractViolation(f"{ex.name} reset after {i} samples: produced a command")
+            for s in ex.samples:
+                _check_outputs(plugin, f"{ex.name} after reset", disc.step(s))
+
+
+def _in_force(actions: Sequence[MeasuredAction]) -> str:
+    """The command still in force after ``actions``: the last one, unless an end or a no-command followed it."""
+    return actions[-1].action if actions and not actions[-1].end else ""
+
+
+def rule_keyboard(plugin: LoadedInterface) -> None:
+    if plugin.keyboard() is None:
+        return
+    kb = plugin.keyboard()
+    if not kb.bindings or not all(isinstance(k, str) and isinstance(v, str) for k, v in kb.bindings.items()) or not kb.rate_hz > 0:
+        raise ContractViolation("the keyboard emulation needs non-empty string bindings and a positive rate_hz")
+    for ex in keyboard_streams(plugin):
+        actions = _run(plugin, Example(ex.name, ex.samples, ()))
+        if _in_force(actions):
+            raise ContractViolation(f"{ex.name}: after releasing the key, {_in_force(actions)!r} is still in force")
+
+
+def rule_calibration(plugin: LoadedInterface) -> None:
+    for task in plugin.tasks:
+        recipe = plugin.calibration(task=task)
+        if recipe is None:
+            continue
+        shown = {(i.mode, i.action) for i in recipe.phase1}
+        missing = {(m, a) for m in task.modes for a in task.actions} - shown
+        if missing:
+            raise ContractViolation(f"calibration for {task.name}: phase 1 never shows {sorted(missing)}")
+        if recipe.mapping.interface != plugin.spec:
+            raise ContractViolation(f"calibration for {task.name}: the recipe is for interface {recipe.mapping.interface.name}")
+        dec = msgspec.msgpack.Decoder(CalibrationPrompt)
+        for phase in (1, 2):
+            for prompt in recipe.prompts(phase=phase, participant="P00", interface=INSTANCE, seed=1):
+                dec.decode(encode(prompt))
+
+
+def rule_motion(plugin: LoadedInterface) -> None:
+    for ex in _streams(plugin):
+        motion = plugin.motion(config=ex.config)
+        switches: dict[int, int] = {}
+        t = 0
+        for a in _run(plugin, ex):
+            t = max(t, a.origin_ns)
+            drive = motion.step(command_of(a), t_ns=t)
+            if drive.switch:
+                switches[a.event_id] = switches.get(a.event_id, 0) + 1
+                if switches[a.event_id] > 1:
+                    raise ContractViolation(f"{ex.name}: event {a.event_id} switched mode {switches[a.event_id]} times")
+            if a.end and drive.moving and motion.name in ("momentary", "proportional"):
+                raise ContractViolation(f"{ex.name}: {motion.name} motion continued after the end of event {a.event_id}")
+        if motion.stop().moving:
+            raise ContractViolation(f"{ex.name}: stop() did not stop")
+
+
+def rule_device(plugin: LoadedInterface) -> None:
+    lost = plugin.from_device(DeviceState(device="lost", t_ns=2 * 10**18, connected=False), instance=INSTANCE)
+    if type(lost) not in STREAM_TYPES[Stream.RAW] or type(lost) is not plugin.raw_type:
+        raise ContractViolation(f"from_device returned {type(lost).__name__}, not the plugin's raw_type {plugin.raw_type.__name__}")
+    for ex in _streams(plugin):
+        disc = _disc(plugin, ex)
+        actions = [a for s in ex.samples for a in disc.step(s)] + disc.step(lost)
+        if _in_force(actions):
+            raise ContractViolation(f"{ex.name}: after a lost-device reading, {_in_force(actions)!r} is still in force")
+    names = [b.name for b in plugin.backends()]
+    if len(set(names)) != len(names):
+        raise ContractViolation(f"backend names are not unique: {names}")
+    for b in plugin.backends():
+        if not isinstance(b.list_devices(), list):
+            raise ContractViolation(f"backend {b.name!r}: list_devices() did not return a list")
+
+
+RULES: tuple[tuple[str, str, Callable[[LoadedInterface], None]], ...] = (
+    ("C1", "load", rule_load),
+    ("C2", "config", rule_config),
+    ("C3", "examples", rule_examples),
+    ("C4", "output", rule_output),
+    ("C5", "determinism", rule_determinism),
+    ("C6", "garbage", rule_garbage),
+    ("C7", "reset", rule_reset),
+    ("C8", "keyboard", rule_keyboard),
+    ("C9", "calibration", rule_calibration),
+    ("C10", "motion", rule_motion),
+    ("C11", "device", rule_device),
+)
+
+
+def _loaded(plugin: str | LoadedInterface | object) -> LoadedInterface:
+    if isinstance(plugin, LoadedInterface):
+        return plugin
+    if isinstance(plugin, str):
+        return load_interface(plugin)
+    return validate_interface(plugin)
+
+
+def check_interface(plugin: str | LoadedInterface | object) -> list[RuleResult]:
+    """Run every rule; a plugin that does not even load fails C1 and skips the rest."""
+    try:
+        loaded = _loaded(plugin)
+    except PluginError as exc:
+        return [RuleResult("C1", "load", False, str(exc))]
+    results = []
+    for rule, title, fn in RULES:
+        try:
+            fn(loaded)
+            results.append(RuleResult(rule, title, True))
+        except (ContractViolation, PluginError, ConfigError) as exc:
+            results.append(RuleResult(rule, title, False, str(exc)))
+        except Exception as exc:  # the plugin's own code crashed: that is a failure of the rule, with its name
+            results.append(RuleResult(rule, title, False, f"{type(exc).__name__}: {exc}"))
+    return results
+
+
+def assert_conforms(plugin: str | LoadedInterface | object) -> None:
+    """Raise :class:`ContractViolation` listing every failed rule."""
+    failed = [r for r in check_interface(plugin) if not r.ok]
+    if failed:
+        raise ContractViolation("; ".join(f"{r.rule} {r.title}: {r.detail}" for r in failed))
+
+
+class InterfaceContract:
+    """Subclass in a plugin package's tests with ``plugin = "<entry-point name>"``: one test per rule."""
+
+    plugin: ClassVar[str]
+
+    def _rule(self, rule: str) -> None:
+        loaded = _loaded(self.plugin)
+        fn = next(f for r, _, f in RULES if r == rule)
+        fn(loaded)
+
+    def test_c1_load(self) -> None:
+        self._rule("C1")
+
+    def test_c2_config(self) -> None:
+        self._rule("C2")
+
+    def test_c3_examples(self) -> None:
+        self._rule("C3")
+
+    def test_c4_output(self) -> None:
+        self._rule("C4")
+
+    def test_c5_determinism(self) -> None:
+        self._rule("C5")
+
+    def test_c6_garbage(self) -> None:
+        self._rule("C6")
+
+    def test_c7_reset(self) -> None:
+        self._rule("C7")
+
+    def test_c8_keyboard(self) -> None:
+        self._rule("C8")
+
+    def test_c9_calibration(self) -> None:
+        self._rule("C9")
+
+    def test_c10_motion(self) -> None:
+        self._rule("C10")
+
+    def test_c11_device(self) -> None:
+        self._rule("C11")
