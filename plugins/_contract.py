@@ -16,10 +16,11 @@ contract keeps working.
 
 from __future__ import annotations
 
+import inspect
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, ClassVar, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 
 import msgspec
 
@@ -158,11 +159,22 @@ class InterfacePlugin:
         """The motion paradigm the simulator's teleoperation layer applies to this interface's commands (default: momentary)."""
         from teleassist.plugins._paradigms import Momentary
 
-        return Momentary(switches=self.traits(config=config).switches)
+        return Momentary(switches=call_accepting(self.traits, config=config).switches)
 
     def examples(self, *, instance: str) -> Sequence[Example]:
         """Raw streams with the actions they must produce; the contract kit runs them (default: none)."""
         return ()
+
+
+def call_accepting(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """Call ``fn`` with only the keyword arguments it declares: how the contract grows without breaking older plugins (pluggy's rule)."""
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return fn(*args, **kwargs)
+    if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        kwargs = {k: v for k, v in kwargs.items() if k in params}
+    return fn(*args, **kwargs)
 
 
 def measured(

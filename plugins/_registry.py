@@ -23,7 +23,7 @@ import msgspec
 
 from teleassist.errors import ConfigError, PluginError
 from teleassist.model.vocabulary import ControlMapping, InterfaceSpec, TaskSpec
-from teleassist.plugins._contract import Discretiser, Example, InterfacePlugin, InterfaceTraits
+from teleassist.plugins._contract import Discretiser, Example, InterfacePlugin, InterfaceTraits, call_accepting
 from teleassist.schemas import STREAM_TYPES, RawSample, Stream
 
 INTERFACE_GROUP = "teleassist.interfaces"
@@ -234,17 +234,6 @@ def _validated(config_type: type[msgspec.Struct], data: Any) -> msgspec.Struct:
     return msgspec.convert(data, config_type)
 
 
-def _kwargs_for(fn: Callable[..., Any], kwargs: dict[str, Any]) -> dict[str, Any]:
-    """Only the keyword arguments ``fn`` declares: how the contract grows without breaking old plugins."""
-    try:
-        params = inspect.signature(fn).parameters
-    except (TypeError, ValueError):
-        return kwargs
-    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
-        return kwargs
-    return {k: v for k, v in kwargs.items() if k in params}
-
-
 @dataclass(frozen=True)
 class LoadedInterface:
     """A validated interface plugin: the host calls these methods, never the plugin object directly."""
@@ -264,7 +253,7 @@ class LoadedInterface:
         fn = getattr(self.plugin, method, None)
         if not callable(fn):
             fn = getattr(InterfacePlugin, method).__get__(self._shim)
-        return fn(*args, **_kwargs_for(fn, kwargs))
+        return call_accepting(fn, *args, **kwargs)
 
     @property
     def _shim(self) -> InterfacePlugin:
@@ -299,7 +288,7 @@ class LoadedInterface:
     def traits(self, *, config: msgspec.Struct | None = None) -> InterfaceTraits:
         fn = getattr(self.plugin, "traits", None)
         if callable(fn):
-            return fn(**_kwargs_for(fn, {"config": self._cfg(config)}))
+            return call_accepting(fn, config=self._cfg(config))
         return InterfaceTraits(polarity={a: a for a in self.spec.actions})
 
     def backends(self) -> Sequence[Any]:

@@ -46,9 +46,13 @@ class HeadArrayDiscretiser:
         )
 
     def _stop(self, sample: RawSample | None, label: str, t: int) -> list[MeasuredAction]:
+        """Fault or reset: end the event, forget the direction (forward again: no surprise reverse), wait for a release."""
         self._need_release = True
         if self._open:
-            return [self._end(sample, label, t)]
+            out = [self._end(sample, label, t)]
+            self._forget_direction()
+            return out
+        self._forget_direction()
         return [measured(sample, instance=self.instance, label=label, event_id=self.event_id, t_ns=t)]
 
     def step(self, sample: RawSample) -> list[MeasuredAction]:
@@ -88,6 +92,10 @@ class HeadArrayDiscretiser:
         out.append(measured(sample, instance=self.instance, action=label, label=label, event_id=self.event_id, magnitude=self._magnitude(max(strength))))
         return out
 
+    def _forget_direction(self) -> None:
+        self.reversed = False
+        self._back_released_ns = self._back_pressed_ns = None
+
     def _direction_on_press(self, t: int) -> None:
         c = self.config
         if c.reverse == "auto_toggle":
@@ -101,7 +109,7 @@ class HeadArrayDiscretiser:
         c = self.config
         if c.pads == "switch":
             return 1.0
-        return min(max((value - c.threshold) / (c.full - c.threshold), 0.0), 1.0) if value < c.full else 1.0
+        return min(max((value - c.threshold) / (c.full - c.threshold), 0.0), 1.0)
 
     def tick(self, *, t_ns: int) -> list[MeasuredAction]:
         return []

@@ -32,8 +32,8 @@ def deadzone(x: float, y: float, *, inner: float, outer: float, radial: bool) ->
         r = math.hypot(x, y)
         if r == 0.0:
             return 0.0, 0.0
-        k = scale(r) / r
-        return x * k, y * k
+        k = scale(r)
+        return x / r * k, y / r * k
     return math.copysign(scale(abs(x)), x), math.copysign(scale(abs(y)), y)
 
 

@@ -1,0 +1,64 @@
+"""The contract kit on every built-in interface, and proof that it catches a plugin that breaks a rule."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from teleassist.plugins import SipPuffSample, measured
+from teleassist.plugins.sip_and_puff import SipAndPuff, SipPuffDiscretiser
+from teleassist.plugins.testing import RULES, ContractViolation, InterfaceContract, assert_conforms, check_interface, corruptions
+
+
+class TestSipAndPuff(InterfaceContract):
+    plugin = "sip_and_puff"
+
+
+class TestJoystick(InterfaceContract):
+    plugin = "joystick"
+
+
+class TestHeadArray(InterfaceContract):
+    plugin = "head_array"
+
+
+def test_every_rule_has_a_test_method_and_is_written_down() -> None:
+    import teleassist.plugins.testing as kit
+
+    methods = {m for m in dir(InterfaceContract) if m.startswith("test_")}
+    for rule, title, _ in RULES:
+        assert f"test_{rule.lower()}_{title}" in methods
+        assert f"\n{rule} " in kit.__doc__
+
+
+class _MovesOnGarbage(SipPuffDiscretiser):
+    def step(self, sample):  # type: ignore[override]
+        if not isinstance(getattr(sample, "pressure", None), float) or math.isnan(sample.pressure):
+            return [measured(None, instance=self.instance, action="Soft Puff", label="guess", event_id=self.event_id)]
+        return super().step(sample)
+
+
+class _Careless(SipAndPuff):
+    def discretiser(self, *, config, instance):  # type: ignore[override]
+        return _MovesOnGarbage(config, instance=instance)
+
+
+def test_the_kit_fails_a_plugin_that_guesses_motion_from_garbage() -> None:
+    failed = {r.rule: r.detail for r in check_interface(_Careless()) if not r.ok}
+    assert set(failed) == {"C6"}
+    assert "garbage produced the command ['Soft Puff']" in failed["C6"]
+    with pytest.raises(ContractViolation, match="^C6 garbage: "):
+        assert_conforms(_Careless())
+
+
+def test_a_plugin_that_does_not_load_fails_c1_only() -> None:
+    results = check_interface("no_such_interface")
+    assert [(r.rule, r.ok) for r in results] == [("C1", False)]
+    assert "no interface plugin 'no_such_interface'" in results[0].detail
+
+
+def test_corruptions_cover_every_numeric_field() -> None:
+    sample = SipPuffSample(interface="x", pressure=-0.2, buttons=[1, 0])
+    kinds = [what for what, _ in corruptions(sample)]
+    assert "pressure=nan" in kinds and "pressure=inf" in kinds and "buttons[0]=nan" in kinds and "None" in kinds
