@@ -29,6 +29,7 @@ from teleassist.plugins._contract import (
     finite,
     measured,
     sample_time,
+    unknown_task,
 )
 from teleassist.plugins._devices import DeviceBackend, DeviceError, DeviceInfo, DeviceState, DeviceStream, Reconnecting, all_backends, find_device
 from teleassist.plugins._devices.linux import EvdevBackend, EvdevDecoder, JsDecoder, LinuxJoystickBackend
@@ -117,5 +118,6 @@ __all__ = [
     "play",
     "sample_time",
     "standard_recipe",
+    "unknown_task",
     "validate_interface",
 ]

@@ -166,6 +166,13 @@ class InterfacePlugin:
         return ()
 
 
+def unknown_task(interface: str, task: TaskSpec, known: Sequence[TaskSpec]) -> Exception:
+    """The error ``default_mapping`` raises for a task it has no mapping for."""
+    from teleassist.errors import PluginError
+
+    return PluginError(f"interface {interface!r} has no default mapping for task {task.name!r}; it knows {', '.join(t.name for t in known)}")
+
+
 def call_accepting(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
     """Call ``fn`` with only the keyword arguments it declares: how the contract grows without breaking older plugins (pluggy's rule)."""
     try:

@@ -386,35 +386,15 @@ class InterfaceContract:
         fn = next(f for r, _, f in RULES if r == rule)
         fn(loaded)
 
-    def test_c1_load(self) -> None:
-        self._rule("C1")
 
-    def test_c2_config(self) -> None:
-        self._rule("C2")
+def _rule_test(rule: str, title: str, doc: str) -> Callable[[InterfaceContract], None]:
+    def test(self: InterfaceContract) -> None:
+        self._rule(rule)
 
-    def test_c3_examples(self) -> None:
-        self._rule("C3")
+    test.__name__ = f"test_{rule.lower()}_{title}"
+    test.__doc__ = doc
+    return test
 
-    def test_c4_output(self) -> None:
-        self._rule("C4")
 
-    def test_c5_determinism(self) -> None:
-        self._rule("C5")
-
-    def test_c6_garbage(self) -> None:
-        self._rule("C6")
-
-    def test_c7_reset(self) -> None:
-        self._rule("C7")
-
-    def test_c8_keyboard(self) -> None:
-        self._rule("C8")
-
-    def test_c9_calibration(self) -> None:
-        self._rule("C9")
-
-    def test_c10_motion(self) -> None:
-        self._rule("C10")
-
-    def test_c11_device(self) -> None:
-        self._rule("C11")
+for _rule, _title, _fn in RULES:  # one test per rule, so pytest reports each by name
+    setattr(InterfaceContract, f"test_{_rule.lower()}_{_title}", _rule_test(_rule, _title, f"{_rule} {_title}: see teleassist.plugins.testing."))

@@ -17,6 +17,7 @@ import struct
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 from teleassist.plugins._devices import DeviceError, DeviceInfo, DeviceState
 
@@ -213,36 +214,38 @@ def _open_fd(info: DeviceInfo) -> int:
 
 
 @dataclass
-class LinuxJoystickBackend:
-    """``/dev/input/js*``: the joystick API, which the Breeze and most HID joysticks speak."""
+class _NodeBackend:
+    """Devices ``<dev>/<prefix>N`` listed from the folder and sysfs."""
 
     dev: Path = DEV_INPUT
     sys: Path = SYS_INPUT
-    name: str = "linux-js"
+    name: str = ""
+    prefix: ClassVar[str] = ""
 
     def available(self) -> bool:
         return os.name == "posix"
 
     def list_devices(self) -> list[DeviceInfo]:
-        return list_nodes("js", backend=self.name, dev=self.dev, sys=self.sys)
+        return list_nodes(self.prefix, backend=self.name, dev=self.dev, sys=self.sys)
+
+
+@dataclass
+class LinuxJoystickBackend(_NodeBackend):
+    """``/dev/input/js*``: the joystick API, which the Breeze and most HID joysticks speak."""
+
+    name: str = "linux-js"
+    prefix: ClassVar[str] = "js"
 
     def open(self, device: DeviceInfo) -> _FdStream:
         return _FdStream(device, JsDecoder(device.id), _open_fd(device))
 
 
 @dataclass
-class EvdevBackend:
+class EvdevBackend(_NodeBackend):
     """``/dev/input/event*``: evdev, for devices that offer no js node or need exact axis ranges."""
 
-    dev: Path = DEV_INPUT
-    sys: Path = SYS_INPUT
     name: str = "linux-evdev"
-
-    def available(self) -> bool:
-        return os.name == "posix"
-
-    def list_devices(self) -> list[DeviceInfo]:
-        return list_nodes("event", backend=self.name, dev=self.dev, sys=self.sys)
+    prefix: ClassVar[str] = "event"
 
     def open(self, device: DeviceInfo) -> _FdStream:
         fd = _open_fd(device)

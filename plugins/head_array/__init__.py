@@ -12,13 +12,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from teleassist.errors import PluginError
 from teleassist.model.vocabulary import POINT_ROBOT, ControlMapping, InterfaceSpec, TaskSpec
 from teleassist.plugins._calibration import CalibrationRecipe, standard_recipe
-from teleassist.plugins._contract import Example, InterfacePlugin, InterfaceTraits
-from teleassist.plugins._devices import DeviceBackend, DeviceState
-from teleassist.plugins._devices.linux import EvdevBackend, LinuxJoystickBackend
-from teleassist.plugins._devices.sdl import SdlBackend
+from teleassist.plugins._contract import Example, InterfacePlugin, InterfaceTraits, unknown_task
+from teleassist.plugins._devices import DeviceBackend, DeviceState, all_backends
 from teleassist.plugins._paradigms import MotionParadigm, paradigm
 from teleassist.plugins.head_array.config import HeadArrayConfig
 from teleassist.plugins.head_array.discretiser import HeadArrayDiscretiser
@@ -41,7 +38,7 @@ class HeadArray(InterfacePlugin):
 
     def default_mapping(self, *, task: TaskSpec) -> ControlMapping:
         if task != POINT_ROBOT:
-            raise PluginError(f"interface 'head_array' has no default mapping for task {task.name!r}; it knows {POINT_ROBOT.name}")
+            raise unknown_task(self.name, task, self.tasks)
         return ControlMapping(HEAD_ARRAY, task, {mode: SNP_LIKE for mode in task.modes})
 
     def discretiser(self, *, config: HeadArrayConfig, instance: str) -> HeadArrayDiscretiser:
@@ -55,7 +52,7 @@ class HeadArray(InterfacePlugin):
         )
 
     def backends(self) -> Sequence[DeviceBackend]:
-        return (LinuxJoystickBackend(), EvdevBackend(), SdlBackend())
+        return all_backends()
 
     def from_device(self, state: DeviceState, *, instance: str, config: HeadArrayConfig) -> HeadArraySample:
         """Pads from buttons 0-2 or axes 0-2, the user switch from button 3; a lost device is a lost signal."""

@@ -12,13 +12,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from teleassist.errors import PluginError
 from teleassist.model.vocabulary import POINT_ROBOT, ControlMapping, InterfaceSpec, TaskSpec
 from teleassist.plugins._calibration import CalibrationRecipe, standard_recipe
-from teleassist.plugins._contract import Example, InterfacePlugin, InterfaceTraits
-from teleassist.plugins._devices import DeviceBackend, DeviceState
-from teleassist.plugins._devices.linux import EvdevBackend, LinuxJoystickBackend
-from teleassist.plugins._devices.sdl import SdlBackend
+from teleassist.plugins._contract import Example, InterfacePlugin, InterfaceTraits, unknown_task
+from teleassist.plugins._devices import DeviceBackend, DeviceState, all_backends
 from teleassist.plugins._paradigms import MotionParadigm, paradigm
 from teleassist.plugins.joystick.config import JoystickConfig
 from teleassist.plugins.joystick.discretiser import JoystickDiscretiser, deadzone, direction
@@ -50,7 +47,7 @@ def _mapping(task: TaskSpec) -> ControlMapping:
             "xy": {"move_p": "Right", "move_n": "Left", "move_p2": "Forward", "move_n2": "Back", **switch},
             "t": {"move_p": "Left", "move_n": "Right", "move_p2": "Forward", "move_n2": "Back", **switch},
         })
-    raise PluginError(f"interface 'joystick' has no default mapping for task {task.name!r}; it knows {POINT_ROBOT.name}, {XY_THETA_ROBOT.name}")
+    raise unknown_task("joystick", task, (POINT_ROBOT, XY_THETA_ROBOT))
 
 
 class Joystick(InterfacePlugin):
@@ -78,7 +75,7 @@ class Joystick(InterfacePlugin):
         )
 
     def backends(self) -> Sequence[DeviceBackend]:
-        return (LinuxJoystickBackend(), EvdevBackend(), SdlBackend())
+        return all_backends()
 
     def from_device(self, state: DeviceState, *, instance: str, config: JoystickConfig) -> JoystickSample:
         """Pick the configured axes and buttons; a lost device reads as centred with no button (stop)."""

@@ -11,15 +11,12 @@ from collections.abc import Sequence
 
 from teleassist.model.vocabulary import POINT_ROBOT, SIP_AND_PUFF, SNP_POINT_ROBOT, ControlMapping, TaskSpec
 from teleassist.plugins._calibration import CalibrationRecipe, standard_recipe
-from teleassist.plugins._contract import Example, InterfacePlugin, InterfaceTraits
-from teleassist.plugins._devices import DeviceBackend, DeviceState
-from teleassist.plugins._devices.linux import EvdevBackend, LinuxJoystickBackend
-from teleassist.plugins._devices.sdl import SdlBackend
+from teleassist.plugins._contract import Example, InterfacePlugin, InterfaceTraits, unknown_task
+from teleassist.plugins._devices import DeviceBackend, DeviceState, all_backends
 from teleassist.plugins._paradigms import MotionParadigm, paradigm
 from teleassist.plugins.sip_and_puff.config import SipPuffConfig, Thresholds
 from teleassist.plugins.sip_and_puff.discretiser import SipPuffDiscretiser, band
 from teleassist.plugins.sip_and_puff.keyboard import SipPuffKeyboard
-from teleassist.errors import PluginError
 from teleassist.schemas import SipPuffSample
 
 __all__ = ["INTERFACE", "SipAndPuff", "SipPuffConfig", "SipPuffDiscretiser", "SipPuffKeyboard", "Thresholds", "band"]
@@ -42,7 +39,7 @@ class SipAndPuff(InterfacePlugin):
 
     def default_mapping(self, *, task: TaskSpec) -> ControlMapping:
         if task != POINT_ROBOT:
-            raise PluginError(f"interface 'sip_and_puff' has no default mapping for task {task.name!r}; it knows {POINT_ROBOT.name}")
+            raise unknown_task(self.name, task, self.tasks)
         return SNP_POINT_ROBOT
 
     def discretiser(self, *, config: SipPuffConfig, instance: str) -> SipPuffDiscretiser:
@@ -56,7 +53,7 @@ class SipAndPuff(InterfacePlugin):
         )
 
     def backends(self) -> Sequence[DeviceBackend]:
-        return (LinuxJoystickBackend(), EvdevBackend(), SdlBackend())
+        return all_backends()
 
     def from_device(self, state: DeviceState, *, instance: str) -> SipPuffSample:
         """The Breeze is a joystick: axis 0 is the pressure, buttons 0/1 are the puff/sip sides.

@@ -23,6 +23,9 @@ from teleassist.schemas import MeasuredAction, RawSample, SipPuffSample
 
 ZERO, STOPPED, INVALID, RESET = "Zero Band", "input stopped", "invalid", "reset"
 _MS = 1_000_000
+_COMMAND = {f"{k} {s}": f"{k} {s}" for k in ("Soft", "Hard") for s in ("Sip", "Puff")}
+"""Band name → the command it carries (the deadbands and the Zero Band carry none)."""
+_BUTTON_VALUES = frozenset({0, 1})
 
 
 def band(v: float, sip: Thresholds, puff: Thresholds) -> str:
@@ -49,6 +52,7 @@ class SipPuffDiscretiser:
         self.ramp_up_ns = int(config.ramp_up_ms * _MS)
         self.ramp_down_ns = int(config.ramp_down_ms * _MS)
         self.end_idle_ns = int(config.end_idle_ms * _MS)
+        self._timed = bool(self.ramp_up_ns or self.ramp_down_ns or self.end_idle_ns)
         self.rejected = 0
         self.event_id = 0
         self._in_blow = False
@@ -78,7 +82,7 @@ class SipPuffDiscretiser:
         if sample.buttons and not any(sample.buttons):  # the device's release event: its band (no command), then the end
             label = measured(sample, instance=self.instance, label=band(sample.pressure, self.sip, self.puff), event_id=self.event_id)
             return [label, self._end(sample, STOPPED, t)]
-        out = self.tick(t_ns=t)
+        out = self.tick(t_ns=t) if self._timed else []
         if not sample.buttons and band(sample.pressure, self.sip, self.puff) == ZERO:
             # a source without release events: the Zero Band ends the blow (or end_idle_ms does)
             if not self._in_blow:
@@ -92,25 +96,27 @@ class SipPuffDiscretiser:
         return out
 
     def _valid(self, sample: RawSample) -> bool:
-        return (
-            isinstance(sample, SipPuffSample)
-            and finite(sample.pressure)
-            and isinstance(sample.buttons, list)
-            and all(isinstance(b, int) and not isinstance(b, bool) and 0 <= b <= 1 for b in sample.buttons)
-        )
+        if not isinstance(sample, SipPuffSample) or not finite(sample.pressure) or not isinstance(sample.buttons, list):
+            return False
+        try:
+            return _BUTTON_VALUES.issuperset(sample.buttons)
+        except TypeError:  # an unhashable element
+            return False
 
     def _label(self, sample: SipPuffSample, t: int) -> MeasuredAction:
         v = sample.pressure
         label = band(v, self.sip, self.puff)
-        action = label if label.startswith(("Soft ", "Hard ")) and not label.endswith("Deadband") else ""
+        action = _COMMAND.get(label, "")
         self._last = sample
         if label == ZERO:
             self._zero_since = t if self._zero_since is None else self._zero_since
         else:
             self._zero_since = None
-        if action.startswith("Hard"):
+        hard = action[:1] == "H"
+        if hard:
             self._last_hard_ns = t
-        if action.startswith("Soft"):
+            self._soft_since = None
+        elif action:
             if self._soft_since is None:
                 self._soft_since, self._soft_emitted = t, False
             ready = self._soft_ready_at()
@@ -124,7 +130,7 @@ class SipPuffDiscretiser:
             action = ""
         if self._switched and self.config.lock_after_switch:
             action = ""
-        if action.startswith("Hard"):
+        if hard and action:
             self._switched = True
         return measured(
             sample, instance=self.instance, action=action, label=label, event_id=self.event_id,
