@@ -118,6 +118,8 @@ class EvdevDecoder:
     device: str
     abs_ranges: dict[int, tuple[int, int]]
     keys: list[int]
+    initial: dict[int, int] = field(default_factory=dict)
+    """Axis values when the device was opened (from EVIOCGABS); an axis not given reads as centred until reported."""
     axes: list[float] = field(init=False)
     buttons: list[int] = field(init=False)
     _pending: bytes = b""
@@ -128,6 +130,13 @@ class EvdevDecoder:
         self._key_index = {code: i for i, code in enumerate(self.keys)}
         self.axes = [0.0] * len(self._axis_index)
         self.buttons = [0] * len(self._key_index)
+        for code, value in self.initial.items():
+            if code in self._axis_index:
+                self.axes[self._axis_index[code]] = self._normalise(code, value)
+
+    def _normalise(self, code: int, value: int) -> float:
+        lo, hi = self.abs_ranges[code]
+        return max(-1.0, min(1.0, 2.0 * (value - lo) / ((hi - lo) or 1) - 1.0))
 
     def feed(self, data: bytes, *, t_ns: int) -> list[DeviceState]:
         data = self._pending + data
@@ -145,9 +154,7 @@ class EvdevDecoder:
             elif self._dropped:
                 continue
             elif kind == EV_ABS and code in self._axis_index:
-                lo, hi = self.abs_ranges[code]
-                span = (hi - lo) or 1
-                self.axes[self._axis_index[code]] = max(-1.0, min(1.0, 2.0 * (value - lo) / span - 1.0))
+                self.axes[self._axis_index[code]] = self._normalise(code, value)
             elif kind == EV_KEY and code in self._key_index:
                 self.buttons[self._key_index[code]] = 1 if value else 0
         return out
@@ -157,21 +164,21 @@ def _ioc_read(kind: str, nr: int, size: int) -> int:
     return (2 << 30) | (size << 16) | (ord(kind) << 8) | nr
 
 
-def evdev_capabilities(fd: int) -> tuple[dict[int, tuple[int, int]], list[int]]:
-    """Absolute axes with their ranges and joystick/gamepad button codes, from the kernel (EVIOCGBIT, EVIOCGABS)."""
+def evdev_capabilities(fd: int) -> tuple[dict[int, tuple[int, int]], list[int], dict[int, int]]:
+    """Absolute axes with their ranges and current values, and joystick/gamepad button codes, from the kernel (EVIOCGBIT, EVIOCGABS)."""
     def bits(ev: int, count: int) -> list[int]:
         buf = bytearray((count + 7) // 8)
         fcntl.ioctl(fd, _ioc_read("E", 0x20 + ev, len(buf)), buf)
         return [i for i in range(count) if buf[i // 8] >> (i % 8) & 1]
 
-    ranges = {}
+    ranges, values = {}, {}
     for code in bits(EV_ABS, ABS_CNT):
         info = bytearray(24)  # struct input_absinfo: value, minimum, maximum, fuzz, flat, resolution
         fcntl.ioctl(fd, _ioc_read("E", 0x40 + code, len(info)), info)
-        _, lo, hi, *_ = struct.unpack("6i", info)
-        ranges[code] = (lo, hi)
+        value, lo, hi, *_ = struct.unpack("6i", info)
+        ranges[code], values[code] = (lo, hi), value
     keys = [c for c in bits(EV_KEY, KEY_MAX + 1) if c >= BTN_MISC]
-    return ranges, keys
+    return ranges, keys, values
 
 
 class _FdStream:
@@ -250,7 +257,7 @@ class EvdevBackend(_NodeBackend):
     def open(self, device: DeviceInfo) -> _FdStream:
         fd = _open_fd(device)
         try:
-            ranges, keys = evdev_capabilities(fd)
+            ranges, keys, values = evdev_capabilities(fd)
         except OSError:  # not an evdev node (e.g. a plain file in a test folder): no capabilities known
-            ranges, keys = {}, []
-        return _FdStream(device, EvdevDecoder(device.id, ranges, keys), fd)
+            ranges, keys, values = {}, [], {}
+        return _FdStream(device, EvdevDecoder(device.id, ranges, keys, values), fd)

@@ -74,6 +74,7 @@ class SdlBackend:
         if not self.available():
             return []
         pygame = _pygame()
+        pygame.event.pump()  # let SDL process hot-plug events, so the count is current
         seen: dict[str, int] = {}
         out = []
         for i in range(pygame.joystick.get_count()):

@@ -59,6 +59,8 @@ def test_evdev_events_decode_on_syn_report_and_skip_a_dropped_report() -> None:
     assert [(s.axes, s.buttons) for s in out] == [((1.0, 0.0), (0, 1))]  # an axis not reported yet reads as centred
     assert d.feed(ev(EV_SYN, SYN_DROPPED, 0) + ev(EV_ABS, 1, 512) + ev(EV_SYN, SYN_REPORT, 0), t_ns=2) == []
     assert d.feed(ev(EV_ABS, 1, 512) + ev(EV_SYN, SYN_REPORT, 0), t_ns=3)[0].axes[1] == pytest.approx(0.0, abs=1e-3)
+    opened = EvdevDecoder("ev0", abs_ranges={0: (-128, 127)}, keys=[], initial={0: 127})
+    assert opened.feed(ev(EV_SYN, SYN_REPORT, 0), t_ns=4)[0].axes == (1.0,)  # the state at open comes from the kernel
 
 
 def test_listing_an_empty_or_missing_dev_input(tmp_path: Path) -> None:

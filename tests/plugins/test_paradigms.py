@@ -82,3 +82,28 @@ def test_interfaces_build_their_configured_paradigm() -> None:
     assert load_interface("head_array").motion(config=load_interface("head_array").config({"paradigm": "timed_latch", "latch_s": 1.5})).latch_ns == 1_500_000_000
     with pytest.raises(ValueError, match="unknown motion paradigm 'cruise'"):
         paradigm("cruise", switches=SWITCHES)
+
+
+def test_raw_to_task_action_the_way_the_teleoperation_layer_chains_it() -> None:
+    """Keyboard → raw samples → discretiser → command (no assistance) → paradigm → f(mode): a hard puff switches x→y once."""
+    from teleassist.plugins import POINT_ROBOT, KeyEvent, command_of, play
+
+    snp = load_interface("sip_and_puff")
+    kb, disc, motion, f = snp.keyboard(), snp.discretiser(), snp.motion(), snp.default_mapping(task=POINT_ROBOT)
+    samples = kb.handle(KeyEvent(key="1", down=True, t_ns=0))
+    for i in range(1, 150):
+        samples += kb.tick(t_ns=i * 4_000_000)
+    samples += kb.handle(KeyEvent(key="1", down=False, t_ns=600_000_000))
+    for i in range(151, 300):
+        samples += kb.tick(t_ns=i * 4_000_000)
+    mode, moved = "x", []
+    for played in play(samples, disc):
+        for action in played.actions:
+            drive = motion.step(command_of(action), t_ns=action.origin_ns)
+            if drive.switch:
+                assert f.action(mode, drive.phi) == "mode_r"
+                mode = POINT_ROBOT.modes[(POINT_ROBOT.modes.index(mode) + 1) % 3]
+            elif drive.moving:
+                moved.append(f.action(mode, drive.phi))
+    assert mode == "y"  # exactly one switch for the whole blow
+    assert set(moved) == {"move_p"}  # the pass through the soft band on the way up moved +x (no ramp window by default)
