@@ -1,0 +1,110 @@
+"""Messages as Arrow tables: one schema per stream, derived from the msgspec Structs.
+
+A stream's schema is the union of the fields of every message type that
+may be published on it (:data:`teleassist.schemas.STREAM_TYPES`), plus:
+
+* ``type`` — the message tag (which Struct the row is);
+* ``key_expr`` — the full key the message arrived on;
+* ``recv_ns`` — when the writer received it (wall clock, ns).
+
+The header's ``session`` is not stored in the file: it is the Hive
+partition (``session=<id>``), so every reader gets it as a column.
+
+Nested fields are stored as Arrow ``list<…>`` columns (``posterior``,
+``labels``, ``axes``, ``buttons``, ``pads``), never as JSON strings, so
+DuckDB can ``unnest`` them and Polars can ``explode`` them. Integers are
+int64, floats float64. A field that a message type does not have is null.
+
+Schema evolution follows the bus rule: a field appended to a Struct (with a
+default) becomes a new nullable column in new files; read old and new files
+together with ``union_by_name = true`` (DuckDB) or ``how="diagonal_relaxed"``
+(Polars).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Sequence
+from functools import cache
+from typing import Any
+
+import msgspec
+import msgspec.inspect as mi
+import pyarrow as pa
+
+from teleassist import __version__
+from teleassist.schemas import SCHEMA_VERSION, STREAM_TYPES, Header, Stream, tag_of
+
+EXTRA_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (("type", pa.string()), ("key_expr", pa.string()), ("recv_ns", pa.int64()))
+"""Columns every stream has in front of the message fields."""
+
+PARTITION_FIELDS = frozenset({"session"})
+"""Header fields stored as the Hive partition instead of a column."""
+
+
+def _arrow_type(t: mi.Type, where: str) -> pa.DataType:
+    if isinstance(t, mi.Metadata):
+        return _arrow_type(t.type, where)
+    if isinstance(t, mi.BoolType):
+        return pa.bool_()
+    if isinstance(t, mi.IntType):
+        return pa.int64()
+    if isinstance(t, mi.FloatType):
+        return pa.float64()
+    if isinstance(t, mi.StrType):
+        return pa.string()
+    if isinstance(t, mi.BytesType):
+        return pa.binary()
+    if isinstance(t, mi.LiteralType):
+        kinds = {type(v) for v in t.values}
+        return pa.string() if kinds == {str} else pa.int64()
+    if isinstance(t, (mi.ListType, mi.TupleType, mi.VarTupleType)):
+        item = t.item_type if not isinstance(t, mi.TupleType) else t.item_types[0]
+        return pa.list_(_arrow_type(item, where))
+    raise TypeError(f"{where}: no Arrow mapping for {t!r}; extend teleassist.lake.arrow")
+
+
+@cache
+def stream_schema(stream: Stream) -> pa.Schema:
+    """The Arrow schema of one stream's files (see the module docstring)."""
+    fields: dict[str, pa.DataType] = dict(EXTRA_COLUMNS)
+    for cls in STREAM_TYPES[Stream(stream)]:
+        info = mi.type_info(cls)
+        assert isinstance(info, mi.StructType)
+        for f in info.fields:
+            if f.name in PARTITION_FIELDS:
+                continue
+            typ = _arrow_type(f.type, f"{cls.__name__}.{f.name}")
+            if fields.setdefault(f.name, typ) != typ:
+                raise TypeError(f"stream {stream.value}: field {f.name!r} has two types ({fields[f.name]} and {typ})")
+    metadata = {
+        b"teleassist.stream": stream.value.encode(),
+        b"teleassist.schema_version": str(SCHEMA_VERSION).encode(),
+        b"teleassist.version": __version__.encode(),
+        b"teleassist.messages": json.dumps(sorted(tag_of(c) for c in STREAM_TYPES[stream])).encode(),
+    }
+    return pa.schema([pa.field(n, t, nullable=True) for n, t in fields.items()], metadata=metadata)
+
+
+def to_table(stream: Stream, rows: Sequence[tuple[str, int, Header]]) -> pa.Table:
+    """A table of ``(key_expr, recv_ns, message)`` rows, all of one stream."""
+    schema = stream_schema(Stream(stream))
+    columns: dict[str, list[Any]] = {name: [] for name in schema.names}
+    message_fields = [n for n in schema.names if n not in ("type", "key_expr", "recv_ns")]
+    for key_expr, recv_ns, msg in rows:
+        columns["type"].append(tag_of(msg))
+        columns["key_expr"].append(key_expr)
+        columns["recv_ns"].append(recv_ns)
+        for name in message_fields:
+            columns[name].append(getattr(msg, name, None))
+    return pa.table({n: pa.array(columns[n], type=schema.field(n).type) for n in schema.names}, schema=schema)
+
+
+def from_table(table: pa.Table) -> Iterable[Header]:
+    """The messages of a table written by :func:`to_table` (replay, tests), session restored from the partition if present."""
+    from teleassist.schemas import type_for_tag
+
+    for row in table.to_pylist():
+        cls = type_for_tag(row.pop("type"))
+        names = {f.name for f in msgspec.structs.fields(cls)}
+        yield msgspec.convert({k: v for k, v in row.items() if k in names and v is not None}, cls)

@@ -1,0 +1,91 @@
+"""Where things live in a lake folder.
+
+::
+
+    <lake>/<stream>/session=<session>/part-<first_t_ns>-<writer>-<n>.parquet
+    <lake>/_wal/            the logger's write-ahead log (not data yet)
+    <lake>/_quarantine/     files `teleassist lake doctor` could not read
+
+One folder per stream (``measured``, ``decision``, … as in
+:class:`teleassist.schemas.Stream`), one Hive partition per session, so
+DuckDB and Polars read ``<lake>/<stream>/*/*.parquet`` with the session as a
+column. Files are immutable once renamed into place; a reader never sees a
+half-written one (:func:`write_atomic`).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+from teleassist.schemas import Stream
+from teleassist.schemas import keys as K
+
+WAL_DIR = "_wal"
+QUARANTINE_DIR = "_quarantine"
+_PART = re.compile(r"^part-(\d+)-([A-Za-z0-9_.\-]+)-(\d+)\.parquet$")
+
+
+def stream_dir(lake: Path, stream: Stream | str) -> Path:
+    return Path(lake) / Stream(stream).value
+
+
+def partition_dir(lake: Path, stream: Stream | str, session: str) -> Path:
+    return stream_dir(lake, stream) / f"session={K.check_segment(session, 'session id')}"
+
+
+def part_name(first_t_ns: int, writer: str, n: int) -> str:
+    """File name of one part; sorting names sorts parts by time within a writer."""
+    return f"part-{first_t_ns:019d}-{K.check_segment(writer, 'writer')}-{n:06d}.parquet"
+
+
+def glob(lake: Path, stream: Stream | str) -> str:
+    """The read pattern of one stream (all sessions), for DuckDB ``read_parquet``/Polars ``scan_parquet``."""
+    return str(stream_dir(lake, stream) / "*" / "*.parquet")
+
+
+def sessions(lake: Path) -> list[str]:
+    """Every session with at least one file in any stream."""
+    found = set()
+    for stream in Stream:
+        d = stream_dir(lake, stream)
+        if d.is_dir():
+            found.update(p.name.split("=", 1)[1] for p in d.glob("session=*") if any(p.glob("*.parquet")))
+    return sorted(found)
+
+
+def parts(lake: Path, stream: Stream | str | None = None, session: str | None = None) -> Iterator[Path]:
+    """Every data file, optionally of one stream and/or session, in name order."""
+    streams = [Stream(stream)] if stream is not None else list(Stream)
+    for s in streams:
+        d = stream_dir(lake, s)
+        pattern = f"session={session}" if session else "session=*"
+        yield from sorted(d.glob(f"{pattern}/part-*.parquet"))
+
+
+def is_part(path: Path) -> bool:
+    return bool(_PART.match(path.name))
+
+
+def write_atomic(path: Path, data_writer: Callable[[Path], None]) -> Path:
+    """Write through ``data_writer(tmp)`` to a hidden temporary name, fsync, rename, fsync the folder.
+
+    A crash at any point leaves either no file or the whole file under ``path``.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    data_writer(tmp)
+    fd = os.open(tmp, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    os.replace(tmp, path)
+    dfd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(dfd)
+    finally:
+        os.close(dfd)
+    return path
