@@ -25,7 +25,7 @@ from teleassist.schemas.registry import (
     type_for_tag,
 )
 from teleassist.schemas.robot import RobotState, TrialEvent, TrialEventKind
-from teleassist.schemas.study import CalibrationPrompt, CalibrationResponse, UserModelAnnouncement
+from teleassist.schemas.study import CalibrationPrompt, CalibrationResponse, QuestionnaireResponse, SessionEvent, UserModelAnnouncement
 from teleassist.schemas.system import Heartbeat, LatencyProbe
 
 __all__ = [
@@ -47,9 +47,11 @@ __all__ = [
     "MeasuredAction",
     "Message",
     "Outcome",
+    "QuestionnaireResponse",
     "RawSample",
     "RobotCommand",
     "RobotState",
+    "SessionEvent",
     "SipPuffSample",
     "Stream",
     "TrialEvent",

@@ -13,7 +13,7 @@ from teleassist.schemas.assist import AssistanceControl, AssistanceDecision, Inf
 from teleassist.schemas.device import GenericSample, HeadArraySample, JoystickSample, MeasuredAction, SipPuffSample
 from teleassist.schemas.header import Header
 from teleassist.schemas.robot import RobotState, TrialEvent
-from teleassist.schemas.study import CalibrationPrompt, CalibrationResponse, UserModelAnnouncement
+from teleassist.schemas.study import CalibrationPrompt, CalibrationResponse, QuestionnaireResponse, SessionEvent, UserModelAnnouncement
 from teleassist.schemas.system import Heartbeat, LatencyProbe
 
 _H = dict(session="example", source="example.source", boot_ns=1_700_000_000_000_000_000, seq=7, t_ns=1_700_000_000_123_456_789, origin_ns=1_700_000_000_123_000_000)
@@ -43,6 +43,11 @@ EXAMPLES: tuple[Header, ...] = (
     CalibrationPrompt(**_H, participant="P01", interface="sip_and_puff", phase=1, block=0, prompt_id=3, kind="show", target="move_p", mode="x", window_s=5.0),
     CalibrationResponse(**_H, participant="P01", interface="sip_and_puff", phase=1, prompt_id=3, response="Soft Puff", rt_s=1.2, event_id=0),
     UserModelAnnouncement(**_H, participant="P01", interface="sip_and_puff", version="1", digest="0" * 64, model_json="{}"),
+    SessionEvent(**_H, kind="start", participant="P01", interface="sip_and_puff", protocol="argallab-2020", block_order=["corrective", "none", "filter"]),
+    QuestionnaireResponse(
+        **_H, participant="P01", instrument="nasa_tlx", block=0, condition="corrective",
+        items=["mental", "physical", "temporal", "performance", "effort", "frustration"], values=[40.0, 25.0, None, 30.0, 35.0, 10.0],
+    ),
     Heartbeat(**_H, service="policy", instance="policy", state="running", pid=4242, uptime_s=12.5, interval_s=0.05),
     LatencyProbe(**_H, hop=1, payload=b"\x00\x01"),
 )

@@ -27,6 +27,8 @@ class Stream(enum.StrEnum):
     TRIAL = "trial"
     CONTROL = "control"
     CALIBRATION = "calibration"
+    SESSION = "session"
+    QUESTIONNAIRE = "questionnaire"
     MODEL = "model"
     HEARTBEAT = "heartbeat"
     PROBE = "probe"

@@ -18,7 +18,7 @@ from teleassist.schemas.device import GenericSample, HeadArraySample, JoystickSa
 from teleassist.schemas.header import Header
 from teleassist.schemas.keys import Stream
 from teleassist.schemas.robot import RobotState, TrialEvent
-from teleassist.schemas.study import CalibrationPrompt, CalibrationResponse, UserModelAnnouncement
+from teleassist.schemas.study import CalibrationPrompt, CalibrationResponse, QuestionnaireResponse, SessionEvent, UserModelAnnouncement
 from teleassist.schemas.system import Heartbeat, LatencyProbe
 
 STREAM_TYPES: Mapping[Stream, tuple[type[Header], ...]] = MappingProxyType(
@@ -32,6 +32,8 @@ STREAM_TYPES: Mapping[Stream, tuple[type[Header], ...]] = MappingProxyType(
         Stream.TRIAL: (TrialEvent,),
         Stream.CONTROL: (AssistanceControl,),
         Stream.CALIBRATION: (CalibrationPrompt, CalibrationResponse),
+        Stream.SESSION: (SessionEvent,),
+        Stream.QUESTIONNAIRE: (QuestionnaireResponse,),
         Stream.MODEL: (UserModelAnnouncement,),
         Stream.HEARTBEAT: (Heartbeat,),
         Stream.PROBE: (LatencyProbe,),

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
+
+import msgspec
 
 from teleassist.schemas.header import Header
-from teleassist.schemas.types import Count, Document, Name, NonNegative
+from teleassist.schemas.types import Count, Document, Name, NonNegative, Text
 
 CalibrationPhase = Literal[1, 2]
 """1: internal model p(φi|a); 2: input distortion p(φm|φi)."""
@@ -66,3 +68,54 @@ class UserModelAnnouncement(Header, tag="user_model", kw_only=True):
     """sha256 of model_json."""
     model_json: Document = ""
     """The model in the model store's JSON format, so a subscriber needs no shared file system."""
+
+
+class SessionEvent(Header, tag="session_event", kw_only=True):
+    """A study session started, resumed after a restart, or ended."""
+
+    kind: Literal["start", "resume", "end"]
+    """start, resume (after a crash or restart) or end."""
+    participant: Name
+    """Pseudonymous participant id (never a name)."""
+    interface: Name = ""
+    """Interface plugin used in this session."""
+    protocol: Name = ""
+    """Protocol name, e.g. argallab-2020 or demo."""
+    block_order: Annotated[list[Name], msgspec.Meta(max_length=64)] = []
+    """Assistance conditions in block order (counterbalanced)."""
+    notes: Text = ""
+    """Free-text experimenter notes (no identifying data)."""
+
+
+Instrument = Literal["nasa_tlx", "nasa_tlx_weights", "likert", "ranking"]
+
+
+class QuestionnaireResponse(Header, tag="questionnaire", kw_only=True):
+    """One completed questionnaire.
+
+    Instruments and their items:
+
+    * ``nasa_tlx``: items ``mental, physical, temporal, performance, effort,
+      frustration``; ``values`` 0-100, ``None`` for a blank (never scored 0).
+    * ``nasa_tlx_weights``: the 15 pairwise comparisons, items ``a|b``;
+      ``answers`` the subscale chosen in each pair.
+    * ``likert``: items are statement ids; ``values`` 1-7 (1 = strongly disagree).
+    * ``ranking``: items ``preference, intuitiveness, helpfulness, difficulty``;
+      ``answers`` the conditions in rank order joined by ``>``, e.g.
+      ``corrective>filter>none``.
+    """
+
+    participant: Name
+    """Pseudonymous participant id."""
+    instrument: Instrument
+    """Which questionnaire (see the class docstring)."""
+    block: int = -1
+    """Block the questionnaire followed (-1 = post-session)."""
+    condition: Name = ""
+    """Assistance condition of that block ("" = post-session)."""
+    items: Annotated[list[Name], msgspec.Meta(max_length=64)]
+    """Item ids, in the order asked."""
+    values: Annotated[list[Annotated[float, msgspec.Meta(ge=0.0, le=100.0)] | None], msgspec.Meta(max_length=64)] = []
+    """Numeric answers per item (None = left blank)."""
+    answers: Annotated[list[Name], msgspec.Meta(max_length=64)] = []
+    """Text answers per item (comparisons, rankings)."""

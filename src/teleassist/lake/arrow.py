@@ -45,6 +45,10 @@ PARTITION_FIELDS = frozenset({"session"})
 def _arrow_type(t: mi.Type, where: str) -> pa.DataType:
     if isinstance(t, mi.Metadata):
         return _arrow_type(t.type, where)
+    if isinstance(t, mi.UnionType):  # Optional[X]: every Arrow column is nullable anyway
+        others = [u for u in t.types if not isinstance(u, mi.NoneType)]
+        if len(others) == 1:
+            return _arrow_type(others[0], where)
     if isinstance(t, mi.BoolType):
         return pa.bool_()
     if isinstance(t, mi.IntType):
