@@ -27,6 +27,8 @@ class Heartbeat(Header, tag="heartbeat", kw_only=True):
     """Seconds since the service started."""
     interval_s: NonNegative = 0.05
     """The heartbeat period, so a watcher knows when one is late."""
+    errors: Count = 0
+    """Events dropped because handling them raised, since start: alive is not the same as healthy."""
 
 
 class LatencyProbe(Header, tag="latency_probe", kw_only=True):

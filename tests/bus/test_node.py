@@ -146,7 +146,7 @@ def test_gaps_duplicates_and_stale_incarnations(rig: BadInputRig) -> None:
         return msgspec.msgpack.encode({**_valid_map(sess), "source": "forged", "boot_ns": boot, "seq": seq, "event_id": 1000 + event})
 
     verdicts = []
-    for seq, boot in [(0, 10), (1, 10), (4, 10), (4, 10), (2, 10), (0, 5), (0, 20)]:
+    for seq, boot in [(0, 10), (1, 10), (4, 10), (4, 10), (2, 10), (3, 5), (0, 20)]:
         for r in rig.send(msg(seq, boot, seq)):
             verdicts.append((r.msg.seq, r.msg.boot_ns, r.observation.verdict))
     assert verdicts == [(0, 10, Verdict.FIRST), (1, 10, Verdict.IN_ORDER), (4, 10, Verdict.GAP), (0, 20, Verdict.FIRST)]
@@ -202,3 +202,58 @@ def test_a_node_process_exits_promptly_on_signal(bus, sig: signal.Signals) -> No
     out, _ = proc.communicate(timeout=10)
     assert proc.returncode == 0 and "closed" in out
     assert time.monotonic() - t0 < 3.0
+
+
+def test_sequence_tracker_accepts_a_restart_after_the_clock_stepped_back() -> None:
+    from teleassist.bus import SequenceTracker
+
+    t = SequenceTracker()
+    assert t.observe("k", "s", 10, 0).verdict is Verdict.FIRST
+    assert t.observe("k", "s", 10, 1).verdict is Verdict.IN_ORDER
+    assert t.observe("k", "s", 5, 0).verdict is Verdict.FIRST  # restarted; its boot time is earlier
+    assert t.observe("k", "s", 5, 1).verdict is Verdict.IN_ORDER
+    assert t.observe("k", "s", 3, 7).verdict is Verdict.STALE
+
+
+def test_overlapping_subscriptions_track_sequences_independently(node_pair: tuple[Node, Node]) -> None:
+    a, b = node_pair
+    b.subscribe(Stream.MEASURED)
+    b.subscribe(Stream.MEASURED, name="snp")
+    pub = a.publisher(Stream.MEASURED, "snp")
+    assert pub.wait_matched(5.0)
+    for i in range(50):
+        pub.publish(MeasuredAction(interface="snp", action="Soft Puff", event_id=i))
+    got = collect(b, 100)
+    assert len(got) == 100 and all(r.observation.verdict.accepted for r in got)
+    assert b.metrics.registry.get_sample_value("teleassist_bus_sequence_rejected_total", {"key_expr": "teleassist/*/measured/snp", "verdict": "duplicate"}) is None
+
+
+def test_commands_that_waited_too_long_are_dropped(node_pair: tuple[Node, Node]) -> None:
+    """A command published 0.5 s before it arrives must not move the robot (e.g. after a stalled channel)."""
+    from teleassist.schemas import RobotCommand
+
+    a, b = node_pair
+    b.subscribe(Stream.COMMAND)
+    key = K.key(a.session_id, Stream.COMMAND, "snp")
+    pub = a.publisher(Stream.COMMAND, "snp")
+    assert pub.wait_matched(5.0)
+    old = RobotCommand(session=a.session_id, source="forged", interface="snp", action="Soft Puff", t_ns=time.time_ns() - 600_000_000)
+    a.put_raw(key, encode(old))
+    pub.publish(RobotCommand(interface="snp", action="Soft Sip"))
+    got = collect(b, 1)
+    assert [r.msg.action for r in got] == ["Soft Sip"]
+    assert b.metrics.registry.get_sample_value("teleassist_bus_decode_errors_total", {"key_expr": "teleassist/*/command/snp", "reason": "too_old"}) == 1
+
+
+def test_node_api_misuse_fails_loudly(node_pair: tuple[Node, Node]) -> None:
+    a, b = node_pair
+    a.publisher(Stream.MEASURED, "snp")
+    with pytest.raises(RuntimeError, match="exists already"):
+        a.publisher(Stream.MEASURED, "snp")
+    fresh = Node(service="fresh", session=a.session_id, bus=a.bus)
+    with pytest.raises(RuntimeError, match="inject\\(\\) before run"):
+        fresh.inject(Tick(0))
+    b.subscribe(Stream.MEASURED)
+    next(iter(b.events(tick_s=0.01)))
+    with pytest.raises(RuntimeError, match="subscribe\\(\\) before run"):
+        b.subscribe(Stream.STATE)

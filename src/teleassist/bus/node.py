@@ -23,7 +23,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
 import msgspec
@@ -37,6 +37,9 @@ from teleassist.schemas import STREAM_TYPES, Header, Stream, decoder, encode
 from teleassist.schemas import keys as K
 
 M = TypeVar("M", bound=Header)
+
+COMMAND_MAX_AGE_S = 0.5
+"""A command older than this when it arrives is dropped: acting on it late would be a guessed motion."""
 
 MAX_PAYLOAD = 2 << 20
 """Payloads above 2 MiB are rejected before decoding (the largest message, a user model, is a few kB)."""
@@ -92,7 +95,11 @@ class _Subscription:
     decoder: msgspec.msgpack.Decoder[Any] | None
     drop_stale: bool
     latency: bool = False
+    max_age_ns: int = 0
+    """Drop messages published longer ago than this (0 = no limit)."""
     handle: Any = None
+    tracker: SequenceTracker = field(default_factory=SequenceTracker)
+    """One per subscription: its reader thread is the only one that touches it."""
 
 
 class _RateLimitedLog:
@@ -193,7 +200,6 @@ class Node:
         self._deliver: Callable[[Event], None] | None = None
         self._readers: list[threading.Thread] = []
         self._events: queue.SimpleQueue[Event] | None = None
-        self._tracker = SequenceTracker()
         self._key_counters: dict[str, _KeyCounters] = {}
         self._stop = threading.Event()
         self._zs: zenoh.Session | None = None
@@ -257,6 +263,9 @@ class Node:
             priority=zenoh.Priority.INTERACTIVE_HIGH if stream in (Stream.COMMAND, Stream.CONTROL) else zenoh.Priority.DATA,
             express=(stream in _EXPRESS) if express is None else express,
         )
+        if any(p.key_expr == key_expr for p in self._publishers):
+            pub.undeclare()
+            raise RuntimeError(f"a publisher on {key_expr} exists already: reuse it (two would both count seq from 0)")
         p: Publisher[Any] = Publisher(self, Stream(stream), key_expr, pub)
         self._publishers.append(p)
         return p
@@ -267,13 +276,24 @@ class Node:
 
     # --- subscribing -----------------------------------------------------
     def subscribe(
-        self, stream: Stream, *, name: str | None = "*", session: str | None = None, drop_stale: bool = True, latency: bool | None = None
+        self,
+        stream: Stream,
+        *,
+        name: str | None = "*",
+        session: str | None = None,
+        drop_stale: bool = True,
+        latency: bool | None = None,
+        max_age_s: float | None = None,
     ) -> None:
         """Receive ``stream`` (any name, or one ``name``) of this session, decoded by the stream's typed decoder.
 
         ``latency`` records origin-to-receipt time in ``teleassist_pipeline_latency_seconds``; by
-        default only for commands, the end of the pipeline.
+        default only for commands, the end of the pipeline. ``max_age_s`` drops (and counts, reason
+        ``too_old``) messages published longer ago than that — by default 0.5 s for commands, so a
+        command that waited in a backed-up channel is never acted on late; ``0`` disables it.
         """
+        if self._readers:
+            raise RuntimeError("subscribe() before run()/events(): a subscription declared later would never be read")
         sess = session or self.session_id
         if name is None:
             key_expr = K.key(sess, stream)
@@ -282,7 +302,8 @@ class Node:
         else:
             key_expr = K.key(sess, stream, name)
         measure = (stream is Stream.COMMAND) if latency is None else latency
-        self._declare(key_expr, _Subscription(key_expr, Stream(stream), decoder(stream), drop_stale, measure))
+        age = (COMMAND_MAX_AGE_S if stream is Stream.COMMAND else 0.0) if max_age_s is None else max_age_s
+        self._declare(key_expr, _Subscription(key_expr, Stream(stream), decoder(stream), drop_stale, measure, int(age * 1e9)))
 
     def subscribe_bytes(self, key_expr: str) -> None:
         """Receive raw payloads on any key (the logger decodes and records everything itself)."""
@@ -352,8 +373,9 @@ class Node:
 
     def inject(self, event: Event) -> None:
         """Deliver an event from another thread (e.g. a device reader) under the node's lock."""
-        if self._deliver is not None:
-            self._deliver(event)
+        if self._deliver is None:
+            raise RuntimeError("inject() before run()/events(): nothing would receive the event")
+        self._deliver(event)
 
     def _start_readers(self, deliver: Callable[[Event], None]) -> None:
         self._deliver = deliver
@@ -419,7 +441,9 @@ class Node:
             return self._reject(c.label, "undecodable", f"rejected message on {key_expr}: {exc}")
         if not key_expr.startswith(msg.session, _SESSION_OFFSET) or key_expr[_SESSION_OFFSET + len(msg.session)] != "/":
             return self._reject(c.label, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
-        obs = self._tracker.observe(key_expr, msg.source, msg.boot_ns, msg.seq)
+        if sub.max_age_ns and recv_ns - msg.t_ns > sub.max_age_ns:
+            return self._reject(c.label, "too_old", f"dropped message seq={msg.seq} from {msg.source} on {key_expr}: published {(recv_ns - msg.t_ns) / 1e9:.3f} s ago")
+        obs = sub.tracker.observe(key_expr, msg.source, msg.boot_ns, msg.seq)
         verdict = obs.verdict
         if verdict is Verdict.GAP:
             self.metrics.gaps.labels(c.label).inc(obs.missing)

@@ -60,7 +60,8 @@ class SequenceTracker:
 
     def observe(self, key_expr: str, source: str, boot_ns: int, seq: int) -> Observation:
         track = self._tracks.get((key_expr, source))
-        if track is None or boot_ns > track.boot_ns:
+        # a newer incarnation, or one that starts at seq 0 after the wall clock stepped back
+        if track is None or boot_ns > track.boot_ns or (boot_ns != track.boot_ns and seq == 0):
             self._tracks[(key_expr, source)] = _Track(boot_ns, seq)
             # a first message with seq > 0 means we joined late: that is not a loss we caused
             return _FIRST

@@ -25,7 +25,7 @@ import tomllib
 from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
 import msgspec
 
@@ -47,9 +47,9 @@ class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     """``teleassist up`` skips disabled instances."""
     metrics_host: str = "127.0.0.1"
     """Address of the Prometheus /metrics endpoint. Loopback unless you mean to expose it."""
-    metrics_port: int = 0
+    metrics_port: Annotated[int, msgspec.Meta(ge=-1, le=65535)] = 0
     """Port of /metrics; 0 picks a free one (logged at start), -1 disables the endpoint."""
-    heartbeat_interval_s: float = 0.05
+    heartbeat_interval_s: Annotated[float, msgspec.Meta(gt=0.0, le=10.0)] = 0.05
     """Heartbeat period, seconds; the simulator's watchdog trips after 200 ms without input."""
     log_level: Literal["debug", "info", "warning", "error"] = "info"
     """Log level of this service."""

@@ -64,6 +64,7 @@ class Service(Generic[C]):
         self.config = config
         self.context = context
         self.log = node.log
+        self.error_count = 0
         self.errors = Counter(
             "teleassist_service_errors_total", "Events whose handling raised; the event was dropped.", registry=node.metrics.registry
         )
@@ -124,11 +125,19 @@ def run_service(cls: type[Service[C]], config: C, context: Context, *, log: logg
                 if isinstance(event, Tick) and time.monotonic() >= next_beat:
                     next_beat = time.monotonic() + interval
                     beats.publish(
-                        Heartbeat(service=cls.kind, instance=context.instance, pid=os.getpid(), uptime_s=time.monotonic() - started, interval_s=interval)
+                        Heartbeat(
+                            service=cls.kind,
+                            instance=context.instance,
+                            pid=os.getpid(),
+                            uptime_s=time.monotonic() - started,
+                            interval_s=interval,
+                            errors=service.error_count,
+                        )
                     )
                 try:
                     service.handle(event)
                 except Exception:
+                    service.error_count += 1
                     service.errors.inc()
                     log.exception("event handling failed; event dropped")
 
