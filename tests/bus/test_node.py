@@ -225,6 +225,9 @@ def test_overlapping_subscriptions_track_sequences_independently(node_pair: tupl
         pub.publish(MeasuredAction(interface="snp", action="Soft Puff", event_id=i))
     got = collect(b, 100)
     assert len(got) == 100 and all(r.observation.verdict.accepted for r in got)
+    label = {"key_expr": "teleassist/*/measured/snp"}
+    assert b.metrics.registry.get_sample_value("teleassist_bus_messages_received_total", label) == 100
+    assert a.metrics.registry.get_sample_value("teleassist_bus_messages_published_total", label) == 50
     assert b.metrics.registry.get_sample_value("teleassist_bus_sequence_rejected_total", {"key_expr": "teleassist/*/measured/snp", "verdict": "duplicate"}) is None
 
 

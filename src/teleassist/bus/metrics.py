@@ -7,7 +7,11 @@ id, sequence number or participant.
 
 from __future__ import annotations
 
+from collections import Counter as Tally
+from collections.abc import Callable, Iterable, Iterator
+
 from prometheus_client import CollectorRegistry, Counter, Histogram, Info
+from prometheus_client.core import CounterMetricFamily, Metric
 
 from teleassist import __version__
 
@@ -23,8 +27,10 @@ class BusMetrics:
         Info("teleassist_build", "Version of teleassist running in this process.", registry=registry).info(
             {"version": __version__, "service": service}
         )
-        self.published = Counter("teleassist_bus_messages_published_total", "Messages published.", ["key_expr"], registry=registry)
-        self.received = Counter("teleassist_bus_messages_received_total", "Messages received and decoded.", ["key_expr"], registry=registry)
+        self.published_sources: list[Callable[[], Iterable[tuple[str, int]]]] = []
+        self.received_sources: list[Callable[[], Iterable[tuple[str, int]]]] = []
+        registry.register(_Tallies("teleassist_bus_messages_published_total", "Messages published.", self.published_sources))
+        registry.register(_Tallies("teleassist_bus_messages_received_total", "Messages received, decoded and accepted.", self.received_sources))
         self.decode_errors = Counter(
             "teleassist_bus_decode_errors_total", "Messages that did not decode or validate, by reason.", ["key_expr", "reason"], registry=registry
         )
@@ -41,3 +47,27 @@ class BusMetrics:
             buckets=LATENCY_BUCKETS,
             registry=registry,
         )
+
+
+class _Tallies:
+    """A counter family read at scrape time from plain per-key ints.
+
+    Every message passes through these counts, so they are ints owned by one
+    thread each (a publisher, a subscription's reader) instead of
+    prometheus Counters, whose ``inc`` takes a lock and costs microseconds.
+    """
+
+    def __init__(self, name: str, documentation: str, sources: list[Callable[[], Iterable[tuple[str, int]]]]) -> None:
+        self._name = name
+        self._doc = documentation
+        self._sources = sources
+
+    def collect(self) -> Iterator[Metric]:
+        total: Tally[str] = Tally()
+        for source in self._sources:
+            for label, n in source():
+                total[label] += n
+        family = CounterMetricFamily(self._name, self._doc, labels=["key_expr"])
+        for label, n in sorted(total.items()):
+            family.add_metric([label], n)
+        yield family

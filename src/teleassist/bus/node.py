@@ -76,10 +76,9 @@ Event = Received | Tick | QueryReceived
 
 @dataclass(frozen=True, slots=True)
 class _KeyCounters:
-    """The metric children of one concrete key, looked up once (``labels()`` costs µs per call)."""
+    """What one concrete key's messages update, looked up once per key (``labels()`` costs µs per call)."""
 
     label: str
-    received: Any
     latency: Any | None
     """None unless the subscription measures latency (a histogram observation costs µs per message)."""
 
@@ -100,6 +99,8 @@ class _Subscription:
     handle: Any = None
     tracker: SequenceTracker = field(default_factory=SequenceTracker)
     """One per subscription: its reader thread is the only one that touches it."""
+    received: dict[str, int] = field(default_factory=dict)
+    """Accepted messages per metric label, owned by the reader thread (read at scrape time)."""
 
 
 class _RateLimitedLog:
@@ -123,16 +124,17 @@ class _RateLimitedLog:
 class Publisher(Generic[M]):
     """Publishes one stream's messages on one key, stamping the header (source, boot, seq, time)."""
 
-    __slots__ = ("_allowed", "_node", "_pub", "_published", "_seq", "key_expr", "stream")
+    __slots__ = ("_allowed", "_label", "_node", "_pub", "_seq", "key_expr", "stream")
 
     def __init__(self, node: Node, stream: Stream, key_expr: str, pub: zenoh.Publisher) -> None:
         self._node = node
         self._pub = pub
         self._seq = 0
         self._allowed = STREAM_TYPES[stream]
-        self._published = node.metrics.published.labels(K.metric_label(key_expr))
+        self._label = K.metric_label(key_expr)
         self.stream = stream
         self.key_expr = key_expr
+        node.metrics.published_sources.append(lambda: [(self._label, self._seq)])
 
     def publish(self, msg: M, *, origin_ns: int | None = None) -> M:
         """Stamp and send ``msg``; ``origin_ns`` carries the raw sample's time end to end. Returns msg."""
@@ -146,9 +148,8 @@ class Publisher(Generic[M]):
         msg.t_ns = time.time_ns()
         if origin_ns is not None:
             msg.origin_ns = origin_ns
-        self._seq += 1
         self._pub.put(encode(msg))
-        self._published.inc()
+        self._seq += 1  # also the published count
         return msg
 
     @property
@@ -312,6 +313,7 @@ class Node:
     def _declare(self, key_expr: str, sub: _Subscription) -> None:
         sub.handle = self.zenoh_session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(self._capacity))
         self._subs.append(sub)
+        self.metrics.received_sources.append(lambda: list(sub.received.items()))
 
     def serve(self, key_expr: str) -> None:
         """Declare a queryable; queries arrive as :class:`QueryReceived` events."""
@@ -422,7 +424,7 @@ class Node:
         label = K.metric_label(key_expr)
         m = self.metrics
         latency = m.latency.labels(sub.stream.value) if sub.latency and sub.stream else None
-        c = _KeyCounters(label, m.received.labels(label), latency)
+        c = _KeyCounters(label, latency)
         self._key_counters[key_expr] = c
         return c
 
@@ -452,7 +454,7 @@ class Node:
             if sub.drop_stale:
                 self._warn.warning(c.label + verdict.value, f"dropped {verdict.value} message seq={msg.seq} from {msg.source} on {key_expr}")
                 return None
-        c.received.inc()
+        sub.received[c.label] = sub.received.get(c.label, 0) + 1
         if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
             c.latency.observe((recv_ns - msg.origin_ns) * 1e-9)
         return Received(key_expr, msg, recv_ns, obs)
