@@ -12,6 +12,13 @@ lookups per iteration; :func:`run_episode` is the same model written as a
 straightforward per-step loop (the reference and the benchmark baseline). A
 batch of one consumes the random stream exactly as the scalar loop does, so
 both give the same steps for the same seed.
+
+With ``paired=True`` every step draws the uniforms of the whole batch, the
+finished episodes' rows included, so episode i's draws at step t are row i of
+step t's block whatever the other episodes did. Runs of the same batch under
+different assistance with the same seed then share their random numbers
+episode by episode (common random numbers): the comparison between the
+conditions is paired, and its variance drops.
 """
 
 from __future__ import annotations
@@ -90,8 +97,12 @@ def run_episodes(
     assist: Assist | None = None,
     max_steps: int = DEFAULT_MAX_STEPS,
     record: bool = False,
+    paired: bool = False,
 ) -> EpisodeBatch:
-    """Run one episode from each start state in ``starts`` (graph states), each with its user ``users[i]`` (default 0)."""
+    """Run one episode from each start state in ``starts`` (graph states), each with its user ``users[i]`` (default 0).
+
+    ``paired``: give each episode its own row of every step's draws (see the module docstring).
+    """
     _check(max_steps)
     graph = sampler.graph
     starts = np.asarray(starts, dtype=np.int32)
@@ -109,7 +120,7 @@ def run_episodes(
         if live.size == 0:
             break
         s, u = state[live], users[live]
-        draw = sampler.draw(s, rng, u)
+        draw = sampler.draw(s, rng, u, uniforms=rng.random((n, 3))[live] if paired else None)
         applied = draw.phi_m if assist is None else np.asarray(assist(s, draw.phi_m, u), dtype=np.int8)
         nxt = graph.next_state_by_phi[s, applied]
         switches[live] += graph.mode[nxt] != graph.mode[s]

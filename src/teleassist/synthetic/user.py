@@ -146,7 +146,9 @@ class UserSampler:
 
     ``users`` is one user or a sequence; an episode's ``user`` index picks its
     row block, so a whole study grid (every noise level, every trial) can step
-    as one batch.
+    as one batch. Users of equal temperature share one policy table (it only
+    depends on the graph and the temperature), so thousands of users on a
+    large graph cost their small distortion tables, not a policy copy each.
     """
 
     def __init__(self, graph: TaskGraph, users: SyntheticUser | Sequence[SyntheticUser]) -> None:
@@ -161,19 +163,25 @@ class UserSampler:
         self.n_actions = len(POINT_ROBOT.actions)
         self.n_phi = len(graph.mapping.interface.actions)
         self.n_modes = len(POINT_ROBOT.modes)
-        self._policy = np.concatenate([cumulative(policy_table(graph, u.temperature)) for u in self.users])
+        temperatures = sorted({u.temperature for u in self.users})
+        self._policy = np.concatenate([cumulative(policy_table(graph, t)) for t in temperatures])
+        self._policy_block = np.array([temperatures.index(u.temperature) for u in self.users], dtype=np.intp) * graph.n_states
         self._ui = np.concatenate([cumulative(u.p_ui_given_a).reshape(-1, self.n_phi) for u in self.users])
         self._um = np.concatenate([cumulative(u.p_um_given_ui) for u in self.users])
         self._mode = graph.mode.astype(np.intp)
-        for table in (self._policy, self._ui, self._um):
+        for table in (self._policy, self._policy_block, self._ui, self._um):
             table.setflags(write=False)
 
-    def draw(self, states: np.ndarray, rng: np.random.Generator, users: np.ndarray | None = None) -> UserDraw:
-        """One step for every episode: ``states`` are graph states, ``users`` indices into :attr:`users` (default all 0)."""
+    def draw(self, states: np.ndarray, rng: np.random.Generator, users: np.ndarray | None = None, *, uniforms: np.ndarray | None = None) -> UserDraw:
+        """One step for every episode: ``states`` are graph states, ``users`` indices into :attr:`users` (default all 0).
+
+        ``uniforms`` (n, 3) in [0, 1) replaces the draw from ``rng``, for callers
+        that hand every episode its own stream (see ``run_episodes(paired=True)``).
+        """
         states = np.asarray(states, dtype=np.intp)
-        u = rng.random((states.shape[0], 3))
+        u = rng.random((states.shape[0], 3)) if uniforms is None else uniforms
         users = np.zeros_like(states) if users is None else np.asarray(users, dtype=np.intp)
-        action = (u[:, 0:1] >= self._policy[users * self.graph.n_states + states]).sum(axis=1)
+        action = (u[:, 0:1] >= self._policy[self._policy_block[users] + states]).sum(axis=1)
         ui_row = (users * self.n_modes + self._mode[states]) * self.n_actions + action
         phi_i = (u[:, 1:2] >= self._ui[ui_row]).sum(axis=1)
         phi_m = (u[:, 2:3] >= self._um[users * self.n_phi + phi_i]).sum(axis=1)
@@ -182,7 +190,7 @@ class UserSampler:
     def draw_one(self, state: int, rng: np.random.Generator, user: int = 0) -> tuple[int, int, int]:
         """One step of one episode, by scalar lookups; consumes the same three uniforms as a batch of one."""
         u0, u1, u2 = rng.random(3)
-        action = int(np.searchsorted(self._policy[user * self.graph.n_states + state], u0, side="right"))
+        action = int(np.searchsorted(self._policy[self._policy_block[user] + state], u0, side="right"))
         phi_i = int(np.searchsorted(self._ui[(user * self.n_modes + int(self._mode[state])) * self.n_actions + action], u1, side="right"))
         phi_m = int(np.searchsorted(self._um[user * self.n_phi + phi_i], u2, side="right"))
         return action, phi_i, phi_m
