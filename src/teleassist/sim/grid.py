@@ -1,0 +1,250 @@
+"""The simulation study's grid: its factors, the two presets, and the design compiled from it.
+
+A :class:`Grid` names every factor of the study (paper §VI, Table I; domain
+notes §7) and how each one is applied:
+
+- **Cells.** Assistance × noise in p(φi|a) × noise in p(φm|φi). Every cell runs
+  ``episodes_per_cell`` episodes. The noise levels η go through a named noise
+  definition (:mod:`teleassist.model.noise`): ``paper`` is the footnote's
+  (1 − η)·one-hot + η/|Φ|, ``argallab-2020`` the 2020 code's (true entry 1,
+  every other entry U(0, 1)·η, then normalised).
+- **Configurations.** The trial factors listed in ``crossed`` (a subset of
+  :data:`FACTORS`) and ε are crossed into K configurations, and a cell's
+  episodes are dealt out to them in rounds of K, each round visiting every
+  configuration once in its own seeded random order, so a cell is balanced
+  over them: 4,800 episodes over the 2020 grid's 480 configurations are 10
+  per configuration (and a partial round is a random, unbiased subset).
+- **Drawn factors.** The trial factors not in ``crossed`` are drawn per
+  episode, uniformly among the trials that match the episode's configuration
+  (every valid combination is equally likely, so each factor is uniform).
+- **One user model per configuration.** Each noise cell draws one synthetic
+  model per configuration (this is what "drawn once per configuration" means
+  for the random ``argallab-2020`` definition); the synthetic user and the
+  assistance use the same model, as in the paper.
+
+The two presets:
+
+- ``paper``: Table I. Turns {1, 2, 3} crossed; assistance {none, filter,
+  corrective}; η {.1, .3, .5, .7} in both models with the ``paper`` noise
+  definition. The paper lists no other factor, so the start corner, start
+  direction, start mode, turn corner and goal orientation are drawn per
+  episode, and ε is the study's 0.9.
+- ``argallab-2020``: the original study's grid with its noise definition and
+  its extra factors crossed: turns × start corner (4) × start direction (2) ×
+  start mode (the 2 valid ones) × goal orientation (±π/2) × ε {.5, .6, .7, .8,
+  .9} = 480 configurations; the turn corner, which it does not list, is drawn.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import msgspec
+import numpy as np
+
+from teleassist.errors import ConfigError
+from teleassist.model.assistance import DEFAULT_EPSILON
+from teleassist.model.noise import NOISE_MODELS
+from teleassist.synthetic.episodes import DEFAULT_MAX_STEPS
+from teleassist.task.graph import TaskGraph, build_graph
+from teleassist.task.trial import CORNERS, GOAL_ORIENTATIONS, MODES, Trial, trial_grid
+
+Factor = Literal["turns", "start_corner", "start_direction", "start_mode", "turn_corner", "goal_orientation"]
+FACTORS: tuple[Factor, ...] = ("turns", "start_corner", "start_direction", "start_mode", "turn_corner", "goal_orientation")
+"""The trial factors a grid can cross; the rest are drawn per episode."""
+
+NOISE_LEVELS = (0.1, 0.3, 0.5, 0.7)
+CONDITIONS = ("none", "filter", "corrective")
+
+
+class Grid(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """Every factor of a simulation study; see the module docstring for how each is applied."""
+
+    name: str
+    """A label recorded with the results, e.g. the preset's name."""
+    noise: str = "paper"
+    """Noise definition of both synthetic distributions: ``paper`` or ``argallab-2020``."""
+    noise_ui_a: tuple[float, ...] = NOISE_LEVELS
+    """Levels η of the noise in p(φi|a), the internal model; 0 = exact, 1 = as noisy as the definition goes."""
+    noise_um_ui: tuple[float, ...] = NOISE_LEVELS
+    """Levels η of the noise in p(φm|φi), the input distortion."""
+    assistance: tuple[str, ...] = CONDITIONS
+    """Assistance policies by plugin name (entry-point group ``teleassist.assistance``)."""
+    epsilon: tuple[float, ...] = (DEFAULT_EPSILON,)
+    """Entropy thresholds ε (normalised entropy), always crossed."""
+    turns: tuple[int, ...] = (1, 2, 3)
+    start_corners: tuple[str, ...] = tuple(CORNERS)
+    start_directions: tuple[str, ...] = ("x", "y")
+    start_modes: tuple[str, ...] = MODES
+    """Start modes allowed; a trial never starts in its first segment's mode, so each direction keeps the other two."""
+    goal_orientations: tuple[float, ...] = GOAL_ORIENTATIONS
+    """Goal headings, radians."""
+    crossed: tuple[Factor, ...] = ("turns",)
+    """Trial factors crossed into configurations; the others are drawn per episode."""
+    temperature: float = 0.0
+    """Policy temperature of the synthetic user: 0 = the optimal action every step (the paper's user)."""
+    max_steps: int = DEFAULT_MAX_STEPS
+    """Step cap of an episode (the paper's 200)."""
+
+    def validate(self) -> Grid:
+        """Raise :class:`ConfigError` naming the first field that cannot be simulated; returns self."""
+        where = f"grid {self.name!r}"
+        if self.noise not in NOISE_MODELS:
+            raise ConfigError(f"{where}: unknown noise definition {self.noise!r}; expected one of {', '.join(NOISE_MODELS)}")
+        for field in ("noise_ui_a", "noise_um_ui", "epsilon"):
+            levels = getattr(self, field)
+            if not levels:
+                raise ConfigError(f"{where}: {field} needs at least one level")
+            if len(set(levels)) != len(levels):
+                raise ConfigError(f"{where}: {field} lists a level twice")
+            if not all(math.isfinite(v) and 0.0 <= v <= 1.0 for v in levels):
+                raise ConfigError(f"{where}: every {field} level must be in [0, 1] (got {list(levels)})")
+        for field in ("assistance", "turns", "start_corners", "start_directions", "start_modes", "goal_orientations", "crossed"):
+            values = getattr(self, field)
+            if field != "crossed" and not values:
+                raise ConfigError(f"{where}: {field} needs at least one level")
+            if len(set(values)) != len(values):
+                raise ConfigError(f"{where}: {field} lists a value twice")
+        if any(n < 1 for n in self.turns):
+            raise ConfigError(f"{where}: turns must be >= 1 (got {list(self.turns)})")
+        for field, known in (("start_corners", tuple(CORNERS)), ("start_directions", ("x", "y")), ("start_modes", MODES), ("crossed", FACTORS)):
+            unknown = [v for v in getattr(self, field) if v not in known]
+            if unknown:
+                raise ConfigError(f"{where}: unknown {field} {unknown[0]!r}; expected some of {', '.join(known)}")
+        if not all(math.isfinite(g) and g != 0.0 for g in self.goal_orientations):
+            raise ConfigError(f"{where}: goal_orientations must be finite and differ from the start heading 0")
+        if not (math.isfinite(self.temperature) and self.temperature >= 0):
+            raise ConfigError(f"{where}: temperature must be a finite number >= 0 (got {self.temperature!r})")
+        if not 1 <= self.max_steps <= np.iinfo(np.int16).max:
+            raise ConfigError(f"{where}: max_steps must be in 1 … {np.iinfo(np.int16).max} (got {self.max_steps})")
+        return self
+
+    def to_json(self) -> bytes:
+        return msgspec.json.encode(self)
+
+
+PRESETS: dict[str, Grid] = {
+    "paper": Grid(name="paper", noise="paper", crossed=("turns",)),
+    "argallab-2020": Grid(
+        name="argallab-2020",
+        noise="argallab-2020",
+        epsilon=(0.5, 0.6, 0.7, 0.8, 0.9),
+        crossed=("turns", "start_corner", "start_direction", "start_mode", "goal_orientation"),
+    ),
+}
+"""The two studies by name (see the module docstring)."""
+
+
+def preset(name: str) -> Grid:
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ConfigError(f"unknown preset {name!r}; expected one of {', '.join(PRESETS)}") from None
+
+
+def load_grid(path: Path) -> Grid:
+    """A grid from a TOML or JSON file holding :class:`Grid` fields (or a ``simulation.json`` manifest, whose ``grid`` is used)."""
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"cannot read grid file {path}: {exc.strerror}") from None
+    try:
+        data = msgspec.toml.decode(raw) if path.suffix == ".toml" else msgspec.json.decode(raw)
+        if isinstance(data, dict) and "grid" in data:
+            data = data["grid"]
+        return msgspec.convert(data, Grid).validate()
+    except (msgspec.DecodeError, msgspec.ValidationError) as exc:
+        raise ConfigError(f"grid file {path}: {exc}") from None
+
+
+def trial_factors(trial: Trial) -> dict[Factor, object]:
+    """The factor values of a trial, by factor name."""
+    corner = next(name for name, point in CORNERS.items() if point == tuple(trial.start))
+    return {
+        "turns": trial.turns,
+        "start_corner": corner,
+        "start_direction": trial.start_direction,
+        "start_mode": trial.start_mode,
+        "turn_corner": trial.turn_corner,
+        "goal_orientation": trial.goal_orientation,
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """A grid compiled against the task: the trials, their graph, the configurations and who may be drawn in each.
+
+    Configuration k (0 … K-1) is the k-th distinct combination of the crossed
+    factors (in the deterministic order of :func:`~teleassist.task.trial_grid`)
+    crossed with ε, ε varying fastest. ``candidates[offsets[k]:offsets[k + 1]]``
+    are the indices of the trials an episode of configuration k draws from.
+    """
+
+    grid: Grid
+    graph: TaskGraph
+    trial_columns: dict[str, np.ndarray]
+    """Per trial of the graph: every factor of :data:`FACTORS`, ``trial`` (its name), ``optimal_steps`` and ``optimal_mode_switches``."""
+    configuration_epsilon: np.ndarray
+    """(K,) ε of each configuration."""
+    configuration_key: tuple[tuple[object, ...], ...]
+    """(K,) values of the crossed factors of each configuration, in ``grid.crossed`` order."""
+    candidates: np.ndarray
+    offsets: np.ndarray
+    noise_cells: tuple[tuple[float, float], ...]
+    """(η_ui, η_um) of every noise cell, η_ui outer."""
+
+    @property
+    def n_configurations(self) -> int:
+        return int(self.configuration_epsilon.shape[0])
+
+    @property
+    def n_candidates(self) -> np.ndarray:
+        return np.diff(self.offsets)
+
+    @classmethod
+    def build(cls, grid: Grid) -> Design:
+        grid.validate()
+        trials = [
+            t
+            for t in trial_grid(grid.turns, corners=grid.start_corners, directions=grid.start_directions, goal_orientations=grid.goal_orientations)  # type: ignore[arg-type]
+            if t.start_mode in grid.start_modes
+        ]
+        if not trials:
+            raise ConfigError(f"grid {grid.name!r}: no trial fits its start directions and start modes")
+        factors = [trial_factors(t) for t in trials]
+        graph = build_graph(trials)
+        columns: dict[str, np.ndarray] = {name: np.array([f[name] for f in factors]) for name in FACTORS}
+        columns["trial"] = np.array([t.name for t in trials])
+        columns["optimal_steps"] = graph.cost_to_go[graph.start_state].astype(np.int16)
+        columns["optimal_mode_switches"] = np.array([graph.optimal_mode_switches(i) for i in range(len(trials))], dtype=np.int16)
+        for column in columns.values():
+            column.setflags(write=False)
+        groups: dict[tuple[object, ...], list[int]] = {}
+        for i, f in enumerate(factors):
+            groups.setdefault(tuple(f[name] for name in grid.crossed), []).append(i)
+        keys = [key for key in groups for _ in grid.epsilon]
+        members = [groups[key] for key in groups for _ in grid.epsilon]
+        offsets = np.concatenate([[0], np.cumsum([len(m) for m in members])]).astype(np.int64)
+        return cls(
+            grid=grid,
+            graph=graph,
+            trial_columns=columns,
+            configuration_epsilon=np.array([eps for _ in groups for eps in grid.epsilon], dtype=np.float64),
+            configuration_key=tuple(keys),
+            candidates=np.concatenate([np.array(m, dtype=np.int32) for m in members]),
+            offsets=offsets,
+            noise_cells=tuple((a, b) for a in grid.noise_ui_a for b in grid.noise_um_ui),
+        )
+
+
+def with_levels(grid: Grid, **overrides: Sequence[object] | str | float | int | None) -> Grid:
+    """``grid`` with the given fields replaced (None leaves a field as it is), validated."""
+    changes = {k: (tuple(v) if isinstance(v, list | tuple) else v) for k, v in overrides.items() if v is not None}
+    try:
+        return msgspec.convert(msgspec.to_builtins(msgspec.structs.replace(grid, **changes)), Grid).validate()
+    except msgspec.ValidationError as exc:
+        raise ConfigError(f"grid {grid.name!r}: {exc}") from None
