@@ -86,7 +86,7 @@ def _z(mean: float, sem: float | None) -> float:
 
 def paper_finding(comparisons: pl.DataFrame, *, alpha: float = 0.001) -> Finding | None:
     """The claim tested on ``comparisons``; None when the run lacks one of none, filter and corrective."""
-    from scipy.stats import norm
+    from scipy.special import ndtri
 
     conditions = set(comparisons["baseline"].to_list()) | set(comparisons["condition"].to_list())
     if not {"none", "filter", "corrective"} <= conditions:
@@ -125,6 +125,6 @@ def paper_finding(comparisons: pl.DataFrame, *, alpha: float = 0.001) -> Finding
                 widening = [_z(gb - ga, math.hypot(sa, sb)) for (ga, sa), (gb, sb) in zip(gaps, gaps[1:])]
                 tests.append((f"{condition} gap never widens", None, um, max(widening), "no-widen"))
                 count += 1 + len(widening)
-    z_critical = float(norm.isf(alpha / max(1, count)))
+    z_critical = float(-ndtri(alpha / max(1, count)))
     holds = {"<": lambda z: z < -z_critical, "<=": lambda z: z < z_critical, "shrink": lambda z: z > z_critical, "no-widen": lambda z: z < z_critical}
     return Finding(tuple(Check(claim, ui, um, z, holds[kind](z)) for claim, ui, um, z, kind in tests), count, z_critical, alpha)

@@ -28,7 +28,10 @@ The two presets:
   corrective}; η {.1, .3, .5, .7} in both models with the ``paper`` noise
   definition. The paper lists no other factor, so the start corner, start
   direction, start mode, turn corner and goal orientation are drawn per
-  episode, and ε is the study's 0.9.
+  episode, and ε is the study's 0.9. Note that with this definition in both
+  models the known-goal posterior prefers φm to f(a*) exactly when η_ui > η_um
+  (at η_ui = η_um the two tie and the canonical order decides), so assistance
+  never acts in those cells.
 - ``argallab-2020``: the original study's grid with its noise definition and
   its extra factors crossed: turns × start corner (4) × start direction (2) ×
   start mode (the 2 valid ones) × goal orientation (±π/2) × ε {.5, .6, .7, .8,

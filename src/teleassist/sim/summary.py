@@ -19,11 +19,11 @@ CELL = ("assistance", "noise_ui_a", "noise_um_ui")
 
 
 def _t95(n: pl.Series) -> pl.Series:
-    """Two-sided 95% Student-t quantile per row (n - 1 degrees of freedom)."""
-    from scipy import stats  # slow to import; only the parent process summarises
+    """Two-sided 95% Student-t quantile per row (n - 1 degrees of freedom; null below 2 episodes)."""
+    from scipy.special import stdtrit  # scipy.special, not scipy.stats: a tenth of the import time
 
     df = n.to_numpy().astype(np.float64) - 1
-    return pl.Series(np.where(df > 0, stats.t.ppf(0.975, np.maximum(df, 1)), np.nan))
+    return pl.Series(np.where(df > 0, stdtrit(np.maximum(df, 1), 0.975), np.nan))
 
 
 def _moments(n: pl.Expr, total: pl.Expr, squares: pl.Expr, prefix: str, suffix: str) -> list[pl.Expr]:
