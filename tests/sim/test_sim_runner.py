@@ -85,3 +85,11 @@ def test_progress_is_reported_per_chunk() -> None:
     table = run_grid(SMALL, 100, progress=seen.append)
     assert sum(seen) == table.num_rows and len(seen) == len(plan(ChunkRunner(SMALL).design, 100))
     assert isinstance(table, pa.Table)
+
+
+def test_a_user_who_plans_worse_needs_more_steps() -> None:
+    """temperature > 0 draws a from a softmax over the actions' cost-to-go: detours on top of interface errors."""
+    grid = with_levels(SMALL, noise_ui_a=[0.1], noise_um_ui=[0.3], assistance=["none"])
+    optimal = pl.from_arrow(run_grid(grid, 600, seed=1))["total_steps"]
+    noisy = pl.from_arrow(run_grid(with_levels(grid, temperature=1.0), 600, seed=1))["total_steps"]
+    assert noisy.mean() > optimal.mean() + 5 * (noisy.std() / 600**0.5)
