@@ -60,6 +60,10 @@ class MappingTrial:
     response: str | None
     block: int = 0
     rt_s: float | None = None
+    t_s: float | None = None
+    """When the prompt appeared, seconds on the recording's clock (None when not recorded); importers need it, fitting does not."""
+    end_s: float | None = None
+    """When its response window closed, on the same clock."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +79,10 @@ class DistortionTrial:
     labels: tuple[str, ...]
     events: tuple[int, ...] = ()
     magnitudes: tuple[float, ...] = ()
+    times: tuple[float, ...] = ()
+    """Per-sample receive times, seconds on the recording's clock (optional, like ``t_s`` and ``end_s``)."""
+    t_s: float | None = None
+    end_s: float | None = None
 
 
 @dataclass(frozen=True)

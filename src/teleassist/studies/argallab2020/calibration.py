@@ -118,13 +118,14 @@ def read_internal_model_session(folder: Path, files: dict[str, str] | None = Non
             raise DataError(f"{prompt_path}:{line}: unknown action graphic {shown!r}; expected one of {', '.join(ACTION_PROMPTS)}")
         lo, hi = bisect_left(response_times, t), bisect_left(response_times, end)
         mode, action = ACTION_PROMPTS[shown]
+        window_end = None if end == float("inf") else end
         if lo == hi:
-            trials.append(MappingTrial(mode, action, None, block))
+            trials.append(MappingTrial(mode, action, None, block, t_s=t, end_s=window_end))
             continue
         rt, key, rline = responses[lo]
         if key not in RESPONSE_KEYS:
             raise DataError(f"{response_path}:{rline}: unknown answer {key!r}; expected one of {', '.join(RESPONSE_KEYS)}")
-        trials.append(MappingTrial(mode, action, RESPONSE_KEYS[key], block, rt - t))
+        trials.append(MappingTrial(mode, action, RESPONSE_KEYS[key], block, rt - t, t_s=t, end_s=window_end))
     return trials
 
 
@@ -152,7 +153,10 @@ def read_distortion_session(folder: Path, files: dict[str, str] | None = None, r
         if asked not in SIP_AND_PUFF.actions:
             raise DataError(f"{prompt_path}:{line}: unknown command {asked!r}; expected one of {', '.join(SIP_AND_PUFF.actions)}")
         window = samples[bisect_left(sample_times, t) : bisect_left(sample_times, end)]
-        trials.append(DistortionTrial(asked, tuple(s[1] for s in window), tuple(s[2] for s in window), tuple(s[3] for s in window)))
+        trials.append(DistortionTrial(
+            asked, tuple(s[1] for s in window), tuple(s[2] for s in window), tuple(s[3] for s in window),
+            times=tuple(s[0] for s in window), t_s=t, end_s=None if end == float("inf") else end,
+        ))  # fmt: skip
     return trials
 
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 import re
 from collections import deque
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -148,19 +148,27 @@ class LoggedInferences:
     u_corrected: list[str]
     corrected_or_filtered: np.ndarray
     unanswered: list[Unanswered]
+    measured_row: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """Row number in the log of the before-row each event was paired with (-1 when unpaired); the importer links events to samples by it."""
+    row: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """Row number in the log of each inference event."""
 
     def __len__(self) -> int:
         return len(self.mode)
 
 
-def logged_inferences(trial: TrialFile, *, pair_window: float = DEFAULT_PAIR_WINDOW) -> LoggedInferences:
-    """Pair the inference events of an assisted trial with their measured labels and modes (see the module docstring)."""
-    frame = read_trial(trial.path)
+def logged_inferences(trial: TrialFile, *, pair_window: float = DEFAULT_PAIR_WINDOW, frame: pl.DataFrame | None = None) -> LoggedInferences:
+    """Pair the inference events of an assisted trial with their measured labels and modes (see the module docstring).
+
+    ``frame`` is the log as :func:`read_trial` returned it, when the caller has read it already.
+    """
+    frame = read_trial(trial.path) if frame is None else frame
     if "optimal_a" not in frame.columns:
         raise DataError(f"{trial.path}: no inference columns: a {trial.condition!r} trial log should have them")
     commands = set(SIP_AND_PUFF.actions)
     try:
-        rows = frame.select(
+        rows = frame.with_row_index("_row").select(
+            "_row",
             pl.col("time").cast(pl.Float64),
             "robot_state_mode", "discrete_location", "sip_puff_before_frame_id", "sip_puff_frame_id",
             *INFERENCE_COLUMNS[:5],
@@ -172,14 +180,15 @@ def logged_inferences(trial: TrialFile, *, pair_window: float = DEFAULT_PAIR_WIN
         raise DataError(f"{trial.path}: column 'time' is not numeric ({exc})") from None
     times, modes, actions, measured, intended, entropy, corrected, flags = [], [], [], [], [], [], [], []
     unanswered: list[Unanswered] = []
-    pending: deque[tuple[float, str]] = deque()
+    pending: deque[tuple[float, str, int]] = deque()
+    measured_rows, event_rows = [], []
     mode = location = ""
     last_output = -float("inf")
-    for t, state_mode, loc, before, after, optimal, u_int, h, u_corr, flag in rows:
+    for n, t, state_mode, loc, before, after, optimal, u_int, h, u_corr, flag in rows:
         if state_mode is not None:
             mode, location = state_mode, loc or location
         if before in commands:
-            pending.append((t, before))
+            pending.append((t, before, n))
         if after is not None:
             last_output = t
         if optimal is None:
@@ -190,7 +199,10 @@ def logged_inferences(trial: TrialFile, *, pair_window: float = DEFAULT_PAIR_WIN
         times.append(t)
         modes.append(mode)
         actions.append(optimal)
-        measured.append(pending.popleft()[1] if pending else "")
+        paired = pending.popleft() if pending else None
+        measured.append(paired[1] if paired else "")
+        measured_rows.append(paired[2] if paired else -1)
+        event_rows.append(n)
         intended.append(u_int)
         try:
             entropy.append(float(h))
@@ -201,7 +213,10 @@ def logged_inferences(trial: TrialFile, *, pair_window: float = DEFAULT_PAIR_WIN
             raise DataError(f"{trial.path}: is_corrected_or_filtered {flag!r} at time {t} is not True or False")
         flags.append(flag == "True")
     unanswered += [Unanswered(p[0], p[1], location, p[0] > last_output) for p in pending]
-    return LoggedInferences(trial, np.array(times), modes, actions, measured, intended, np.array(entropy), corrected, np.array(flags, dtype=bool), unanswered)
+    return LoggedInferences(
+        trial, np.array(times), modes, actions, measured, intended, np.array(entropy), corrected, np.array(flags, dtype=bool), unanswered,
+        measured_row=np.array(measured_rows, dtype=np.int64), row=np.array(event_rows, dtype=np.int64),
+    )
 
 
 def iter_logged_inferences(trials: list[TrialFile], *, pair_window: float = DEFAULT_PAIR_WINDOW) -> Iterator[LoggedInferences]:
