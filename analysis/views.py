@@ -163,6 +163,7 @@ def connect(lake: str | Path, *, database: str = ":memory:") -> duckdb.DuckDBPyC
     if not lake.is_dir():
         raise UsageError(f"{lake}: not a lake folder")
     con = duckdb.connect(database)
+    con.execute("set enable_progress_bar = false")  # a library and a one-shot CLI print nothing to stderr
     register_streams(con, lake)
     con.execute(TRIALS_SQL.format(default_limit=float(DEFAULT_TIME_LIMIT_S)))
     con.execute(SESSIONS_SQL)
