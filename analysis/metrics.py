@@ -47,7 +47,11 @@ INTERVENED = ("filtered", "corrected")
 
 METRICS_SQL = f"""
 create or replace view trial_metrics as
-with st as (
+with tm as materialized (
+    select session, trial_id, t_ns, seq, origin_ns, interface, event_id, action from trial_measured
+), td as materialized (
+    select session, trial_id, t_ns, seq, origin_ns, interface, outcome from trial_decisions
+), st as (
     select session, trial_id, t_ns, seq, x, y, mode,
            lag(mode) over (partition by session, trial_id order by t_ns, seq) as prev_mode
     from trial_states
@@ -61,18 +65,18 @@ with st as (
            count(*) filter (where outcome in {INTERVENED}) as interventions_samples,
            count(*) filter (where outcome = 'filtered') as filtered,
            count(*) filter (where outcome = 'corrected') as corrected
-    from trial_decisions group by all
+    from td group by all
 ), flagged as (
     select session, interface, origin_ns, bool_or(outcome in {INTERVENED}) as intervened
-    from trial_decisions where origin_ns > 0 group by all
+    from td where origin_ns > 0 group by all
 ), signal as (
     select m.session, m.trial_id, m.t_ns, m.seq, coalesce(f.intervened, false) as active
-    from trial_measured m
+    from tm m
     left join flagged f on f.session = m.session and f.interface = m.interface and f.origin_ns = m.origin_ns and m.origin_ns > 0
     union all
     select d.session, d.trial_id, d.t_ns, d.seq, d.outcome in {INTERVENED} as active
-    from trial_decisions d
-    anti join trial_measured m on m.session = d.session and m.interface = d.interface and m.origin_ns = d.origin_ns and d.origin_ns > 0
+    from td d
+    anti join tm m on m.session = d.session and m.interface = d.interface and m.origin_ns = d.origin_ns and d.origin_ns > 0
 ), edges as (
     select session, trial_id,
            active and not coalesce(lag(active) over (partition by session, trial_id order by t_ns, seq), false) as rising
@@ -82,7 +86,7 @@ with st as (
 ), meas as (
     select session, trial_id, count(*) filter (where action <> '') as measured_commands,
            count(distinct event_id) filter (where action <> '') as blows
-    from trial_measured group by all
+    from tm group by all
 )
 select t.session, t.participant, t.condition, t.block, t.trial, t.trial_id,
        least(t.duration_s, t.time_limit_s) as time_s,

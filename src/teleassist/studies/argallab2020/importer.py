@@ -65,6 +65,7 @@ from pathlib import Path
 from typing import Any
 
 import msgspec
+import polars as pl
 
 from teleassist import __version__
 from teleassist.errors import ConfigError, TeleassistError
@@ -214,16 +215,6 @@ def _floats(text: str | None, n: int, what: str, where: str) -> list[float]:
     return values
 
 
-def _number(text: str | None, what: str, where: str) -> float:
-    try:
-        value = float(text or "")
-    except ValueError:
-        raise DataError(f"{where}: {what} {text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise DataError(f"{where}: {what} {text!r} is not finite")
-    return value
-
-
 @dataclass
 class _Pending:
     """A measured label waiting for the label the robot acted on."""
@@ -270,14 +261,18 @@ class _Subject:
         common = dict(trial_id=trial_id, participant=self.subject, condition=condition, block=trial.block, trial=trial.trial)
         tl = self.timeline
         tl.add(start_ns - 1_000_000, AssistanceControl, dict(policy=condition, epsilon=EPSILON, trial_id=trial_id))
-        try:
-            rows = frame.select(
-                "time", "robot_continuous_position", "robot_continuous_orientation", "robot_linear_velocity", "robot_angular_velocity",
-                "discrete_location", "discrete_orientation", "robot_state_mode", "sip_puff_frame_id", "sip_puff_axes", "trial_marker",
-                "sip_puff_before_frame_id",
-            ).rows()  # fmt: skip
-        except Exception as exc:  # polars raises several kinds for a malformed log
-            raise DataError(f"{where}: cannot select the trial columns ({exc})") from None
+        numbers = ("time", "robot_continuous_orientation", "robot_angular_velocity", "discrete_orientation")
+        for column in numbers:
+            bad = frame.filter(pl.col(column).is_not_null() & ~pl.col(column).cast(pl.Float64, strict=False).is_finite().fill_null(False))
+            if bad.height:
+                line = frame.with_row_index().filter(pl.col(column) == bad[column][0])["index"][0] + 2
+                raise DataError(f"{where}:{line}: {column} {bad[column][0]!r} is not a finite number")
+        rows = frame.select(
+            pl.col("time").cast(pl.Float64), "robot_continuous_position", pl.col("robot_continuous_orientation").cast(pl.Float64),
+            "robot_linear_velocity", pl.col("robot_angular_velocity").cast(pl.Float64), "discrete_location",
+            pl.col("discrete_orientation").cast(pl.Float64), "robot_state_mode", "sip_puff_frame_id", "sip_puff_axes", "trial_marker",
+            "sip_puff_before_frame_id",
+        ).rows()  # fmt: skip
         pending: deque[_Pending] = deque()
         samples: dict[int, tuple[int, int]] = {}
         """Row of each measured label -> (its time, its blow id)."""
@@ -286,7 +281,9 @@ class _Subject:
         started = False
         last_ns = start_ns
         for n, (time, pos, ori, lin, ang, loc, dori, mode, after, axes, marker, before) in enumerate(rows):
-            t = _number(time, "time", f"{where}:{n + 2}")
+            if time is None:
+                raise DataError(f"{where}:{n + 2}: time is empty")
+            t = time
             t_ns = _ns(start_ns, t)
             last_ns = max(last_ns, t_ns)
             if marker == "start" and not started:
@@ -295,10 +292,11 @@ class _Subject:
             if pos is not None:
                 x, y = _floats(pos, 2, "robot_continuous_position", f"{where}:{n + 2}")
                 vx, vy = _floats(lin, 2, "robot_linear_velocity", f"{where}:{n + 2}")
-                omega = _number(ang, "robot_angular_velocity", f"{where}:{n + 2}")
-                orientation = _number(dori, "discrete_orientation", f"{where}:{n + 2}")
+                if ori is None or ang is None or dori is None:
+                    raise DataError(f"{where}:{n + 2}: a robot state without orientation or angular velocity")
+                omega, orientation = ang, dori
                 tl.add(t_ns, RobotState, dict(
-                    trial_id=trial_id, x=x, y=y, theta=_number(ori, "robot_continuous_orientation", f"{where}:{n + 2}"), vx=vx, vy=vy,
+                    trial_id=trial_id, x=x, y=y, theta=ori, vx=vx, vy=vy,
                     omega=omega, mode=mode or "", location=loc or "", orientation=orientation, moving=bool(vx or vy or omega), elapsed_s=max(0.0, t),
                 ), origin_ns=0)  # fmt: skip
                 states.append((x, y, mode or "", loc or "", orientation))
