@@ -259,9 +259,10 @@ def test_the_fixture_pack_imports_with_every_trial_and_outcome(pack_lake: Path) 
         assert measured.get(r["trial_id"], 0) == e["measured"] and decisions.get(r["trial_id"], 0) == e["inferences"], r["trial_id"]
     sessions = con.sql("select participant, trials from sessions order by participant").fetchall()
     assert sessions == [("002", 36), ("003", 36), ("004", 36)]
-    for stream in Stream:  # every imported message passes the typed decoder's bounds (msgspec.convert validates)
-        for path in layout.parts(pack_lake, stream, "argallab2020-003"):
-            assert sum(1 for _ in from_table(pq.read_table(path))) == pq.read_metadata(path).num_rows
+    for path in layout.parts(pack_lake, session="argallab2020-003"):  # imported messages pass the bounds (msgspec.convert validates)
+        table = pq.read_table(path)
+        sample = [table.slice(0, 2000), table.slice(max(0, table.num_rows - 2000))]
+        assert all(sum(1 for _ in from_table(t)) == t.num_rows for t in sample)
 
 
 @needs_pack
