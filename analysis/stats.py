@@ -45,6 +45,8 @@ def stars(p: float | None) -> str:
 class TestResult:
     """One omnibus test and its pairwise comparisons."""
 
+    __test__ = False  # not a pytest test class
+
     metric: str
     test: str
     """kruskal-conover (trials pooled), friedman-conover or wilcoxon (per participant)."""

@@ -127,12 +127,17 @@ def _prompt(con: Any, params: dict[str, str], fmt: str, max_rows: int, stdin: Te
     while True:
         try:
             line = input("sql> " if not buffer else "...> ") if interactive else stdin.readline()
-        except EOFError:
-            line = ""
-        if not line and not interactive:
+        except EOFError:  # Ctrl-D
+            out.write("\n")
             break
-        if not line and interactive and not buffer:
+        except KeyboardInterrupt:  # Ctrl-C drops the statement being typed, as in the duckdb shell
+            out.write("\n")
+            buffer = []
+            continue
+        if not interactive and not line:
             break
+        if not line.strip() and not buffer:
+            continue
         if not buffer and line.strip().startswith("."):
             if not _dot(con, line, out):
                 break
