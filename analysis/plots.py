@@ -67,9 +67,10 @@ def _box(ax: Any, groups: Sequence[str], values: dict[str, np.ndarray], result: 
             ax.scatter(positions[g] + rng.uniform(-0.16, 0.16, v.size), v, s=7, color=COLORS.get(g, "#555555"), edgecolors="none", alpha=0.8, zorder=3)
         hi = max(float(np.nanmax(d)) for d in present)
         lo = min(float(np.nanmin(d)) for d in present)
-        span = (hi - lo) or max(abs(hi), 1.0)
+        base = floor if floor is not None else lo
+        span = (hi - base) or max(abs(hi), 1.0)  # the visible range, so brackets keep a text height apart
         top = _brackets(ax, positions, result, hi, span * 0.08)
-        ax.set_ylim(floor if floor is not None else lo - span * 0.05, top + span * 0.04)
+        ax.set_ylim(base if floor is not None else lo - span * 0.05, top + span * 0.04)
     else:
         ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center", color="#777777")
     ax.set_xticks(list(positions.values()), [_label(g) for g in groups])

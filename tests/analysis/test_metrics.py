@@ -8,9 +8,11 @@ import polars as pl
 import pytest
 from lake_builder import TRIAL, LakeBuilder, close
 
+from teleassist.analysis.frames import scan, view
 from teleassist.analysis.metrics import COLUMNS, trial_metrics
 from teleassist.analysis.stats import METRICS, pooled_test
 from teleassist.analysis.views import STREAM_VIEWS, connect, views
+from teleassist.errors import UsageError
 from teleassist.schemas import RobotState, Stream
 from teleassist.task.trial import make_trial
 
@@ -128,6 +130,12 @@ def test_old_and_new_files_query_together(tmp_path: Path) -> None:
     rows = con.sql("select session, count(*), count(label) from measured_actions group by session order by session").fetchall()
     assert rows == [("new", 3, 3), ("old", 3, 0)]
     assert sorted(trial_metrics(con)["interventions_events"].to_list()) == [1, 1]
+    polars = scan(tmp_path, Stream.MEASURED).group_by("session").agg(pl.len(), pl.col("label").count()).sort("session").collect().rows()
+    assert polars == [("new", 3, 3), ("old", 3, 0)]
+    assert scan(tmp_path, Stream.PROBE).collect().height == 0 and "session" in scan(tmp_path, Stream.PROBE).collect_schema()
+    assert view(con, "trial_metrics").height == 2
+    with pytest.raises(UsageError, match="no view 'nope'"):
+        view(con, "nope")
 
 
 def test_numeric_looking_session_ids_stay_text(tmp_path: Path) -> None:
@@ -138,7 +146,5 @@ def test_numeric_looking_session_ids_stay_text(tmp_path: Path) -> None:
 
 
 def test_connect_refuses_a_missing_lake(tmp_path: Path) -> None:
-    from teleassist.errors import UsageError
-
     with pytest.raises(UsageError, match="not a lake folder"):
         connect(tmp_path / "nope")
