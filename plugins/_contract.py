@@ -155,11 +155,13 @@ class InterfacePlugin:
         """Which prompts calibration phases 1 and 2 show (default: none)."""
         return None
 
-    def motion(self, *, config: msgspec.Struct) -> MotionParadigm:
-        """The motion paradigm the simulator's teleoperation layer applies to this interface's commands (default: momentary)."""
+    def motion(self, *, config: msgspec.Struct, mapping: ControlMapping | None = None) -> MotionParadigm:
+        """The motion paradigm the simulator's teleoperation layer applies to ``mapping`` (default: momentary on the first task's default mapping)."""
         from teleassist.plugins._paradigms import Momentary
 
-        return Momentary(switches=call_accepting(self.traits, config=config).switches)
+        if mapping is None:
+            mapping = call_accepting(self.default_mapping, task=self.tasks[0], config=config)
+        return Momentary(mapping=mapping, switches=call_accepting(self.traits, config=config).switches)
 
     def examples(self, *, instance: str) -> Sequence[Example]:
         """Raw streams with the actions they must produce; the contract kit runs them (default: none)."""

@@ -6,29 +6,57 @@ it returns: ``phi`` is the interface action to map through f with the
 robot's current mode ("" = stand still), ``speed`` in [0, 1], and
 ``switch`` is True exactly once per mode-switching blow or press.
 
+A paradigm is built from the :class:`~teleassist.model.vocabulary.ControlMapping`
+(``mapping=``): it then knows which actions move and which switch the mode
+(per mode, when the caller passes ``mode=`` to :meth:`~MotionParadigm.step`),
+and stops on anything else: a misspelt or foreign action never moves the robot.
+
 Rules shared by every paradigm (domain notes §3):
 
 - one mode switch per event: the first switch action of an event switches;
-  the rest of that event is locked (no motion, no further switch) until it ends;
+  that event id is then locked (no motion, no further switch) until the end
+  marker *of that same id* arrives, whatever other ids arrive in between;
+  a producer that does not number its events (event id 0) ends one with a
+  no-command;
 - "" (no command, deadband, filtered), ``end`` and any unknown input stop;
-- :meth:`MotionParadigm.stop` (watchdog, lost signal) stops and drops any latch.
+- hold-until-stale: a command holds for at most ``max_silence_s`` (0.2 s by
+  default, the simulator watchdog's limit). When an open event goes silent
+  that long, :meth:`~MotionParadigm.tick` returns STOP, any latch is dropped and the
+  event stays locked until its end, so a burst of late commands from a dead
+  or partitioned upstream never resumes motion. A producer whose device is
+  silent while held steady must therefore repeat the held command (e.g. on
+  every heartbeat);
+- :meth:`MotionParadigm.stop` (watchdog, lost signal) stops, drops any latch and
+  locks the open event the same way.
 
 Momentary moves only while a motion command is held (the 2020 study).
 Timed latch keeps moving after the event that started it ends, until
-``latch_s`` has passed since that event's last command, or a new event
-begins. Self-stop latch keeps moving until the user stops it with a new
-event. Proportional is momentary with ``speed`` rescaled from the
-command's magnitude over ``[lo, hi]``.
+``latch_s`` has passed since that event's last motion command (whether or not
+its end arrived), or a new event begins. Self-stop latch keeps moving until
+the user stops it with a new event. Proportional is momentary with ``speed``
+rescaled from the command's magnitude over ``[lo, hi]``.
 """
 
 from __future__ import annotations
 
+import warnings
+from collections import OrderedDict
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Literal, Protocol
 
+from teleassist.model.vocabulary import ControlMapping
 from teleassist.schemas import RobotCommand
 
 _NS = 1_000_000_000
+DEFAULT_MAX_SILENCE_S = 0.2
+"""Hold-until-stale limit, seconds: the simulator watchdog's 200 ms without input."""
+UNNUMBERED = 0
+"""The event id of a producer that does not number its events; a no-command ends its event."""
+_LOCK_MEMORY = 64
+"""Locked event ids remembered at once (the oldest is forgotten first); far more than can interleave."""
+
+Kind = Literal["motion", "switch"]
 
 
 @dataclass(frozen=True)
@@ -49,12 +77,48 @@ STOP = Drive()
 
 class MotionParadigm(Protocol):
     name: str
+    max_silence_s: float
 
-    def step(self, command: RobotCommand, *, t_ns: int) -> Drive: ...
+    def step(self, command: RobotCommand, *, t_ns: int, mode: str | None = None) -> Drive: ...
 
     def tick(self, *, t_ns: int) -> Drive: ...
 
     def stop(self) -> Drive: ...
+
+
+class ActionKinds:
+    """Which interface actions move and which switch the mode, per mode of a control mapping.
+
+    Without ``mode`` an action is a switch if it switches in any mode (the
+    safe reading: a switch moves nothing) and motion if it moves in some mode;
+    an action the mapping never uses is unknown (None).
+    """
+
+    def __init__(self, mapping: ControlMapping | None = None, *, switches: Iterable[str] = ()) -> None:
+        extra = frozenset(switches)
+        self.mapping = mapping
+        self.by_mode: dict[str, tuple[frozenset[str], frozenset[str]]] = {}
+        if mapping is not None:
+            task = mapping.task
+            for mode in task.modes:
+                row = mapping.table[mode]
+                switch = frozenset(row[a] for a in task.mode_switches) | (extra & frozenset(row.values()))
+                self.by_mode[mode] = (frozenset(row.values()) - switch, switch)
+        self.switches: frozenset[str] = extra
+        self.motion: frozenset[str] | None = None  # legacy: no mapping, so every action that is not a switch moves
+        if mapping is not None:  # only what the mapping uses: an unmapped "switch" is as unknown as a typo
+            self.switches = frozenset().union(*(s for _, s in self.by_mode.values()))
+            self.motion = frozenset().union(*(m for m, _ in self.by_mode.values())) - self.switches
+
+    def kind(self, action: str, mode: str | None = None) -> Kind | None:
+        if mode is not None and mode in self.by_mode:
+            motion, switch = self.by_mode[mode]
+            return "switch" if action in switch else "motion" if action in motion else None
+        if action in self.switches:
+            return "switch"
+        if self.motion is None or action in self.motion:
+            return "motion"
+        return None
 
 
 class Momentary:
@@ -62,44 +126,102 @@ class Momentary:
 
     name = "momentary"
 
-    def __init__(self, *, switches: frozenset[str]) -> None:
-        self.switches = frozenset(switches)
-        self._event: int | None = None
-        self._locked = False
+    def __init__(
+        self, *, switches: frozenset[str] = frozenset(), mapping: ControlMapping | None = None, max_silence_s: float = DEFAULT_MAX_SILENCE_S,
+    ) -> None:
+        if mapping is None:
+            warnings.warn(
+                f"{type(self).__name__} built from switches alone cannot tell an unknown action from motion; pass mapping=",
+                DeprecationWarning, stacklevel=3,
+            )
+        if not 0.0 < max_silence_s <= 60.0:
+            raise ValueError(f"{self.name}: max_silence_s must be in (0, 60] s, got {max_silence_s}")
+        self.kinds = ActionKinds(mapping, switches=switches)
+        self.switches = self.kinds.switches
+        self.max_silence_s = max_silence_s
+        self.max_silence_ns = int(max_silence_s * _NS)
+        self.rejected = 0
+        """Commands stopped because their action is not one of the mapping's."""
+        self._current: int | None = None  # the open event
+        self._ended: int | None = None  # the last event that ended (its trailing no-commands are idle)
+        self._locked: OrderedDict[int, None] = OrderedDict()
+        self._heard_ns: int | None = None
         self._drive = STOP
 
-    def _new_event(self, command: RobotCommand) -> bool:
-        if command.event_id != self._event:
-            self._event = command.event_id
-            self._locked = False
-            return True
-        return False
+    # --- event bookkeeping shared by every paradigm ---------------------------
+
+    def _lock(self, event: int) -> None:
+        self._locked[event] = None
+        self._locked.move_to_end(event)
+        while len(self._locked) > _LOCK_MEMORY:
+            self._locked.popitem(last=False)
+
+    def locked(self, event: int) -> bool:
+        """True while ``event`` may do nothing (it switched, went stale or was stopped) until its end."""
+        return event in self._locked
+
+    def _hear(self, command: RobotCommand, t_ns: int) -> None:
+        """Expire what went stale before this command, then note it: ends unlock only their own id."""
+        self._expire(t_ns)
+        self._heard_ns = t_ns
+        e = command.event_id
+        if command.end:
+            self._locked.pop(e, None)
+            if e == self._current:
+                self._current, self._ended = None, e
+        elif e == UNNUMBERED and not command.action:
+            self._locked.pop(e, None)
+
+    def _expire(self, t_ns: int) -> None:
+        if self._heard_ns is not None and self._current is not None and t_ns - self._heard_ns > self.max_silence_ns and self._holding():
+            self._halt()
+
+    def _holding(self) -> bool:
+        return self._drive.moving
+
+    def _halt(self) -> None:
+        """Stop, drop any latch, and lock the open event until its end: nothing resumes mid-event."""
+        if self._current is not None:
+            self._lock(self._current)
+        self._drive = STOP
+
+    def _kind(self, command: RobotCommand, mode: str | None) -> Kind | None:
+        kind = self.kinds.kind(command.action, mode)
+        if kind is None:
+            self.rejected += 1
+        return kind
+
+    # --- the paradigm ----------------------------------------------------------
 
     def _held(self, command: RobotCommand) -> Drive:
         """Motion for a held motion command (momentary semantics)."""
         return Drive(command.action, 1.0)
 
-    def step(self, command: RobotCommand, *, t_ns: int) -> Drive:
-        self._new_event(command)
-        if command.end or not command.action or self._locked:
-            if command.end:
-                self._event = None  # the next command starts a new event even if the id is reused
+    def step(self, command: RobotCommand, *, t_ns: int, mode: str | None = None) -> Drive:
+        self._hear(command, t_ns)
+        e = command.event_id
+        if command.end or not command.action or self.locked(e):
             self._drive = STOP
             return STOP
-        if command.action in self.switches:
-            self._locked = True
+        self._current = e
+        kind = self._kind(command, mode)
+        if kind is None:
+            self._drive = STOP
+            return STOP
+        if kind == "switch":
+            self._lock(e)
             self._drive = STOP
             return Drive(command.action, 0.0, switch=True)
         self._drive = self._held(command)
         return self._drive
 
     def tick(self, *, t_ns: int) -> Drive:
+        self._expire(t_ns)
         return self._drive
 
     def stop(self) -> Drive:
-        self._event = None
-        self._locked = False
-        self._drive = STOP
+        self._halt()
+        self._current = None
         return STOP
 
 
@@ -108,8 +230,11 @@ class Proportional(Momentary):
 
     name = "proportional"
 
-    def __init__(self, *, switches: frozenset[str], lo: float = 0.0, hi: float = 1.0) -> None:
-        super().__init__(switches=switches)
+    def __init__(
+        self, *, switches: frozenset[str] = frozenset(), mapping: ControlMapping | None = None, lo: float = 0.0, hi: float = 1.0,
+        max_silence_s: float = DEFAULT_MAX_SILENCE_S,
+    ) -> None:
+        super().__init__(switches=switches, mapping=mapping, max_silence_s=max_silence_s)
         if not 0.0 <= lo < hi:
             raise ValueError(f"proportional paradigm: need 0 <= lo < hi, got lo={lo}, hi={hi}")
         self.lo, self.hi = lo, hi
@@ -124,77 +249,99 @@ class SelfStopLatch(Momentary):
 
     name = "self_stop_latch"
 
-    def __init__(self, *, switches: frozenset[str]) -> None:
-        super().__init__(switches=switches)
+    def __init__(self, *, switches: frozenset[str] = frozenset(), mapping: ControlMapping | None = None, max_silence_s: float = DEFAULT_MAX_SILENCE_S) -> None:
+        super().__init__(switches=switches, mapping=mapping, max_silence_s=max_silence_s)
         self._latched = STOP
-        self._stopping = False
+        self._latch_event: int | None = None
         self._last_ns = 0
 
-    def step(self, command: RobotCommand, *, t_ns: int) -> Drive:
+    def _holding(self) -> bool:
+        return self._drive.moving or self._latched.moving
+
+    def _halt(self) -> None:
+        super()._halt()
+        self._latched, self._latch_event = STOP, None
+
+    def _new_event(self, command: RobotCommand) -> bool:
+        """A command of another event than the open one, except the idle no-commands that trail an ended event."""
+        e = command.event_id
+        return e != self._current and not (e == self._ended and not command.action)
+
+    def step(self, command: RobotCommand, *, t_ns: int, mode: str | None = None) -> Drive:
         new = self._new_event(command)
-        if new and self._latched.moving:
-            self._latched, self._stopping = STOP, True  # this event is the stop: it does nothing else
-        if self._stopping:
-            if command.end:
-                self._stopping = False
-                self._event = None
-            self._drive = STOP
+        self._hear(command, t_ns)
+        e = command.event_id
+        if new and not command.end and self._latched.moving:
+            self._latched, self._latch_event, self._drive = STOP, None, STOP
+            self._current = e
+            self._lock(e)  # this event is the stop: it does nothing else until it ends
             return STOP
         if command.end:
-            self._event = None
             self._drive = self._latched
             return self._drive
-        if not command.action or self._locked:
+        if self.locked(e):
             return self._drive
-        if command.action in self.switches:
-            self._locked = True
-            self._latched = STOP
-            self._drive = STOP
+        if not command.action:
+            if new:
+                self._current = e
+            return self._drive
+        self._current = e
+        kind = self._kind(command, mode)
+        if kind is None:  # unknown input stops, latch included
+            self._latched, self._latch_event, self._drive = STOP, None, STOP
+            return STOP
+        if kind == "switch":
+            self._lock(e)
+            self._latched, self._latch_event, self._drive = STOP, None, STOP
             return Drive(command.action, 0.0, switch=True)
         self._latched = self._drive = Drive(command.action, 1.0)
-        self._last_ns = t_ns
+        self._latch_event, self._last_ns = e, t_ns
         return self._drive
 
     def stop(self) -> Drive:
-        self._latched = STOP
-        self._stopping = False
+        self._latched, self._latch_event = STOP, None
         return super().stop()
 
 
 class TimedLatch(SelfStopLatch):
-    """A self-stop latch that also releases ``latch_s`` seconds after the latching command's last sample."""
+    """A self-stop latch that also releases ``latch_s`` seconds after the latching event's last motion command, end or no end."""
 
     name = "timed_latch"
 
-    def __init__(self, *, switches: frozenset[str], latch_s: float = 2.0) -> None:
-        super().__init__(switches=switches)
+    def __init__(
+        self, *, switches: frozenset[str] = frozenset(), mapping: ControlMapping | None = None, latch_s: float = 2.0,
+        max_silence_s: float = DEFAULT_MAX_SILENCE_S,
+    ) -> None:
+        super().__init__(switches=switches, mapping=mapping, max_silence_s=max_silence_s)
         if not latch_s > 0.0:
             raise ValueError(f"timed latch: latch_s must be > 0 s, got {latch_s}")
         self.latch_ns = int(latch_s * _NS)
 
-    def step(self, command: RobotCommand, *, t_ns: int) -> Drive:
-        self.tick(t_ns=t_ns)
-        return super().step(command, t_ns=t_ns)
+    def _expire(self, t_ns: int) -> None:
+        if self._latched.moving and t_ns - self._last_ns >= self.latch_ns:
+            self._latched, self._latch_event, self._drive = STOP, None, STOP
+        super()._expire(t_ns)
 
     def tick(self, *, t_ns: int) -> Drive:
-        if self._latched.moving and t_ns - self._last_ns >= self.latch_ns:
-            self._latched = STOP
-            if self._event is None:
-                self._drive = STOP
+        self._expire(t_ns)
         return self._drive
 
 
 PARADIGMS = ("momentary", "timed_latch", "self_stop_latch", "proportional")
 
 
-def paradigm(name: str, *, switches: frozenset[str], latch_s: float = 2.0, lo: float = 0.0, hi: float = 1.0) -> MotionParadigm:
-    """Build a paradigm by name (the value of an interface's ``paradigm`` config field)."""
+def paradigm(
+    name: str, *, switches: frozenset[str] = frozenset(), mapping: ControlMapping | None = None, latch_s: float = 2.0,
+    lo: float = 0.0, hi: float = 1.0, max_silence_s: float = DEFAULT_MAX_SILENCE_S,
+) -> MotionParadigm:
+    """Build a paradigm by name (the value of an interface's ``paradigm`` config field) for a control mapping."""
+    common = dict(switches=switches, mapping=mapping, max_silence_s=max_silence_s)
     if name == "momentary":
-        return Momentary(switches=switches)
+        return Momentary(**common)  # type: ignore[arg-type]
     if name == "proportional":
-        return Proportional(switches=switches, lo=lo, hi=hi)
+        return Proportional(lo=lo, hi=hi, **common)  # type: ignore[arg-type]
     if name == "self_stop_latch":
-        return SelfStopLatch(switches=switches)
+        return SelfStopLatch(**common)  # type: ignore[arg-type]
     if name == "timed_latch":
-        return TimedLatch(switches=switches, latch_s=latch_s)
+        return TimedLatch(latch_s=latch_s, **common)  # type: ignore[arg-type]
     raise ValueError(f"unknown motion paradigm {name!r}; expected one of {', '.join(PARADIGMS)}")

@@ -47,7 +47,7 @@ _METHODS: Mapping[str, frozenset[str]] = {
     "from_device": frozenset({"instance", "config"}),
     "keyboard": frozenset({"config", "instance"}),
     "calibration": frozenset({"task", "config"}),
-    "motion": frozenset({"config"}),
+    "motion": frozenset({"config", "mapping"}),
     "examples": frozenset({"instance"}),
 }
 _POSITIONAL = {"from_device": 1}  # from_device(state, *, ...): the reading is positional, like step(sample)
@@ -260,7 +260,9 @@ class LoadedInterface:
         """The contract's defaults, bound to this plugin's declarations (used where the plugin omits a method)."""
         shim = _Shim()
         shim.spec = self.spec  # type: ignore[misc]
+        shim.tasks = self.tasks  # type: ignore[misc]
         shim.traits = self.traits  # type: ignore[method-assign]
+        shim.default_mapping = self.default_mapping  # type: ignore[method-assign]
         return shim
 
     def config(self, data: Any = None) -> msgspec.Struct:
@@ -303,8 +305,11 @@ class LoadedInterface:
     def calibration(self, *, task: TaskSpec, config: msgspec.Struct | None = None) -> Any:
         return self._call("calibration", task=task, config=self._cfg(config))
 
-    def motion(self, *, config: msgspec.Struct | None = None) -> Any:
-        return self._call("motion", config=self._cfg(config))
+    def motion(self, *, config: msgspec.Struct | None = None, mapping: ControlMapping | None = None, task: TaskSpec | None = None) -> Any:
+        """The motion paradigm for ``mapping`` (default: the default mapping of ``task``, else the plugin's own default)."""
+        if mapping is None and task is not None:
+            mapping = self.default_mapping(task=task, config=config)
+        return self._call("motion", config=self._cfg(config), mapping=mapping)
 
     def examples(self, *, instance: str | None = None) -> Sequence[Example]:
         return tuple(self._call("examples", instance=instance or self.name))

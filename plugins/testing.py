@@ -31,7 +31,9 @@ C8  keyboard    (if any) every bound key produces valid raw samples; releasing e
 C9  calibration (if any) phase 1 shows every (mode, action) of each task, phase 2 asks only for actions
                 of Φ, and both phases build valid CalibrationPrompt messages.
 C10 motion      The motion paradigm turns the commands of every stream into at most one mode switch per
-                event, stops on every end marker, and ``stop`` stops.
+                event (another event's stray end never re-arms it), stops on every end marker, on an
+                action outside the mapping and ``max_silence_s`` after the last command of an open event
+                (a late command of that event does not resume motion), and ``stop`` stops.
 C11 device      A reading from a lost device becomes a raw sample that leaves no command in force;
                 every backend has a unique name and lists devices without raising.
 """
@@ -50,9 +52,10 @@ from teleassist.errors import ConfigError, PluginError
 from teleassist.plugins._contract import Example, command_of
 from teleassist.plugins._devices import DeviceState
 from teleassist.plugins._keyboard import KeyEvent
+from teleassist.plugins._paradigms import DEFAULT_MAX_SILENCE_S
 from teleassist.plugins._player import play
 from teleassist.plugins._registry import LoadedInterface, load_interface, validate_interface
-from teleassist.schemas import STREAM_TYPES, CalibrationPrompt, MeasuredAction, Stream, decoder, encode
+from teleassist.schemas import STREAM_TYPES, CalibrationPrompt, MeasuredAction, RobotCommand, Stream, decoder, encode
 
 __all__ = ["RULES", "ContractViolation", "InterfaceContract", "RuleResult", "assert_conforms", "check_interface", "corruptions", "keyboard_streams"]
 
@@ -293,22 +296,70 @@ def rule_calibration(plugin: LoadedInterface) -> None:
                 dec.decode(encode(prompt))
 
 
+def _commands(plugin: LoadedInterface, ex: Example) -> list[tuple[int, RobotCommand]]:
+    """The stream's measured actions as the robot commands assistance would pass, with their (non-decreasing) times."""
+    out, t = [], 0
+    for a in _run(plugin, ex):
+        t = max(t, a.origin_ns)
+        out.append((t, command_of(a)))
+    return out
+
+
 def rule_motion(plugin: LoadedInterface) -> None:
     for ex in _streams(plugin):
         motion = plugin.motion(config=ex.config)
+        silence_ns = int(getattr(motion, "max_silence_s", DEFAULT_MAX_SILENCE_S) * 1e9)
+        commands = _commands(plugin, ex)
         switches: dict[int, int] = {}
-        t = 0
-        for a in _run(plugin, ex):
-            t = max(t, a.origin_ns)
-            drive = motion.step(command_of(a), t_ns=t)
+        for i, (t, c) in enumerate(commands):
+            drive = motion.step(c, t_ns=t)
             if drive.switch:
-                switches[a.event_id] = switches.get(a.event_id, 0) + 1
-                if switches[a.event_id] > 1:
-                    raise ContractViolation(f"{ex.name}: event {a.event_id} switched mode {switches[a.event_id]} times")
-            if a.end and drive.moving and motion.name in ("momentary", "proportional"):
-                raise ContractViolation(f"{ex.name}: {motion.name} motion continued after the end of event {a.event_id}")
+                switches[c.event_id] = switches.get(c.event_id, 0) + 1
+                if switches[c.event_id] > 1:
+                    raise ContractViolation(f"{ex.name}: event {c.event_id} switched mode {switches[c.event_id]} times")
+                _check_relock(plugin, ex, commands, i)
+            if c.end and drive.moving and motion.name in ("momentary", "proportional"):
+                raise ContractViolation(f"{ex.name}: {motion.name} motion continued after the end of event {c.event_id}")
         if motion.stop().moving:
             raise ContractViolation(f"{ex.name}: stop() did not stop")
+        unknown = RobotCommand(interface=INSTANCE, action="\u2400 not an action", event_id=10**9, magnitude=1.0)
+        drive = plugin.motion(config=ex.config).step(unknown, t_ns=0)
+        if drive.moving or drive.switch:
+            raise ContractViolation(f"{ex.name}: an action outside the mapping was acted on: {drive}")
+        _check_stale(plugin, ex, commands, silence_ns)
+
+
+def _replayed(plugin: LoadedInterface, ex: Example, commands: Sequence[tuple[int, RobotCommand]]) -> Any:
+    """A fresh motion paradigm that has seen ``commands``."""
+    motion = plugin.motion(config=ex.config)
+    for t, c in commands:
+        motion.step(c, t_ns=t)
+    return motion
+
+
+def _check_relock(plugin: LoadedInterface, ex: Example, commands: Sequence[tuple[int, RobotCommand]], i: int) -> None:
+    """After a switch, another event's stray no-command and end must not re-arm the switching event."""
+    motion, name = _replayed(plugin, ex, commands[: i + 1]), ex.name
+    t, command = commands[i]
+    other = command.event_id + 1_000_000
+    motion.step(RobotCommand(interface=INSTANCE, action="", event_id=other), t_ns=t)
+    motion.step(RobotCommand(interface=INSTANCE, action="", event_id=other, end=True), t_ns=t)
+    if motion.step(command, t_ns=t).switch:
+        raise ContractViolation(f"{name}: event {command.event_id} switched again after the end of another event {other}")
+
+
+def _check_stale(plugin: LoadedInterface, ex: Example, commands: Sequence[tuple[int, RobotCommand]], silence_ns: int) -> None:
+    """Cut the stream after a command that leaves its event open (the upstream died): silence must stop, and a late command must not resume."""
+    for i in _positions(len(commands)):
+        t, last = commands[i]
+        if last.end:
+            continue
+        motion = _replayed(plugin, ex, commands[: i + 1])
+        was_moving = motion.tick(t_ns=t).moving
+        if motion.tick(t_ns=t + silence_ns + 1).moving:
+            raise ContractViolation(f"{ex.name}: still moving {silence_ns / 1e9:g} s after the last command of open event {last.event_id} (hold-until-stale)")
+        if was_moving and motion.step(last, t_ns=t + silence_ns + 2).moving:
+            raise ContractViolation(f"{ex.name}: a late command of event {last.event_id} resumed motion after it went stale")
 
 
 def rule_device(plugin: LoadedInterface) -> None:

@@ -71,8 +71,11 @@ class HeadArray(InterfacePlugin):
     def calibration(self, *, task: TaskSpec) -> CalibrationRecipe:
         return standard_recipe(self.default_mapping(task=task))
 
-    def motion(self, *, config: HeadArrayConfig) -> MotionParadigm:
-        return paradigm(config.paradigm, switches=self.traits(config=config).switches, latch_s=config.latch_s, lo=0.0, hi=1.0)
+    def motion(self, *, config: HeadArrayConfig, mapping: ControlMapping | None = None) -> MotionParadigm:
+        return paradigm(
+            config.paradigm, mapping=mapping or self.default_mapping(task=POINT_ROBOT), switches=self.traits(config=config).switches,
+            latch_s=config.latch_s, lo=0.0, hi=1.0, max_silence_s=config.max_silence_s,
+        )
 
     def examples(self, *, instance: str) -> Sequence[Example]:
         def s(ms: int, back: float = 0.0, left: float = 0.0, right: float = 0.0, switch: bool = False, ok: bool = True) -> HeadArraySample:

@@ -6,7 +6,8 @@ from typing import Annotated, Literal
 
 import msgspec
 
-from teleassist.plugins.sip_and_puff.config import Paradigm
+from teleassist.plugins._paradigms import DEFAULT_MAX_SILENCE_S
+from teleassist.plugins.sip_and_puff.config import Paradigm, Silence
 
 Fraction = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
 
@@ -28,6 +29,8 @@ class HeadArrayConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_
     """Device layout for from_device: pads on buttons 0-2 (switch pads behind a USB switch box) or axes 0-2 (proportional, -1..1 mapped to 0..1); the user switch is button 3."""
     paradigm: Paradigm = "momentary"
     latch_s: Annotated[float, msgspec.Meta(gt=0.0, le=60.0)] = 2.0
+    max_silence_s: Silence = DEFAULT_MAX_SILENCE_S
+    """Every paradigm: a deflection or activation whose commands stop for this long without an end stops, and stays stopped until it ends."""
 
     def __post_init__(self) -> None:
         if not self.threshold < self.full:

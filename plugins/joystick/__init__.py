@@ -27,7 +27,7 @@ __all__ = ["INTERFACE", "JOYSTICK", "XY_THETA_ROBOT", "Joystick", "JoystickConfi
 JOYSTICK = InterfaceSpec("joystick", ("Right", "Left", "Forward", "Back", "Button 1", "Button 2"))
 
 XY_THETA_ROBOT = TaskSpec(
-    "point_robot_xy_t", actions=("move_p", "move_n", "move_p2", "move_n2", "mode_r", "mode_l"), modes=("xy", "t"),
+    "point_robot_xy_t", actions=("move_p", "move_n", "move_p2", "move_n2", "mode_r", "mode_l"), modes=("xy", "t"), mode_switches=("mode_r", "mode_l"),
 )
 """The point robot with a planar mode (move_p/n along x, move_p2/n2 along y) and a rotation mode (move_p = +θ; the second axis is idle)."""
 
@@ -97,8 +97,11 @@ class Joystick(InterfacePlugin):
     def calibration(self, *, task: TaskSpec) -> CalibrationRecipe:
         return standard_recipe(self.default_mapping(task=task), phase2_window_s=4.0)
 
-    def motion(self, *, config: JoystickConfig) -> MotionParadigm:
-        return paradigm(config.paradigm, switches=self.traits().switches, latch_s=config.latch_s)
+    def motion(self, *, config: JoystickConfig, mapping: ControlMapping | None = None) -> MotionParadigm:
+        return paradigm(
+            config.paradigm, mapping=mapping or _mapping(self.task(config=config)), switches=self.traits().switches,
+            latch_s=config.latch_s, max_silence_s=config.max_silence_s,
+        )
 
     def examples(self, *, instance: str) -> Sequence[Example]:
         def s(ms: int, x: float, y: float, b1: int = 0, b2: int = 0) -> JoystickSample:

@@ -6,7 +6,8 @@ from typing import Annotated, Literal
 
 import msgspec
 
-from teleassist.plugins.sip_and_puff.config import Paradigm
+from teleassist.plugins._paradigms import DEFAULT_MAX_SILENCE_S
+from teleassist.plugins.sip_and_puff.config import Paradigm, Silence
 
 Fraction = Annotated[float, msgspec.Meta(ge=0.0, le=1.0, description="A fraction of full deflection, 0-1.")]
 
@@ -35,6 +36,8 @@ class JoystickConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
     """Device button indices of Button 1 and Button 2."""
     paradigm: Paradigm = "momentary"
     latch_s: Annotated[float, msgspec.Meta(gt=0.0, le=60.0)] = 2.0
+    max_silence_s: Silence = DEFAULT_MAX_SILENCE_S
+    """Every paradigm: a deflection or press whose commands stop for this long without an end stops, and stays stopped until it ends."""
 
     def __post_init__(self) -> None:
         if not self.inner < self.outer:

@@ -73,11 +73,11 @@ class SipAndPuff(InterfacePlugin):
     def calibration(self, *, task: TaskSpec) -> CalibrationRecipe:
         return standard_recipe(self.default_mapping(task=task), describe=_PHASE1_PICTURES, phase2_window_s=4.0)
 
-    def motion(self, *, config: SipPuffConfig) -> MotionParadigm:
+    def motion(self, *, config: SipPuffConfig, mapping: ControlMapping | None = None) -> MotionParadigm:
         sip, puff, _ = config.normalised()
         return paradigm(
-            config.paradigm, switches=self.traits().switches, latch_s=config.latch_s,
-            lo=min(sip.deadband, puff.deadband), hi=max(sip.soft, puff.soft),
+            config.paradigm, mapping=mapping or SNP_POINT_ROBOT, switches=self.traits().switches, latch_s=config.latch_s,
+            lo=min(sip.deadband, puff.deadband), hi=max(sip.soft, puff.soft), max_silence_s=config.max_silence_s,
         )
 
     def examples(self, *, instance: str) -> Sequence[Example]:

@@ -12,12 +12,14 @@ from typing import Annotated, Literal
 
 import msgspec
 
-from teleassist.plugins._paradigms import PARADIGMS
+from teleassist.plugins._paradigms import DEFAULT_MAX_SILENCE_S, PARADIGMS
 
 Level = Annotated[float, msgspec.Meta(ge=0.0, description="A pressure level in the configured unit (>= 0).")]
 Window = Annotated[float, msgspec.Meta(ge=0.0, le=5000.0, description="A time window in ms (0-5000; clinical controllers offer 0-2000).")]
 Paradigm = Literal["momentary", "timed_latch", "self_stop_latch", "proportional"]
 assert set(PARADIGMS) == set(Paradigm.__args__)  # type: ignore[attr-defined]
+Silence = Annotated[float, msgspec.Meta(gt=0.0, le=5.0, description="Hold-until-stale limit, seconds (0-5).")]
+"""The motion paradigm's ``max_silence_s``: an open event silent this long stops (default: the watchdog's 0.2 s)."""
 
 NORMALISED_FULL_SCALE = 1.0
 
@@ -65,7 +67,9 @@ class SipPuffConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fi
     paradigm: Paradigm = "momentary"
     """How commands become motion in the simulator's teleoperation layer."""
     latch_s: Annotated[float, msgspec.Meta(gt=0.0, le=60.0)] = 2.0
-    """timed_latch: seconds the latch holds after the latching blow's last sample."""
+    """timed_latch: seconds the latch holds after the latching blow's last motion sample, whether or not its end arrived."""
+    max_silence_s: Silence = DEFAULT_MAX_SILENCE_S
+    """Every paradigm: a blow whose commands stop for this long without an end stops, and stays stopped until it ends."""
 
     def __post_init__(self) -> None:
         if self.unit != "normalised" and self.full_scale is None:

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from teleassist.plugins import SipPuffSample, measured
+from teleassist.plugins import Momentary, SipPuffSample, measured
 from teleassist.plugins.sip_and_puff import SipAndPuff, SipPuffDiscretiser
 from teleassist.plugins.testing import RULES, ContractViolation, InterfaceContract, assert_conforms, check_interface, corruptions
 
@@ -50,6 +50,28 @@ def test_the_kit_fails_a_plugin_that_guesses_motion_from_garbage() -> None:
     assert "garbage produced the command ['Soft Puff']" in failed["C6"]
     with pytest.raises(ContractViolation, match="^C6 garbage: "):
         assert_conforms(_Careless())
+
+
+class _HoldsForever(SipAndPuff):
+    """A motion paradigm without hold-until-stale: a held command never expires (the pre-fix momentary)."""
+
+    def motion(self, *, config, mapping=None):  # type: ignore[override]
+        m = super().motion(config=config, mapping=mapping)
+        m._expire = lambda t_ns: None  # type: ignore[method-assign]
+        return m
+
+
+class _MovesOnAnything(SipAndPuff):
+    def motion(self, *, config, mapping=None):  # type: ignore[override]
+        with pytest.warns(DeprecationWarning):
+            return Momentary(switches=frozenset({"Hard Puff", "Hard Sip"}))  # no mapping: an unknown action moves
+
+
+def test_the_kit_fails_a_paradigm_that_holds_a_command_forever_or_moves_on_unknown_actions() -> None:
+    failed = {r.rule: r.detail for r in check_interface(_HoldsForever()) if not r.ok}
+    assert set(failed) == {"C10"} and "(hold-until-stale)" in failed["C10"]
+    failed = {r.rule: r.detail for r in check_interface(_MovesOnAnything()) if not r.ok}
+    assert set(failed) == {"C10"} and "an action outside the mapping was acted on" in failed["C10"]
 
 
 def test_a_plugin_that_does_not_load_fails_c1_only() -> None:

@@ -186,3 +186,28 @@ def test_outcome_fills_a_trial_end_event() -> None:
     back = msgspec.msgpack.decode(encode(event), type=TrialEvent)
     assert (back.success, back.mode_switches, back.steps, back.final_distance) == (True, 4, 8, 0.0)
     assert msgspec.json.decode(back.config, type=Trial) == trial
+
+
+def test_the_switch_lock_is_released_only_by_the_end_of_the_switching_event() -> None:
+    robot = PointRobot(make_trial(turns=3, start_mode="y"))
+    s = robot.step(robot.reset(), RobotInput(HP, event_id=5))  # y -> t, event 5 locked
+    assert POINT_ROBOT.modes[s.mode] == "t"
+    s = robot.step(s, RobotInput(NO_INPUT, event_id=4, end=True))  # a stale end of another event
+    s = robot.step(s, RobotInput(HP, event_id=5))
+    assert (POINT_ROBOT.modes[s.mode], s.mode_switches) == ("t", 1)  # not re-armed
+    s = robot.step(s, RobotInput(HS, event_id=6))  # an interleaved event switches once (t -> y) ...
+    s = robot.step(s, RobotInput(HP, event_id=5))  # ... and 5 is still locked
+    assert (POINT_ROBOT.modes[s.mode], s.mode_switches, s.locked_events) == ("y", 2, (5, 6))
+    s = robot.step(s, RobotInput(NO_INPUT, event_id=5, end=True))
+    s = robot.step(s, RobotInput(HS, event_id=6))
+    assert (s.mode_switches, s.locked_events, s.locked_event) == (2, (6,), 6)  # 5's end leaves 6 locked
+
+
+def test_a_producer_without_event_ids_ends_its_event_with_no_input() -> None:
+    robot = PointRobot(make_trial(turns=1, start_mode="y"))
+    s = robot.step(robot.reset(), RobotInput(HS))  # event 0: y -> x
+    s = robot.step(s, RobotInput(HS))
+    assert s.mode_switches == 1  # held: one switch
+    s = robot.step(s, RobotInput(NO_INPUT))  # released
+    s = robot.step(s, RobotInput(HS))
+    assert s.mode_switches == 2  # not locked forever

@@ -13,8 +13,11 @@ it into a task action (:class:`~teleassist.model.vocabulary.ControlMapping`).
 - Within 0.1 per axis of the next waypoint the robot snaps onto it; within
   0.1 rad of the goal orientation it snaps to that heading.
 - A mode-switch action switches the mode cyclically, once per blow or press:
-  the event that switched is locked out until it ends, so a held hard puff
-  switches once and its ramp down through the soft band moves nothing.
+  the event that switched is locked out until *its own* end arrives (another
+  event's input or end in between changes nothing), so a held hard puff
+  switches once and its ramp down through the soft band moves nothing. An
+  input with event id 0 comes from a producer that does not number its
+  events; for it, a no-input ends the event.
 
 The state is an immutable value and :meth:`PointRobot.step` a pure function,
 so the live simulator service and tests drive the same code.
@@ -34,6 +37,10 @@ from teleassist.task.trial import Trial
 NO_INPUT = -1
 """The held interface action when nothing is held (zero band, deadband, between blows)."""
 UNLOCKED = -1
+UNNUMBERED = 0
+"""The event id of a producer that does not number its events."""
+_LOCK_MEMORY = 64
+"""Locked event ids remembered at once (the oldest is forgotten first)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,10 +99,23 @@ class PointRobotState:
     mode_switches: int = 0
     steps: int = 0
     """Discrete transitions made so far (mode switches, waypoints reached, the rotation)."""
+    locked_events: tuple[int, ...] = ()
+    """Every event id that switched and has not ended yet, oldest first; their input is ignored."""
 
     @property
     def moving(self) -> bool:
         return self.vx != 0.0 or self.vy != 0.0 or self.omega != 0.0
+
+
+def _locks(state: PointRobotState) -> tuple[int, ...]:
+    """The locked event ids (a state built with only ``locked_event`` counts that one)."""
+    if state.locked_event != UNLOCKED and state.locked_event not in state.locked_events:
+        return (*state.locked_events, state.locked_event)
+    return state.locked_events
+
+
+def _with_locks(state: PointRobotState, locked: tuple[int, ...]) -> PointRobotState:
+    return replace(state, locked_events=locked, locked_event=locked[-1] if locked else UNLOCKED)
 
 
 class PointRobot:
@@ -120,16 +140,20 @@ class PointRobot:
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"physics step dt must be a finite number > 0 (got {dt!r})")
         still = replace(state, vx=0.0, vy=0.0, omega=0.0, elapsed_s=state.elapsed_s + dt)
-        if command.end:
-            return replace(still, locked_event=UNLOCKED)
-        if command.phi == NO_INPUT or command.event_id == state.locked_event:
+        locked = _locks(state)
+        if command.end or (command.phi == NO_INPUT and command.event_id == UNNUMBERED):
+            if command.event_id in locked:
+                return _with_locks(still, tuple(e for e in locked if e != command.event_id))
+            return still
+        if command.phi == NO_INPUT or command.event_id in locked:
             return still
         if not 0 <= command.phi < len(self.mapping.interface.actions):
             raise ValueError(f"interface action index {command.phi} is not in {self.mapping.interface.name}'s Φ (0 … {len(self.mapping.interface.actions) - 1})")
         action = int(self.mapping.action_of[state.mode, command.phi])
         if action in MODE_STEP:
             mode = (state.mode + MODE_STEP[action]) % len(POINT_ROBOT.modes)
-            return replace(still, mode=mode, locked_event=command.event_id, mode_switches=state.mode_switches + 1, steps=state.steps + 1)
+            switched = replace(still, mode=mode, mode_switches=state.mode_switches + 1, steps=state.steps + 1)
+            return _with_locks(switched, (*locked, command.event_id)[-_LOCK_MEMORY:])
         if action in MOVE_SIGN:
             return self._move(still, MOVE_SIGN[action], dt)
         return still
