@@ -82,13 +82,18 @@ class ${cls}Config(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fie
 
 
 class ${cls}Discretiser:
-    """A press is an event: only its first sample carries the command; the release ends it."""
+    """A press is an event: only its first sample carries the command; the release ends it.
+
+    Bad data or a reset ends a press and nothing counts until every button has
+    been seen released (also at start), so a press never acts twice.
+    """
 
     def __init__(self, *, instance: str) -> None:
         self.instance = instance
         self.rejected = 0
         self.event_id = 0
         self._held: int | None = None
+        self._need_release = True
 
     def step(self, sample: RawSample) -> list[MeasuredAction]:
         buttons = getattr(sample, "buttons", None)
@@ -96,6 +101,10 @@ class ${cls}Discretiser:
             self.rejected += 1
             return self.reset(t_ns=0) or [measured(None, instance=self.instance, label="invalid", event_id=self.event_id)]
         pressed = [i for i, b in enumerate(buttons[:4]) if b]
+        if self._need_release:
+            if pressed:
+                return [measured(sample, instance=self.instance, label="waiting for release", event_id=self.event_id)]
+            self._need_release = False
         if self._held is not None:
             if self._held in pressed:
                 return [measured(sample, instance=self.instance, label="held", event_id=self.event_id)]
@@ -115,6 +124,7 @@ class ${cls}Discretiser:
         return None
 
     def reset(self, *, t_ns: int) -> list[MeasuredAction]:
+        self._need_release = True
         if self._held is None:
             return []
         self._held = None
@@ -175,7 +185,8 @@ class $cls(InterfacePlugin):
 
         return [
             Example("one command per press", [s(0, 0, 0, 0, 0), s(10, 1, 0, 0, 0), s(20, 1, 0, 0, 0), s(30, 0, 0, 0, 0)], ["Button 1"]),
-            Example("presses in turn", [s(0, 0, 0, 1, 0), s(10, 0, 0, 0, 0), s(20, 0, 0, 0, 1), s(30, 0, 0, 0, 0)], ["Button 3", "Button 4"]),
+            Example("presses in turn", [s(0, 0, 0, 0, 0), s(5, 0, 0, 1, 0), s(10, 0, 0, 0, 0), s(20, 0, 0, 0, 1), s(30, 0, 0, 0, 0)], ["Button 3", "Button 4"]),
+            Example("a button held at start counts only after a release", [s(0, 1, 0, 0, 0), s(10, 0, 0, 0, 0), s(20, 1, 0, 0, 0), s(30, 0, 0, 0, 0)], ["Button 1"]),
         ]
 
 

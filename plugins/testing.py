@@ -36,6 +36,9 @@ C10 motion      The motion paradigm turns the commands of every stream into at m
                 (a late command of that event does not resume motion), and ``stop`` stops.
 C11 device      A reading from a lost device becomes a raw sample that leaves no command in force;
                 every backend has a unique name and lists devices without raising.
+C12 resume      After garbage or a reset in the middle of a blow or press, the rest of that same blow or
+                press carries no command: nothing resumes until the interface has been back at neutral
+                (release, zero band, centre); after neutral, commands come back.
 """
 
 from __future__ import annotations
@@ -49,7 +52,7 @@ from typing import Any, ClassVar
 import msgspec
 
 from teleassist.errors import ConfigError, PluginError
-from teleassist.plugins._contract import Example, command_of
+from teleassist.plugins._contract import Example, command_of, sample_time
 from teleassist.plugins._devices import DeviceState
 from teleassist.plugins._keyboard import KeyEvent
 from teleassist.plugins._paradigms import DEFAULT_MAX_SILENCE_S
@@ -379,6 +382,58 @@ def rule_device(plugin: LoadedInterface) -> None:
             raise ContractViolation(f"backend {b.name!r}: list_devices() did not return a list")
 
 
+def _open_event(outputs: Sequence[Sequence[MeasuredAction]]) -> int | None:
+    """The event open after these per-sample outputs: the newest id (> 0) seen without its end marker."""
+    seen, ended = set(), set()
+    for actions in outputs:
+        for a in actions:
+            if a.event_id > 0:
+                seen.add(a.event_id)
+            if a.end:
+                ended.add(a.event_id)
+    still = seen - ended
+    return max(still) if still else None
+
+
+def _faults(plugin: LoadedInterface, ex: Example, i: int) -> Iterator[tuple[str, Callable[[Any], list[MeasuredAction]]]]:
+    """The faults C12 tries before sample ``i``: the first garbage variant of the sample, None, and a reset."""
+    first = next(corruptions(ex.samples[i]), None)
+    if first is not None:
+        what, bad = first
+        yield what, lambda disc: disc.step(bad)
+    yield "None", lambda disc: disc.step(None)
+    t = sample_time(ex.samples[i - 1]) if i else 0
+    yield "reset", lambda disc: disc.reset(t_ns=t)
+
+
+def rule_resume(plugin: LoadedInterface) -> None:
+    for ex in _streams(plugin):
+        clean_disc = _disc(plugin, ex)
+        clean = [clean_disc.step(s) for s in ex.samples]
+        n = len(ex.samples)
+        for i in _positions(n):
+            event = _open_event(clean[:i])
+            if event is None:
+                continue
+            k = next((j for j in range(i, n) if any(a.end and a.event_id == event for a in clean[j])), n - 1)
+            later = any(a.action for out in clean[k + 1 :] for a in out)
+            for what, fault in _faults(plugin, ex, i):
+                _, disc = next(_prefixes(plugin, ex, [i]))
+                fault(disc)
+                for j in range(i, n):
+                    out = disc.step(ex.samples[j])
+                    if j <= k and any(a.action for a in out):
+                        raise ContractViolation(
+                            f"{ex.name}: after {what} before sample {i}, in the middle of event {event}, sample {j} of that same "
+                            f"blow or press produced {[a.action for a in out if a.action]}: nothing may resume until neutral"
+                        )
+                    if j > k and any(a.action for a in out):
+                        break
+                else:
+                    if later:
+                        raise ContractViolation(f"{ex.name}: after {what} before sample {i}, no command ever came back, even after neutral")
+
+
 RULES: tuple[tuple[str, str, Callable[[LoadedInterface], None]], ...] = (
     ("C1", "load", rule_load),
     ("C2", "config", rule_config),
@@ -391,6 +446,7 @@ RULES: tuple[tuple[str, str, Callable[[LoadedInterface], None]], ...] = (
     ("C9", "calibration", rule_calibration),
     ("C10", "motion", rule_motion),
     ("C11", "device", rule_device),
+    ("C12", "resume", rule_resume),
 )
 
 

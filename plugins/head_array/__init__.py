@@ -22,11 +22,16 @@ from teleassist.plugins.head_array.discretiser import HeadArrayDiscretiser
 from teleassist.plugins.head_array.keyboard import HeadArrayKeyboard
 from teleassist.schemas import HeadArraySample
 
-__all__ = ["HEAD_ARRAY", "INTERFACE", "HeadArray", "HeadArrayConfig", "HeadArrayDiscretiser", "HeadArrayKeyboard"]
+__all__ = ["HEAD_ARRAY", "INTERFACE", "HeadArray", "HeadArrayConfig", "HeadArrayDiscretiser", "HeadArrayKeyboard", "proximity"]
 
 HEAD_ARRAY = InterfaceSpec("head_array", ("Forward", "Reverse", "Left", "Right", "Switch"))
 
 SNP_LIKE = {"move_p": "Forward", "move_n": "Reverse", "mode_r": "Right", "mode_l": "Left"}
+
+
+def proximity(axis: float, rest: float) -> float:
+    """A pad axis reading as proximity in [0, 1]: 0 at (or below) the pad's rest reading, 1 at +1."""
+    return max(0.0, min(1.0, (axis - rest) / (1.0 - rest)))
 
 
 class HeadArray(InterfacePlugin):
@@ -58,8 +63,8 @@ class HeadArray(InterfacePlugin):
         """Pads from buttons 0-2 or axes 0-2, the user switch from button 3; a lost device is a lost signal."""
         if not state.connected:
             return HeadArraySample(interface=instance, device=state.device, pads=[0.0, 0.0, 0.0], signal_ok=False, t_ns=state.t_ns, origin_ns=state.t_ns)
-        if config.source == "axes":
-            pads = [max(0.0, min(1.0, (state.axes[i] + 1.0) / 2.0)) if i < len(state.axes) else 0.0 for i in range(3)]
+        if config.source == "axes":  # proximity from each pad's rest reading; an axis the device does not have is a pad at rest
+            pads = [proximity(state.axes[i], config.axis_rest[i]) if i < len(state.axes) else 0.0 for i in range(3)]
         else:
             pads = [1.0 if i < len(state.buttons) and state.buttons[i] else 0.0 for i in range(3)]
         switch = len(state.buttons) > 3 and bool(state.buttons[3])

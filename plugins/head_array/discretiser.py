@@ -8,6 +8,11 @@ The user switch is its own event and carries ``Switch`` only when pressed.
 A lost signal (``signal_ok`` False: the normally-closed circuit opened) ends
 every event; afterwards nothing is accepted until every pad and the switch
 have been released, so motion never resumes by itself when the cable comes back.
+The same interlock is engaged at start: a head already on a pad, or a switch
+already held, when the adapter starts does nothing until released.
+
+A pad is active strictly above ``threshold`` (which is > 0), so a pad at
+rest (proximity 0) is never a push.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ class HeadArrayDiscretiser:
         self.rejected = 0
         self.event_id = 0
         self._open: str | None = None  # "pad:<name>" or "switch"
-        self._need_release = False
+        self._need_release = True  # neutral-at-start interlock
         self.reversed = False
         self._back_released_ns: int | None = None
         self._back_pressed_ns: int | None = None
@@ -63,7 +68,7 @@ class HeadArrayDiscretiser:
         assert isinstance(sample, HeadArraySample)
         if not sample.signal_ok:
             return self._stop(sample, LOST, t)
-        strength = [p if p >= self.config.threshold else 0.0 for p in sample.pads]
+        strength = [p if p > self.config.threshold else 0.0 for p in sample.pads]
         idle = not sample.switch and not any(strength)
         if self._need_release:
             if not idle:

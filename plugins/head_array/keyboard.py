@@ -34,5 +34,9 @@ class HeadArrayKeyboard:
         state = (pads, " " in self.keys, "Escape" not in self.keys)
         if state == self._last:
             return []
-        self._last = state
-        return [HeadArraySample(interface=self.instance, device=self.device, pads=list(pads), switch=state[1], signal_ok=state[2], t_ns=t_ns, origin_ns=t_ns)]
+        first, self._last = self._last is None, state
+        idle = ((0.0, 0.0, 0.0), False, True)  # before the first key the head was off every pad: report that first, as a device reports its initial state
+        return [
+            HeadArraySample(interface=self.instance, device=self.device, pads=list(p), switch=sw, signal_ok=ok, t_ns=t_ns, origin_ns=t_ns)
+            for p, sw, ok in ([idle, state] if first and state != idle else [state])
+        ]

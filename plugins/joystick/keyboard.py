@@ -32,9 +32,13 @@ class JoystickKeyboard:
         return self.tick(t_ns=event.t_ns)
 
     def tick(self, *, t_ns: int) -> list[JoystickSample]:
-        """A sample when the state changed (event-driven, like the js API)."""
+        """A sample when the state changed (event-driven, like the js API); the first one is preceded by the idle state, as the js API reports a device's initial state."""
         state = self.state()
         if state == self._last:
             return []
-        self._last = state
-        return [JoystickSample(interface=self.instance, device=self.device, axes=state[0], buttons=state[1], t_ns=t_ns, origin_ns=t_ns)]
+        first, self._last = self._last is None, state
+        idle = ([0.0, 0.0], [0, 0])
+        return [
+            JoystickSample(interface=self.instance, device=self.device, axes=axes, buttons=buttons, t_ns=t_ns, origin_ns=t_ns)
+            for axes, buttons in ([idle, state] if first and state != idle else [state])
+        ]

@@ -9,6 +9,12 @@ buttons 0): that sample is labelled by its pressure like any other, with no
 command, and is followed by one more measured action, ``input stopped`` with
 ``end=True``, as the study logged it.
 
+Bad data or a reset in the middle of a blow ends it (stop, never guess) and
+arms an interlock: until the device reports a release event or a Zero Band
+reading, every sample is labelled ``waiting for neutral`` and carries no
+command, so the rest of that same physical blow can never open a second
+event (and a second mode switch).
+
 Band edges (fixture README §2; the study's config did not record which edges
 are inclusive, and no recorded sample lies on one): Zero Band |v| < deadband,
 Soft deadband <= |v| <= soft, Soft-Hard Deadband soft < |v| <= hard, Hard
@@ -21,7 +27,7 @@ from teleassist.plugins._contract import finite, measured, sample_time
 from teleassist.plugins.sip_and_puff.config import SipPuffConfig, Thresholds
 from teleassist.schemas import MeasuredAction, RawSample, SipPuffSample
 
-ZERO, STOPPED, INVALID, RESET = "Zero Band", "input stopped", "invalid", "reset"
+ZERO, STOPPED, INVALID, RESET, WAIT = "Zero Band", "input stopped", "invalid", "reset", "waiting for neutral"
 _MS = 1_000_000
 _COMMAND = {f"{k} {s}": f"{k} {s}" for k in ("Soft", "Hard") for s in ("Sip", "Puff")}
 """Band name → the command it carries (the deadbands and the Zero Band carry none)."""
@@ -56,6 +62,7 @@ class SipPuffDiscretiser:
         self.rejected = 0
         self.event_id = 0
         self._in_blow = False
+        self._await_neutral = False  # a blow was cut by bad data or a reset: nothing until release / Zero Band
         self._new_blow()
 
     def _new_blow(self) -> None:
@@ -71,15 +78,27 @@ class SipPuffDiscretiser:
         self._new_blow()
         return measured(sample, instance=self.instance, label=label, event_id=self.event_id, end=True, t_ns=t_ns)
 
+    def _cut(self, label: str, t_ns: int) -> MeasuredAction:
+        """End the open blow on a fault and arm the interlock: the rest of that blow carries nothing."""
+        self._await_neutral = True
+        return self._end(None, label, t_ns)
+
     def step(self, sample: RawSample) -> list[MeasuredAction]:
         t = sample_time(sample) if isinstance(sample, SipPuffSample) else 0
         if not self._valid(sample):
             self.rejected += 1
             if self._in_blow:  # bad data mid-blow: stop, never guess
-                return [self._end(None, INVALID, t)]
+                return [self._cut(INVALID, t)]
             return [measured(None, instance=self.instance, label=INVALID, event_id=self.event_id, t_ns=t)]
         assert isinstance(sample, SipPuffSample)
-        if sample.buttons and not any(sample.buttons):  # the device's release event: its band (no command), then the end
+        released = bool(sample.buttons) and not any(sample.buttons)
+        if self._await_neutral:
+            neutral = released or band(sample.pressure, self.sip, self.puff) == ZERO
+            if not neutral:
+                return [measured(sample, instance=self.instance, label=WAIT, event_id=self.event_id)]
+            self._await_neutral = False
+            return [measured(sample, instance=self.instance, label=band(sample.pressure, self.sip, self.puff), event_id=self.event_id)]
+        if released:  # the device's release event: its band (no command), then the end
             label = measured(sample, instance=self.instance, label=band(sample.pressure, self.sip, self.puff), event_id=self.event_id)
             return [label, self._end(sample, STOPPED, t)]
         out = self.tick(t_ns=t) if self._timed else []
@@ -184,5 +203,5 @@ class SipPuffDiscretiser:
         return min(times) if times else None
 
     def reset(self, *, t_ns: int) -> list[MeasuredAction]:
-        """End the open blow, if any (device lost, adapter stopping)."""
-        return [self._end(None, RESET, t_ns)] if self._in_blow else []
+        """End the open blow, if any (device lost, adapter stopping); the rest of it then waits for neutral."""
+        return [self._cut(RESET, t_ns)] if self._in_blow else []

@@ -46,8 +46,24 @@ class _Careless(SipAndPuff):
 
 def test_the_kit_fails_a_plugin_that_guesses_motion_from_garbage() -> None:
     failed = {r.rule: r.detail for r in check_interface(_Careless()) if not r.ok}
-    assert set(failed) == {"C6"}
+    assert set(failed) == {"C6", "C12"}  # the guess does not even end the blow, so the rest of it carries on too
     assert "garbage produced the command ['Soft Puff']" in failed["C6"]
+
+
+class _ResumesMidBlow(SipPuffDiscretiser):
+    def _cut(self, label, t_ns):  # type: ignore[no-untyped-def]
+        return self._end(None, label, t_ns)  # the pre-fix behaviour: end the blow, but arm no interlock
+
+
+class _Resumes(SipAndPuff):
+    def discretiser(self, *, config, instance):  # type: ignore[override]
+        return _ResumesMidBlow(config, instance=instance)
+
+
+def test_the_kit_fails_a_plugin_whose_blow_resumes_after_garbage_or_a_reset() -> None:
+    failed = {r.rule: r.detail for r in check_interface(_Resumes()) if not r.ok}
+    assert set(failed) == {"C12"}
+    assert "nothing may resume until neutral" in failed["C12"]
     with pytest.raises(ContractViolation, match="^C6 garbage: "):
         assert_conforms(_Careless())
 

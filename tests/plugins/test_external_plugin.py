@@ -16,7 +16,7 @@ import pytest
 
 from teleassist.cli import main
 from teleassist.plugins import installed
-from teleassist.plugins.testing import check_interface
+from teleassist.plugins.testing import RULES, check_interface
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -64,7 +64,7 @@ def test_it_passes_the_contract_kit_in_process_and_in_its_own_tests(external: tu
     assert [r for r in check_interface(name) if not r.ok] == []
     tests = _run(sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(package / "tests"), cwd=package.parent)
     assert tests.returncode == 0, tests.stdout + tests.stderr
-    assert "12 passed" in tests.stdout
+    assert f"{len(RULES) + 1} passed" in tests.stdout  # one test per contract rule, plus the listing test
 
 
 def test_the_allow_list_keeps_it_out_unless_named(external: tuple[str, Path]) -> None:

@@ -57,16 +57,16 @@ def test_proportional_pads_set_the_magnitude_from_the_threshold() -> None:
 
 def test_the_strongest_pad_drives_and_moving_to_another_pad_starts_a_new_event() -> None:
     d = PLUGIN.discretiser(instance="ha")
-    out = [a for p in play([s(0, back=1.0, left=0.6), s(10, left=1.0), s(20)], d) for a in p.actions]
-    assert [(a.action, a.event_id, a.end) for a in out] == [("Forward", 1, False), ("", 1, True), ("Left", 2, False), ("", 2, True)]
+    out = [a for p in play([s(0), s(5, back=1.0, left=0.6), s(10, left=1.0), s(20)], d) for a in p.actions]
+    assert [(a.action, a.event_id, a.end) for a in out] == [("", 0, False), ("Forward", 1, False), ("", 1, True), ("Left", 2, False), ("", 2, True)]
 
 
 def test_a_lost_signal_stops_and_nothing_resumes_until_everything_is_released() -> None:
     """Also: the direction is forgotten, so the push after the fault is Forward even within the auto-toggle window."""
     d = PLUGIN.discretiser(instance="ha")
-    out = [a for p in play([s(0, back=1.0), s(10, back=1.0, ok=False), s(20, back=1.0), s(30, back=1.0), s(40), s(50, back=1.0)], d) for a in p.actions]
+    out = [a for p in play([s(0), s(5, back=1.0), s(10, back=1.0, ok=False), s(20, back=1.0), s(30, back=1.0), s(40), s(50, back=1.0)], d) for a in p.actions]
     assert [(a.action, a.label, a.end) for a in out] == [
-        ("Forward", "Forward", False), ("", "signal lost", True), ("", "waiting for release", False),
+        ("", "Released", False), ("Forward", "Forward", False), ("", "signal lost", True), ("", "waiting for release", False),
         ("", "waiting for release", False), ("", "Released", False), ("Forward", "Forward", False),
     ]
 
@@ -74,13 +74,46 @@ def test_a_lost_signal_stops_and_nothing_resumes_until_everything_is_released() 
 def test_a_lost_device_is_a_lost_signal() -> None:
     sample = PLUGIN.from_device(DeviceState(device="ha0", t_ns=1, connected=False))
     assert sample.signal_ok is False
-    pads = PLUGIN.from_device(DeviceState(device="ha0", t_ns=1, axes=(1.0, -1.0, 0.0), buttons=(0, 0, 0, 1)), config=PLUGIN.config({"source": "axes"}))
+    pads = PLUGIN.from_device(DeviceState(device="ha0", t_ns=1, axes=(1.0, -1.0, 0.5), buttons=(0, 0, 0, 1)), config=PLUGIN.config({"source": "axes"}))
     assert (pads.pads, pads.switch) == ([1.0, 0.0, 0.5], True)
+
+
+@pytest.mark.parametrize("rest", [0.0, -1.0])
+def test_axis_pads_at_rest_never_push(rest: float) -> None:
+    """A centred axis (0) and a pad resting at its configured rest read as proximity 0, and 0 is never active."""
+    cfg = PLUGIN.config({"source": "axes", "pads": "proportional", "axis_rest": [rest, rest, rest]})
+    at_rest = PLUGIN.from_device(DeviceState(device="ha0", t_ns=1, axes=(rest, rest, rest), buttons=(0, 0, 0, 0)), config=cfg)
+    assert at_rest.pads == [0.0, 0.0, 0.0]
+    short = PLUGIN.from_device(DeviceState(device="ha0", t_ns=1, axes=(0.0,), buttons=()), config=cfg)
+    assert short.pads[1:] == [0.0, 0.0]  # pads the device does not report are at rest
+    d = PLUGIN.discretiser(config=cfg, instance="ha")
+    assert not any(a.action for a in d.step(at_rest) + d.step(at_rest))
+    full = PLUGIN.from_device(DeviceState(device="ha0", t_ns=2, axes=(1.0, rest, rest), buttons=(0, 0, 0, 0)), config=cfg)
+    assert [a.action for a in d.step(full)] == ["Forward"]
+
+
+def test_a_centred_axis_with_the_default_threshold_is_not_a_push() -> None:
+    """The reported hazard: axis 0 read as 0.5 proximity, exactly the default threshold, was Forward at full speed."""
+    d = PLUGIN.discretiser(instance="ha")
+    d.step(s(0))
+    assert d.step(s(10, back=0.5))[0].action == ""  # at the threshold is not above it
+    assert d.step(s(20, back=0.51))[0].action == "Forward"
+    with pytest.raises(Exception, match="threshold 0.0 must be above 0"):
+        PLUGIN.config({"threshold": 0.0})
+
+
+def test_a_head_already_on_a_pad_at_start_does_nothing_until_released() -> None:
+    d = PLUGIN.discretiser(instance="ha")
+    out = [a for p in play([s(0, back=1.0), s(10, back=1.0), s(20, switch=True), s(30), s(40, back=1.0)], d) for a in p.actions]
+    assert [(a.action, a.label) for a in out] == [
+        ("", "waiting for release"), ("", "waiting for release"), ("", "waiting for release"), ("", "Released"), ("Forward", "Forward"),
+    ]
 
 
 @pytest.mark.parametrize("pads", [[math.nan, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0], None])
 def test_garbage_never_moves(pads: object) -> None:
     d = PLUGIN.discretiser(instance="ha")
+    d.step(s(0))
     d.step(s(0, back=1.0))
     out = d.step(HeadArraySample(interface="ha", pads=pads))  # type: ignore[arg-type]
     assert [(a.action, a.label, a.end) for a in out] == [("", "invalid", True)]

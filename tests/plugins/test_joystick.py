@@ -53,17 +53,53 @@ def test_a_deflection_is_one_event_ended_at_the_centre() -> None:
     assert out[1].magnitude == pytest.approx((math.hypot(0.6, 0.1) - 0.05) / 0.95 * 0.6 / math.hypot(0.6, 0.1))
 
 
-def test_recentring_adopts_the_resting_offset_and_follows_slow_drift() -> None:
-    # a stick that rests at +0.08: without re-centring that is motion, with it that is the centre
-    assert [a.action for a in run([s(0, 0.08, 0.0), s(10, 0.08, 0.0)], recenter=False)] == ["Right", "Right"]
-    assert [a.action for a in run([s(0, 0.08, 0.0), s(10, 0.08, 0.0)])] == ["", ""]
-    # drift inside the deadzone, 0.001 per 100 ms over 10 s: the centre follows it, so the stick never leaves the deadzone
-    drift = [s(i * 100, 0.001 * i, 0.0) for i in range(100)]
-    assert not any(a.action for a in run(drift))
-    assert any(a.action for a in run(drift, recenter=False))
+def test_a_stick_deflected_at_start_is_locked_until_centred() -> None:
+    """Neutral-at-start interlock: a stick already pushed (or stuck) when the adapter starts never moves the robot."""
+    assert [(a.action, a.label) for a in run([s(0, 0.9, 0.0), s(10, 0.9, 0.0), s(20, 0.0, 0.0), s(30, 0.9, 0.0)])] == [
+        ("", "Right (locked)"), ("", "Right (locked)"), ("", "Centre"), ("Right", "Right"),
+    ]
+    held = run([s(0, 0.0, 0.0, b1=1), s(10, 0.0, 0.0, b1=1), s(20, 0.0, 0.0), s(30, 0.0, 0.0, b1=1)])
+    assert [(a.action, a.label) for a in held] == [("", "Button 1 (locked)"), ("", "Button 1 (locked)"), ("", "Centre"), ("Button 1", "Button 1")]
+
+
+def test_a_start_up_offset_is_never_adopted_as_the_centre() -> None:
+    """The reported hazard: a stick resting at 0.15 at start became the centre, so releasing it to 0 drove Left forever."""
+    out = run([s(0, 0.15, 0.0), s(20, 0.08, 0.0), s(40, 0.0, 0.0), *[s(40 + 20 * i, 0.0, 0.0) for i in range(1, 50)]])
+    assert not any(a.action for a in out)
     d = PLUGIN.discretiser(instance="js")
-    d.recenter(0.3, 0.0)
-    assert d.step(s(0, 0.31, 0.0))[0].action == ""
+    d.step(s(0, 0.15, 0.0))
+    assert d.centre == (0.0, 0.0)
+    # a stick with a known offset is configured, not guessed
+    assert [a.action for a in run([s(0, 0.15, 0.0), s(10, 0.15, 0.0), s(20, 0.5, 0.0)], centre=[0.15, 0.0])] == ["", "", "Right"]
+
+
+def test_drift_following_is_slow_bounded_and_never_turns_a_release_into_motion() -> None:
+    # drift inside the deadzone, 0.0005 per 100 ms (0.005 /s) over 10 s: the centre follows, so the stick never leaves the deadzone
+    drift = [s(0, 0, 0), *[s(i * 100, 0.0005 * i, 0.0) for i in range(1, 200)]]
+    assert not any(a.action for a in run(drift))
+    assert any(a.action for a in run([*drift, s(20_000, 0.06, 0.0)], recenter=False))
+    # a slow push to 0.6 over 40 s: the capped follower cannot swallow it, and the release never reads as Left
+    push = [s(0, 0, 0), *[s(i * 10, 0.6 * i / 4000, 0.0) for i in range(1, 4001)], *[s(40_000 + i * 10, 0.0, 0.0) for i in range(1, 100)]]
+    out = run(push)
+    assert "Right" in {a.action for a in out} and "Left" not in {a.action for a in out}
+    assert not any(a.action for a in out[-99:])
+
+
+def test_a_centre_estimate_that_would_leave_the_band_stops_until_centred() -> None:
+    # a drift faster than anything real but slower than the cap, with a narrow band: the estimate hits the band edge
+    cfg = {"recenter_band": 0.06, "recenter_rate": 0.05, "recenter_tau_s": 0.05}
+    ramp = [s(0, 0, 0), *[s(i * 10, 0.0004 * i, 0.0) for i in range(1, 400)]]
+    out = run(ramp, **cfg)
+    labels = [a.label for a in out]
+    assert "centre out of band" in labels and not any(a.action for a in out)
+    after = labels[labels.index("centre out of band") + 1 :]
+    assert after and all(label == "Right (locked)" for label in after)  # judged from the anchor again, and locked
+    assert [a.action for a in run([*ramp, s(4000, 0.0, 0.0), s(4010, 0.5, 0.0)], **cfg)][-2:] == ["", "Right"]
+    d = PLUGIN.discretiser(instance="js")
+    d.recenter(0.1, 0.0)
+    assert d.step(s(0, 0.11, 0.0))[0].action == ""
+    with pytest.raises(ValueError, match="more than recenter_band"):
+        d.recenter(0.3, 0.0)
 
 
 def test_the_low_pass_filter_smooths_a_step() -> None:
@@ -84,11 +120,20 @@ def test_one_switch_per_press_and_no_motion_until_the_stick_is_centred() -> None
 @pytest.mark.parametrize("axes", [[math.nan, 0.0], [0.0, math.inf], [1.5, 0.0], [0.2], None])
 def test_garbage_never_moves(axes: object) -> None:
     d = PLUGIN.discretiser(instance="js")
-    d.step(s(0, 0.6, 0.0))
+    d.step(s(0, 0.0, 0.0))
+    d.step(s(1, 0.6, 0.0))
     out = d.step(JoystickSample(interface="js", axes=axes, buttons=[0, 0]))  # type: ignore[arg-type]
     assert [(a.action, a.label, a.end) for a in out] == [("", "invalid", True)]
     assert d.step(s(10, 0.6, 0.0))[0].action == ""  # motion resumes only from the centre
     assert d.rejected == 1
+
+
+def test_a_button_held_through_garbage_does_not_switch_again() -> None:
+    d = PLUGIN.discretiser(instance="js")
+    actions = [a.action for a in d.step(s(0, 0, 0)) + d.step(s(10, 0, 0, b1=1))]
+    actions += [a.action for a in d.step(JoystickSample(interface="js", axes=[math.nan, 0.0], buttons=[1, 0]))]
+    actions += [a.action for a in d.step(s(30, 0, 0, b1=1)) + d.step(s(40, 0, 0)) + d.step(s(50, 0, 0, b1=1))]
+    assert [a for a in actions if a] == ["Button 1", "Button 1"]  # the press before and the new one after the release, never the held one
 
 
 def test_mode_sets_and_mappings() -> None:

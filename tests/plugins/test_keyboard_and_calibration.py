@@ -57,15 +57,15 @@ def test_the_steady_device_sends_nothing() -> None:
 def test_joystick_keyboard() -> None:
     samples = drive("joystick", [(0, "ArrowLeft", True), (50, "Shift", True), (100, "ArrowLeft", False), (150, " ", True), (200, " ", False)], 300)
     assert [(s.axes, s.buttons) for s in samples] == [
-        ([-1.0, 0.0], [0, 0]), ([-0.5, 0.0], [0, 0]), ([0.0, 0.0], [0, 0]), ([0.0, 0.0], [1, 0]), ([0.0, 0.0], [0, 0]),
+        ([0.0, 0.0], [0, 0]), ([-1.0, 0.0], [0, 0]), ([-0.5, 0.0], [0, 0]), ([0.0, 0.0], [0, 0]), ([0.0, 0.0], [1, 0]), ([0.0, 0.0], [0, 0]),
     ]
 
 
 def test_head_array_keyboard_rehearses_a_lost_signal() -> None:
     samples = drive("head_array", [(0, "ArrowDown", True), (50, "Escape", True), (100, "Escape", False), (150, "ArrowDown", False)], 200)
-    assert [(s.pads[0], s.signal_ok) for s in samples] == [(1.0, True), (1.0, False), (1.0, True), (0.0, True)]
+    assert [(s.pads[0], s.signal_ok) for s in samples] == [(0.0, True), (1.0, True), (1.0, False), (1.0, True), (0.0, True)]
     d = load_interface("head_array").discretiser()
-    assert [a.action for p in play(samples, d) for a in p.actions] == ["Forward", "", "", ""]
+    assert [a.action for p in play(samples, d) for a in p.actions] == ["", "Forward", "", "", ""]
 
 
 @pytest.mark.parametrize("name", ["sip_and_puff", "joystick", "head_array"])

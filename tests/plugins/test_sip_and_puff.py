@@ -172,19 +172,64 @@ def test_wrong_message_type_is_rejected() -> None:
     assert d.rejected == 1
 
 
-@given(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.none(), st.integers(-3, 3)), max_size=40))
+STUDY_BANDS = (
+    # The 2020 study's band table on the normalised pressure p (sip > 0), with the edges as the module documents them:
+    # (label, lower bound, lower inclusive, upper bound, upper inclusive). An independent oracle for band().
+    ("Hard Puff", -1.0, True, -0.5, False),
+    ("Soft-Hard Puff Deadband", -0.5, True, -0.3, False),
+    ("Soft Puff", -0.3, True, -0.002, True),
+    ("Zero Band", -0.002, False, 0.002, False),
+    ("Soft Sip", 0.002, True, 0.3, True),
+    ("Soft-Hard Sip Deadband", 0.3, False, 0.5, True),
+    ("Hard Sip", 0.5, False, 1.0, True),
+)
+
+
+def study_band(v: float) -> str:
+    (label,) = [
+        name for name, lo, lo_in, hi, hi_in in STUDY_BANDS
+        if (lo <= v if lo_in else lo < v) and (v <= hi if hi_in else v < hi)
+    ]
+    return label
+
+
+@given(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.none(), st.integers(-3, 3), st.floats(-1.0, 1.0)), max_size=40))
 def test_any_value_stream_yields_only_phi_or_nothing_and_garbage_never_moves(values: list) -> None:
     d = disc()
+    in_blow = waiting = False
     for i, v in enumerate(values):
         out = d.step(SipPuffSample(interface="snp", pressure=v, buttons=[0, 1], origin_ns=i + 1))  # type: ignore[arg-type]
         valid = isinstance(v, (int, float)) and math.isfinite(v) and -1.0 <= v <= 1.0
-        for a in out:
-            assert a.action in ("", "Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip")
-            if not valid:
-                assert a.action == ""
-            else:
-                assert a.action == (a.label if a.label in ("Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip") else "")
-                assert a.label == band(float(v), STUDY.sip, STUDY.puff)
+        assert all(a.action in ("", "Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip") for a in out)
+        if not valid:
+            assert [a.action for a in out] == [""]
+            waiting, in_blow = waiting or in_blow, False
+            continue
+        label = study_band(float(v))
+        if waiting and label != "Zero Band":  # a blow cut by garbage: the rest of it waits for neutral
+            assert [(a.action, a.label) for a in out] == [("", "waiting for neutral")]
+            continue
+        in_blow, waiting = not waiting, False  # the Zero Band that ends the wait opens nothing; any other sample is in a blow
+        (a,) = out
+        assert a.label == label
+        assert a.action == (label if label in ("Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip") else "")
+
+
+def test_garbage_mid_blow_never_opens_a_second_event_of_the_same_blow() -> None:
+    """The reported hazard: a NaN in the middle of a hard puff ended the event and the rest of the blow switched mode again."""
+    snp = load_interface("sip_and_puff")
+    d, motion = snp.discretiser(), snp.motion()
+    stream = [sample(-0.2, 0), sample(-0.6, 4), sample(-0.8, 8), sample(math.nan, 12), sample(-0.8, 16), sample(-0.6, 20), sample(-0.2, 24), release(28)]
+    from teleassist.plugins import command_of
+
+    switches = [m.event_id for p in play(stream, d) for m in p.actions if motion.step(command_of(m), t_ns=m.origin_ns).switch]
+    assert switches == [1]
+    assert [a.action for a in d.step(sample(-0.7, 40)) + d.step(release(44))][0] == "Hard Puff"  # the next blow works
+    d.step(sample(-0.2, 50))
+    d.reset(t_ns=54)  # a reset mid-blow arms the same interlock ...
+    assert [(a.action, a.label) for a in d.step(sample(-0.2, 58))] == [("", "waiting for neutral")]
+    assert [a.label for a in d.step(sample(0.001, 62))] == ["Zero Band"]  # ... which the Zero Band clears
+    assert [a.action for a in d.step(sample(-0.2, 66))] == ["Soft Puff"]
 
 
 def test_reset_ends_an_open_blow_once() -> None:
