@@ -65,18 +65,30 @@ class Discretiser(Protocol):
 
 @dataclass(frozen=True)
 class InterfaceTraits:
-    """Physical facts about Φ that the assistance safety options need.
+    """Physical facts about Φ beyond its names.
 
     ``polarity[φ]`` names the physical side of φ (sip or puff; a stick
-    direction; a pad): "never correct across polarity" compares these.
+    direction; a pad). It is *derived* from ``InterfaceSpec.channels``, the one
+    place an interface declares its sides (the assistance safety option "never
+    correct across polarity" reads the spec): build traits with
+    :meth:`from_spec`, or leave ``polarity`` empty and the host fills it in;
+    a polarity that disagrees with the spec is rejected at load.
     ``switches`` are the φ that the default mapping uses as mode switches
-    (one per blow or press): "never turn a motion command into a mode switch"
-    tests membership. ``proportional`` are the φ whose magnitude is meaningful.
+    (one per blow or press). ``proportional`` are the φ whose magnitude is meaningful.
     """
 
-    polarity: Mapping[str, str]
+    polarity: Mapping[str, str] = field(default_factory=dict)
     switches: frozenset[str] = frozenset()
     proportional: frozenset[str] = frozenset()
+
+    @staticmethod
+    def polarity_of(spec: InterfaceSpec) -> dict[str, str]:
+        """Each φ's side from the spec's channels; without channels, every φ is its own side."""
+        return {a: (spec.channel(a) if spec.channels else a) for a in spec.actions}
+
+    @classmethod
+    def from_spec(cls, spec: InterfaceSpec, *, switches: frozenset[str] = frozenset(), proportional: frozenset[str] = frozenset()) -> InterfaceTraits:
+        return cls(polarity=cls.polarity_of(spec), switches=frozenset(switches), proportional=frozenset(proportional))
 
     def same_polarity(self, a: str, b: str) -> bool:
         return self.polarity.get(a) == self.polarity.get(b)
@@ -133,8 +145,8 @@ class InterfacePlugin:
         raise NotImplementedError
 
     def traits(self, *, config: msgspec.Struct) -> InterfaceTraits:
-        """Default: every φ its own polarity, no switches, nothing proportional."""
-        return InterfaceTraits(polarity={a: a for a in self.spec.actions})
+        """Default: polarity from the spec's channels, no switches, nothing proportional."""
+        return InterfaceTraits.from_spec(self.spec)
 
     def backends(self) -> Sequence[DeviceBackend]:
         """Device backends that can read this interface's hardware (default: none)."""

@@ -11,6 +11,7 @@ the contract's default.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import inspect
 import os
@@ -223,8 +224,11 @@ def _behaviour_problems(loaded: LoadedInterface, config: msgspec.Struct) -> list
             stray = (set(traits.polarity) | traits.switches | traits.proportional) - set(loaded.spec.actions)
             if stray:
                 out.append(f"traits() names actions outside Φ: {', '.join(sorted(stray))}")
-            if set(traits.polarity) != set(loaded.spec.actions):
-                out.append("traits().polarity must give every action of Φ a polarity")
+            elif dict(traits.polarity) != InterfaceTraits.polarity_of(loaded.spec):
+                out.append(
+                    "traits().polarity disagrees with spec.channels (the one place the sides of Φ are declared, and what the assistance "
+                    "safety options read): declare them as InterfaceSpec(..., channels=(...)) and build traits with InterfaceTraits.from_spec(spec)"
+                )
     except Exception as exc:  # the plugin's own code failed on its default configuration
         out.append(f"it fails on its default configuration: {type(exc).__name__}: {exc}")
     return out
@@ -288,10 +292,12 @@ class LoadedInterface:
         return self._call("discretiser", config=self._cfg(config), instance=instance or self.name)
 
     def traits(self, *, config: msgspec.Struct | None = None) -> InterfaceTraits:
+        """The plugin's traits, with the polarity derived from the spec when the plugin leaves it empty."""
         fn = getattr(self.plugin, "traits", None)
-        if callable(fn):
-            return call_accepting(fn, config=self._cfg(config))
-        return InterfaceTraits(polarity={a: a for a in self.spec.actions})
+        traits = call_accepting(fn, config=self._cfg(config)) if callable(fn) else InterfaceTraits.from_spec(self.spec)
+        if isinstance(traits, InterfaceTraits) and not traits.polarity:
+            return dataclasses.replace(traits, polarity=InterfaceTraits.polarity_of(self.spec))
+        return traits
 
     def backends(self) -> Sequence[Any]:
         return tuple(self._call("backends"))

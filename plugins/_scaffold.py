@@ -73,7 +73,8 @@ from teleassist.plugins import (
     standard_recipe,
 )
 
-SPEC = InterfaceSpec("$name", ("Button 1", "Button 2", "Button 3", "Button 4"))
+SPEC = InterfaceSpec("$name", ("Button 1", "Button 2", "Button 3", "Button 4"), channels=("button 1", "button 2", "button 3", "button 4"))
+"""Φ, and the physical channel of each action (the assistance option "never correct across channels" reads it)."""
 
 
 class ${cls}Config(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
@@ -165,7 +166,7 @@ class $cls(InterfacePlugin):
         return ${cls}Discretiser(instance=instance)
 
     def traits(self) -> InterfaceTraits:
-        return InterfaceTraits(polarity={a: a for a in SPEC.actions}, switches=frozenset({"Button 3", "Button 4"}))
+        return InterfaceTraits.from_spec(SPEC, switches=frozenset({"Button 3", "Button 4"}))
 
     def from_device(self, state: DeviceState, *, instance: str, config: ${cls}Config) -> GenericSample:
         def button(i: int) -> int:

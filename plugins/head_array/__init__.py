@@ -24,7 +24,11 @@ from teleassist.schemas import HeadArraySample
 
 __all__ = ["HEAD_ARRAY", "INTERFACE", "HeadArray", "HeadArrayConfig", "HeadArrayDiscretiser", "HeadArrayKeyboard", "proximity"]
 
-HEAD_ARRAY = InterfaceSpec("head_array", ("Forward", "Reverse", "Left", "Right", "Switch"))
+HEAD_ARRAY = InterfaceSpec(
+    "head_array", ("Forward", "Reverse", "Left", "Right", "Switch"),
+    channels=("back pad forward", "back pad reverse", "left pad", "right pad", "user switch"),
+)
+"""Φ of the head array; the back pad's two directions, each side pad and the switch are separate channels."""
 
 SNP_LIKE = {"move_p": "Forward", "move_n": "Reverse", "mode_r": "Right", "mode_l": "Left"}
 
@@ -50,9 +54,8 @@ class HeadArray(InterfacePlugin):
         return HeadArrayDiscretiser(config, instance=instance)
 
     def traits(self, *, config: HeadArrayConfig) -> InterfaceTraits:
-        return InterfaceTraits(
-            polarity={"Forward": "back pad forward", "Reverse": "back pad reverse", "Left": "left pad", "Right": "right pad", "Switch": "user switch"},
-            switches=frozenset({"Left", "Right", "Switch"}),
+        return InterfaceTraits.from_spec(
+            HEAD_ARRAY, switches=frozenset({"Left", "Right", "Switch"}),
             proportional=frozenset({"Forward", "Reverse"}) if config.pads == "proportional" else frozenset(),
         )
 

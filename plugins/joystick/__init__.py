@@ -24,7 +24,10 @@ from teleassist.schemas import JoystickSample
 
 __all__ = ["INTERFACE", "JOYSTICK", "XY_THETA_ROBOT", "Joystick", "JoystickConfig", "JoystickDiscretiser", "JoystickKeyboard", "deadzone", "direction"]
 
-JOYSTICK = InterfaceSpec("joystick", ("Right", "Left", "Forward", "Back", "Button 1", "Button 2"))
+JOYSTICK = InterfaceSpec(
+    "joystick", ("Right", "Left", "Forward", "Back", "Button 1", "Button 2"), channels=("x+", "x-", "y+", "y-", "button 1", "button 2"),
+)
+"""Φ of the joystick; each stick direction and each button is its own physical side (channel)."""
 
 XY_THETA_ROBOT = TaskSpec(
     "point_robot_xy_t", actions=("move_p", "move_n", "move_p2", "move_n2", "mode_r", "mode_l"), modes=("xy", "t"), mode_switches=("mode_r", "mode_l"),
@@ -68,11 +71,7 @@ class Joystick(InterfacePlugin):
         return JoystickDiscretiser(config, instance=instance)
 
     def traits(self) -> InterfaceTraits:
-        return InterfaceTraits(
-            polarity={"Right": "x+", "Left": "x-", "Forward": "y+", "Back": "y-", "Button 1": "button 1", "Button 2": "button 2"},
-            switches=frozenset({"Button 1", "Button 2"}),
-            proportional=frozenset(_MOTION),
-        )
+        return InterfaceTraits.from_spec(JOYSTICK, switches=frozenset({"Button 1", "Button 2"}), proportional=frozenset(_MOTION))
 
     def backends(self) -> Sequence[DeviceBackend]:
         return all_backends()

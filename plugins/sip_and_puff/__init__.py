@@ -46,11 +46,7 @@ class SipAndPuff(InterfacePlugin):
         return SipPuffDiscretiser(config, instance=instance)
 
     def traits(self) -> InterfaceTraits:
-        return InterfaceTraits(
-            polarity={"Hard Puff": "puff", "Soft Puff": "puff", "Hard Sip": "sip", "Soft Sip": "sip"},
-            switches=frozenset({"Hard Puff", "Hard Sip"}),
-            proportional=frozenset({"Soft Puff", "Soft Sip"}),
-        )
+        return InterfaceTraits.from_spec(SIP_AND_PUFF, switches=frozenset({"Hard Puff", "Hard Sip"}), proportional=frozenset({"Soft Puff", "Soft Sip"}))
 
     def backends(self) -> Sequence[DeviceBackend]:
         return all_backends()

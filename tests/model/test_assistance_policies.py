@@ -134,7 +134,37 @@ def test_safety_same_channel_blocks_corrections_across_polarity() -> None:
     assert (plain.outcome, plain.output) == ("corrected", "Soft Puff")
     safe = Assistant(model, CORRECTIVE, safety=SafetyOptions(same_channel=True)).decide("x", "move_p", "Soft Sip")
     assert (safe.outcome, safe.output) == ("filtered", "")
-    assert "cross the puff/sip channel" in safe.reason
+    assert "cross from the sip channel to the puff channel" in safe.reason
+
+
+@pytest.mark.parametrize("name", ["joystick", "head_array"])
+def test_safety_same_channel_applies_to_every_interface_that_declares_channels(name: str) -> None:
+    """The reported hazard: the joystick's and head array's sides lived only in their traits, so the option silently did nothing."""
+    from teleassist.plugins import POINT_ROBOT, load_interface
+
+    mapping = load_interface(name).default_mapping(task=POINT_ROBOT)
+    n = len(mapping.interface.actions)
+    model = UserModel("P01", mapping, np.eye(n)[mapping.phi_of] * 0.9 + 0.1 / n, np.eye(n) * 0.6 + 0.4 / n, one_hot_model().metadata)
+    measured = mapping.phi("x", "move_n")  # the opposite side of a* = move_p
+    plain = Assistant(model, CORRECTIVE).decide("x", "move_p", measured)
+    assert (plain.outcome, plain.output) == ("corrected", mapping.phi("x", "move_p"))
+    safe = Assistant(model, CORRECTIVE, safety=SafetyOptions(same_channel=True)).decide("x", "move_p", measured)
+    assert (safe.outcome, safe.output) == ("filtered", "") and "(safety: same channel)" in safe.reason
+
+
+def test_a_safety_option_that_cannot_apply_is_an_error_not_ignored() -> None:
+    from teleassist.errors import ConfigError
+    from teleassist.model.vocabulary import ControlMapping, InterfaceSpec, TaskSpec
+
+    bare = InterfaceSpec("bare", ("A", "B", "C", "D"))
+    task = TaskSpec("no_switches", actions=SNP_POINT_ROBOT.task.actions, modes=("x",))
+    mapping = ControlMapping(bare, task, {"x": {"move_p": "A", "move_n": "B", "mode_r": "C", "mode_l": "D"}})
+    model = UserModel("P01", mapping, np.eye(4)[mapping.phi_of] * 0.9 + 0.025, np.eye(4) * 0.6 + 0.1, one_hot_model().metadata)
+    Assistant(model, CORRECTIVE)  # no option asked: fine
+    with pytest.raises(ConfigError, match="same_channel cannot apply to interface 'bare': its InterfaceSpec declares no channels"):
+        Assistant(model, CORRECTIVE, safety=SafetyOptions(same_channel=True))
+    with pytest.raises(ConfigError, match="no_motion_to_switch cannot apply to task 'no_switches'"):
+        DecisionTable(InferenceTables.from_model(model), FILTER, safety=SafetyOptions(no_motion_to_switch=True))
 
 
 def test_safety_never_turns_motion_into_a_mode_switch() -> None:

@@ -12,6 +12,7 @@ from teleassist.plugins import (
     GenericSample,
     InterfacePlugin,
     InterfaceSpec,
+    InterfaceTraits,
     LoadedInterface,
     PluginInfo,
     TaskSpec,
@@ -103,6 +104,23 @@ def test_a_plugin_without_optional_capabilities_is_valid_and_gets_the_defaults()
     assert loaded.motion().name == "momentary"
     assert loaded.discretiser(instance="m1").instance == "m1"
     assert all(r.ok for r in check_interface(loaded)), [r for r in check_interface(loaded) if not r.ok]
+
+
+def test_sides_are_declared_once_in_the_spec_and_a_disagreeing_polarity_is_rejected() -> None:
+    class Sided(_Minimal):
+        spec = InterfaceSpec("minimal", ("A", "B", "C", "D"), channels=("left", "right", "left", "right"))
+
+        def traits(self) -> InterfaceTraits:
+            return InterfaceTraits(switches=frozenset({"C", "D"}))  # polarity left empty: derived from the spec
+
+    assert validate_interface(Sided()).traits().polarity == {"A": "left", "B": "right", "C": "left", "D": "right"}
+
+    class Contradicts(_Minimal):
+        def traits(self) -> InterfaceTraits:  # sides only in the traits, none in the spec: the safety options could not see them
+            return InterfaceTraits(polarity={"A": "left", "B": "right", "C": "left", "D": "right"})
+
+    with pytest.raises(PluginError, match="traits\\(\\).polarity disagrees with spec.channels"):
+        validate_interface(Contradicts())
 
 
 def test_config_errors_name_the_interface_and_the_field() -> None:

@@ -32,7 +32,7 @@ from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-from teleassist.errors import PluginError
+from teleassist.errors import ConfigError, PluginError
 from teleassist.model.inference import Inference, InferenceTables
 from teleassist.model.user_model import UserModel
 from teleassist.schemas import AssistanceDecision, Outcome
@@ -50,7 +50,7 @@ inferred action differed from the measured one was intervened on, up to H = 0.80
 fitted models never give a larger H, so any ε in (0.8071, 1] reproduces them, with < or <=. We use <=."""
 
 _SAFETY_NOTES = {
-    1: "; the correction would cross the {channels} channel, so it was blocked instead (safety: same channel)",
+    1: "; the correction would cross from the {measured} channel to the {target} channel, so it was blocked instead (safety: same channel)",
     2: "; the correction would turn a motion command into a mode switch, so it was blocked instead (safety: no motion to switch)",
 }
 
@@ -268,14 +268,30 @@ def verdict_codes(tables: InferenceTables, policy: AssistancePolicy, verdict: Ve
 
 
 class SafetyRules:
-    """The safety options compiled for one mapping and set of measured labels: per-label channels and action kinds."""
+    """The safety options compiled for one mapping and set of measured labels: per-label channels and action kinds.
+
+    An option that cannot apply (``same_channel`` on an interface that declares
+    no channels, ``no_motion_to_switch`` on a task without mode switches) is a
+    :class:`~teleassist.errors.ConfigError`, never silently ignored: a person
+    who asked for a limit must get it or be told.
+    """
 
     def __init__(self, tables: InferenceTables, options: SafetyOptions) -> None:
         mapping, labels = tables.mapping, tables.measured_labels
         self.options = options
-        self.channel = np.array([mapping.interface.channel(label) for label in labels]) if options.same_channel and mapping.interface.channels else None
+        if options.same_channel and not mapping.interface.channels:
+            raise ConfigError(
+                f"the safety option same_channel cannot apply to interface {mapping.interface.name!r}: its InterfaceSpec declares no channels "
+                "(declare InterfaceSpec(..., channels=(...)) or turn the option off)"
+            )
+        if options.no_motion_to_switch and not mapping.task.mode_switches:
+            raise ConfigError(
+                f"the safety option no_motion_to_switch cannot apply to task {mapping.task.name!r}: its TaskSpec declares no mode switches "
+                "(declare TaskSpec(..., mode_switches=(...)) or turn the option off)"
+            )
+        self.channel = np.array([mapping.interface.channel(label) for label in labels]) if options.same_channel else None
         self.is_switch = self.is_motion = None
-        if options.no_motion_to_switch and mapping.task.mode_switches:
+        if options.no_motion_to_switch:
             switch = np.array([a in mapping.task.mode_switches for a in mapping.task.actions] + [False])
             action = np.full((len(mapping.task.modes), len(labels)), -1, np.intp)
             action[:, : len(mapping.interface.actions)] = mapping.action_of
@@ -352,7 +368,8 @@ class Assistant:
         out = output
         reason = verdict.reason
         if rule:
-            reason += _SAFETY_NOTES[rule].format(channels="/".join(dict.fromkeys(self.tables.mapping.interface.channels)))
+            spec = self.tables.mapping.interface
+            reason += _SAFETY_NOTES[rule].format(measured=spec.channel(inference.measured), target=spec.channel(verdict.output))
         label = "" if out == NO_COMMAND else self.tables.measured_labels[out]
         return Decision(self.policy.name, self.epsilon, inference.measured, OUTCOMES[outcome], label, reason, inference)
 
