@@ -272,16 +272,37 @@ def test_policies_are_plugins_found_by_name() -> None:
 
 
 @settings(max_examples=20, deadline=None)
-@given(distributions(3, 4, 4), distributions(4, 6), st.floats(0, 1))
-def test_deadband_classes_can_be_corrected_but_never_crash(ui: np.ndarray, um: np.ndarray, epsilon: float) -> None:
+@given(distributions(3, 4, 4), distributions(4, 6), st.floats(0, 1), st.booleans(), st.sampled_from([CORRECTIVE, FILTER, NONE]))
+def test_a_deadband_reading_never_becomes_a_command(ui: np.ndarray, um: np.ndarray, epsilon: float, safe: bool, policy: GatedPolicy) -> None:
+    """A deadband class carries no command; no policy and no safety setting may turn it into a mode switch or motion."""
     labels = SIP_AND_PUFF.actions + SIP_AND_PUFF.deadband_labels
     model = UserModel("P01", SNP_POINT_ROBOT, ui, um, one_hot_model().metadata, measured_labels=labels)
-    assistant = Assistant(model, CORRECTIVE, epsilon=epsilon, safety=SafetyOptions(same_channel=True, no_motion_to_switch=True))
-    for mode, action, measured in itertools.product(MODES, ACTIONS, labels):
+    safety = SafetyOptions(same_channel=safe, no_motion_to_switch=safe)
+    assistant = Assistant(model, policy, epsilon=epsilon, safety=safety)
+    table = DecisionTable(InferenceTables.from_models([model, model]), policy, epsilon=epsilon, safety=safety)
+    for (m, mode), (a, action), (j, measured) in itertools.product(enumerate(MODES), enumerate((*ACTIONS, None)), enumerate(labels)):
         d = assistant.decide(mode, action, measured)
-        assert d.output in ("", measured, *LABELS)
-        if d.outcome == "corrected" and measured in SIP_AND_PUFF.deadband_labels:
-            assert SIP_AND_PUFF.channel(d.output) == SIP_AND_PUFF.channel(measured)
+        batch = table.lookup(np.array([m]), np.array([a if action else NO_ACTION]), np.array([j]), np.array([1]))
+        if measured in SIP_AND_PUFF.deadband_labels:
+            assert (d.output, d.outcome != "corrected", int(batch.output[0])) == ("", True, NO_COMMAND)
+        else:
+            assert d.output in ("", *LABELS) and int(batch.output[0]) in (NO_COMMAND, *range(len(LABELS)))
+
+
+def test_the_reported_deadband_correction_now_passes_as_no_command() -> None:
+    """A hard intent often read as deadband: the corrective policy used to turn the deadband reading into a mode switch."""
+    base = synthetic_model("paper", 0.1, 0.3)
+    um = np.zeros((4, 6))
+    um[:, :4] = base.p_um_given_ui * 0.7
+    um[0, 4] = um[1, 5] = um[2, 4] = um[3, 5] = 0.3
+    labels = SIP_AND_PUFF.actions + SIP_AND_PUFF.deadband_labels
+    model = UserModel("P01", SNP_POINT_ROBOT, base.p_ui_given_a, um, one_hot_model().metadata, measured_labels=labels)
+    for optimal in ("mode_r", "move_p"):
+        d = Assistant(model, CORRECTIVE).decide("x", optimal, "Soft-Hard Puff Deadband")
+        assert d.inference is not None and d.inference.inferred != ""  # the inference still names an intent ...
+        assert (d.outcome, d.output) == ("passed", "")  # ... but no command is created from it
+        assert "a correction never creates one" in d.reason
+    assert Assistant(model, CORRECTIVE).table.rule[0, 0, 2, 4] == 3
 
 
 def test_large_stacks_build_vectorised() -> None:

@@ -18,6 +18,11 @@ the interface's channels (sip/puff polarity) or turns a motion command into a
 mode switch is blocked instead, and after K interventions in one blow or press
 the rest of it passes as measured.
 
+One rule is always on: a correction never creates a command from a reading
+that carries none. A measured label outside Φ (a deadband class of a model
+fitted with ``--deadband class``) is output as "no command" whatever the
+policy says; a policy's correction of it passes as no command instead.
+
 When the task has no optimal action (the robot is at the goal) a policy that
 uses inference outputs no command, as the 2020 study's service did (its logs
 show no inference event and a "Zero Band" output for every sample after the
@@ -52,7 +57,10 @@ fitted models never give a larger H, so any ε in (0.8071, 1] reproduces them, w
 _SAFETY_NOTES = {
     1: "; the correction would cross from the {measured} channel to the {target} channel, so it was blocked instead (safety: same channel)",
     2: "; the correction would turn a motion command into a mode switch, so it was blocked instead (safety: no motion to switch)",
+    3: "; but the reading carries no command and a correction never creates one, so it passed as no command (safety: always on)",
 }
+SAME_CHANNEL, NO_MOTION_TO_SWITCH, NO_COMMAND_STAYS = 1, 2, 3
+"""Codes of :attr:`DecisionTable.rule`: which safety rule changed an entry (0 none)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -182,8 +190,10 @@ class DecisionTable:
     """One policy's decisions for K stacked models: ``outcome`` and ``output`` per (model, mode, a* slot, φm).
 
     The a* axis has A + 1 slots; the last one (index :data:`NO_ACTION`) is
-    "no optimal action". ``rule`` records which safety option changed an
-    entry (0 none, 1 same channel, 2 no motion to switch).
+    "no optimal action". ``rule`` records which safety rule changed an
+    entry (0 none, 1 same channel, 2 no motion to switch, 3 a correction of a
+    reading that carries no command). Outputs are an index into Φ or
+    :data:`NO_COMMAND`, never a deadband label.
     """
 
     def __init__(self, tables: InferenceTables, policy: AssistancePolicy, *, epsilon: float | np.ndarray = DEFAULT_EPSILON, safety: SafetyOptions = SafetyOptions()) -> None:
@@ -206,8 +216,9 @@ class DecisionTable:
         self.rules = SafetyRules(tables, safety)
         outcome, output, rule = self.rules.apply(outcome, output, np.arange(M)[None, :, None, None], measured)
         goal_outcome = FILTERED if policy.uses_inference else PASSED
+        as_measured = self.rules.as_measured
         self.outcome = np.concatenate([outcome, np.full((K, M, 1, J), goal_outcome, np.int8)], axis=2)
-        self.output = np.concatenate([output, np.full((K, M, 1, J), NO_COMMAND, np.int8) if policy.uses_inference else measured[:, :, :1]], axis=2)
+        self.output = np.concatenate([output, np.full((K, M, 1, J), NO_COMMAND, np.int8) if policy.uses_inference else as_measured[measured[:, :, :1]]], axis=2)
         self.rule = np.concatenate([rule, np.zeros((K, M, 1, J), np.int8)], axis=2)
         for a in (self.outcome, self.output, self.rule):
             a.setflags(write=False)
@@ -249,7 +260,7 @@ class DecisionTable:
             cap.count += intervening & ~over
             if over.any():
                 outcome = np.where(over, PASSED, outcome).astype(np.int8)
-                output = np.where(over, np.asarray(measured), output).astype(np.int8)
+                output = np.where(over, self.rules.as_measured[np.asarray(measured, dtype=np.intp)], output).astype(np.int8)
         return DecisionBatch(outcome, output)
 
 
@@ -290,6 +301,10 @@ class SafetyRules:
                 "(declare TaskSpec(..., mode_switches=(...)) or turn the option off)"
             )
         self.channel = np.array([mapping.interface.channel(label) for label in labels]) if options.same_channel else None
+        self.carries = np.arange(len(labels)) < len(mapping.interface.actions)
+        """Per measured label: True when it is an action of Φ (a deadband class carries no command)."""
+        self.as_measured = np.where(self.carries, np.arange(len(labels)), NO_COMMAND).astype(np.int8)
+        """The output of passing each measured label as measured: itself, or no command for a deadband class."""
         self.is_switch = self.is_motion = None
         if options.no_motion_to_switch:
             switch = np.array([a in mapping.task.mode_switches for a in mapping.task.actions] + [False])
@@ -297,22 +312,29 @@ class SafetyRules:
             action[:, : len(mapping.interface.actions)] = mapping.action_of
             self.is_switch = switch[action]  # -1 (no action) reads the trailing False
             self.is_motion = (action >= 0) & ~self.is_switch
-        self.active = self.channel is not None or self.is_switch is not None
+        self.active = self.channel is not None or self.is_switch is not None or not self.carries.all()
+
+    def needed(self, outcome: int, measured: int) -> bool:
+        """Whether :meth:`apply` can change this one entry (a fast path for scalar decisions)."""
+        return self.active and (outcome == CORRECTED or not self.carries[measured])
 
     def apply(self, outcome: np.ndarray, output: np.ndarray, mode: np.ndarray, measured: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Turn the corrections the options forbid into blocks; returns (outcome, output, rule) broadcast together."""
+        """Turn the corrections the rules forbid into blocks (or, for a reading without a command, into no command); returns (outcome, output, rule)."""
         outcome, output, mode, measured = np.broadcast_arrays(outcome, output, mode, measured)
         rule = np.zeros(outcome.shape, np.int8)
-        corrected = outcome == CORRECTED
-        if not self.active or not corrected.any():
+        if not self.active:
             return outcome.astype(np.int8), output.astype(np.int8), rule
+        silent = ~self.carries[measured]
+        corrected = outcome == CORRECTED
         target = np.where(corrected, output, 0)
+        rule[corrected & silent] = NO_COMMAND_STAYS
         if self.channel is not None:
-            rule[corrected & (self.channel[target] != self.channel[measured])] = 1
+            rule[(rule == 0) & corrected & (self.channel[target] != self.channel[measured])] = SAME_CHANNEL
         if self.is_switch is not None and self.is_motion is not None:
-            rule[(rule == 0) & corrected & self.is_motion[mode, measured] & self.is_switch[mode, target]] = 2
-        blocked = rule > 0
-        return np.where(blocked, FILTERED, outcome).astype(np.int8), np.where(blocked, NO_COMMAND, output).astype(np.int8), rule
+            rule[(rule == 0) & corrected & self.is_motion[mode, measured] & self.is_switch[mode, target]] = NO_MOTION_TO_SWITCH
+        blocked = (rule == SAME_CHANNEL) | (rule == NO_MOTION_TO_SWITCH)
+        outcome = np.where(blocked, FILTERED, np.where(rule == NO_COMMAND_STAYS, PASSED, outcome))
+        return outcome.astype(np.int8), np.where(blocked | silent, NO_COMMAND, output).astype(np.int8), rule
 
 
 class Assistant:
@@ -345,7 +367,8 @@ class Assistant:
         if a == NO_ACTION:
             if self.policy.uses_inference:
                 return Decision(self.policy.name, self.epsilon, measured, "filtered", "", "the task has no optimal action (the robot is at the goal): no command")
-            return Decision(self.policy.name, self.epsilon, measured, "passed", measured, f"{self.policy.name}: passed as measured")
+            out = int(self.table.rules.as_measured[j])
+            return Decision(self.policy.name, self.epsilon, measured, "passed", "" if out == NO_COMMAND else measured, f"{self.policy.name}: passed as measured")
         inference = self.tables.known_goal_at(m, a, j)
         decision = self._decision(m, j, inference)
         expected = (OUTCOMES[int(self.table.outcome[0, m, a, j])], int(self.table.output[0, m, a, j]))
@@ -360,7 +383,7 @@ class Assistant:
         """The policy's verdict on one inference, after the safety options, as an explained decision."""
         verdict = self.policy.decide(inference, epsilon=self.epsilon)
         outcome, output = verdict_codes(self.tables, self.policy, verdict)
-        if self.table.rules.active and outcome == CORRECTED:
+        if self.table.rules.needed(outcome, j):
             outcomes, outputs, rules = self.table.rules.apply(np.array([outcome]), np.array([output]), np.array([m]), np.array([j]))
             outcome, output, rule = int(outcomes[0]), int(outputs[0]), int(rules[0])
         else:
@@ -409,8 +432,9 @@ class Assistant:
             return decision
         capped = self._capped.get(key) if key else None
         if capped is None:
+            passed = decision.measured if decision.measured in self.tables.labels else ""  # a deadband class passes as no command
             capped = Decision(
-                decision.policy, decision.epsilon, decision.measured, "passed", decision.measured,
+                decision.policy, decision.epsilon, decision.measured, "passed", passed,
                 f"{decision.reason}; but this event already had {cap} intervention(s), so it passed as measured (safety: max per event)",
                 decision.inference,
             )
