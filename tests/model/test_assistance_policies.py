@@ -309,3 +309,31 @@ def test_large_stacks_build_vectorised() -> None:
     p_ui, p_um = synthetic_arrays("argallab-2020", 0.5, 0.5, count=5000, seed=1)
     table = DecisionTable(InferenceTables(SNP_POINT_ROBOT, p_ui, p_um), FILTER, epsilon=np.linspace(0.5, 0.9, 5000))
     assert table.outcome.shape == (5000, 3, 5, 4)
+
+
+def test_no_command_is_one_shared_convention() -> None:
+    import teleassist.model.assistance as assistance
+    import teleassist.plugins.assistance as plugin_door
+    from teleassist.model.vocabulary import NO_COMMAND as SHARED
+    from teleassist.task import NO_INPUT
+
+    assert SHARED == assistance.NO_COMMAND == plugin_door.NO_COMMAND == NO_INPUT == -1
+
+
+def test_batch_lookups_are_bounds_checked_on_every_axis() -> None:
+    """The reported hazard: measured = 4 on a 4-label table silently read the next cell (a Hard Puff)."""
+    model = synthetic_model("paper", 0.2, 0.2)
+    table = Assistant(model, CORRECTIVE).table
+    tables = InferenceTables.from_model(model)
+    one = np.array([0])
+    with pytest.raises(ValueError, match="measured label index 4 is outside 0 … 3"):
+        table.lookup(one, one, np.array([4]))
+    with pytest.raises(ValueError, match="optimal action index -2 is outside"):
+        table.lookup(one, np.array([-2]), one)
+    with pytest.raises(ValueError, match="mode index 3 is outside 0 … 2"):
+        table.lookup(np.array([3]), one, one)
+    with pytest.raises(ValueError, match="model index 1 is outside 0 … 0"):
+        table.lookup(one, one, one, np.array([1]))
+    with pytest.raises(ValueError, match="measured label index -1"):
+        tables.known_goal_batch(one, one, np.array([-1]))
+    assert table.lookup(one, np.array([NO_ACTION]), np.array([3])).output[0] == NO_COMMAND  # the goal slot stays reachable

@@ -112,3 +112,28 @@ def test_distance_to_goal_is_manhattan_from_the_waypoint() -> None:
 def test_arrays_are_read_only() -> None:
     with pytest.raises(ValueError):
         GRAPH.next_state[0, 0] = 1
+
+
+def test_columns_adapt_decision_outputs_and_measured_labels_to_the_graph() -> None:
+    from teleassist.model.assistance import DecisionTable
+    from teleassist.model.inference import InferenceTables
+    from teleassist.model.vocabulary import NO_COMMAND
+    from teleassist.plugins.assistance import FILTER
+
+    n_phi = len(SNP_POINT_ROBOT.interface.actions)
+    assert list(GRAPH.columns(np.array([0, 3, NO_COMMAND, GRAPH.no_command]))) == [0, 3, n_phi, n_phi]
+    assert list(GRAPH.columns(np.array([4, 5]), labels=6)) == [n_phi, n_phi]  # deadband classes carry no command
+    for bad, labels in ((-2, None), (5, None), (6, 6)):
+        with pytest.raises(ValueError, match=f"applied index {bad} is neither"):
+            GRAPH.columns(np.array([bad]), labels=labels)
+    # a filter's decisions (NO_COMMAND where it blocks) drive the graph exactly: blocked = self-loop, passed = f(mode, φ)
+    um = np.eye(4)[[1, 0, 3, 2]] * 0.9 + 0.025  # every φ mostly measured as its opposite: the filter blocks a lot
+    ui = np.eye(4)[SNP_POINT_ROBOT.phi_of] * 0.97 + 0.0075
+    table = DecisionTable(InferenceTables(SNP_POINT_ROBOT, ui, um), FILTER)
+    s = np.arange(GRAPH.n_states)
+    for j in range(4):
+        out = table.lookup(GRAPH.mode[s], GRAPH.optimal_action[s], np.full(s.size, j)).output
+        assert (out == NO_COMMAND).any() and (out == j).any()
+        nxt = GRAPH.next_state_by_phi[s, GRAPH.columns(out)]
+        assert np.array_equal(nxt[out == NO_COMMAND], s[out == NO_COMMAND])
+        assert np.array_equal(nxt[out == j], GRAPH.next_state_by_phi[s[out == j], j])

@@ -40,13 +40,13 @@ import numpy as np
 from teleassist.errors import ConfigError, PluginError
 from teleassist.model.inference import Inference, InferenceTables
 from teleassist.model.user_model import UserModel
+from teleassist.model.vocabulary import NO_COMMAND
 from teleassist.schemas import AssistanceDecision, Outcome
 
 OUTCOMES: tuple[Outcome, ...] = ("passed", "filtered", "corrected")
 """Outcome codes of the array API are indices into this tuple."""
 PASSED, FILTERED, CORRECTED = 0, 1, 2
-NO_COMMAND = -1
-"""Output index meaning "no command" (the study's Zero Band)."""
+# NO_COMMAND (imported from the vocabulary, re-exported here): output index meaning "no command" (the study's Zero Band).
 NO_ACTION = -1
 """Optimal-action index meaning "the task has no optimal action" (at the goal)."""
 DEFAULT_EPSILON = 0.9
@@ -245,7 +245,7 @@ class DecisionTable:
         """
         A = self.outcome.shape[2]
         a = np.asarray(optimal_action, dtype=np.intp)
-        a = np.where(a < 0, A - 1, a)
+        a = np.where(a == NO_ACTION, A - 1, a)  # any other negative index is out of range, and flat_index says so
         flat = self.tables.flat_index(mode, a, measured, model, actions=A)
         outcome, output = self._outcome_flat[flat], self._output_flat[flat]
         if self.safety.max_per_event is not None:

@@ -281,13 +281,23 @@ class InferenceTables:
         return KnownGoalBatch(self.inferred.reshape(-1)[flat], self.entropy.reshape(-1)[flat], self.likelihood.reshape(-1)[flat])
 
     def flat_index(self, mode: np.ndarray, action: np.ndarray, measured: np.ndarray, model: np.ndarray | None = None, actions: int | None = None) -> np.ndarray:
-        """Index into the flattened (K, M, A, J) tables (``actions`` overrides A for tables with extra action slots)."""
-        _, M, A, J = self.shape
+        """Index into the flattened (K, M, A, J) tables (``actions`` overrides A for tables with extra action slots).
+
+        Every index is bounds-checked on its own axis: an out-of-range one raises
+        ValueError naming it, instead of silently reading a neighbouring cell.
+        """
+        K, M, A, J = self.shape
         A = actions or A
-        idx = np.asarray(mode, dtype=np.intp) * A + np.asarray(action, dtype=np.intp)
-        if model is not None:
-            idx = idx + np.asarray(model, dtype=np.intp) * (M * A)
-        return idx * J + np.asarray(measured, dtype=np.intp)
+        axes = (0 if model is None else model, mode, action, measured)
+        try:
+            return np.ravel_multi_index(tuple(np.asarray(x, dtype=np.intp) for x in axes), (K, M, A, J))
+        except ValueError:
+            for name, x, n in zip(("model", "mode", "optimal action", "measured label"), axes, (K, M, A, J)):
+                x = np.asarray(x)
+                if x.size and (x.min() < 0 or x.max() >= n):
+                    bad = x[(x < 0) | (x >= n)].flat[0]
+                    raise ValueError(f"{name} index {int(bad)} is outside 0 … {n - 1} of these tables") from None
+            raise
 
     # --- full form (paper eq. 6) ---------------------------------------------
 

@@ -16,6 +16,13 @@ from types import MappingProxyType
 import numpy as np
 
 
+NO_COMMAND = -1
+"""The one "no command" convention of every index array over Φ or over measured labels (assistance outputs,
+held robot inputs, episode traces): -1. A table that needs a column for it (the task graph's
+``next_state_by_phi``) maps it through an adapter (:meth:`teleassist.task.graph.TaskGraph.columns`),
+never by reading index -1 of an array."""
+
+
 class UnknownLabel(ValueError):
     """A label that is not in the vocabulary it was looked up in; the message lists the valid ones."""
 

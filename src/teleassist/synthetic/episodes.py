@@ -1,8 +1,10 @@
 """Episodes of a synthetic user on the discrete point-robot task, vectorised over episodes and as a plain scalar loop.
 
 One loop iteration (paper §VI): the user draws a, φi, φm; an optional
-assistance turns φm into the applied interface action (``graph.no_command``
-when it blocks); the graph moves by the applied action. The count of
+assistance turns φm into the applied interface action (``NO_COMMAND``, or
+``graph.no_command``, when it blocks); the graph moves by the applied action,
+through :meth:`~teleassist.task.graph.TaskGraph.columns` (so an out-of-range
+index raises instead of moving the robot by another column). The count of
 iterations until the goal, self-loops and blocked steps included, is the
 paper's "total steps"; an episode that has not reached the goal after
 ``max_steps`` stops there with ``total_steps == max_steps``.
@@ -24,7 +26,7 @@ import numpy as np
 from teleassist.synthetic.user import UserSampler
 
 Assist = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-"""Vectorised assistance: (states, φm, users) → applied interface action per episode; ``graph.no_command`` blocks."""
+"""Vectorised assistance: (states, φm, users) → applied interface action per episode; ``NO_COMMAND`` or ``graph.no_command`` blocks."""
 ScalarAssist = Callable[[int, int, int], int]
 """Scalar assistance: (state, φm, user) → applied interface action."""
 
@@ -111,7 +113,7 @@ def run_episodes(
         s, u = state[live], users[live]
         draw = sampler.draw(s, rng, u)
         applied = draw.phi_m if assist is None else np.asarray(assist(s, draw.phi_m, u), dtype=np.int8)
-        nxt = graph.next_state_by_phi[s, applied]
+        nxt = graph.next_state_by_phi[s, graph.columns(applied, labels=sampler.n_measured)]
         switches[live] += graph.mode[nxt] != graph.mode[s]
         changed[live] += applied != draw.phi_m
         steps[live] += 1
@@ -143,7 +145,7 @@ def run_episode(
     while steps < max_steps and not graph.is_goal[state]:
         action, phi_i, phi_m = sampler.draw_one(state, rng, user)
         applied = phi_m if assist is None else int(assist(state, phi_m, user))
-        nxt = int(graph.next_state_by_phi[state, applied])
+        nxt = int(graph.next_state_by_phi[state, graph.columns(applied, labels=sampler.n_measured)])
         switches += int(graph.mode[nxt] != graph.mode[state])
         changed += int(applied != phi_m)
         for column, value in zip((trace.state, trace.action, trace.phi_i, trace.phi_m, trace.applied), (state, action, phi_i, phi_m, applied)):

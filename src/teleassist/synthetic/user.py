@@ -160,6 +160,8 @@ class UserSampler:
                 raise ConfigError(f"user {user.name!r} uses another control mapping than the task graph's {m.interface.name}->{m.task.name}")
         self.n_actions = len(POINT_ROBOT.actions)
         self.n_phi = len(graph.mapping.interface.actions)
+        self.n_measured = self.n_phi
+        """Measured labels φm is drawn over (|Φ|, or more when the users' distortion has deadband columns)."""
         self.n_modes = len(POINT_ROBOT.modes)
         self._policy = np.concatenate([cumulative(policy_table(graph, u.temperature)) for u in self.users])
         self._ui = np.concatenate([cumulative(u.p_ui_given_a).reshape(-1, self.n_phi) for u in self.users])

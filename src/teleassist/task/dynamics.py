@@ -28,14 +28,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from teleassist.model.vocabulary import POINT_ROBOT, SNP_POINT_ROBOT, ControlMapping
+from teleassist.model.vocabulary import NO_COMMAND, POINT_ROBOT, SNP_POINT_ROBOT, ControlMapping
 from teleassist.schemas import RobotState
 from teleassist.task.graph import MODE_STEP, MODE_T, MODE_X, MOVE_SIGN, TaskGraph, build_graph
 from teleassist.task.metrics import TrialOutcome, trial_outcome
 from teleassist.task.trial import Trial
 
-NO_INPUT = -1
-"""The held interface action when nothing is held (zero band, deadband, between blows)."""
+NO_INPUT = NO_COMMAND
+"""The held interface action when nothing is held (zero band, deadband, between blows): the shared "no command" index."""
 UNLOCKED = -1
 UNNUMBERED = 0
 """The event id of a producer that does not number its events."""

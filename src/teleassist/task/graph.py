@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from teleassist.model.vocabulary import POINT_ROBOT, SNP_POINT_ROBOT, ControlMapping
+from teleassist.model.vocabulary import NO_COMMAND, POINT_ROBOT, SNP_POINT_ROBOT, ControlMapping
 from teleassist.task.trial import MODES, Trial
 
 MOVE_P, MOVE_N, MODE_R, MODE_L = (POINT_ROBOT.action_index(a) for a in ("move_p", "move_n", "mode_r", "mode_l"))
@@ -97,8 +97,27 @@ class TaskGraph:
 
     @property
     def no_command(self) -> int:
-        """Column of ``next_state_by_phi`` for "no command" (filtered, zero band): |Φ|."""
+        """Column of ``next_state_by_phi`` for "no command" (filtered, zero band): |Φ|. Use :meth:`columns` to get there from indices."""
         return len(self.mapping.interface.actions)
+
+    def columns(self, applied: np.ndarray, *, labels: int | None = None) -> np.ndarray:
+        """The ``next_state_by_phi`` column of each applied index: the adapter from decision outputs and φm to the graph.
+
+        An index of Φ is its own column; :data:`~teleassist.model.vocabulary.NO_COMMAND` (-1, assistance's
+        "no command"), :attr:`no_command` itself and, when ``labels`` (the number of measured labels)
+        says a model has deadband classes, a measured-only label index in |Φ| … labels-1 go to
+        :attr:`no_command`. Anything else raises ValueError instead of reading another column.
+        """
+        applied = np.asarray(applied)
+        n_phi = self.no_command
+        top = max(n_phi + 1, labels or 0)
+        if applied.size and (applied.min() < NO_COMMAND or applied.max() >= top):
+            bad = applied[(applied < NO_COMMAND) | (applied >= top)].flat[0]
+            raise ValueError(
+                f"applied index {int(bad)} is neither an action of Φ (0 … {n_phi - 1}), NO_COMMAND ({NO_COMMAND}), "
+                f"the no-command column ({n_phi}) nor a measured-only label (< {top})"
+            )
+        return np.where((applied < 0) | (applied >= n_phi), n_phi, applied)
 
     @property
     def is_mode_switch(self) -> np.ndarray:
