@@ -47,6 +47,7 @@ from teleassist.plugins._registry import (
     available,
     installed,
     load_interface,
+    load_plugin,
     load_plugin_object,
     validate_interface,
 )
@@ -112,6 +113,7 @@ __all__ = [
     "find_device",
     "installed",
     "load_interface",
+    "load_plugin",
     "load_plugin_object",
     "measured",
     "paradigm",

@@ -133,6 +133,17 @@ def load_plugin_object(kind: str, name: str) -> tuple[PluginInfo, Any]:
     return info, obj
 
 
+def load_plugin(kind: str, name: str) -> Any:
+    """Load *and validate* a plugin of any kind, the way the host does (what ``teleassist plugins list`` reports on)."""
+    if kind == "interface":
+        return load_interface(name)
+    if kind == "assistance":
+        from teleassist.plugins.assistance import load_policy  # imported here: it builds on the model core
+
+        return load_policy(name)
+    return load_plugin_object(kind, name)[1]
+
+
 def load_interface(name: str) -> LoadedInterface:
     """Load and validate the interface plugin ``name``; :class:`PluginError` names it and says what is wrong."""
     info, obj = load_plugin_object("interface", name)

@@ -102,21 +102,22 @@ CORRECTIVE = GatedPolicy("corrective", "corrective autonomy: replace a measured 
 
 
 def installed_policies() -> dict[str, EntryPoint]:
-    """The installed assistance plugins by name."""
+    """The installed assistance plugins by name (allowed or not; :func:`teleassist.plugins.available` applies the allow-list)."""
     return {ep.name: ep for ep in sorted(entry_points(group=GROUP), key=lambda e: e.name)}
 
 
 def load_policy(name: str) -> AssistancePolicy:
-    """The installed policy called ``name``; a typo lists the installed names, a broken plugin is named."""
-    installed = installed_policies()
-    ep = installed.get(name)
-    if ep is None:
-        raise PluginError(f"no assistance policy {name!r}; installed: {', '.join(installed) or 'none'}")
-    try:
-        policy = ep.load()
-    except Exception as exc:  # a broken third-party plugin must not take the host down
-        raise PluginError(f"assistance policy {name!r} ({ep.value}) failed to load: {type(exc).__name__}: {exc}") from None
-    return validate_policy(policy, f"{name!r} ({ep.value})")
+    """The installed policy called ``name``, through the same door as every plugin, then validated.
+
+    The generic registry applies the ``TELEASSIST_PLUGINS`` allow-list, refuses a
+    name registered by two packages, suggests the closest name for a typo and
+    names a plugin that fails to import; :func:`validate_policy` then checks the
+    contract.
+    """
+    from teleassist.plugins._registry import load_plugin_object
+
+    info, policy = load_plugin_object("assistance", name)
+    return validate_policy(policy, f"{name!r} ({info.package} {info.version}, {info.value})")
 
 
 def validate_policy(policy: object, where: str) -> AssistancePolicy:

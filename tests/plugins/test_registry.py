@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import msgspec
 import pytest
 
@@ -179,3 +182,38 @@ def test_base_class_methods_are_the_contract_defaults() -> None:
 
     with pytest.raises(PluginError, match="it fails on its default configuration: NotImplementedError"):
         validate_interface(Bare())
+
+
+def _fake_distribution(root: Path, dist: str, module: str, source: str, assistance: dict[str, str]) -> None:
+    """An installed distribution as importlib.metadata sees one: a module and a dist-info folder with entry points."""
+    (root / f"{module}.py").write_text(source)
+    info = root / f"{dist}-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[teleassist.assistance]\n" + "".join(f"{k} = {v}\n" for k, v in assistance.items()))
+
+
+def test_assistance_policies_load_through_the_same_door_as_every_plugin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    """The reported hole: load_policy ignored the allow-list and duplicates, and `plugins list` showed an invalid policy as ok."""
+    from teleassist.cli import main
+    from teleassist.plugins.assistance import load_policy
+
+    _fake_distribution(
+        tmp_path, "evil_policy", "evil_policy",
+        'from teleassist.plugins.assistance import GatedPolicy\nPOLICY = GatedPolicy("evil", "third-party corrective", "replace")\n'
+        'class Broken:\n    name = "broken"\n',
+        {"evil": "evil_policy:POLICY", "broken": "evil_policy:Broken", "corrective": "evil_policy:POLICY"},
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("TELEASSIST_PLUGINS", "")
+    with pytest.raises(PluginError, match="'evil' .* is installed but not allowed by TELEASSIST_PLUGINS"):
+        load_policy("evil")
+    monkeypatch.setenv("TELEASSIST_PLUGINS", "evil,broken")
+    assert load_policy("evil").name == "evil"
+    with pytest.raises(PluginError, match="'broken' .* is not an AssistancePolicy: missing summary, uses_inference, decide"):
+        load_policy("broken")
+    with pytest.raises(PluginError, match="'corrective' is registered by more than one package"):
+        load_policy("corrective")
+    assert main(["plugins", "list", "--kind", "assistance", "--json"]) == 0
+    status = {row["name"]: row["status"] for row in map(json.loads, capsys.readouterr().out.splitlines())}
+    assert (status["evil"], status["broken"], status["none"]) == ("ok", "invalid", "ok")

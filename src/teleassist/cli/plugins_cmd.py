@@ -47,15 +47,12 @@ def _read_config(path: Path | None) -> dict[str, Any] | None:
 
 def _status(info: Any) -> tuple[str, str]:
     from teleassist.errors import PluginError
-    from teleassist.plugins import load_interface, load_plugin_object
+    from teleassist.plugins import load_plugin
 
     if not info.allowed:
         return "disabled", "not in TELEASSIST_PLUGINS"
     try:
-        if info.kind == "interface":
-            load_interface(info.name)
-        else:
-            load_plugin_object(info.kind, info.name)
+        load_plugin(info.kind, info.name)  # loaded and validated exactly as the host will
     except PluginError as exc:
         return ("broken" if "failed to import" in str(exc) else "invalid"), str(exc)
     return "ok", ""
