@@ -99,6 +99,18 @@ def test_fit_from_calibration_messages(tmp_path: Path, capsys: pytest.CaptureFix
     assert ModelStore(store).current("P09", "sip_and_puff").version == 1
 
 
+def test_a_failed_first_fit_is_stored_but_not_in_use(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    store = str(tmp_path / "store")
+    code, out, _ = run(capsys, "model", "fit", "messages", str(calibration_jsonl(tmp_path / "cal.jsonl", wrong_answers=1)), "--participant", "P09", "--store", store)
+    assert code == 0 and "NOT proficient" in out and out.rstrip().endswith("not made current")
+    code, out, _ = run(capsys, "model", "list", "--store", store)
+    assert out.splitlines()[1].split()[:4] == ["P09", "sip_and_puff", "1", "none"]
+    code, _, err = run(capsys, "model", "show", "P09", "--store", store)
+    assert code == 1 and "no version of P09/sip_and_puff" in err and "is in use" in err
+    code, _, err = run(capsys, "model", "export", str(tmp_path / "out"), "--store", store)
+    assert code == 2 and "skipped P09/sip_and_puff" in err and not (tmp_path / "out" / "P09.json").exists()
+
+
 def test_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = run(capsys, "model", "show", "nobody", "--store", str(tmp_path))
     assert code == 1 and err.count("\n") == 1 and err.startswith("teleassist: error: no model for participant 'nobody'")

@@ -37,7 +37,8 @@ def test_the_current_version_can_be_chosen_and_a_failed_fit_kept_aside(tmp_path:
     store.set_current(v1)
     assert store.current("P01", "sip_and_puff") == v1
     (tmp_path / "P01" / "sip_and_puff" / "current").unlink()
-    assert store.current("P01", "sip_and_puff") == v2  # without a pointer: the latest
+    with pytest.raises(StoreError, match="no version of P01/sip_and_puff .* is in use"):  # without a pointer: never a guess
+        store.current("P01", "sip_and_puff")
     assert store.resolve("P01/sip_and_puff/2") == v2
     assert store.resolve("P01/sip_and_puff/v2") == v2
     assert list(store.entries()) == [("P01", "sip_and_puff")]
@@ -67,3 +68,58 @@ def test_a_taken_version_number_is_skipped_not_overwritten(tmp_path: Path) -> No
     stored, _ = store.save(synthetic_model("paper", 0.1, 0.1, participant="P01"))
     assert stored.version == 3
     assert (folder / "v0002.json").read_bytes() == b"written by another process"
+
+
+def test_a_first_fit_saved_as_not_current_is_never_used(tmp_path: Path) -> None:
+    """The reported hazard: the only version, saved as not current (it failed proficiency), became the model in use."""
+    store = ModelStore(tmp_path)
+    failed, _ = store.save(synthetic_model("paper", 0.6, 0.6, participant="P01"), make_current=False)
+    with pytest.raises(StoreError, match=r"version\(s\) 1 were saved as not current .* `teleassist model use P01/sip_and_puff/<version>`"):
+        store.current("P01", "sip_and_puff")
+    with pytest.raises(StoreError, match="is in use"):
+        store.load("P01", "sip_and_puff")
+    assert store.load("P01", "sip_and_puff", 1).ref == failed.ref  # still there, by explicit version
+    assert store.current("P02", "sip_and_puff") is None  # nothing stored at all
+    good, _ = store.save(one_hot_model("P01"))
+    assert store.current("P01", "sip_and_puff") == good
+
+
+def test_a_dangling_pointer_is_reported_and_the_next_save_repairs_it(tmp_path: Path) -> None:
+    store = ModelStore(tmp_path)
+    store.save(one_hot_model("P01"))
+    (tmp_path / "P01" / "sip_and_puff" / "current").write_text("9\n")
+    with pytest.raises(StoreError, match="names version '9'"):
+        store.current("P01", "sip_and_puff")
+    stored, new = store.save(synthetic_model("paper", 0.2, 0.2, participant="P01"))
+    assert new and store.current("P01", "sip_and_puff") == stored
+    aside, _ = store.save(synthetic_model("paper", 0.3, 0.3, participant="P01"), make_current=False)
+    assert aside.version == 3 and store.current("P01", "sip_and_puff") == stored
+
+
+def test_a_file_is_checked_against_its_folder(tmp_path: Path) -> None:
+    store = ModelStore(tmp_path)
+    stored, _ = store.save(one_hot_model("P01"))
+    other = tmp_path / "P02" / "sip_and_puff"
+    other.mkdir(parents=True)
+    (other / "v0001.json").write_bytes(stored.path.read_bytes())  # P01's model copied into P02's folder
+    (other / "current").write_text("1\n")
+    with pytest.raises(StoreError, match="is the model of P01/sip_and_puff, not of the folder it is in \\(P02/sip_and_puff\\)"):
+        store.load("P02", "sip_and_puff")
+
+
+def test_writes_leave_no_temporary_files_and_never_a_partial_version(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import os
+
+    store = ModelStore(tmp_path)
+    store.save(one_hot_model("P01"))
+    folder = tmp_path / "P01" / "sip_and_puff"
+    assert sorted(p.name for p in folder.iterdir()) == ["current", "v0001.json"]
+
+    def crash(src: object, dst: object) -> None:
+        raise OSError("disk gone")
+
+    monkeypatch.setattr(os, "link", crash)  # a crash before the version is in place
+    with pytest.raises(OSError):
+        store.save(synthetic_model("paper", 0.2, 0.2, participant="P01"))
+    assert sorted(p.name for p in folder.iterdir()) == ["current", "v0001.json"]  # no v0002 at all, no temporary left
+    assert store.current("P01", "sip_and_puff").version == 1

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -140,17 +141,22 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
+    from teleassist.model.errors import StoreError
     from teleassist.model.fitting import proficiency
     from teleassist.model.user_model import load_model
 
     store = _store(args)
     rows = []
     for participant, interface in store.entries():
-        current = store.current(participant, interface)
-        assert current is not None
-        model = load_model(current.path)
+        versions = store.versions(participant, interface)
+        try:
+            current = store.current(participant, interface)
+            shown, in_use = current or versions[-1], str(current.version if current else "-")
+        except StoreError:  # nothing in use (every version saved as not current) or a dangling pointer: show the latest, say so
+            shown, in_use = versions[-1], "none"
+        model = load_model(shown.path)
         p = proficiency(model)
-        rows.append((participant, interface, str(len(store.versions(participant, interface))), str(current.version), model.metadata.method, model.metadata.fitted_at or "-", f"{p.max_distance:.3f}{'' if p.passed else ' (not proficient)'}"))
+        rows.append((participant, interface, str(len(versions)), in_use, model.metadata.method, model.metadata.fitted_at or "-", f"{p.max_distance:.3f}{'' if p.passed else ' (not proficient)'}"))
     if not rows:
         print(f"no models in {store.root}")
         return 0
@@ -284,9 +290,17 @@ def _use(args: argparse.Namespace) -> int:
 
 def _export(args: argparse.Namespace) -> int:
     from teleassist.errors import UsageError
+    from teleassist.lake.layout import write_atomic
+    from teleassist.model.errors import StoreError
 
     store = _store(args)
-    chosen = [(p, store.find(p, i)) for p, i in store.entries() if i == args.interface]
+    chosen = []
+    for p, i in store.entries():
+        if i == args.interface:
+            try:
+                chosen.append((p, store.find(p, i)))
+            except StoreError as exc:  # no version in use: nothing to export for this participant, and say why
+                print(f"skipped {p}/{i}: {exc}", file=sys.stderr)
     if not chosen:
         raise UsageError(f"no {args.interface} models in {store.root}")
     args.dir.mkdir(parents=True, exist_ok=True)
@@ -295,7 +309,7 @@ def _export(args: argparse.Namespace) -> int:
         data = stored.path.read_bytes()
         if target.exists() and target.read_bytes() != data and not args.force:
             raise UsageError(f"{target} exists and differs from {stored.ref}; use --force to overwrite")
-        target.write_bytes(data)
+        write_atomic(target, lambda tmp, data=data: tmp.write_bytes(data))
         print(f"{stored.ref} -> {target}")
     return 0
 

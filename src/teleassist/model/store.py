@@ -12,6 +12,15 @@ current. Saving a model whose file is byte-identical to the current version
 returns that version instead of adding a copy. ``current`` lets a lab keep
 using an earlier version, for instance when a new fit failed the proficiency
 check. Store ids are ``participant/interface/version``.
+
+Only the ``current`` pointer says which version is in use: a version saved as
+not current (a fit that failed proficiency) is never used by default, even
+when it is the only one, so :meth:`ModelStore.current` raises instead of
+guessing. Versions, the pointer and exports are written atomically (a hidden
+temporary file, fsync, then a link or rename, then fsync of the folder), so a
+crash leaves either the whole file or none; a pointer to a missing version is
+reported when it is read, and the next save that becomes current repairs it.
+A file is checked against its folder when it is loaded.
 """
 
 from __future__ import annotations
@@ -22,6 +31,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from teleassist.lake.layout import write_atomic
 from teleassist.model.errors import StoreError
 from teleassist.model.user_model import PARTICIPANT_PATTERN, UserModel, load_model
 
@@ -75,18 +85,33 @@ class ModelStore:
         return sorted(found, key=lambda s: s.version)
 
     def current(self, participant: str, interface: str) -> StoredModel | None:
-        """The version in use: the one named in ``current``, else the latest; None when there is none."""
+        """The version in use, named by the ``current`` pointer; None when nothing is stored.
+
+        Raises :class:`StoreError` when versions exist but none is in use (every
+        one was saved as not current), or when the pointer names a missing version.
+        """
         versions = self.versions(participant, interface)
         if not versions:
             return None
         pointer = self._folder(participant, interface) / "current"
-        if pointer.is_file():
-            text = pointer.read_text().strip()
-            chosen = [v for v in versions if str(v.version) == text]
-            if not chosen:
-                raise StoreError(f"{pointer}: names version {text!r}, which is not in the store")
-            return chosen[0]
-        return versions[-1]
+        if not pointer.is_file():
+            have = ", ".join(str(v.version) for v in versions)
+            raise StoreError(
+                f"no version of {participant}/{interface} in {self.root} is in use: version(s) {have} were saved as not current "
+                f"(e.g. a fit that failed proficiency); choose one with `teleassist model use {participant}/{interface}/<version>`"
+            )
+        text = pointer.read_text().strip()
+        chosen = [v for v in versions if str(v.version) == text]
+        if not chosen:
+            raise StoreError(f"{pointer}: names version {text!r}, which is not in the store")
+        return chosen[0]
+
+    def _in_use(self, participant: str, interface: str) -> StoredModel | None:
+        """The version in use, or None when none is (missing or dangling pointer): what a save compares against."""
+        try:
+            return self.current(participant, interface)
+        except StoreError:
+            return None
 
     def entries(self) -> Iterator[tuple[str, str]]:
         """Every (participant, interface) with at least one version."""
@@ -102,22 +127,26 @@ class ModelStore:
         """Store ``model`` as a new version; returns it and whether it was new (False: identical to the current one)."""
         folder = self._folder(model.participant, model.interface)
         data = model.to_json()
-        latest = self.current(model.participant, model.interface)
+        latest = self._in_use(model.participant, model.interface)
         if latest is not None and latest.path.read_bytes() == data:
             return latest, False
         folder.mkdir(parents=True, exist_ok=True)
         versions = self.versions(model.participant, model.interface)
         version = versions[-1].version + 1 if versions else 1
-        while True:
-            path = folder / f"v{version:04d}.json"
-            try:
-                with open(path, "xb") as f:
-                    f.write(data)
-                    f.flush()
-                    os.fsync(f.fileno())
-                break
-            except FileExistsError:
-                version += 1
+        tmp = folder / f".v-{os.getpid()}-{id(data)}.tmp"
+        tmp.write_bytes(data)
+        _fsync(tmp)
+        try:
+            while True:
+                path = folder / f"v{version:04d}.json"
+                try:
+                    os.link(tmp, path)  # atomic and exclusive: the whole file appears under a free name, or nothing
+                    break
+                except FileExistsError:
+                    version += 1
+        finally:
+            tmp.unlink()
+        _fsync(folder)
         stored = StoredModel(model.participant, model.interface, version, path)
         if make_current:
             self.set_current(stored)
@@ -126,9 +155,7 @@ class ModelStore:
     def set_current(self, stored: StoredModel) -> None:
         """Make ``stored`` the version in use (written atomically)."""
         folder = self._folder(stored.participant, stored.interface)
-        tmp = folder / f".current.{os.getpid()}"
-        tmp.write_text(f"{stored.version}\n")
-        os.replace(tmp, folder / "current")
+        write_atomic(folder / "current", lambda tmp: tmp.write_text(f"{stored.version}\n"))
 
     def find(self, participant: str, interface: str, version: int | None = None) -> StoredModel:
         """A version (default: the current one); the error lists what exists."""
@@ -147,7 +174,12 @@ class ModelStore:
     def load(self, participant: str, interface: str, version: int | None = None) -> UserModel:
         """The model, labelled with its store id."""
         stored = self.find(participant, interface, version)
-        return load_model(stored.path).with_ref(stored.ref)
+        model = load_model(stored.path)
+        if (model.participant, model.interface) != (participant, interface):
+            raise StoreError(
+                f"{stored.path}: the file is the model of {model.participant}/{model.interface}, not of the folder it is in ({participant}/{interface})"
+            )
+        return model.with_ref(stored.ref)
 
     def resolve(self, ref: str, *, interface: str | None = None) -> StoredModel:
         """``participant[/interface[/version]]`` (interface defaults to the only one stored, or ``interface``)."""
@@ -175,3 +207,11 @@ class ModelStore:
             except ValueError:
                 raise StoreError(f"model reference {ref!r}: version {parts[2]!r} is not a number") from None
         return self.find(participant, iface, version)
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
