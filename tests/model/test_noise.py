@@ -1,4 +1,4 @@
-"""Synthetic noise definitions by name, and the vectorised sampler of the generative model."""
+"""Synthetic noise definitions by name (sampling from a model is teleassist.synthetic.user, tested there)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from teleassist.model.inference import InferenceTables
 from teleassist.model.noise import NOISE_MODELS, noise_model, synthetic_arrays, synthetic_model
-from teleassist.model.sampling import Sampler
 from teleassist.model.vocabulary import SNP_POINT_ROBOT
 
 ONE_HOT_UI = np.eye(4)[SNP_POINT_ROBOT.phi_of]
@@ -43,29 +41,3 @@ def test_noise_models_by_name() -> None:
         synthetic_arrays("paper", 0.1, 1.5)
     model = synthetic_model("argallab-2020", 0.3, 0.5, seed=4, participant="sim-3")
     assert model.metadata.method == "synthetic:argallab-2020" and model.metadata.options["eta_um"] == "0.5"
-
-
-def test_sampled_frequencies_match_the_model() -> None:
-    models = [synthetic_model("paper", 0.5, 0.3, seed=1), synthetic_model("argallab-2020", 0.7, 0.7, seed=2)]
-    tables = InferenceTables.from_models(models)
-    sampler = Sampler(tables)
-    rng = np.random.default_rng(0)
-    n = 400_000
-    k, m, a = rng.integers(0, 2, n), rng.integers(0, 3, n), rng.integers(0, 4, n)
-    intended = sampler.intended(m, a, rng.random(n), k)
-    measured = sampler.measured(intended, rng.random(n), k)
-    for kk in range(2):
-        for mm in range(3):
-            for aa in range(4):
-                lanes = (k == kk) & (m == mm) & (a == aa)
-                freq = np.bincount(intended[lanes], minlength=4) / lanes.sum()
-                assert freq == pytest.approx(tables.p_ui_given_a[kk, mm, aa], abs=0.02)
-                freq_m = np.bincount(measured[lanes], minlength=4) / lanes.sum()
-                assert freq_m == pytest.approx(tables.likelihood[kk, mm, aa], abs=0.02)
-
-
-def test_a_delta_model_samples_exactly() -> None:
-    sampler = Sampler(InferenceTables.from_model(synthetic_model("paper", 0.0, 0.0)))
-    m, a = np.repeat(np.arange(3), 4), np.tile(np.arange(4), 3)
-    assert np.array_equal(sampler.intended(m, a, np.full(12, 0.999999)), SNP_POINT_ROBOT.phi_of[m, a])
-    assert np.array_equal(sampler.measured(np.arange(4), np.zeros(4)), np.arange(4))
