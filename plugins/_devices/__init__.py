@@ -15,6 +15,7 @@ reopens the same id when it reappears.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -97,28 +98,40 @@ class Reconnecting:
     _next_try: float = field(default=0.0, init=False)
     opens: int = field(default=0, init=False)
     """How often the device was opened: 1 + the number of times it came back (the adapter exports it)."""
+    failures: int = field(default=0, init=False)
+    """Reads that raised (an I/O error, a pygame error): each became a disconnected reading (the adapter exports it)."""
+    last_error: str = field(default="", init=False)
+    """The last such error, for the log."""
 
     def read(self, *, timeout_s: float) -> list[DeviceState]:
+        """Readings; a read that raises is a lost device: one disconnected reading, then the id is reopened after ``retry_s``."""
         if self._stream is None:
             if self.clock() < self._next_try:
                 return []
             try:
                 info = find_device(self.backend, self.device_id)
                 self._stream = self.backend.open(info)
-            except (DeviceError, OSError):
+            except Exception as exc:  # noqa: BLE001 - not there yet, or it failed to open (DeviceError, OSError, pygame.error): try again later
                 self._next_try = self.clock() + self.retry_s
+                self.last_error = f"{type(exc).__name__}: {exc}"
                 return []
             self.opens += 1
-        states = self._stream.read(timeout_s=timeout_s)
+        try:
+            states = self._stream.read(timeout_s=timeout_s)
+        except Exception as exc:  # noqa: BLE001 - the device layer must never take the adapter down: a failed read is a lost device
+            self.failures += 1
+            self.last_error = f"{type(exc).__name__}: {exc}"
+            states = [DeviceState(device=self.device_id, t_ns=self.wall_ns(), connected=False)]
         if states and not states[-1].connected:
             self.close()
             self._next_try = self.clock() + self.retry_s
         return states
 
     def close(self) -> None:
-        if self._stream is not None:
-            self._stream.close()
-            self._stream = None
+        stream, self._stream = self._stream, None
+        if stream is not None:
+            with contextlib.suppress(Exception):  # closing a device that is already gone may fail too; the read error is the news
+                stream.close()
 
 
 def all_backends() -> Sequence[DeviceBackend]:

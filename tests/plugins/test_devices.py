@@ -143,3 +143,53 @@ def test_permission_denied_is_a_clear_error(tmp_path: Path) -> None:
     node.chmod(0)
     with pytest.raises(DeviceError, match="permission denied; add yourself to the 'input' group"):
         LinuxJoystickBackend(dev=tmp_path).open(DeviceInfo(id="js0", path=str(node), name="", backend="linux-js"))
+
+
+class _FlakyStream:
+    """A device stream whose reads fail the way an unplugged device or pygame does."""
+
+    def __init__(self, errors: list[BaseException]) -> None:
+        self.errors, self.closed = errors, False
+
+    def read(self, *, timeout_s: float) -> list[DeviceState]:
+        if self.errors:
+            raise self.errors.pop(0)
+        return [DeviceState(device="flaky", t_ns=1, axes=(0.5,))]
+
+    def close(self) -> None:
+        self.closed = True
+        raise OSError("already gone")
+
+
+class _FlakyBackend:
+    name = "flaky"
+
+    def __init__(self, errors: list[BaseException]) -> None:
+        self.errors = errors
+        self.streams: list[_FlakyStream] = []
+
+    def available(self) -> bool:
+        return True
+
+    def list_devices(self) -> list[DeviceInfo]:
+        return [DeviceInfo(id="flaky", path="/dev/flaky", name="Flaky", backend=self.name)]
+
+    def open(self, device: DeviceInfo) -> _FlakyStream:
+        self.streams.append(_FlakyStream(self.errors))
+        return self.streams[-1]
+
+
+def test_a_read_that_raises_is_a_lost_device_and_the_stream_retries() -> None:
+    class PygameError(RuntimeError):  # what pygame.error is
+        pass
+
+    backend = _FlakyBackend([OSError(19, "No such device"), PygameError("Joystick not initialized")])
+    stream = Reconnecting(backend, "flaky", retry_s=0.0, wall_ns=lambda: 42)
+    for _ in range(2):
+        lost = stream.read(timeout_s=0.0)
+        assert [(s.device, s.t_ns, s.connected) for s in lost] == [("flaky", 42, False)]
+    assert stream.failures == 2 and "Joystick not initialized" in stream.last_error
+    assert [s.axes for s in stream.read(timeout_s=0.0)] == [(0.5,)]
+    assert stream.opens == 3 and all(s.closed for s in backend.streams[:2])
+    snp = load_interface("sip_and_puff")
+    assert snp.from_device(lost[0]).buttons == [0, 0]  # and the interface reads the loss as a release: stop
