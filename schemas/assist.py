@@ -81,8 +81,8 @@ class RobotCommand(Header, tag="command", kw_only=True):
     """Blow or press id; one mode switch per event."""
     action: Name
     """The interface action to act on; "" is an explicit stop / no command."""
-    magnitude: Unit = 1.0
-    """Command strength for proportional paradigms (1 = full speed)."""
+    magnitude: Unit = 0.0
+    """Command strength for proportional paradigms (1 = full speed); a command that does not state it has 0 (no proportional motion)."""
     end: bool = False
     """True when the blow or press ended: motion stops."""
     outcome: Outcome = "passed"

@@ -337,3 +337,9 @@ def test_batch_lookups_are_bounds_checked_on_every_axis() -> None:
     with pytest.raises(ValueError, match="measured label index -1"):
         tables.known_goal_batch(one, one, np.array([-1]))
     assert table.lookup(one, np.array([NO_ACTION]), np.array([3])).output[0] == NO_COMMAND  # the goal slot stays reachable
+
+
+def test_no_optimal_action_is_none_or_the_empty_string_of_the_messages() -> None:
+    assistant = Assistant(one_hot_model(), CORRECTIVE)
+    assert assistant.decide("t", "", "Hard Sip") == assistant.decide("t", None, "Hard Sip")
+    assert assistant.decide("t", "", "Hard Sip").output == ""

@@ -206,3 +206,9 @@ def test_raw_to_task_action_the_way_the_teleoperation_layer_chains_it() -> None:
                 moved.append(f.action(mode, drive.phi))
     assert mode == "y"  # exactly one switch for the whole blow
     assert set(moved) == {"move_p"}  # the pass through the soft band on the way up moved +x (no ramp window by default)
+
+
+def test_a_command_that_does_not_state_its_magnitude_does_not_move_a_proportional_paradigm() -> None:
+    m = paradigm("proportional", mapping=F)
+    assert m.step(RobotCommand(interface="snp", action="Soft Puff", event_id=1), t_ns=0) == STOP
+    assert paradigm("momentary", mapping=F).step(RobotCommand(interface="snp", action="Soft Puff", event_id=1), t_ns=0).moving

@@ -124,6 +124,7 @@ def test_from_model_accepts_any_object_with_the_two_arrays() -> None:
     ("p_ui", "p_um", "temperature", "message"),
     [
         (np.full((3, 4, 4), 0.25), np.full((4, 3), 1 / 3), 0.0, r"p_um_given_ui must have shape \(4, 4\)"),
+        (np.full((3, 4, 4), 0.25), np.full((4, 5), 1 / 5), 0.0, r"p_um_given_ui must have shape \(4, 4\)"),  # neither Φ nor Φ + both deadbands
         (np.full((3, 4, 4), 0.3), np.full((4, 4), 0.25), 0.0, r"p_ui_given_a: row \(0, 0\) sums to 1.2"),
         (np.full((3, 4, 4), 0.25), np.full((4, 4), np.nan), 0.0, "finite and non-negative"),
         (np.full((3, 4, 4), 0.25), np.full((4, 4), 0.25), -1.0, "temperature"),
@@ -142,3 +143,24 @@ def test_sampler_rejects_no_users_and_users_of_another_mapping() -> None:
     with pytest.raises(ConfigError, match="another control mapping"):
         UserSampler(GRAPH, SyntheticUser.exact(other))
     assert UserSampler(build_graph(make_trial(turns=1), other), SyntheticUser.exact(other)).n_phi == N_PHI
+
+
+def test_a_distortion_with_deadband_columns_is_a_user_too() -> None:
+    """A model fitted with --deadband class has (|Φ|, |Φ| + deadbands) distortion: its deadband draws carry no command."""
+    from teleassist.synthetic.episodes import run_episodes
+
+    exact = SyntheticUser.exact()
+    p_um = np.hstack([0.7 * np.eye(4), np.array([[0.3, 0.0], [0.0, 0.3], [0.3, 0.0], [0.0, 0.3]])])
+    user = SyntheticUser(exact.p_ui_given_a, p_um, name="deadbands")
+    assert user.measured_labels == SIP_AND_PUFF.actions + SIP_AND_PUFF.deadband_labels
+    sampler = UserSampler(GRAPH, user)
+    assert sampler.n_measured == 6
+    draw = sampler.draw(np.full(40_000, GRAPH.start_state[0]), np.random.default_rng(5))
+    assert set(np.unique(draw.phi_m)) <= {0, 1, 2, 3, 4, 5} and (draw.phi_m >= 4).mean() == pytest.approx(0.3, abs=0.01)
+    rng = np.random.default_rng(6)
+    out = run_episodes(sampler, GRAPH.start_state[:50], rng, max_steps=400, record=True)
+    deadband = out.trace.phi_m >= 4
+    assert deadband.any() and np.all(out.trace.state[:, 1:][deadband[:, :-1]] == out.trace.state[:, :-1][deadband[:, :-1]])  # a deadband draw moves nothing
+    assert out.reached_goal.all()
+    with pytest.raises(ConfigError, match="must share their measured labels"):
+        UserSampler(GRAPH, [user, exact])

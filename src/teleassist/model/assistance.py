@@ -400,11 +400,12 @@ class Assistant:
         return NO_COMMAND if label == "" else self.tables.measured_labels.index(label)
 
     def decide(self, mode: str, optimal_action: str | None, measured: str, *, event_id: int = 0) -> Decision:
-        """The decision for φm = ``measured`` in ``mode`` with a* = ``optimal_action`` (None: at the goal).
+        """The decision for φm = ``measured`` in ``mode`` with a* = ``optimal_action`` (None, or "" as messages carry it: at the goal).
 
         ``measured == ""`` (no command) passes as no command. An unknown label
         raises :class:`~teleassist.model.vocabulary.UnknownLabel`.
         """
+        optimal_action = optimal_action or None
         key = (mode, optimal_action, measured)
         decision = self._decisions.get(key)
         if decision is None:

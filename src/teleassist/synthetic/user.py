@@ -68,7 +68,7 @@ class SyntheticUser:
     p_ui_given_a: np.ndarray
     """[mode, action, φi]: the user's internal model of the control mapping."""
     p_um_given_ui: np.ndarray
-    """[φi, φm]: the input distortion."""
+    """[φi, φm]: the input distortion; φm is Φ, optionally followed by the interface's deadband labels (a model fitted with ``--deadband class``)."""
     temperature: float = 0.0
     """0 = the optimal policy; > 0 = softmax over −(1 + cost-to-go of the successor) / temperature."""
     name: str = ""
@@ -78,7 +78,9 @@ class SyntheticUser:
         n_phi = len(self.mapping.interface.actions)
         shape = (len(self.mapping.task.modes), len(self.mapping.task.actions), n_phi)
         object.__setattr__(self, "p_ui_given_a", _distribution(self.p_ui_given_a, shape, f"user {self.name!r}: p_ui_given_a"))
-        object.__setattr__(self, "p_um_given_ui", _distribution(self.p_um_given_ui, (n_phi, n_phi), f"user {self.name!r}: p_um_given_ui"))
+        n_measured = n_phi + len(self.mapping.interface.deadband_labels)
+        columns = n_measured if np.shape(self.p_um_given_ui) == (n_phi, n_measured) else n_phi  # deadband columns are allowed, in declaration order
+        object.__setattr__(self, "p_um_given_ui", _distribution(self.p_um_given_ui, (n_phi, columns), f"user {self.name!r}: p_um_given_ui"))
         if not (np.isfinite(self.temperature) and self.temperature >= 0):
             raise ConfigError(f"user {self.name!r}: temperature must be a finite number >= 0 (got {self.temperature!r})")
 
@@ -93,6 +95,12 @@ class SyntheticUser:
         n_phi = len(mapping.interface.actions)
         p_ui = np.eye(n_phi)[mapping.phi_of]
         return cls(p_ui, np.eye(n_phi), temperature=temperature, name="exact", mapping=mapping)
+
+    @property
+    def measured_labels(self) -> tuple[str, ...]:
+        """The labels of φm's columns: Φ, then the deadband labels when the distortion has them (they carry no command)."""
+        spec = self.mapping.interface
+        return spec.actions + spec.deadband_labels[: self.p_um_given_ui.shape[1] - len(spec.actions)]
 
     def p_um_given_a(self) -> np.ndarray:
         """[mode, action, φm] = Σ_φi p(φm|φi) p(φi|a): what the interface measures for each intended action."""
@@ -160,8 +168,11 @@ class UserSampler:
                 raise ConfigError(f"user {user.name!r} uses another control mapping than the task graph's {m.interface.name}->{m.task.name}")
         self.n_actions = len(POINT_ROBOT.actions)
         self.n_phi = len(graph.mapping.interface.actions)
-        self.n_measured = self.n_phi
-        """Measured labels φm is drawn over (|Φ|, or more when the users' distortion has deadband columns)."""
+        widths = {u.p_um_given_ui.shape[1] for u in self.users}
+        if len(widths) > 1:
+            raise ConfigError(f"users of one UserSampler must share their measured labels (some have {sorted(widths)} distortion columns)")
+        self.n_measured = widths.pop()
+        """Measured labels φm is drawn over (|Φ|, or more when the users' distortion has deadband columns, which carry no command)."""
         self.n_modes = len(POINT_ROBOT.modes)
         self._policy = np.concatenate([cumulative(policy_table(graph, u.temperature)) for u in self.users])
         self._ui = np.concatenate([cumulative(u.p_ui_given_a).reshape(-1, self.n_phi) for u in self.users])
