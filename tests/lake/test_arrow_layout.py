@@ -49,3 +49,26 @@ def test_layout_lists_sessions_and_parts(tmp_path: Path) -> None:
     assert [p.parent.name for p in layout.parts(tmp_path, Stream.MEASURED)] == ["session=a", "session=b"]
     with pytest.raises(ValueError, match="invalid session id"):
         layout.partition_dir(tmp_path, Stream.MEASURED, "../etc")
+
+
+def test_a_session_is_a_plain_segment_never_a_glob(tmp_path: Path) -> None:
+    for session in ("a", "ab"):
+        d = layout.partition_dir(tmp_path, Stream.MEASURED, session)
+        d.mkdir(parents=True)
+        (d / layout.part_name(1, "w", 0)).write_bytes(b"")
+    assert [p.parent.name for p in layout.parts(tmp_path, Stream.MEASURED, session="a")] == ["session=a"]
+    for pattern in ("*", "a*", "[ab]*", "../x"):
+        with pytest.raises(ValueError, match="invalid session id"):
+            list(layout.parts(tmp_path, Stream.MEASURED, session=pattern))
+
+
+def test_a_tuple_field_maps_to_a_list_column_only_when_its_items_agree() -> None:
+    import msgspec.inspect as mi
+    import pyarrow as pa
+
+    from teleassist.lake.arrow import _arrow_type
+
+    assert _arrow_type(mi.type_info(tuple[float, float]), "T.xy") == pa.list_(pa.float64())
+    assert _arrow_type(mi.type_info(tuple[int, ...]), "T.ids") == pa.list_(pa.int64())
+    with pytest.raises(TypeError, match=r"T.mixed: a tuple of int64, string has no single Arrow list type"):
+        _arrow_type(mi.type_info(tuple[int, str]), "T.mixed")

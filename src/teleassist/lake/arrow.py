@@ -62,9 +62,13 @@ def _arrow_type(t: mi.Type, where: str) -> pa.DataType:
     if isinstance(t, mi.LiteralType):
         kinds = {type(v) for v in t.values}
         return pa.string() if kinds == {str} else pa.int64()
-    if isinstance(t, (mi.ListType, mi.TupleType, mi.VarTupleType)):
-        item = t.item_type if not isinstance(t, mi.TupleType) else t.item_types[0]
-        return pa.list_(_arrow_type(item, where))
+    if isinstance(t, mi.TupleType):  # a fixed tuple is a list column only if every item has the same Arrow type
+        items = [_arrow_type(item, f"{where}[{i}]") for i, item in enumerate(t.item_types)]
+        if not items or any(item != items[0] for item in items):
+            raise TypeError(f"{where}: a tuple of {', '.join(map(str, items)) or 'no items'} has no single Arrow list type; use a Struct or one item type")
+        return pa.list_(items[0])
+    if isinstance(t, (mi.ListType, mi.VarTupleType)):
+        return pa.list_(_arrow_type(t.item_type, where))
     raise TypeError(f"{where}: no Arrow mapping for {t!r}; extend teleassist.lake.arrow")
 
 

@@ -57,11 +57,11 @@ def sessions(lake: Path) -> list[str]:
 
 
 def parts(lake: Path, stream: Stream | str | None = None, session: str | None = None) -> Iterator[Path]:
-    """Every data file, optionally of one stream and/or session, in name order."""
+    """Every data file, optionally of one stream and/or session, in name order (a session id is a plain segment, never a pattern)."""
     streams = [Stream(stream)] if stream is not None else list(Stream)
+    pattern = f"session={K.check_segment(session, 'session id')}" if session else "session=*"
     for s in streams:
         d = stream_dir(lake, s)
-        pattern = f"session={session}" if session else "session=*"
         yield from sorted(d.glob(f"{pattern}/part-*.parquet"))
 
 
