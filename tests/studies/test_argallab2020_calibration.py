@@ -114,3 +114,14 @@ def test_fitting_the_real_recordings_reproduces_the_study_fit(subject: str) -> N
     assert result.proficiency.passed and result.quality.unanswered == 0
     pooled = fit_model(subject, SNP_POINT_ROBOT, recording.internal, recording.distortion, FitOptions(counting="pooled"))
     assert compare_models(pooled.model, result.model).max_abs_um > 0.05  # pooling samples is not what the study did
+
+
+def test_rows_out_of_time_order_are_read_as_if_sorted(tmp_path: Path) -> None:
+    """Windows and the bisection of answers into them assume time order; an export need not be in it."""
+    ordered = read_calibration(write_recording(tmp_path / "S9"))
+    shuffled = write_recording(tmp_path / "S6")
+    for name in ("p_ui_given_a/_action_prompt.csv", "p_ui_given_a/_user_response.csv", "p_um_given_ui/_command_prompt.csv"):
+        header, *rows = (shuffled / name).read_text().splitlines()
+        (shuffled / name).write_text("\n".join([header, *reversed(rows)]) + "\n")
+    again = read_calibration(shuffled)
+    assert again.internal == ordered.internal and again.distortion == ordered.distortion

@@ -91,8 +91,13 @@ def _time(row: dict[str, str], path: Path, line: int) -> float:
 
 
 def _commands(path: Path, files: dict[str, str], root: Path) -> list[tuple[float, str, int]]:
-    """(time, command, line number) of every row of a prompt or response file."""
-    return [(_time(r, path, n + 2), _value(r, "command", path, n + 2), n + 2) for n, r in enumerate(_rows(path, files, root))]
+    """(time, command, line number) of every row of a prompt or response file, in time order.
+
+    An export is not guaranteed to be in time order (bags merged or re-indexed),
+    and the prompt windows and the bisection of answers into them need it to be.
+    """
+    rows = [(_time(r, path, n + 2), _value(r, "command", path, n + 2), n + 2) for n, r in enumerate(_rows(path, files, root))]
+    return sorted(rows, key=lambda row: (row[0], row[2]))
 
 
 def _find(folder: Path, name: str) -> Path:
