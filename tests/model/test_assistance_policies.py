@@ -177,8 +177,12 @@ def test_safety_never_turns_motion_into_a_mode_switch() -> None:
     safe = Assistant(model, CORRECTIVE, safety=SafetyOptions(no_motion_to_switch=True)).decide("x", "mode_r", "Soft Puff")
     assert (safe.outcome, safe.output) == ("filtered", "")
     assert "motion command into a mode switch" in safe.reason
-    # A switch corrected into motion is not covered by the option.
-    assert SafetyOptions(no_motion_to_switch=True).same_channel is False
+    # The other direction, a measured switch corrected into motion, is not what the option forbids: it is still corrected.
+    um2 = np.eye(4) * 0.92 + 0.02
+    um2[2] = [0.94, 0.02, 0.02, 0.02]  # an intended Soft Puff is mostly measured as a Hard Puff
+    switch_to_motion = UserModel("P01", SNP_POINT_ROBOT, ui, um2, one_hot_model().metadata)
+    d = Assistant(switch_to_motion, CORRECTIVE, safety=SafetyOptions(no_motion_to_switch=True)).decide("x", "move_p", "Hard Puff")
+    assert (d.outcome, d.output) == ("corrected", "Soft Puff") and "(safety:" not in d.reason
 
 
 def test_at_most_k_interventions_per_event_scalar_and_batch() -> None:
