@@ -48,7 +48,9 @@ class Discretiser(Protocol):
     windows, auto-toggle timers) can fire while an event-driven device is
     silent; :meth:`deadline` says when the next one may. ``reset`` ends any
     open event, e.g. when the device went away. No method may raise on bad
-    input: a sample the discretiser cannot trust yields ``action=""``.
+    input: a sample the discretiser cannot trust yields ``action=""``; after
+    it, or a reset, in the middle of a blow or press, nothing carries a
+    command until the interface has been back at neutral (rule C12).
     """
 
     rejected: int

@@ -20,12 +20,13 @@ Rules shared by every paradigm (domain notes §3):
   no-command;
 - "" (no command, deadband, filtered), ``end`` and any unknown input stop;
 - hold-until-stale: a command holds for at most ``max_silence_s`` (0.2 s by
-  default, the simulator watchdog's limit). When an open event goes silent
-  that long, :meth:`~MotionParadigm.tick` returns STOP, any latch is dropped and the
-  event stays locked until its end, so a burst of late commands from a dead
-  or partitioned upstream never resumes motion. A producer whose device is
-  silent while held steady must therefore repeat the held command (e.g. on
-  every heartbeat);
+  default, the simulator watchdog's limit) after the upstream was last heard
+  from. When an open event goes silent that long, :meth:`~MotionParadigm.tick`
+  returns STOP, any latch is dropped and the event stays locked until its end,
+  so a burst of late commands from a dead or partitioned upstream never
+  resumes motion. Devices are event-driven (silent while held steady), so the
+  host reports that the upstream is alive with :meth:`Momentary.alive` (on
+  each of its heartbeats), or repeats the held command;
 - :meth:`MotionParadigm.stop` (watchdog, lost signal) stops, drops any latch and
   locks the open event the same way.
 
@@ -82,6 +83,8 @@ class MotionParadigm(Protocol):
     def step(self, command: RobotCommand, *, t_ns: int, mode: str | None = None) -> Drive: ...
 
     def tick(self, *, t_ns: int) -> Drive: ...
+
+    def alive(self, *, t_ns: int) -> Drive: ...
 
     def stop(self) -> Drive: ...
 
@@ -217,6 +220,16 @@ class Momentary:
 
     def tick(self, *, t_ns: int) -> Drive:
         self._expire(t_ns)
+        return self._drive
+
+    def alive(self, *, t_ns: int) -> Drive:
+        """The upstream (adapter, policy) is alive at ``t_ns`` (a heartbeat): a held command stays fresh though the device is silent.
+
+        What went stale before ``t_ns`` stays stopped: liveness never resumes motion.
+        """
+        self._expire(t_ns)
+        if self._heard_ns is not None:
+            self._heard_ns = max(self._heard_ns, t_ns)
         return self._drive
 
     def stop(self) -> Drive:

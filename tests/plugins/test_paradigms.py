@@ -212,3 +212,16 @@ def test_a_command_that_does_not_state_its_magnitude_does_not_move_a_proportiona
     m = paradigm("proportional", mapping=F)
     assert m.step(RobotCommand(interface="snp", action="Soft Puff", event_id=1), t_ns=0) == STOP
     assert paradigm("momentary", mapping=F).step(RobotCommand(interface="snp", action="Soft Puff", event_id=1), t_ns=0).moving
+
+
+@pytest.mark.parametrize("name", PARADIGMS)
+def test_upstream_heartbeats_keep_a_silent_hold_fresh_but_never_revive_a_stale_one(name: str) -> None:
+    """An event-driven device is silent while held steady: the host's heartbeats of a live upstream keep the hold."""
+    m = paradigm(name, mapping=F, latch_s=5.0, hi=0.3)
+    m.step(cmd("Soft Puff", 1, magnitude=0.2), t_ns=0)
+    for t in range(1, 30):  # 3 s of steady holding, no command, a heartbeat every 100 ms
+        assert m.alive(t_ns=t * 100 * MS).moving
+    assert m.tick(t_ns=3100 * MS).moving
+    assert m.tick(t_ns=3300 * MS) == STOP  # the heartbeats stopped (upstream dead): 0.2 s later nothing moves
+    assert m.alive(t_ns=3400 * MS) == STOP  # and a heartbeat after that does not bring it back
+    assert m.step(cmd("Soft Puff", 1, magnitude=0.2), t_ns=3500 * MS) == STOP
