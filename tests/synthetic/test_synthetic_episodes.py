@@ -92,6 +92,19 @@ def test_the_assistance_hook_decides_what_the_robot_acts_on() -> None:
     assert scalar.total_steps[0] == GRAPH.cost_to_go[starts[0]]
 
 
+def test_assistance_may_block_with_no_command_and_an_out_of_range_index_raises() -> None:
+    from teleassist.model.vocabulary import NO_COMMAND
+
+    rng = np.random.default_rng(2)
+    starts = GRAPH.start_state[:20]
+    blocked = run_episodes(SAMPLER, starts, rng, assist=lambda s, phi, u: np.full_like(phi, NO_COMMAND), max_steps=10)
+    assert np.all(blocked.final_state == starts) and np.all(blocked.total_steps == 10)
+    with pytest.raises(ValueError, match="applied index -2"):
+        run_episodes(SAMPLER, starts, rng, assist=lambda s, phi, u: np.full_like(phi, -2), max_steps=10)
+    with pytest.raises(ValueError, match="applied index 7"):
+        run_episode(SAMPLER, int(starts[0]), rng, assist=lambda s, phi, u: 7, max_steps=10)
+
+
 def test_noisier_users_need_more_steps() -> None:
     out = batch(3, n=3000, record=False)
     means = [out.total_steps[out.user == i].mean() for i in range(len(USERS))]
@@ -104,16 +117,3 @@ def test_invalid_arguments_are_rejected() -> None:
         run_episodes(SAMPLER, GRAPH.start_state, np.random.default_rng(0), max_steps=0)
     with pytest.raises(ValueError, match="users has shape"):
         run_episodes(SAMPLER, GRAPH.start_state, np.random.default_rng(0), users=np.zeros(3))
-
-
-def test_assistance_may_block_with_no_command_and_an_out_of_range_index_raises() -> None:
-    from teleassist.model.vocabulary import NO_COMMAND
-
-    rng = np.random.default_rng(2)
-    starts = GRAPH.start_state[:20]
-    blocked = run_episodes(SAMPLER, starts, rng, assist=lambda s, phi, u: np.full_like(phi, NO_COMMAND), max_steps=10)
-    assert np.all(blocked.final_state == starts) and np.all(blocked.total_steps == 10)
-    with pytest.raises(ValueError, match="applied index -2"):
-        run_episodes(SAMPLER, starts, rng, assist=lambda s, phi, u: np.full_like(phi, -2), max_steps=10)
-    with pytest.raises(ValueError, match="applied index 7"):
-        run_episode(SAMPLER, int(starts[0]), rng, assist=lambda s, phi, u: 7, max_steps=10)
