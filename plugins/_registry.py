@@ -51,6 +51,8 @@ _METHODS: Mapping[str, frozenset[str]] = {
     "motion": frozenset({"config", "mapping"}),
     "examples": frozenset({"instance"}),
 }
+_NOUN = {"interface": "interface plugin", "assistance": "assistance policy"}
+"""What an error calls a plugin of each kind ("no assistance policy 'oracle'")."""
 _POSITIONAL = {"from_device": 1}  # from_device(state, *, ...): the reading is positional, like step(sample)
 _REQUIRED = ("default_mapping", "discretiser")
 
@@ -113,7 +115,7 @@ def load_plugin_object(kind: str, name: str) -> tuple[PluginInfo, Any]:
         names = sorted({ep.name for ep in entry_points(group=group)})
         hint = difflib.get_close_matches(name, names, n=1)
         did_you_mean = f" (did you mean {hint[0]!r}?)" if hint else ""
-        raise PluginError(f"no {kind} plugin {name!r}{did_you_mean}; installed: {', '.join(names) or 'none'}")
+        raise PluginError(f"no {_NOUN.get(kind, f'{kind} plugin')} {name!r}{did_you_mean}; installed: {', '.join(names) or 'none'}")
     if len({(ep.value, _info(kind, ep).package) for ep in eps}) > 1:
         found = ", ".join(f"{_info(kind, ep).package} ({ep.value})" for ep in eps)
         raise PluginError(f"{kind} plugin {name!r} is registered by more than one package: {found}; uninstall one")

@@ -272,7 +272,7 @@ def test_policies_are_plugins_found_by_name() -> None:
     assert load_policy("corrective") is CORRECTIVE
     with pytest.raises(PluginError) as err:
         load_policy("corective")
-    assert str(err.value).startswith("no assistance plugin 'corective' (did you mean 'corrective'?); installed: ")
+    assert str(err.value).startswith("no assistance policy 'corective' (did you mean 'corrective'?); installed: ")
 
 
 @settings(max_examples=20, deadline=None)
