@@ -36,9 +36,10 @@ C10 motion      The motion paradigm turns the commands of every stream into at m
                 (a late command of that event does not resume motion), and ``stop`` stops.
 C11 device      A reading from a lost device becomes a raw sample that leaves no command in force;
                 every backend has a unique name and lists devices without raising.
-C12 resume      After garbage or a reset in the middle of a blow or press, the rest of that same blow or
-                press carries no command: nothing resumes until the interface has been back at neutral
-                (release, zero band, centre); after neutral, commands come back.
+C12 resume      After garbage, a reset, or a lost device (its ``from_device`` reading, then ``reset``) in the
+                middle of a blow or press, the rest of that same blow or press carries no command: nothing
+                resumes until the interface has been back at neutral (release, zero band, centre); after
+                neutral, commands come back.
 """
 
 from __future__ import annotations
@@ -396,7 +397,11 @@ def _open_event(outputs: Sequence[Sequence[MeasuredAction]]) -> int | None:
 
 
 def _faults(plugin: LoadedInterface, ex: Example, i: int) -> Iterator[tuple[str, Callable[[Any], list[MeasuredAction]]]]:
-    """The faults C12 tries before sample ``i``: the first garbage variant of the sample, None, and a reset."""
+    """The faults C12 tries before sample ``i``: the first garbage variant of the sample, None, a reset, and a lost device.
+
+    A lost device is what the host does when a backend reports one: step the
+    plugin's reading of the loss (``from_device`` of a disconnected state), then ``reset``.
+    """
     first = next(corruptions(ex.samples[i]), None)
     if first is not None:
         what, bad = first
@@ -404,6 +409,8 @@ def _faults(plugin: LoadedInterface, ex: Example, i: int) -> Iterator[tuple[str,
     yield "None", lambda disc: disc.step(None)
     t = sample_time(ex.samples[i - 1]) if i else 0
     yield "reset", lambda disc: disc.reset(t_ns=t)
+    lost = plugin.from_device(DeviceState(device="lost", t_ns=t, connected=False), instance=INSTANCE, config=ex.config)
+    yield "a lost device", lambda disc: disc.step(lost) + disc.reset(t_ns=t)
 
 
 def rule_resume(plugin: LoadedInterface) -> None:

@@ -123,4 +123,9 @@ class HeadArrayDiscretiser:
         return None
 
     def reset(self, *, t_ns: int) -> list[MeasuredAction]:
-        return self._stop(None, RESET, t_ns) if self._open else []
+        """End any open event and wait for a release, even when none was open (the device may come back with a head on a pad)."""
+        if self._open:
+            return self._stop(None, RESET, t_ns)
+        self._need_release = True
+        self._forget_direction()
+        return []

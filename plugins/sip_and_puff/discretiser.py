@@ -203,5 +203,11 @@ class SipPuffDiscretiser:
         return min(times) if times else None
 
     def reset(self, *, t_ns: int) -> list[MeasuredAction]:
-        """End the open blow, if any (device lost, adapter stopping); the rest of it then waits for neutral."""
+        """End the open blow, if any (device lost, adapter stopping), and wait for neutral.
+
+        The interlock is armed even when no blow is open: after a lost device's
+        reading (a release) the device may come back in the middle of the same
+        blow, and that must not open a second event.
+        """
+        self._await_neutral = True
         return [self._cut(RESET, t_ns)] if self._in_blow else []

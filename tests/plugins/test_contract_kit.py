@@ -100,3 +100,19 @@ def test_corruptions_cover_every_numeric_field() -> None:
     sample = SipPuffSample(interface="x", pressure=-0.2, buttons=[1, 0])
     kinds = [what for what, _ in corruptions(sample)]
     assert "pressure=nan" in kinds and "pressure=inf" in kinds and "buttons[0]=nan" in kinds and "None" in kinds
+
+
+class _ForgetsAfterALostDevice(SipPuffDiscretiser):
+    def reset(self, *, t_ns):  # type: ignore[no-untyped-def]
+        return [self._cut("reset", t_ns)] if self._in_blow else []  # arms the interlock only when a blow is still open
+
+
+class _Forgets(SipAndPuff):
+    def discretiser(self, *, config, instance):  # type: ignore[override]
+        return _ForgetsAfterALostDevice(config, instance=instance)
+
+
+def test_the_kit_fails_a_plugin_whose_device_comes_back_mid_blow_and_opens_a_new_event() -> None:
+    """A lost device reads as a release, so the blow is closed before the host's reset: the reset must still arm the interlock."""
+    failed = {r.rule: r.detail for r in check_interface(_Forgets()) if not r.ok}
+    assert set(failed) == {"C12"} and "after a lost device" in failed["C12"]

@@ -126,3 +126,12 @@ def test_snp_like_mapping_for_the_one_axis_robot() -> None:
     for mode in POINT_ROBOT.modes:
         assert [f.phi(mode, a) for a in POINT_ROBOT.actions] == ["Forward", "Reverse", "Right", "Left"]
     assert f.action("x", "Switch") is None
+
+
+def test_a_reset_with_nothing_open_still_waits_for_a_release() -> None:
+    d = PLUGIN.discretiser(instance="ha")
+    d.step(s(0))
+    assert d.reset(t_ns=MS) == []
+    assert [(a.action, a.label) for a in d.step(s(10, back=1.0))] == [("", "waiting for release")]  # the device came back with a head on the pad
+    d.step(s(20))
+    assert [a.action for a in d.step(s(30, back=1.0))] == ["Forward"]

@@ -232,6 +232,19 @@ def test_garbage_mid_blow_never_opens_a_second_event_of_the_same_blow() -> None:
     assert [a.action for a in d.step(sample(-0.2, 66))] == ["Soft Puff"]
 
 
+def test_a_device_lost_and_back_mid_blow_waits_for_neutral() -> None:
+    snp = load_interface("sip_and_puff")
+    d = disc()
+    from teleassist.plugins import DeviceState
+
+    assert [a.action for a in d.step(sample(-0.7, 0))] == ["Hard Puff"]
+    lost = snp.from_device(DeviceState(device="breeze", t_ns=4 * MS, connected=False))
+    assert [a.end for a in d.step(lost)] == [False, True] and d.reset(t_ns=4 * MS) == []  # the loss reads as a release; the reset arms the interlock
+    assert [(a.action, a.label) for a in d.step(sample(-0.7, 8))] == [("", "waiting for neutral")]  # back, still blowing: nothing
+    d.step(release(12))
+    assert [a.action for a in d.step(sample(-0.7, 16))] == ["Hard Puff"]
+
+
 def test_reset_ends_an_open_blow_once() -> None:
     d = disc()
     d.step(sample(-0.2))
