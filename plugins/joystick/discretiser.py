@@ -124,7 +124,7 @@ class JoystickDiscretiser:
             out.append(measured(sample, instance=self.instance, action=BUTTONS[pressed[0]], label=BUTTONS[pressed[0]], event_id=self.event_id, magnitude=1.0))
             return out
         label, magnitude = self._deflection(x, y, self.centre)
-        if label and not self._deflection(x, y, self.anchor)[0]:
+        if label and self.centre != self.anchor and not self._deflection(x, y, self.anchor)[0]:
             label, magnitude = "", 0.0  # inside the deadzone around the anchor: centred whatever the estimate says
         if not label:
             self._need_centre = False
