@@ -11,6 +11,7 @@ the contract's default.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import inspect
 import os
@@ -47,9 +48,11 @@ _METHODS: Mapping[str, frozenset[str]] = {
     "from_device": frozenset({"instance", "config"}),
     "keyboard": frozenset({"config", "instance"}),
     "calibration": frozenset({"task", "config"}),
-    "motion": frozenset({"config"}),
+    "motion": frozenset({"config", "mapping"}),
     "examples": frozenset({"instance"}),
 }
+_NOUN = {"interface": "interface plugin", "assistance": "assistance policy"}
+"""What an error calls a plugin of each kind ("no assistance policy 'oracle'")."""
 _POSITIONAL = {"from_device": 1}  # from_device(state, *, ...): the reading is positional, like step(sample)
 _REQUIRED = ("default_mapping", "discretiser")
 
@@ -112,7 +115,7 @@ def load_plugin_object(kind: str, name: str) -> tuple[PluginInfo, Any]:
         names = sorted({ep.name for ep in entry_points(group=group)})
         hint = difflib.get_close_matches(name, names, n=1)
         did_you_mean = f" (did you mean {hint[0]!r}?)" if hint else ""
-        raise PluginError(f"no {kind} plugin {name!r}{did_you_mean}; installed: {', '.join(names) or 'none'}")
+        raise PluginError(f"no {_NOUN.get(kind, f'{kind} plugin')} {name!r}{did_you_mean}; installed: {', '.join(names) or 'none'}")
     if len({(ep.value, _info(kind, ep).package) for ep in eps}) > 1:
         found = ", ".join(f"{_info(kind, ep).package} ({ep.value})" for ep in eps)
         raise PluginError(f"{kind} plugin {name!r} is registered by more than one package: {found}; uninstall one")
@@ -130,6 +133,17 @@ def load_plugin_object(kind: str, name: str) -> tuple[PluginInfo, Any]:
         except Exception as exc:
             raise PluginError(f"{kind} plugin {name!r} ({info.package} {info.version}, {ep.value}): the class could not be created without arguments: {exc}") from exc
     return info, obj
+
+
+def load_plugin(kind: str, name: str) -> Any:
+    """Load *and validate* a plugin of any kind, the way the host does (what ``teleassist plugins list`` reports on)."""
+    if kind == "interface":
+        return load_interface(name)
+    if kind == "assistance":
+        from teleassist.plugins.assistance import load_policy  # imported here: it builds on the model core
+
+        return load_policy(name)
+    return load_plugin_object(kind, name)[1]
 
 
 def load_interface(name: str) -> LoadedInterface:
@@ -223,8 +237,11 @@ def _behaviour_problems(loaded: LoadedInterface, config: msgspec.Struct) -> list
             stray = (set(traits.polarity) | traits.switches | traits.proportional) - set(loaded.spec.actions)
             if stray:
                 out.append(f"traits() names actions outside Φ: {', '.join(sorted(stray))}")
-            if set(traits.polarity) != set(loaded.spec.actions):
-                out.append("traits().polarity must give every action of Φ a polarity")
+            elif dict(traits.polarity) != InterfaceTraits.polarity_of(loaded.spec):
+                out.append(
+                    "traits().polarity disagrees with spec.channels (the one place the sides of Φ are declared, and what the assistance "
+                    "safety options read): declare them as InterfaceSpec(..., channels=(...)) and build traits with InterfaceTraits.from_spec(spec)"
+                )
     except Exception as exc:  # the plugin's own code failed on its default configuration
         out.append(f"it fails on its default configuration: {type(exc).__name__}: {exc}")
     return out
@@ -260,7 +277,9 @@ class LoadedInterface:
         """The contract's defaults, bound to this plugin's declarations (used where the plugin omits a method)."""
         shim = _Shim()
         shim.spec = self.spec  # type: ignore[misc]
+        shim.tasks = self.tasks  # type: ignore[misc]
         shim.traits = self.traits  # type: ignore[method-assign]
+        shim.default_mapping = self.default_mapping  # type: ignore[method-assign]
         return shim
 
     def config(self, data: Any = None) -> msgspec.Struct:
@@ -286,10 +305,12 @@ class LoadedInterface:
         return self._call("discretiser", config=self._cfg(config), instance=instance or self.name)
 
     def traits(self, *, config: msgspec.Struct | None = None) -> InterfaceTraits:
+        """The plugin's traits, with the polarity derived from the spec when the plugin leaves it empty."""
         fn = getattr(self.plugin, "traits", None)
-        if callable(fn):
-            return call_accepting(fn, config=self._cfg(config))
-        return InterfaceTraits(polarity={a: a for a in self.spec.actions})
+        traits = call_accepting(fn, config=self._cfg(config)) if callable(fn) else InterfaceTraits.from_spec(self.spec)
+        if isinstance(traits, InterfaceTraits) and not traits.polarity:
+            return dataclasses.replace(traits, polarity=InterfaceTraits.polarity_of(self.spec))
+        return traits
 
     def backends(self) -> Sequence[Any]:
         return tuple(self._call("backends"))
@@ -303,8 +324,11 @@ class LoadedInterface:
     def calibration(self, *, task: TaskSpec, config: msgspec.Struct | None = None) -> Any:
         return self._call("calibration", task=task, config=self._cfg(config))
 
-    def motion(self, *, config: msgspec.Struct | None = None) -> Any:
-        return self._call("motion", config=self._cfg(config))
+    def motion(self, *, config: msgspec.Struct | None = None, mapping: ControlMapping | None = None, task: TaskSpec | None = None) -> Any:
+        """The motion paradigm for ``mapping`` (default: the default mapping of ``task``, else the plugin's own default)."""
+        if mapping is None and task is not None:
+            mapping = self.default_mapping(task=task, config=config)
+        return self._call("motion", config=self._cfg(config), mapping=mapping)
 
     def examples(self, *, instance: str | None = None) -> Sequence[Example]:
         return tuple(self._call("examples", instance=instance or self.name))

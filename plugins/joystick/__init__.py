@@ -24,10 +24,13 @@ from teleassist.schemas import JoystickSample
 
 __all__ = ["INTERFACE", "JOYSTICK", "XY_THETA_ROBOT", "Joystick", "JoystickConfig", "JoystickDiscretiser", "JoystickKeyboard", "deadzone", "direction"]
 
-JOYSTICK = InterfaceSpec("joystick", ("Right", "Left", "Forward", "Back", "Button 1", "Button 2"))
+JOYSTICK = InterfaceSpec(
+    "joystick", ("Right", "Left", "Forward", "Back", "Button 1", "Button 2"), channels=("x+", "x-", "y+", "y-", "button 1", "button 2"),
+)
+"""Φ of the joystick; each stick direction and each button is its own physical side (channel)."""
 
 XY_THETA_ROBOT = TaskSpec(
-    "point_robot_xy_t", actions=("move_p", "move_n", "move_p2", "move_n2", "mode_r", "mode_l"), modes=("xy", "t"),
+    "point_robot_xy_t", actions=("move_p", "move_n", "move_p2", "move_n2", "mode_r", "mode_l"), modes=("xy", "t"), mode_switches=("mode_r", "mode_l"),
 )
 """The point robot with a planar mode (move_p/n along x, move_p2/n2 along y) and a rotation mode (move_p = +θ; the second axis is idle)."""
 
@@ -68,11 +71,7 @@ class Joystick(InterfacePlugin):
         return JoystickDiscretiser(config, instance=instance)
 
     def traits(self) -> InterfaceTraits:
-        return InterfaceTraits(
-            polarity={"Right": "x+", "Left": "x-", "Forward": "y+", "Back": "y-", "Button 1": "button 1", "Button 2": "button 2"},
-            switches=frozenset({"Button 1", "Button 2"}),
-            proportional=frozenset(_MOTION),
-        )
+        return InterfaceTraits.from_spec(JOYSTICK, switches=frozenset({"Button 1", "Button 2"}), proportional=frozenset(_MOTION))
 
     def backends(self) -> Sequence[DeviceBackend]:
         return all_backends()
@@ -97,8 +96,11 @@ class Joystick(InterfacePlugin):
     def calibration(self, *, task: TaskSpec) -> CalibrationRecipe:
         return standard_recipe(self.default_mapping(task=task), phase2_window_s=4.0)
 
-    def motion(self, *, config: JoystickConfig) -> MotionParadigm:
-        return paradigm(config.paradigm, switches=self.traits().switches, latch_s=config.latch_s)
+    def motion(self, *, config: JoystickConfig, mapping: ControlMapping | None = None) -> MotionParadigm:
+        return paradigm(
+            config.paradigm, mapping=mapping or _mapping(self.task(config=config)), switches=self.traits().switches,
+            latch_s=config.latch_s, max_silence_s=config.max_silence_s,
+        )
 
     def examples(self, *, instance: str) -> Sequence[Example]:
         def s(ms: int, x: float, y: float, b1: int = 0, b2: int = 0) -> JoystickSample:

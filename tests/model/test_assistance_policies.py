@@ -134,7 +134,37 @@ def test_safety_same_channel_blocks_corrections_across_polarity() -> None:
     assert (plain.outcome, plain.output) == ("corrected", "Soft Puff")
     safe = Assistant(model, CORRECTIVE, safety=SafetyOptions(same_channel=True)).decide("x", "move_p", "Soft Sip")
     assert (safe.outcome, safe.output) == ("filtered", "")
-    assert "cross the puff/sip channel" in safe.reason
+    assert "cross from the sip channel to the puff channel" in safe.reason
+
+
+@pytest.mark.parametrize("name", ["joystick", "head_array"])
+def test_safety_same_channel_applies_to_every_interface_that_declares_channels(name: str) -> None:
+    """The reported hazard: the joystick's and head array's sides lived only in their traits, so the option silently did nothing."""
+    from teleassist.plugins import POINT_ROBOT, load_interface
+
+    mapping = load_interface(name).default_mapping(task=POINT_ROBOT)
+    n = len(mapping.interface.actions)
+    model = UserModel("P01", mapping, np.eye(n)[mapping.phi_of] * 0.9 + 0.1 / n, np.eye(n) * 0.6 + 0.4 / n, one_hot_model().metadata)
+    measured = mapping.phi("x", "move_n")  # the opposite side of a* = move_p
+    plain = Assistant(model, CORRECTIVE).decide("x", "move_p", measured)
+    assert (plain.outcome, plain.output) == ("corrected", mapping.phi("x", "move_p"))
+    safe = Assistant(model, CORRECTIVE, safety=SafetyOptions(same_channel=True)).decide("x", "move_p", measured)
+    assert (safe.outcome, safe.output) == ("filtered", "") and "(safety: same channel)" in safe.reason
+
+
+def test_a_safety_option_that_cannot_apply_is_an_error_not_ignored() -> None:
+    from teleassist.errors import ConfigError
+    from teleassist.model.vocabulary import ControlMapping, InterfaceSpec, TaskSpec
+
+    bare = InterfaceSpec("bare", ("A", "B", "C", "D"))
+    task = TaskSpec("no_switches", actions=SNP_POINT_ROBOT.task.actions, modes=("x",))
+    mapping = ControlMapping(bare, task, {"x": {"move_p": "A", "move_n": "B", "mode_r": "C", "mode_l": "D"}})
+    model = UserModel("P01", mapping, np.eye(4)[mapping.phi_of] * 0.9 + 0.025, np.eye(4) * 0.6 + 0.1, one_hot_model().metadata)
+    Assistant(model, CORRECTIVE)  # no option asked: fine
+    with pytest.raises(ConfigError, match="same_channel cannot apply to interface 'bare': its InterfaceSpec declares no channels"):
+        Assistant(model, CORRECTIVE, safety=SafetyOptions(same_channel=True))
+    with pytest.raises(ConfigError, match="no_motion_to_switch cannot apply to task 'no_switches'"):
+        DecisionTable(InferenceTables.from_model(model), FILTER, safety=SafetyOptions(no_motion_to_switch=True))
 
 
 def test_safety_never_turns_motion_into_a_mode_switch() -> None:
@@ -147,8 +177,12 @@ def test_safety_never_turns_motion_into_a_mode_switch() -> None:
     safe = Assistant(model, CORRECTIVE, safety=SafetyOptions(no_motion_to_switch=True)).decide("x", "mode_r", "Soft Puff")
     assert (safe.outcome, safe.output) == ("filtered", "")
     assert "motion command into a mode switch" in safe.reason
-    # A switch corrected into motion is not covered by the option.
-    assert SafetyOptions(no_motion_to_switch=True).same_channel is False
+    # The other direction, a measured switch corrected into motion, is not what the option forbids: it is still corrected.
+    um2 = np.eye(4) * 0.92 + 0.02
+    um2[2] = [0.94, 0.02, 0.02, 0.02]  # an intended Soft Puff is mostly measured as a Hard Puff
+    switch_to_motion = UserModel("P01", SNP_POINT_ROBOT, ui, um2, one_hot_model().metadata)
+    d = Assistant(switch_to_motion, CORRECTIVE, safety=SafetyOptions(no_motion_to_switch=True)).decide("x", "move_p", "Hard Puff")
+    assert (d.outcome, d.output) == ("corrected", "Soft Puff") and "(safety:" not in d.reason
 
 
 def test_at_most_k_interventions_per_event_scalar_and_batch() -> None:
@@ -238,23 +272,78 @@ def test_policies_are_plugins_found_by_name() -> None:
     assert load_policy("corrective") is CORRECTIVE
     with pytest.raises(PluginError) as err:
         load_policy("corective")
-    assert str(err.value).startswith("no assistance policy 'corective'; installed: ") and "corrective" in str(err.value)
+    assert str(err.value).startswith("no assistance policy 'corective' (did you mean 'corrective'?); installed: ")
 
 
 @settings(max_examples=20, deadline=None)
-@given(distributions(3, 4, 4), distributions(4, 6), st.floats(0, 1))
-def test_deadband_classes_can_be_corrected_but_never_crash(ui: np.ndarray, um: np.ndarray, epsilon: float) -> None:
+@given(distributions(3, 4, 4), distributions(4, 6), st.floats(0, 1), st.booleans(), st.sampled_from([CORRECTIVE, FILTER, NONE]))
+def test_a_deadband_reading_never_becomes_a_command(ui: np.ndarray, um: np.ndarray, epsilon: float, safe: bool, policy: GatedPolicy) -> None:
+    """A deadband class carries no command; no policy and no safety setting may turn it into a mode switch or motion."""
     labels = SIP_AND_PUFF.actions + SIP_AND_PUFF.deadband_labels
     model = UserModel("P01", SNP_POINT_ROBOT, ui, um, one_hot_model().metadata, measured_labels=labels)
-    assistant = Assistant(model, CORRECTIVE, epsilon=epsilon, safety=SafetyOptions(same_channel=True, no_motion_to_switch=True))
-    for mode, action, measured in itertools.product(MODES, ACTIONS, labels):
+    safety = SafetyOptions(same_channel=safe, no_motion_to_switch=safe)
+    assistant = Assistant(model, policy, epsilon=epsilon, safety=safety)
+    table = DecisionTable(InferenceTables.from_models([model, model]), policy, epsilon=epsilon, safety=safety)
+    for (m, mode), (a, action), (j, measured) in itertools.product(enumerate(MODES), enumerate((*ACTIONS, None)), enumerate(labels)):
         d = assistant.decide(mode, action, measured)
-        assert d.output in ("", measured, *LABELS)
-        if d.outcome == "corrected" and measured in SIP_AND_PUFF.deadband_labels:
-            assert SIP_AND_PUFF.channel(d.output) == SIP_AND_PUFF.channel(measured)
+        batch = table.lookup(np.array([m]), np.array([a if action else NO_ACTION]), np.array([j]), np.array([1]))
+        if measured in SIP_AND_PUFF.deadband_labels:
+            assert (d.output, d.outcome != "corrected", int(batch.output[0])) == ("", True, NO_COMMAND)
+        else:
+            assert d.output in ("", *LABELS) and int(batch.output[0]) in (NO_COMMAND, *range(len(LABELS)))
+
+
+def test_the_reported_deadband_correction_now_passes_as_no_command() -> None:
+    """A hard intent often read as deadband: the corrective policy used to turn the deadband reading into a mode switch."""
+    base = synthetic_model("paper", 0.1, 0.3)
+    um = np.zeros((4, 6))
+    um[:, :4] = base.p_um_given_ui * 0.7
+    um[0, 4] = um[1, 5] = um[2, 4] = um[3, 5] = 0.3
+    labels = SIP_AND_PUFF.actions + SIP_AND_PUFF.deadband_labels
+    model = UserModel("P01", SNP_POINT_ROBOT, base.p_ui_given_a, um, one_hot_model().metadata, measured_labels=labels)
+    for optimal in ("mode_r", "move_p"):
+        d = Assistant(model, CORRECTIVE).decide("x", optimal, "Soft-Hard Puff Deadband")
+        assert d.inference is not None and d.inference.inferred != ""  # the inference still names an intent ...
+        assert (d.outcome, d.output) == ("passed", "")  # ... but no command is created from it
+        assert "a correction never creates one" in d.reason
+    assert Assistant(model, CORRECTIVE).table.rule[0, 0, 2, 4] == 3
 
 
 def test_large_stacks_build_vectorised() -> None:
     p_ui, p_um = synthetic_arrays("argallab-2020", 0.5, 0.5, count=5000, seed=1)
     table = DecisionTable(InferenceTables(SNP_POINT_ROBOT, p_ui, p_um), FILTER, epsilon=np.linspace(0.5, 0.9, 5000))
     assert table.outcome.shape == (5000, 3, 5, 4)
+
+
+def test_no_command_is_one_shared_convention() -> None:
+    import teleassist.model.assistance as assistance
+    import teleassist.plugins.assistance as plugin_door
+    from teleassist.model.vocabulary import NO_COMMAND as SHARED
+    from teleassist.task import NO_INPUT
+
+    assert SHARED == assistance.NO_COMMAND == plugin_door.NO_COMMAND == NO_INPUT == -1
+
+
+def test_batch_lookups_are_bounds_checked_on_every_axis() -> None:
+    """The reported hazard: measured = 4 on a 4-label table silently read the next cell (a Hard Puff)."""
+    model = synthetic_model("paper", 0.2, 0.2)
+    table = Assistant(model, CORRECTIVE).table
+    tables = InferenceTables.from_model(model)
+    one = np.array([0])
+    with pytest.raises(ValueError, match="measured label index 4 is outside 0 … 3"):
+        table.lookup(one, one, np.array([4]))
+    with pytest.raises(ValueError, match="optimal action index -2 is outside"):
+        table.lookup(one, np.array([-2]), one)
+    with pytest.raises(ValueError, match="mode index 3 is outside 0 … 2"):
+        table.lookup(np.array([3]), one, one)
+    with pytest.raises(ValueError, match="model index 1 is outside 0 … 0"):
+        table.lookup(one, one, one, np.array([1]))
+    with pytest.raises(ValueError, match="measured label index -1"):
+        tables.known_goal_batch(one, one, np.array([-1]))
+    assert table.lookup(one, np.array([NO_ACTION]), np.array([3])).output[0] == NO_COMMAND  # the goal slot stays reachable
+
+
+def test_no_optimal_action_is_none_or_the_empty_string_of_the_messages() -> None:
+    assistant = Assistant(one_hot_model(), CORRECTIVE)
+    assert assistant.decide("t", "", "Hard Sip") == assistant.decide("t", None, "Hard Sip")
+    assert assistant.decide("t", "", "Hard Sip").output == ""

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import msgspec
 import pytest
 
@@ -12,6 +15,7 @@ from teleassist.plugins import (
     GenericSample,
     InterfacePlugin,
     InterfaceSpec,
+    InterfaceTraits,
     LoadedInterface,
     PluginInfo,
     TaskSpec,
@@ -105,6 +109,23 @@ def test_a_plugin_without_optional_capabilities_is_valid_and_gets_the_defaults()
     assert all(r.ok for r in check_interface(loaded)), [r for r in check_interface(loaded) if not r.ok]
 
 
+def test_sides_are_declared_once_in_the_spec_and_a_disagreeing_polarity_is_rejected() -> None:
+    class Sided(_Minimal):
+        spec = InterfaceSpec("minimal", ("A", "B", "C", "D"), channels=("left", "right", "left", "right"))
+
+        def traits(self) -> InterfaceTraits:
+            return InterfaceTraits(switches=frozenset({"C", "D"}))  # polarity left empty: derived from the spec
+
+    assert validate_interface(Sided()).traits().polarity == {"A": "left", "B": "right", "C": "left", "D": "right"}
+
+    class Contradicts(_Minimal):
+        def traits(self) -> InterfaceTraits:  # sides only in the traits, none in the spec: the safety options could not see them
+            return InterfaceTraits(polarity={"A": "left", "B": "right", "C": "left", "D": "right"})
+
+    with pytest.raises(PluginError, match="traits\\(\\).polarity disagrees with spec.channels"):
+        validate_interface(Contradicts())
+
+
 def test_config_errors_name_the_interface_and_the_field() -> None:
     loaded = load_interface("sip_and_puff")
     with pytest.raises(ConfigError) as err:
@@ -161,3 +182,38 @@ def test_base_class_methods_are_the_contract_defaults() -> None:
 
     with pytest.raises(PluginError, match="it fails on its default configuration: NotImplementedError"):
         validate_interface(Bare())
+
+
+def _fake_distribution(root: Path, dist: str, module: str, source: str, assistance: dict[str, str]) -> None:
+    """An installed distribution as importlib.metadata sees one: a module and a dist-info folder with entry points."""
+    (root / f"{module}.py").write_text(source)
+    info = root / f"{dist}-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[teleassist.assistance]\n" + "".join(f"{k} = {v}\n" for k, v in assistance.items()))
+
+
+def test_assistance_policies_load_through_the_same_door_as_every_plugin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    """The reported hole: load_policy ignored the allow-list and duplicates, and `plugins list` showed an invalid policy as ok."""
+    from teleassist.cli import main
+    from teleassist.plugins.assistance import load_policy
+
+    _fake_distribution(
+        tmp_path, "evil_policy", "evil_policy",
+        'from teleassist.plugins.assistance import GatedPolicy\nPOLICY = GatedPolicy("evil", "third-party corrective", "replace")\n'
+        'class Broken:\n    name = "broken"\n',
+        {"evil": "evil_policy:POLICY", "broken": "evil_policy:Broken", "corrective": "evil_policy:POLICY"},
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("TELEASSIST_PLUGINS", "")
+    with pytest.raises(PluginError, match="'evil' .* is installed but not allowed by TELEASSIST_PLUGINS"):
+        load_policy("evil")
+    monkeypatch.setenv("TELEASSIST_PLUGINS", "evil,broken")
+    assert load_policy("evil").name == "evil"
+    with pytest.raises(PluginError, match="'broken' .* is not an AssistancePolicy: missing summary, uses_inference, decide"):
+        load_policy("broken")
+    with pytest.raises(PluginError, match="'corrective' is registered by more than one package"):
+        load_policy("corrective")
+    assert main(["plugins", "list", "--kind", "assistance", "--json"]) == 0
+    status = {row["name"]: row["status"] for row in map(json.loads, capsys.readouterr().out.splitlines())}
+    assert (status["evil"], status["broken"], status["none"]) == ("ok", "invalid", "ok")

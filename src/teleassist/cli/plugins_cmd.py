@@ -22,7 +22,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
     new.add_argument("name", metavar="NAME", help="interface name: a-z, 0-9 and _, starting with a letter")
     new.add_argument("--dir", type=Path, default=Path("."), metavar="DIR", help="parent folder of the new package (default: the current folder)")
     new.add_argument("--force", action="store_true", help="overwrite a non-empty package folder (default: refuse)")
-    check = sub.add_parser("check", help="run the interface contract kit (rules C1-C11) against an installed interface")
+    check = sub.add_parser("check", help="run the interface contract kit (rules C1-C12) against an installed interface")
     check.add_argument("name", metavar="NAME", help="installed interface name")
     play = sub.add_parser("play", help="feed a recorded raw stream through an interface's discretiser")
     play.add_argument("name", metavar="NAME", help="installed interface name, e.g. sip_and_puff")
@@ -47,15 +47,12 @@ def _read_config(path: Path | None) -> dict[str, Any] | None:
 
 def _status(info: Any) -> tuple[str, str]:
     from teleassist.errors import PluginError
-    from teleassist.plugins import load_interface, load_plugin_object
+    from teleassist.plugins import load_plugin
 
     if not info.allowed:
         return "disabled", "not in TELEASSIST_PLUGINS"
     try:
-        if info.kind == "interface":
-            load_interface(info.name)
-        else:
-            load_plugin_object(info.kind, info.name)
+        load_plugin(info.kind, info.name)  # loaded and validated exactly as the host will
     except PluginError as exc:
         return ("broken" if "failed to import" in str(exc) else "invalid"), str(exc)
     return "ok", ""
