@@ -25,3 +25,7 @@ class ConfigError(UsageError):
 
 class PluginError(TeleassistError):
     """A plugin could not be found, loaded or validated; the message names the plugin."""
+
+
+class LakeError(TeleassistError):
+    """A lake folder or file is missing, locked by another writer, or damaged; the message names it."""

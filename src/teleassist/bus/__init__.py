@@ -2,7 +2,7 @@
 
 from teleassist.bus.config import DEFAULT_ENDPOINT, BusConfig
 from teleassist.bus.metrics import BusMetrics
-from teleassist.bus.node import MAX_PAYLOAD, Event, Node, Publisher, QueryReceived, Received, Tick, wait_until
+from teleassist.bus.node import MAX_PAYLOAD, Event, Node, Publisher, QueryReceived, RawPublisher, RawRecord, RawSubscription, Received, Tick, wait_until
 from teleassist.bus.sequence import Observation, SequenceTracker, Verdict
 
 __all__ = [
@@ -15,6 +15,9 @@ __all__ = [
     "Observation",
     "Publisher",
     "QueryReceived",
+    "RawPublisher",
+    "RawRecord",
+    "RawSubscription",
     "Received",
     "SequenceTracker",
     "Tick",

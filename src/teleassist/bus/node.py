@@ -151,12 +151,92 @@ class Publisher(Generic[M]):
 
     def wait_matched(self, timeout_s: float) -> bool:
         """Wait (polling, bounded) until a subscriber matches; False on timeout or stop."""
-        deadline = time.monotonic() + timeout_s
-        while not self.matched:
-            if self._node.stopping or time.monotonic() >= deadline:
-                return False
-            time.sleep(0.005)
-        return True
+        return _wait(lambda: self.matched, self._node, timeout_s)
+
+    def undeclare(self) -> None:
+        self._pub.undeclare()
+
+
+def _wait(predicate: Callable[[], bool], node: Node, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if node.stopping or time.monotonic() >= deadline:
+            return False
+        time.sleep(0.005)
+    return True
+
+
+RawRecord = tuple[str, bytes, int]
+"""``(key_expr, payload, recv_ns)``: one sample as a recorder sees it, undecoded."""
+
+
+class RawSubscription:
+    """A subscription its owner drains in batches from its own thread (the logger, spy, echo).
+
+    No decode, no sequence check, no per-message event: a recorder's hot loop
+    is ``while batch := sub.recv_batch(): ...``. The FIFO channel is bounded,
+    so a reader that falls behind pushes back on publishers (blocking
+    congestion control) instead of losing messages.
+    """
+
+    __slots__ = ("_handle", "_handler", "key_expr")
+
+    def __init__(self, key_expr: str, handle: Any) -> None:
+        self.key_expr = key_expr
+        self._handle = handle
+        self._handler = handle.handler
+
+    def recv_batch(self, max_n: int = 4096) -> list[RawRecord]:
+        """Wait for one sample, then take what else is queued (at most ``max_n``); [] once closed and drained.
+
+        ``recv_ns`` is the wall clock when the sample left the channel.
+        """
+        h = self._handler
+        try:
+            s = h.recv()
+        except zenoh.ZError:  # closed (undeclared) and empty
+            return []
+        now = time.time_ns
+        out = [(str(s.key_expr), s.payload.to_bytes(), now())]
+        try_recv = h.try_recv
+        append = out.append
+        while len(out) < max_n:
+            try:
+                s = try_recv()
+            except zenoh.ZError:
+                break
+            if s is None:
+                break
+            append((str(s.key_expr), s.payload.to_bytes(), now()))
+        return out
+
+    def close(self) -> None:
+        """Undeclare; a blocked ``recv_batch`` then returns what is left, then []. Idempotent."""
+        handle, self._handle = self._handle, None
+        if handle is not None:
+            handle.undeclare()
+
+
+class RawPublisher:
+    """Puts already-encoded bytes on one key (replay keeps logged headers byte for byte)."""
+
+    __slots__ = ("_node", "_pub", "key_expr")
+
+    def __init__(self, node: Node, key_expr: str, pub: zenoh.Publisher) -> None:
+        self._node = node
+        self._pub = pub
+        self.key_expr = key_expr
+
+    def put(self, payload: bytes) -> None:
+        self._pub.put(payload)
+
+    @property
+    def matched(self) -> bool:
+        return bool(self._pub.matching_status.matching)
+
+    def wait_matched(self, timeout_s: float) -> bool:
+        """Wait (polling, bounded) until a subscriber matches; False on timeout or stop."""
+        return _wait(lambda: self.matched, self._node, timeout_s)
 
     def undeclare(self) -> None:
         self._pub.undeclare()
@@ -187,7 +267,8 @@ class Node:
         self._warn = _RateLimitedLog(self.log)
         self._capacity = channel_capacity
         self._subs: list[_Subscription] = []
-        self._publishers: list[Publisher[Any]] = []
+        self._publishers: list[Publisher[Any] | RawPublisher] = []
+        self._raw_subs: list[RawSubscription] = []
         self._queryables: list[Any] = []
         self._lock = threading.Lock()
         self._deliver: Callable[[Event], None] | None = None
@@ -238,6 +319,9 @@ class Node:
         if zs is None:
             return
         self._stop_readers()
+        for raw in self._raw_subs:
+            raw.close()
+        self._raw_subs.clear()
         for pub in self._publishers:
             pub.undeclare()
         self._publishers.clear()
@@ -265,6 +349,20 @@ class Node:
         """Put already-encoded bytes (replay of logged messages keeps their original header)."""
         self.zenoh_session.put(key_expr, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
+    def raw_publisher(self, key_expr: str, *, express: bool | None = None) -> RawPublisher:
+        """A declared publisher of encoded bytes on one concrete key, same QoS as :meth:`publisher`."""
+        _, stream, _ = K.parse(key_expr)
+        pub = self.zenoh_session.declare_publisher(
+            key_expr,
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            reliability=zenoh.Reliability.RELIABLE,
+            priority=zenoh.Priority.INTERACTIVE_HIGH if stream in (Stream.COMMAND, Stream.CONTROL) else zenoh.Priority.DATA,
+            express=(stream in _EXPRESS) if express is None else express,
+        )
+        raw = RawPublisher(self, key_expr, pub)
+        self._publishers.append(raw)
+        return raw
+
     # --- subscribing -----------------------------------------------------
     def subscribe(
         self, stream: Stream, *, name: str | None = "*", session: str | None = None, drop_stale: bool = True, latency: bool | None = None
@@ -287,6 +385,13 @@ class Node:
     def subscribe_bytes(self, key_expr: str) -> None:
         """Receive raw payloads on any key (the logger decodes and records everything itself)."""
         self._declare(key_expr, _Subscription(key_expr, None, None, drop_stale=False))
+
+    def subscribe_raw(self, key_expr: str, *, capacity: int | None = None) -> RawSubscription:
+        """A raw subscription on any key that the caller drains itself (see :class:`RawSubscription`)."""
+        handle = self.zenoh_session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(capacity or self._capacity))
+        raw = RawSubscription(key_expr, handle)
+        self._raw_subs.append(raw)
+        return raw
 
     def _declare(self, key_expr: str, sub: _Subscription) -> None:
         sub.handle = self.zenoh_session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(self._capacity))

@@ -74,3 +74,12 @@ class SequenceTracker:
             track.last_seq = seq
             return Observation(Verdict.GAP, missing=seq - expected)
         return _DUPLICATE if seq == track.last_seq else _OUT_OF_ORDER
+
+    def snapshot(self) -> list[tuple[str, str, int, int]]:
+        """``(key_expr, source, boot_ns, last_seq)`` per tracked publisher: what a restarted
+        recorder needs to see the messages it missed while down as a gap, not as a new start."""
+        return [(k, src, t.boot_ns, t.last_seq) for (k, src), t in self._tracks.items()]
+
+    def restore(self, tracks: list[tuple[str, str, int, int]]) -> None:
+        """Continue from a :meth:`snapshot`."""
+        self._tracks = {(k, src): _Track(boot_ns, last_seq) for k, src, boot_ns, last_seq in tracks}

@@ -1,0 +1,237 @@
+"""The logger: every message of a session (or of all sessions) lands in the lake, and nothing it received is lost.
+
+Three threads, so that the receive path never waits for Parquet:
+
+* **ingest** (one per subscription) drains its Zenoh channel in batches and
+  appends each batch to the write-ahead log as one ``write(2)``
+  (:mod:`teleassist.lake.wal`). When that returns, the batch is *received*:
+  SIGKILL of this process from then on loses none of it.
+* **lander** turns each sealed WAL segment into Parquet parts, exactly once
+  (:mod:`teleassist.lake.ingest`), then compacts partitions that have
+  collected many small parts (:mod:`teleassist.lake.compact`).
+* the service loop (main thread) rotates the active segment by age and
+  publishes heartbeats.
+
+The logger is a process of its own with its own Zenoh session, so disk I/O
+here never blocks another service's thread. Memory stays bounded: the
+channel holds ``channel_capacity`` samples, the active batch ``batch_max``,
+and what is not landed yet waits on disk. If the disk falls behind by more
+than ``max_backlog_bytes`` the ingest threads wait, the channel fills, and
+Zenoh's blocking congestion control slows the publishers: backpressure,
+never silent loss. A restart lands what the WAL holds before anything else.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from pathlib import Path
+from typing import Literal
+
+import msgspec
+from prometheus_client import Counter, Gauge, Histogram
+
+from teleassist.bus import Event, RawSubscription, Tick
+from teleassist.lake.compact import CompactPolicy, compact_partition
+from teleassist.lake.ingest import SegmentLander, pending_segments, wal_dir
+from teleassist.lake.locks import WriterLock
+from teleassist.lake.wal import WalWriter
+from teleassist.runtime.config import ServiceConfig
+from teleassist.runtime.service import Service
+from teleassist.schemas import Stream
+from teleassist.schemas import keys as K
+
+
+class LoggerConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
+    """``[services.logger]``: what to record and how hard to try to keep it."""
+
+    all_sessions: bool = False
+    """Record every session on the bus, not only the deployment's ``session``."""
+    streams: list[str] = []
+    """Streams to record (names as in ``teleassist schemas``); empty: all of them."""
+    lake: str = ""
+    """Lake folder; empty: the deployment's ``lake``."""
+    rotate_s: float = 5.0
+    """Seal the WAL segment (and so land a Parquet part per stream and session) after this many seconds, s."""
+    rotate_bytes: int = 64 << 20
+    """... or once it holds this many bytes. Also bounds the lander's memory (about 2x this)."""
+    wal_fsync: Literal["never", "interval", "always"] = "interval"
+    """fdatasync the WAL: never (survives a process crash only), every ``wal_fsync_interval_s``, or after every batch (survives power loss)."""
+    wal_fsync_interval_s: float = 1.0
+    """Period of ``wal_fsync = "interval"``, s."""
+    batch_max: int = 4096
+    """Most messages per WAL write."""
+    channel_capacity: int = 65536
+    """Samples the Zenoh channel of each subscription holds before it pushes back on publishers."""
+    max_backlog_bytes: int = 512 << 20
+    """Sealed WAL bytes not landed yet beyond which ingest waits (backpressure), bytes."""
+    compression: Literal["zstd", "snappy", "lz4", "gzip", "none"] = "zstd"
+    """Parquet compression."""
+    compact: bool = True
+    """Merge small parts while running."""
+    compact_min_files: int = 16
+    """Compact a partition once it holds this many small parts."""
+    compact_small_bytes: int = 16 << 20
+    """Parts below this size are small, bytes."""
+    compact_target_bytes: int = 128 << 20
+    """Size merged parts grow to, bytes."""
+
+    def __post_init__(self) -> None:
+        for name in self.streams:
+            if name not in set(Stream):
+                raise msgspec.ValidationError(f"unknown stream {name!r} in streams; one of {', '.join(s.value for s in Stream)}")
+        if self.rotate_s <= 0 or self.rotate_bytes <= 0 or self.batch_max <= 0:
+            raise msgspec.ValidationError("rotate_s, rotate_bytes and batch_max must be positive")
+
+
+class _Metrics:
+    def __init__(self, registry: object) -> None:
+        r = {"registry": registry}
+        self.received = Counter("teleassist_logger_messages_received_total", "Messages appended to the WAL (durable against a crash of the logger).", **r)
+        self.wal_bytes = Counter("teleassist_logger_wal_bytes_total", "Bytes appended to the WAL.", **r)
+        self.rows = Counter("teleassist_logger_rows_landed_total", "Rows landed in Parquet, by dataset.", ["dataset"], **r)
+        self.rejected = Counter("teleassist_logger_rejected_total", "Payloads kept in _rejected, by reason.", ["reason"], **r)
+        self.damaged = Counter("teleassist_logger_wal_damaged_bytes_total", "WAL bytes that were not valid blocks (quarantined).", **r)
+        self.segments = Counter("teleassist_logger_segments_landed_total", "WAL segments landed.", **r)
+        self.compactions = Counter("teleassist_logger_compactions_total", "Partitions compacted.", **r)
+        self.backlog = Gauge("teleassist_logger_backlog_bytes", "Sealed WAL bytes not landed yet.", **r)
+        self.waits = Counter("teleassist_logger_backpressure_waits_total", "Times ingest waited for the lander (backlog full).", **r)
+        self.land_seconds = Histogram(
+            "teleassist_logger_land_seconds", "Time to land one WAL segment.", buckets=(0.01, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30), **r
+        )
+
+
+class Logger(Service[LoggerConfig]):
+    """Records the bus into the lake (see the module docstring)."""
+
+    kind = "logger"
+    Config = LoggerConfig
+    tick_s = 0.1
+
+    def setup(self) -> None:
+        cfg = self.config
+        self.lake = Path(cfg.lake or self.context.lake)
+        writer = self.context.instance
+        self._lock = WriterLock(wal_dir(self.lake, writer))
+        self.metrics = _Metrics(self.node.metrics.registry)
+        self.lander = SegmentLander(self.lake, writer, compression=cfg.compression)
+        self.policy = CompactPolicy(cfg.compact_min_files, cfg.compact_small_bytes, cfg.compact_target_bytes, cfg.compression)
+        leftovers = pending_segments(self.lake, writer)
+        first = max([self.lander.done_through, *(n for n, _ in leftovers)]) + 1
+        self.wal = WalWriter(wal_dir(self.lake, writer), first, fsync=cfg.wal_fsync, fsync_interval_s=cfg.wal_fsync_interval_s)
+        self._wal_lock = threading.Lock()
+        self._backlog = threading.Condition()
+        self._backlog_bytes = 0
+        self._sealed: queue.SimpleQueue[tuple[int, Path, int, bool] | None] = queue.SimpleQueue()
+        for n, path in leftovers:
+            self._enqueue(n, path, path.stat().st_size, recovering=True)
+        if leftovers:
+            self.log.info("recovering the WAL", extra={"fields": {"segments": len(leftovers)}})
+        session = None if cfg.all_sessions else self.context.session
+        patterns = [K.pattern(session, s) for s in cfg.streams] or [K.pattern(session)]
+        self.subs = [self.node.subscribe_raw(p, capacity=cfg.channel_capacity) for p in patterns]
+        self._lander_thread = threading.Thread(target=self._land_loop, name="logger-lander", daemon=True)
+        self._lander_thread.start()
+        self._ingest = [threading.Thread(target=self._ingest_loop, args=(s,), name=f"logger-ingest:{s.key_expr}", daemon=True) for s in self.subs]
+        for t in self._ingest:
+            t.start()
+        self.log.info("recording", extra={"fields": {"lake": str(self.lake), "keys": ",".join(patterns), "segment": first}})
+
+    # --- ingest ----------------------------------------------------------
+    def _ingest_loop(self, sub: RawSubscription) -> None:
+        cfg = self.config
+        m = self.metrics
+        while batch := sub.recv_batch(cfg.batch_max):
+            with self._wal_lock:
+                size = self.wal.append(batch)
+                m.received.inc(len(batch))
+                m.wal_bytes.inc(size)
+                if self.wal.bytes >= cfg.rotate_bytes:
+                    self._seal()
+            self._wait_for_backlog()
+
+    def _wait_for_backlog(self) -> None:
+        limit = self.config.max_backlog_bytes
+        with self._backlog:
+            if self._backlog_bytes > limit:
+                self.metrics.waits.inc()
+            while self._backlog_bytes > limit and not self.node.stopping:
+                self._backlog.wait(0.5)
+
+    def _seal(self) -> None:
+        """Seal the active segment (caller holds the WAL lock)."""
+        if self.wal.records:
+            n, path, size = self.wal.seal()
+            self._enqueue(n, path, size, recovering=False)
+
+    def _enqueue(self, n: int, path: Path, size: int, *, recovering: bool) -> None:
+        with self._backlog:
+            self._backlog_bytes += size
+        self.metrics.backlog.set(self._backlog_bytes)
+        self._sealed.put((n, path, size, recovering))
+
+    def handle(self, event: Event) -> None:
+        if isinstance(event, Tick):
+            with self._wal_lock:
+                if self.wal.records and self.wal.age_s >= self.config.rotate_s:
+                    self._seal()
+
+    # --- landing ---------------------------------------------------------
+    def _land_loop(self) -> None:
+        while (item := self._sealed.get()) is not None:
+            n, path, size, recovering = item
+            while not self._land_one(n, path, recovering):
+                if self.node.stopping and self._sealed.empty():
+                    return  # what is left stays in the WAL for the next start
+                time.sleep(1.0)
+            with self._backlog:
+                self._backlog_bytes -= size
+                self._backlog.notify_all()
+            self.metrics.backlog.set(self._backlog_bytes)
+
+    def _land_one(self, n: int, path: Path, recovering: bool) -> bool:
+        m = self.metrics
+        t0 = time.perf_counter()
+        try:
+            landed = self.lander.land(n, path, recovering=recovering)
+        except Exception:
+            self.errors.inc()
+            self.log.exception("landing a WAL segment failed; will retry", extra={"fields": {"segment": n}})
+            self.lander.load_state()  # redo from the state before this segment
+            return False
+        m.land_seconds.observe(time.perf_counter() - t0)
+        m.segments.inc()
+        for dataset, rows in landed.rows.items():
+            m.rows.labels(dataset).inc(rows)
+        for reason, count in landed.rejected.items():
+            m.rejected.labels(reason).inc(count)
+        if landed.damaged_bytes:
+            m.damaged.inc(landed.damaged_bytes)
+            self.log.warning("damaged WAL bytes quarantined", extra={"fields": {"segment": n, "bytes": landed.damaged_bytes}})
+        if self.config.compact:
+            for part_dir in sorted(landed.partitions):
+                try:
+                    if compact_partition(self.lake, part_dir, self.policy) is not None:
+                        m.compactions.inc()
+                except Exception:  # a failed compaction leaves the parts as they were
+                    self.errors.inc()
+                    self.log.exception("compaction failed", extra={"fields": {"partition": str(part_dir)}})
+        return True
+
+    # --- shutdown --------------------------------------------------------
+    def teardown(self) -> None:
+        """Stop listening, write what the channels still hold, land everything, release the WAL."""
+        for sub in self.subs:
+            sub.close()
+        for t in self._ingest:
+            t.join()
+        with self._wal_lock:
+            self._seal()
+            n, path, _ = self.wal.close()
+        if path.exists() and not self.wal.records:
+            path.unlink()
+        self._sealed.put(None)
+        self._lander_thread.join()
+        self._lock.release()
+        self.log.info("stopped", extra={"fields": {"landed_through": self.lander.done_through}})

@@ -1,0 +1,24 @@
+"""What the bus tools (`spy`, `echo`, `replay`) share: the deployment flags and a node of their own."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from teleassist.bus import Node
+from teleassist.cli.run_cmd import add_deployment_arguments, deployment_overrides
+from teleassist.runtime.config import DeploymentConfig, load_deployment
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_deployment_arguments(parser)
+
+
+def deployment(args: argparse.Namespace) -> DeploymentConfig:
+    return load_deployment(args.config, overrides=deployment_overrides(args))
+
+
+def node(args: argparse.Namespace, service: str, dep: DeploymentConfig | None = None) -> Node:
+    """An unopened node for a tool; the instance carries the pid so two tools never share a liveliness token."""
+    dep = dep or deployment(args)
+    return Node(service=service, instance=f"{service}-{os.getpid()}", session=dep.session, bus=dep.bus)

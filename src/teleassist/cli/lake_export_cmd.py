@@ -1,0 +1,64 @@
+"""`teleassist lake export`: one session to CSV files or an MCAP file (Foxglove)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from teleassist.cli import Command
+from teleassist.cli.lake_cmd import add_lake_argument, lake_path
+
+
+def add_stream_arguments(parser: argparse.ArgumentParser) -> None:
+    """--streams / --exclude, shared with `teleassist replay`."""
+    parser.add_argument("--streams", metavar="LIST", help="comma-separated streams, e.g. measured,decision (default: all logged)")
+    parser.add_argument("--exclude", metavar="LIST", default="", help="comma-separated streams to leave out (default: none)")
+
+
+def selected_streams(args: argparse.Namespace, available: list, default_excluded: tuple = ()) -> list:
+    """The streams named by --streams/--exclude, validated, among ``available`` (the session's)."""
+    from teleassist.errors import UsageError
+    from teleassist.schemas import Stream
+
+    def parse(text: str) -> list[Stream]:
+        out = []
+        for name in filter(None, (t.strip() for t in text.split(","))):
+            try:
+                out.append(Stream(name))
+            except ValueError:
+                raise UsageError(f"unknown stream {name!r}; one of {', '.join(s.value for s in Stream)}") from None
+        return out
+
+    chosen = parse(args.streams) if args.streams else [s for s in available if s not in default_excluded]
+    excluded = set(parse(args.exclude))
+    return [s for s in chosen if s not in excluded]
+
+
+def _add(parser: argparse.ArgumentParser) -> None:
+    add_lake_argument(parser)
+    parser.add_argument("--session", required=True, metavar="ID", help="the session to export (required)")
+    parser.add_argument("--format", choices=["csv", "mcap"], required=True, help="csv: OUT/<stream>.csv; mcap: one OUT file (required)")
+    parser.add_argument("--out", type=Path, required=True, metavar="PATH", help="output folder (csv) or file (mcap) (required)")
+    add_stream_arguments(parser)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from teleassist.errors import LakeError
+    from teleassist.lake import export, reader
+
+    lake = lake_path(args)
+    streams = selected_streams(args, reader.session_streams(lake, args.session))
+    if not streams:
+        raise LakeError(f"session {args.session!r} has no selected streams in {lake}")
+    if args.format == "csv":
+        written = export.to_csv(lake, args.session, args.out, streams)
+        for stream, rows in written.items():
+            sys.stdout.write(f"{args.out / (stream.value + '.csv')}: {rows} rows\n")
+    else:
+        n = export.to_mcap(lake, args.session, args.out, streams)
+        sys.stdout.write(f"{args.out}: {n} messages\n")
+    return 0
+
+
+COMMAND = Command(help="export one session to CSV (one file per stream) or MCAP (Foxglove)", add_arguments=_add, run=_run)

@@ -1,0 +1,95 @@
+"""The lake's datasets: one per stream, plus the logger's own record of what was *not* a clean message.
+
+::
+
+    <lake>/_gaps/session=<id>/part-….parquet       sequence anomalies the logger saw
+    <lake>/_rejected/session=<id>/part-….parquet   payloads kept byte for byte that did not land as rows
+
+A dataset folder holds Hive partitions by session exactly like a stream's
+(see :mod:`teleassist.lake.layout`), so the same tools read, list, check and
+compact all of them. The underscore marks a folder that is not a bus stream.
+
+``_gaps`` rows (``kind``):
+
+* ``gap`` — ``missing`` sequence numbers between ``prev_seq`` and ``seq`` never reached the logger;
+* ``joined`` — the first message the logger saw from this publisher had ``seq`` > 0:
+  the ``missing`` = ``seq`` messages before it were sent before the logger listened;
+* ``duplicate``, ``out_of_order``, ``stale`` — the message was landed anyway (it was on the bus),
+  and this row says why a live consumer would have dropped it.
+
+``_rejected`` rows keep ``payload`` exactly as received, with ``reason``:
+``undecodable`` (not MessagePack of a known message), ``invalid`` (a field fails
+validation), ``bad_key`` (not ``teleassist/<session>/<stream>[/<name>]``),
+``session_mismatch`` (header session differs from the key's), and
+``newer_schema`` (the message *did* land, but its publisher's schema is newer
+than this logger's, so fields unknown here are only in these bytes).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pyarrow as pa
+
+from teleassist import __version__
+from teleassist.schemas import Stream
+from teleassist.schemas import keys as K
+
+GAPS = "_gaps"
+REJECTED = "_rejected"
+UNKNOWN_SESSION = "_unknown"
+"""Partition of rejected payloads whose key names no valid session."""
+
+
+def _meta(name: str) -> dict[bytes, bytes]:
+    return {b"teleassist.table": name.encode(), b"teleassist.version": __version__.encode()}
+
+
+GAPS_SCHEMA = pa.schema(
+    [
+        ("key_expr", pa.string()),
+        ("stream", pa.string()),
+        ("source", pa.string()),
+        ("boot_ns", pa.int64()),
+        ("kind", pa.string()),
+        ("prev_seq", pa.int64()),
+        ("seq", pa.int64()),
+        ("missing", pa.int64()),
+        ("recv_ns", pa.int64()),
+    ],
+    metadata=_meta(GAPS),
+)
+
+REJECTED_SCHEMA = pa.schema(
+    [("key_expr", pa.string()), ("recv_ns", pa.int64()), ("reason", pa.string()), ("detail", pa.string()), ("payload", pa.binary())],
+    metadata=_meta(REJECTED),
+)
+
+TABLE_SCHEMAS: dict[str, pa.Schema] = {GAPS: GAPS_SCHEMA, REJECTED: REJECTED_SCHEMA}
+
+DATASETS: tuple[str, ...] = (*(s.value for s in Stream), GAPS, REJECTED)
+"""Every dataset folder name: the streams, then the logger's tables."""
+
+
+def partition(lake: Path, dataset: str, session: str) -> Path:
+    """``<lake>/<dataset>/session=<session>`` for a stream or a table."""
+    if dataset not in DATASETS:
+        raise ValueError(f"unknown dataset {dataset!r}; one of {', '.join(DATASETS)}")
+    return Path(lake) / dataset / f"session={K.check_segment(session, 'session id')}"
+
+
+def partitions(lake: Path, dataset: str | None = None, session: str | None = None) -> list[Path]:
+    """Existing partition folders, optionally of one dataset and/or session, in name order."""
+    names = [dataset] if dataset else list(DATASETS)
+    pattern = f"session={session}" if session else "session=*"
+    return [p for name in names for p in sorted((Path(lake) / name).glob(pattern)) if p.is_dir()]
+
+
+def session_of(partition_dir: Path) -> str:
+    return partition_dir.name.split("=", 1)[1]
+
+
+def table(schema: pa.Schema, rows: list[tuple[object, ...]]) -> pa.Table:
+    """A table of ``rows`` (tuples in schema order)."""
+    columns = list(zip(*rows, strict=True)) if rows else [() for _ in schema]
+    return pa.table([pa.array(list(c), type=f.type) for c, f in zip(columns, schema, strict=True)], schema=schema)
