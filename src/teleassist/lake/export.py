@@ -43,10 +43,10 @@ def to_csv(lake: Path, session: str, out_dir: Path, streams: Iterable[Stream]) -
         files = [str(p) for p in layout.parts(lake, stream, session)]
         if not files:
             continue
-        schema = con.sql("select * from read_parquet(?, union_by_name = true, hive_partitioning = false) limit 0", params=[files]).fetch_arrow_table().schema
+        schema = reader.arrow_table(con.sql("select * from read_parquet(?, union_by_name = true, hive_partitioning = false) limit 0", params=[files])).schema
         cols = [f"to_json({_quoted(f.name)}) as {_quoted(f.name)}" if pa.types.is_list(f.type) else _quoted(f.name) for f in schema]
         sql = f"select ? as session, {', '.join(cols)} from read_parquet(?, union_by_name = true, hive_partitioning = false) order by recv_ns"
-        table = con.sql(sql, params=[session, files]).fetch_arrow_table()
+        table = reader.arrow_table(con.sql(sql, params=[session, files]))
         path = out_dir / f"{stream.value}.csv"
         layout.write_atomic(path, lambda tmp, t=table: pacsv.write_csv(t, tmp))
         written[stream] = table.num_rows

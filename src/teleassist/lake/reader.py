@@ -27,6 +27,16 @@ Logged = tuple[int, str, Header]
 _BATCH = 8192
 
 
+def arrow_table(rel: duckdb.DuckDBPyRelation) -> pa.Table:
+    """A relation's result as Arrow (DuckDB 2 renamed ``fetch_arrow_table``; 1.x has only the old name)."""
+    return (getattr(rel, "to_arrow_table", None) or rel.fetch_arrow_table)()
+
+
+def arrow_reader(rel: duckdb.DuckDBPyRelation, batch_rows: int) -> pa.RecordBatchReader:
+    """A relation's result as Arrow batches (``to_arrow_reader`` in DuckDB 2, ``fetch_arrow_reader`` in 1.x)."""
+    return (getattr(rel, "to_arrow_reader", None) or rel.fetch_arrow_reader)(batch_rows)
+
+
 def session_streams(lake: Path, session: str) -> list[Stream]:
     """The streams that have parts for ``session``."""
     return [s for s in Stream if any(layout.parts(lake, s, session))]
@@ -68,10 +78,11 @@ def read_stream(lake: Path, session: str, stream: Stream, start_ns: int = 0, end
     if not files:
         return
     con = duckdb.connect()
-    reader = con.sql(
+    rel = con.sql(
         "select * from read_parquet(?, union_by_name = true, hive_partitioning = false) where recv_ns between ? and ? order by recv_ns, key_expr, seq",
         params=[files, start_ns, end_ns],
-    ).fetch_arrow_reader(_BATCH)
+    )
+    reader = arrow_reader(rel, _BATCH)
     for batch in reader:
         table = pa.Table.from_batches([batch])
         recv = table["recv_ns"].to_pylist()

@@ -1,0 +1,135 @@
+"""WAL segments to Parquet: every payload lands somewhere, redo after a crash never duplicates, gaps are data."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import duckdb
+import msgspec
+import polars as pl
+import pyarrow.parquet as pq
+import pytest
+
+from teleassist.lake import layout
+from teleassist.lake.ingest import STATE_FILE, SegmentLander, wal_dir
+from teleassist.lake.tables import GAPS, REJECTED, UNKNOWN_SESSION
+from teleassist.lake.wal import FILE_HEADER, WalWriter
+from teleassist.schemas import SCHEMA_VERSION, MeasuredAction, Stream, encode
+from teleassist.schemas import keys as K
+
+
+def measured(session: str, seq: int, *, source: str = "adapter", boot_ns: int = 1, **kw: object) -> tuple[str, bytes, int]:
+    msg = MeasuredAction(session=session, source=source, boot_ns=boot_ns, seq=seq, t_ns=10 + seq, interface="snp", action="Soft Puff", **kw)  # type: ignore[arg-type]
+    return K.key(session, Stream.MEASURED, "snp"), encode(msg), 1_000 + seq
+
+
+def segment(lake: Path, n: int, records: list[tuple[str, bytes, int]], writer: str = "w") -> Path:
+    w = WalWriter(wal_dir(lake, writer), n, fsync="never")
+    w.append(records)
+    return w.close()[1]
+
+
+def rows(lake: Path, dataset: str, session: str) -> pl.DataFrame:
+    files = sorted((lake / dataset / f"session={session}").glob("*.parquet"))
+    return pl.concat([pl.read_parquet(f) for f in files], how="diagonal_relaxed") if files else pl.DataFrame()
+
+
+def test_every_payload_lands_as_a_row_or_byte_for_byte_in_rejected(tmp_path: Path) -> None:
+    garbage = b"\xc1\xff"  # 0xc1 is never valid MessagePack
+    bad_value = msgspec.msgpack.encode({"type": "measured_action", "interface": "snp", "action": "Soft Puff", "magnitude": 7.0, "session": "a"})
+    records = [
+        measured("a", 0),
+        measured("b", 0),
+        (K.key("a", Stream.MEASURED, "snp"), garbage, 5),
+        (K.key("a", Stream.MEASURED, "snp"), bad_value, 6),
+        ("teleassist/a/nonsense/x", b"zz", 7),
+        (K.key("a", Stream.MEASURED, "snp"), measured("b", 1)[1], 8),  # header says b, key says a
+        ("teleassist/no session/x", b"q", 9),
+    ]
+    path = segment(tmp_path, 0, records)
+    landed = SegmentLander(tmp_path, "w").land(0, path)
+    assert not path.exists()
+    assert landed.rows == {"measured": 2, REJECTED: 5}
+    assert landed.rejected == {"undecodable": 1, "invalid": 1, "bad_key": 2, "session_mismatch": 1}
+    assert rows(tmp_path, "measured", "a")["seq"].to_list() == [0]
+    assert rows(tmp_path, "measured", "b")["seq"].to_list() == [0]
+    rej = rows(tmp_path, REJECTED, "a").sort("recv_ns")
+    assert rej["payload"].to_list() == [garbage, bad_value, b"zz", measured("b", 1)[1]]
+    assert rej["reason"].to_list() == ["undecodable", "invalid", "bad_key", "session_mismatch"]
+    assert "magnitude" in rej["detail"][1]
+    assert rows(tmp_path, REJECTED, UNKNOWN_SESSION)["payload"].to_list() == [b"q"]
+
+
+def test_gaps_joins_and_duplicates_are_recorded_also_across_a_restart(tmp_path: Path) -> None:
+    lander = SegmentLander(tmp_path, "w")
+    lander.land(0, segment(tmp_path, 0, [measured("s", 5), measured("s", 6), measured("s", 8), measured("s", 8)]))
+    restarted = SegmentLander(tmp_path, "w")  # a new process: state comes from state.json
+    restarted.land(1, segment(tmp_path, 1, [measured("s", 12), measured("s", 0, source="other")]))
+    gaps = rows(tmp_path, GAPS, "s").sort("recv_ns")
+    assert gaps.select("kind", "prev_seq", "seq", "missing").rows() == [
+        ("joined", -1, 5, 5),
+        ("gap", 6, 8, 1),
+        ("duplicate", -1, 8, 0),
+        ("gap", 8, 12, 3),
+    ]
+    # the duplicate was on the bus, so it is in the lake too
+    assert rows(tmp_path, "measured", "s")["seq"].to_list() == [5, 6, 8, 8, 12, 0]
+
+
+def test_a_redo_after_a_crash_replaces_parts_instead_of_duplicating_them(tmp_path: Path) -> None:
+    records = [measured("s", i) for i in range(50)]
+    path = segment(tmp_path, 3, records)
+    saved = path.read_bytes()
+    SegmentLander(tmp_path, "w").land(3, path)
+    names = sorted(p.name for p in layout.parts(tmp_path, Stream.MEASURED))
+    # crash after the parts were renamed into place but before the state was saved: redo from the old state
+    path.write_bytes(saved)
+    (wal_dir(tmp_path, "w") / STATE_FILE).unlink()
+    SegmentLander(tmp_path, "w").land(3, path)
+    assert sorted(p.name for p in layout.parts(tmp_path, Stream.MEASURED)) == names
+    assert rows(tmp_path, "measured", "s").height == 50
+    # crash after the state was saved but before the segment was deleted: nothing is landed again
+    path.write_bytes(saved)
+    again = SegmentLander(tmp_path, "w").land(3, path)
+    assert again.skipped and not path.exists()
+    assert rows(tmp_path, "measured", "s").height == 50
+    assert rows(tmp_path, GAPS, "s").height == 0
+
+
+def test_a_message_of_a_newer_schema_lands_and_keeps_its_unknown_fields_in_rejected(tmp_path: Path) -> None:
+    class MeasuredActionV2(MeasuredAction, tag="measured_action", kw_only=True):
+        pressure_pa: float = 0.0
+
+    newer = MeasuredActionV2(session="s", source="a", seq=0, interface="snp", action="Soft Puff", pressure_pa=12.5, schema_version=SCHEMA_VERSION + 1)
+    payload = encode(newer)
+    SegmentLander(tmp_path, "w").land(0, segment(tmp_path, 0, [(K.key("s", Stream.MEASURED, "snp"), payload, 1)]))
+    assert rows(tmp_path, "measured", "s")["action"].to_list() == ["Soft Puff"]
+    (kept,) = rows(tmp_path, REJECTED, "s").iter_rows(named=True)
+    assert kept["reason"] == "newer_schema"
+    assert msgspec.msgpack.decode(kept["payload"])["pressure_pa"] == 12.5
+
+
+def test_parts_describe_themselves(tmp_path: Path) -> None:
+    SegmentLander(tmp_path, "w").land(4, segment(tmp_path, 4, [measured("s", 0)]))
+    (part,) = layout.parts(tmp_path, Stream.MEASURED)
+    meta = pq.read_schema(part).metadata
+    assert meta[b"teleassist.stream"] == b"measured" and meta[b"teleassist.writer"] == b"w" and meta[b"teleassist.wal_segment"] == b"4"
+    assert part.name == layout.part_name(1_000, "w", 4)
+    assert duckdb.connect().execute("select session, seq from read_parquet(?, hive_partitioning = true)", [str(part)]).fetchall() == [("s", 0)]
+
+
+@pytest.mark.parametrize("cut", [0.3, 0.7])
+def test_a_torn_wal_tail_is_quarantined_not_dropped(tmp_path: Path, cut: float) -> None:
+    w = WalWriter(wal_dir(tmp_path, "w"), 0, fsync="never")
+    w.append([measured("s", 0)])
+    w.append([measured("s", 1)])
+    path = w.close()[1]
+    data = path.read_bytes()
+    whole = len(FILE_HEADER) + (len(data) - len(FILE_HEADER)) // 2  # the two blocks are the same size
+    torn = data[: whole + int((len(data) - whole) * cut)]
+    path.write_bytes(torn)
+    landed = SegmentLander(tmp_path, "w").land(0, path)
+    (q,) = (tmp_path / layout.QUARANTINE_DIR).rglob("*.bin")
+    assert landed.damaged_bytes == q.stat().st_size > 0
+    assert torn.endswith(q.read_bytes())
+    assert rows(tmp_path, "measured", "s")["seq"].to_list() == [0]

@@ -1,0 +1,142 @@
+"""The logger as a process on a real Zenoh bus: SIGKILL loses nothing it received, sessions stay apart, stop lands all."""
+
+from __future__ import annotations
+
+import random
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import duckdb
+import polars as pl
+import pytest
+from lake_helpers import read_all
+
+from teleassist.bus import BusConfig, Node, wait_until
+from teleassist.lake import layout
+from teleassist.lake.ingest import pending_segments
+from teleassist.lake.tables import GAPS
+from teleassist.schemas import MeasuredAction, RobotState, Stream
+
+
+class Stream_:
+    """Publishes measured actions and robot states continuously from a thread until stopped."""
+
+    def __init__(self, node: Node, interval_s: float = 0.0002) -> None:
+        self.measured = node.publisher(Stream.MEASURED, "snp")
+        self.state = node.publisher(Stream.STATE, "sim")
+        self.interval_s = interval_s
+        self.sent = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        i = 0
+        while not self._stop.is_set():
+            self.measured.publish(MeasuredAction(interface="snp", action="Soft Puff", event_id=i))
+            if i % 10 == 0:
+                self.state.publish(RobotState(trial_id=f"t{i}", x=0.1 * i, y=0.0, theta=0.0, mode="x"))
+            i += 1
+            self.sent = i
+            time.sleep(self.interval_s)
+
+    def __enter__(self) -> Stream_:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+def runs(seqs: list[int]) -> list[tuple[int, int]]:
+    """Maximal runs of consecutive numbers as (first, length)."""
+    out: list[tuple[int, int]] = []
+    for s in seqs:
+        if out and s == out[-1][0] + out[-1][1]:
+            out[-1] = (out[-1][0], out[-1][1] + 1)
+        else:
+            out.append((s, 1))
+    return out
+
+
+@pytest.mark.slow
+def test_sigkill_at_any_moment_loses_nothing_the_logger_had_received(tmp_path: Path, bus: BusConfig, session_id: str, logger_factory) -> None:
+    lake = tmp_path / "lake"
+    # rotate and compact constantly, so kills land during WAL writes, Parquet commits and folder swaps alike
+    logger = logger_factory(session_id, lake, "rotate_s=0.05", "compact_min_files=3", "wal_fsync=never")
+    rng = random.Random(6)
+    received_before_kill: list[int] = []
+    with Node(service="pub", session=session_id, bus=bus) as node:
+        logger.start(node)
+        with Stream_(node) as pub:
+            assert pub.measured.wait_matched(10.0)
+            for _ in range(3):
+                assert wait_until(lambda: logger.received() > 200, 10.0), logger.output()
+                time.sleep(rng.uniform(0.05, 0.6))
+                received_before_kill.append(logger.received())
+                logger.kill()
+                assert pending_segments(lake, "logger"), "a killed logger leaves its WAL behind"
+                logger.start(node)
+            assert wait_until(lambda: logger.received() > 200, 10.0)
+        received_last = logger.received()
+        assert logger.stop() == 0, logger.output()
+    assert not pending_segments(lake, "logger"), "a clean stop lands the whole WAL"
+
+    measured = read_all(lake, Stream.MEASURED)  # every file through DuckDB and Polars
+    read_all(lake, Stream.STATE)
+    seqs = measured.filter(pl.col("key_expr").str.ends_with("/measured/snp"))["seq"].sort().to_list()
+    assert len(seqs) == len(set(seqs)), "no message landed twice"
+    found = runs(seqs)
+    # one unbroken run per logger incarnation: what each had received, and at least as much as it reported
+    assert len(found) == len(received_before_kill) + 1, found
+    assert found[0][0] == 0
+    lower_bounds = [*received_before_kill, received_last]
+    for (_, length), lower in zip(found, lower_bounds, strict=True):
+        assert length >= lower * 0.9 >= 1  # both keys count in `received`; measured is 10/11 of them
+    # the messages published while the logger was down are recorded as gaps, not silently missing
+    gaps = pl.read_parquet(str(lake / GAPS / "*" / "*.parquet")).filter((pl.col("kind") == "gap") & pl.col("key_expr").str.ends_with("/measured/snp"))
+    holes = [(a + n, b) for (a, n), (b, _) in zip(found, found[1:], strict=False)]
+    assert sorted(zip(gaps["prev_seq"] + 1, gaps["seq"], strict=True)) == holes
+    assert all(layout.is_part(p) for p in lake.glob("*/session=*/*") if not p.name.startswith("."))
+
+
+def test_two_concurrent_sessions_land_in_their_own_partitions(tmp_path: Path, bus: BusConfig, logger_factory) -> None:
+    lake = tmp_path / "lake"
+    logger = logger_factory("a", lake, "all_sessions=true", "rotate_s=0.2")
+    with Node(service="pa", session="a", bus=bus) as na, Node(service="pb", session="b", bus=bus) as nb:
+        logger.start(na)
+        pubs = {"a": na.publisher(Stream.MEASURED, "snp"), "b": nb.publisher(Stream.MEASURED, "snp")}
+        for p in pubs.values():
+            assert p.wait_matched(10.0)
+
+        def send(session: str) -> None:
+            for i in range(3000):
+                pubs[session].publish(MeasuredAction(interface="snp", action=f"{session}-{i}", event_id=i))
+
+        threads = [threading.Thread(target=send, args=(s,)) for s in pubs]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert wait_until(lambda: logger.received() >= 6000, 20.0)
+        assert logger.stop() == 0, logger.output()
+    assert layout.sessions(lake) == ["a", "b"]
+    con = duckdb.connect()
+    rows = con.execute(
+        "select session, count(*), count(distinct seq), bool_and(starts_with(action, session || '-')), bool_and(key_expr = 'teleassist/' || session || '/measured/snp')"
+        " from read_parquet(?, hive_partitioning = true) group by session order by session",
+        [layout.glob(lake, Stream.MEASURED)],
+    ).fetchall()
+    assert rows == [("a", 3000, 3000, True, True), ("b", 3000, 3000, True, True)]
+
+
+def test_a_second_logger_on_the_same_wal_refuses_to_start(tmp_path: Path, bus: BusConfig, session_id: str, logger_factory) -> None:
+    lake = tmp_path / "lake"
+    first = logger_factory(session_id, lake).start()
+    second = logger_factory(session_id, lake)
+    done = subprocess.run([*second.argv, "--set", "metrics_port=-1"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1
+    assert "in use by another logger" in done.stderr
+    assert first.stop() == 0
