@@ -92,16 +92,19 @@ def stream_schema(stream: Stream) -> pa.Schema:
 
 def to_table(stream: Stream, rows: Sequence[tuple[str, int, Header]]) -> pa.Table:
     """A table of ``(key_expr, recv_ns, message)`` rows, all of one stream."""
-    schema = stream_schema(Stream(stream))
-    columns: dict[str, list[Any]] = {name: [] for name in schema.names}
-    message_fields = [n for n in schema.names if n not in ("type", "key_expr", "recv_ns")]
-    for key_expr, recv_ns, msg in rows:
-        columns["type"].append(tag_of(msg))
-        columns["key_expr"].append(key_expr)
-        columns["recv_ns"].append(recv_ns)
-        for name in message_fields:
-            columns[name].append(getattr(msg, name, None))
+    stream = Stream(stream)
+    schema = stream_schema(stream)
+    msgs = [m for _, _, m in rows]
+    tags = _tags(stream)
+    columns: dict[str, list[Any]] = {"type": [tags[type(m)] for m in msgs], "key_expr": [k for k, _, _ in rows], "recv_ns": [r for _, r, _ in rows]}
+    for name in schema.names[len(EXTRA_COLUMNS) :]:  # one comprehension per column: the logger lands ~10^5 rows/s through here
+        columns[name] = [getattr(m, name, None) for m in msgs]
     return pa.table({n: pa.array(columns[n], type=schema.field(n).type) for n in schema.names}, schema=schema)
+
+
+@cache
+def _tags(stream: Stream) -> dict[type, str]:
+    return {cls: tag_of(cls) for cls in STREAM_TYPES[stream]}
 
 
 def from_table(table: pa.Table) -> Iterable[Header]:

@@ -38,7 +38,7 @@ from teleassist.lake.compact import compacted_names
 from teleassist.lake.locks import partition_lock
 from teleassist.lake.tables import GAPS, GAPS_SCHEMA, REJECTED, REJECTED_SCHEMA, UNKNOWN_SESSION, partition, table
 from teleassist.lake.wal import SegmentRead, read_segment, segments
-from teleassist.schemas import SCHEMA_VERSION, Header, Stream, decoder
+from teleassist.schemas import SCHEMA_VERSION, STREAM_TYPES, Header, Stream, decoder
 from teleassist.schemas import keys as K
 
 STATE_FILE = "state.json"
@@ -65,10 +65,14 @@ class Landed:
     """True when the segment had been landed before a crash and was only deleted."""
 
 
-class _Parsed(msgspec.Struct, frozen=True):
+class _Parsed(msgspec.Struct):
+    """What a key says, and the decoder that fits its traffic."""
+
     session: str
     stream: Stream | None
     error: str = ""
+    decoder: msgspec.msgpack.Decoder[Header] | None = None
+    """The stream's decoder, or once a key's type is known on a multi-type stream, that type's own (about 2x faster)."""
 
 
 class SegmentLander:
@@ -80,6 +84,7 @@ class SegmentLander:
         self.dir = wal_dir(lake, writer)
         self.compression = compression
         self._decoders = {s: decoder(s) for s in Stream}
+        self._single = {cls: msgspec.msgpack.Decoder(cls) for s in Stream if len(STREAM_TYPES[s]) > 1 for cls in STREAM_TYPES[s]}
         self._keys: dict[str, _Parsed] = {}
         self.tracker = SequenceTracker()
         self.done_through = -1
@@ -108,7 +113,7 @@ class SegmentLander:
             try:
                 session, stream, _ = K.parse(key)
                 K.check_segment(session, "session id")
-                p = _Parsed(session, stream)
+                p = _Parsed(session, stream, decoder=self._decoders[stream])
             except ValueError as exc:
                 p = _Parsed(_session_guess(key), None, str(exc))
             if len(self._keys) < 100_000:
@@ -123,7 +128,7 @@ class SegmentLander:
                 out.reject(p.session, key, recv_ns, "bad_key", p.error, payload)
                 continue
             try:
-                msg: Header = self._decoders[p.stream].decode(payload)
+                msg: Header = self._decode(p, payload)
             except msgspec.ValidationError as exc:
                 out.reject(p.session, key, recv_ns, "invalid", str(exc), payload)
                 continue
@@ -146,6 +151,17 @@ class SegmentLander:
                     kind, prev, missing = v.value, -1, 0
                 out.gap(p.session, (key, p.stream.value, msg.source, msg.boot_ns, kind, prev, msg.seq, missing, recv_ns))
             out.row(p.stream, p.session, key, recv_ns, msg)
+
+    def _decode(self, p: _Parsed, payload: bytes) -> Header:
+        stream_decoder = self._decoders[p.stream]  # type: ignore[index]
+        if p.decoder is not stream_decoder:
+            try:
+                return p.decoder.decode(payload)  # type: ignore[union-attr]
+            except (msgspec.ValidationError, msgspec.DecodeError):
+                pass  # another type on this key, or bad bytes: the stream decoder decides, and words the reason
+        msg = stream_decoder.decode(payload)
+        p.decoder = self._single.get(type(msg), stream_decoder)
+        return msg
 
     # --- landing ----------------------------------------------------------
     def land(self, n: int, path: Path, *, recovering: bool = False) -> Landed:

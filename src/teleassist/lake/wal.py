@@ -14,7 +14,8 @@ of records::
 
     file header  b"TELEASSIST-WAL\\x00\\x01"                    (16 bytes)
     block        magic b"TAWB" | n u32 | body_len u32 | crc32(body) u32
-    body         n × ( recv_ns i64 | key_len u16 | payload_len u32 | key | payload )
+    body         n_keys u16 | n_keys × ( key_len u16 | key )          the block's distinct keys
+                 n × ( recv_ns i64 | key_index u16 | payload_len u32 | payload )
 
 All integers little-endian. The CRC makes a block that a crash or the disk
 tore detectable; the reader skips it, resynchronises on the next magic, and
@@ -48,6 +49,7 @@ FILE_HEADER = b"TELEASSIST-WAL\x00\x01"
 BLOCK_MAGIC = b"TAWB"
 _BLOCK = struct.Struct("<4sIII")
 _REC = struct.Struct("<qHI")
+_U16 = struct.Struct("<H")
 _SEGMENT = re.compile(r"^seg-(\d{12})\.wal$")
 
 FsyncPolicy = Literal["never", "interval", "always"]
@@ -68,16 +70,22 @@ def segments(directory: Path) -> list[tuple[int, Path]]:
 def encode_block(records: Sequence[RawRecord], key_cache: dict[str, bytes] | None = None) -> bytes:
     """One block holding ``records``; ``key_cache`` saves re-encoding the same keys."""
     cache = {} if key_cache is None else key_cache
+    index: dict[str, int] = {}
     parts: list[bytes] = []
     pack = _REC.pack
     for key, payload, recv_ns in records:
+        i = index.get(key)
+        if i is None:
+            i = index[key] = len(index)
+        parts.append(pack(recv_ns, i, len(payload)))
+        parts.append(payload)
+    table = [_U16.pack(len(index))]
+    for key in index:
         kb = cache.get(key)
         if kb is None:
             kb = cache[key] = key.encode()
-        parts.append(pack(recv_ns, len(kb), len(payload)))
-        parts.append(kb)
-        parts.append(payload)
-    body = b"".join(parts)
+        table.append(_U16.pack(len(kb)) + kb)
+    body = b"".join(table + parts)
     return _BLOCK.pack(BLOCK_MAGIC, len(records), len(body), zlib.crc32(body)) + body
 
 
@@ -91,18 +99,24 @@ class SegmentRead:
 
 
 def _decode_body(body: memoryview, n: int) -> list[RawRecord]:
+    raw = bytes(body)  # one copy per block; slicing bytes then yields each payload directly
+    (n_keys,) = _U16.unpack_from(raw, 0)
+    off = _U16.size
+    keys = []
+    for _ in range(n_keys):
+        (klen,) = _U16.unpack_from(raw, off)
+        off += _U16.size
+        keys.append(raw[off : off + klen].decode())
+        off += klen
     out: list[RawRecord] = []
-    off = 0
     unpack = _REC.unpack_from
     size = _REC.size
     for _ in range(n):
-        recv_ns, klen, plen = unpack(body, off)
+        recv_ns, ki, plen = unpack(raw, off)
         off += size
-        key = bytes(body[off : off + klen]).decode()
-        off += klen
-        out.append((key, bytes(body[off : off + plen]), recv_ns))
+        out.append((keys[ki], raw[off : off + plen], recv_ns))
         off += plen
-    if off != len(body):
+    if off != len(raw):
         raise ValueError("block body length does not match its records")
     return out
 
@@ -144,7 +158,7 @@ def _valid_block(data: memoryview, off: int) -> tuple[list[RawRecord], int] | No
         return None
     try:
         return _decode_body(body, n), start + body_len
-    except (ValueError, UnicodeDecodeError, struct.error):
+    except (ValueError, UnicodeDecodeError, IndexError, struct.error):
         return None
 
 
