@@ -116,10 +116,12 @@ class _RateLimitedLog:
 class Publisher(Generic[M]):
     """Publishes one stream's messages on one key, stamping the header (source, boot, seq, time)."""
 
-    __slots__ = ("_allowed", "_node", "_pub", "_published", "_seq", "key_expr", "stream")
+    __slots__ = ("_allowed", "_node", "_pub", "_published", "_seq", "key_expr", "session", "stream")
 
     def __init__(self, node: Node, stream: Stream, key_expr: str, pub: zenoh.Publisher) -> None:
         self._node = node
+        self.session = K.parse(key_expr)[0]
+        """The session of the key, stamped in every header (subscribers reject a mismatch)."""
         self._pub = pub
         self._seq = 0
         self._allowed = STREAM_TYPES[stream]
@@ -132,7 +134,7 @@ class Publisher(Generic[M]):
         if type(msg) not in self._allowed:
             raise TypeError(f"{type(msg).__name__} cannot be published on stream {self.stream.value!r}")
         node = self._node
-        msg.session = node.session_id
+        msg.session = self.session
         msg.source = node.source
         msg.boot_ns = node.boot_ns
         msg.seq = self._seq
