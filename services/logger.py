@@ -33,7 +33,8 @@ import msgspec
 from prometheus_client import Counter, Gauge, Histogram
 
 from teleassist.bus import Event, RawSubscription, Tick
-from teleassist.lake.compact import CompactPolicy, compact_partition
+from teleassist.errors import LakeError
+from teleassist.lake.compact import CompactPolicy, clean_staging, compact_partition
 from teleassist.lake.ingest import SegmentLander, pending_segments, wal_dir
 from teleassist.lake.locks import WriterLock
 from teleassist.lake.wal import WalWriter
@@ -117,10 +118,12 @@ class Logger(Service[LoggerConfig]):
         self.metrics = _Metrics(self.node.metrics.registry)
         self.lander = SegmentLander(self.lake, writer, compression=cfg.compression)
         self.policy = CompactPolicy(cfg.compact_min_files, cfg.compact_small_bytes, cfg.compact_target_bytes, cfg.compression)
+        clean_staging(self.lake)  # a compaction this logger was running when it died
         leftovers = pending_segments(self.lake, writer)
         first = max([self.lander.done_through, *(n for n, _ in leftovers)]) + 1
         self.wal = WalWriter(wal_dir(self.lake, writer), first, fsync=cfg.wal_fsync, fsync_interval_s=cfg.wal_fsync_interval_s)
         self._wal_lock = threading.Lock()
+        self._failure = ""
         self._backlog = threading.Condition()
         self._backlog_bytes = 0
         self._sealed: queue.SimpleQueue[tuple[int, Path, int, bool] | None] = queue.SimpleQueue()
@@ -144,11 +147,17 @@ class Logger(Service[LoggerConfig]):
         m = self.metrics
         while batch := sub.recv_batch(cfg.batch_max):
             with self._wal_lock:
-                size = self.wal.append(batch)
+                try:
+                    size = self.wal.append(batch)
+                    if self.wal.bytes >= cfg.rotate_bytes:
+                        self._seal()
+                except OSError as exc:  # full or failing disk: nothing more can be received durably
+                    self._failure = f"cannot write the WAL in {self.wal.directory}: {exc}"
+                    self.log.error("stopping", extra={"fields": {"reason": self._failure}})
+                    self.node.request_stop()
+                    return
                 m.received.inc(len(batch))
                 m.wal_bytes.inc(size)
-                if self.wal.bytes >= cfg.rotate_bytes:
-                    self._seal()
             self._wait_for_backlog()
 
     def _wait_for_backlog(self) -> None:
@@ -227,11 +236,14 @@ class Logger(Service[LoggerConfig]):
         for t in self._ingest:
             t.join()
         with self._wal_lock:
-            self._seal()
-            n, path, _ = self.wal.close()
-        if path.exists() and not self.wal.records:
-            path.unlink()
+            if not self._failure:
+                self._seal()
+                _, path, _ = self.wal.close()
+                if not self.wal.records:
+                    path.unlink()
         self._sealed.put(None)
         self._lander_thread.join()
         self._lock.release()
+        if self._failure:  # a non-zero exit, so a supervisor restarts the logger (with backoff) once there is room
+            raise LakeError(self._failure)
         self.log.info("stopped", extra={"fields": {"landed_through": self.lander.done_through}})

@@ -32,6 +32,10 @@ class _Key:
     seen_bytes: int = 0
 
 
+_QUIET = frozenset({"schema_version", "session", "boot_ns", "t_ns", "origin_ns"})
+"""Header fields left out of the LAST column (the key and TYPE columns say them, or they are noise to a reader)."""
+
+
 class SpyRow(msgspec.Struct, kw_only=True):
     key_expr: str
     type: str
@@ -45,7 +49,7 @@ class SpyRow(msgspec.Struct, kw_only=True):
     errors: int
     """Payloads that did not decode."""
     last: str
-    """The last decoded message as JSON (or the last decode error)."""
+    """The last decoded message as JSON without its routine header fields (or the last decode error)."""
 
 
 class Spy:
@@ -91,7 +95,8 @@ class Spy:
             dn, db = k.count - k.seen_count, k.bytes - k.seen_bytes
             k.seen_count, k.seen_bytes = k.count, k.bytes
             if k.last is not None:
-                last, tag = msgspec.json.encode(k.last).decode(), str(type(k.last).__struct_config__.tag)
+                fields = {n: v for n, v in msgspec.structs.asdict(k.last).items() if n not in _QUIET}  # type: ignore[arg-type]
+                last, tag = msgspec.json.encode(fields).decode(), str(type(k.last).__struct_config__.tag)
             else:
                 last, tag = f"error: {k.last_error}", "?"
             rows.append(
