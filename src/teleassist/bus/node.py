@@ -333,17 +333,20 @@ class Node:
         zs.close()
 
     # --- publishing ------------------------------------------------------
-    def publisher(self, stream: Stream, name: str | None = None, *, session: str | None = None, express: bool | None = None) -> Publisher[Any]:
-        """A publisher on ``teleassist/<session>/<stream>[/<name>]``: reliable, blocking congestion control."""
-        key_expr = K.key(session or self.session_id, stream, name)
-        pub = self.zenoh_session.declare_publisher(
+    def _declare_publisher(self, key_expr: str, stream: Stream, express: bool | None) -> zenoh.Publisher:
+        """Reliable, blocking congestion control; commands and control at high priority; latency streams express."""
+        return self.zenoh_session.declare_publisher(
             key_expr,
             congestion_control=zenoh.CongestionControl.BLOCK,
             reliability=zenoh.Reliability.RELIABLE,
             priority=zenoh.Priority.INTERACTIVE_HIGH if stream in (Stream.COMMAND, Stream.CONTROL) else zenoh.Priority.DATA,
             express=(stream in _EXPRESS) if express is None else express,
         )
-        p: Publisher[Any] = Publisher(self, Stream(stream), key_expr, pub)
+
+    def publisher(self, stream: Stream, name: str | None = None, *, session: str | None = None, express: bool | None = None) -> Publisher[Any]:
+        """A publisher on ``teleassist/<session>/<stream>[/<name>]``: reliable, blocking congestion control."""
+        key_expr = K.key(session or self.session_id, stream, name)
+        p: Publisher[Any] = Publisher(self, Stream(stream), key_expr, self._declare_publisher(key_expr, stream, express))
         self._publishers.append(p)
         return p
 
@@ -354,14 +357,7 @@ class Node:
     def raw_publisher(self, key_expr: str, *, express: bool | None = None) -> RawPublisher:
         """A declared publisher of encoded bytes on one concrete key, same QoS as :meth:`publisher`."""
         _, stream, _ = K.parse(key_expr)
-        pub = self.zenoh_session.declare_publisher(
-            key_expr,
-            congestion_control=zenoh.CongestionControl.BLOCK,
-            reliability=zenoh.Reliability.RELIABLE,
-            priority=zenoh.Priority.INTERACTIVE_HIGH if stream in (Stream.COMMAND, Stream.CONTROL) else zenoh.Priority.DATA,
-            express=(stream in _EXPRESS) if express is None else express,
-        )
-        raw = RawPublisher(self, key_expr, pub)
+        raw = RawPublisher(self, key_expr, self._declare_publisher(key_expr, stream, express))
         self._publishers.append(raw)
         return raw
 

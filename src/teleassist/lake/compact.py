@@ -82,13 +82,6 @@ def _exchange(a: Path, b: Path) -> None:
     os.rename(aside, a)
 
 
-def _fsync_dir(d: Path) -> None:
-    fd = os.open(d, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
 
 def compacted_names(partition: Path) -> set[str]:
     """Every part name that a merged part of ``partition`` replaced (directly or through earlier merges)."""
@@ -153,9 +146,9 @@ def compact_partition(lake: Path, partition: Path, policy: CompactPolicy = Compa
             result.rows += _merge(chunk, out, policy.compression)
             result.merged.append(partition / out.name)
             result.replaced += len(chunk)
-        _fsync_dir(staging)
+        layout.fsync_dir(staging)
         _exchange(staging, partition)
-        _fsync_dir(partition.parent)
+        layout.fsync_dir(partition.parent)
         shutil.rmtree(staging)
         return result
 

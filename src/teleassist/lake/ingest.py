@@ -21,7 +21,6 @@ publisher sent while the logger was down show up as a ``gap``.
 from __future__ import annotations
 
 import json
-import os
 from collections import defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -198,7 +197,7 @@ class SegmentLander:
         self.done_through = n
         self._save_state()
         path.unlink()
-        _fsync_dir(self.dir)
+        layout.fsync_dir(self.dir)
         return result
 
 
@@ -209,13 +208,6 @@ def _session_guess(key: str) -> str:
     except ValueError:
         return UNKNOWN_SESSION
 
-
-def _fsync_dir(d: Path) -> None:
-    fd = os.open(d, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 class _Groups:

@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Literal
 
 from teleassist.bus import RawRecord
+from teleassist.lake import layout
 
 FILE_HEADER = b"TELEASSIST-WAL\x00\x01"
 BLOCK_MAGIC = b"TAWB"
@@ -162,13 +163,6 @@ def _valid_block(data: memoryview, off: int) -> tuple[list[RawRecord], int] | No
         return None
 
 
-def _fsync_dir(directory: Path) -> None:
-    fd = os.open(directory, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
 
 class WalWriter:
     """Appends blocks to the active segment; :meth:`seal` closes it and opens the next.
@@ -190,7 +184,7 @@ class WalWriter:
         self.path = self.directory / segment_name(n)
         self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
         self._write(FILE_HEADER)
-        _fsync_dir(self.directory)  # the segment's name survives a power cut along with its blocks
+        layout.fsync_dir(self.directory)  # the segment's name survives a power cut along with its blocks
         self.bytes = len(FILE_HEADER)
         self.records = 0
         self.opened = time.monotonic()
