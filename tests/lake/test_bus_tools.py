@@ -95,15 +95,16 @@ def test_replay_reproduces_a_logged_session_exactly_and_restamps_loops_and_windo
             ["--as-session", "copy", "--streams", "measured", "--fast"],
             ["--as-session", "loop", "--streams", "measured", "--fast", "--restamp", "--loop", "2"],
             ["--as-session", "window", "--streams", "measured", "--speed", "4", "--start", "0.1", "--end", "0.2"],
+            ["--as-session", "over", "--streams", "measured", "--fast", "--override", "measured.label=replayed", "--override", "measured.magnitude=0.5"],
         ):
             done = subprocess.run([*tool(tmp_path, bus, "orig", "replay", "--lake", str(lake), *argv)], capture_output=True, text=True, timeout=60)
             assert done.returncode == 0, done.stderr
             assert "no subscriber" not in done.stderr
-        expected = original.height * 4 + window.height
+        expected = original.height * 5 + window.height
         assert wait_until(lambda: logger.received() >= expected, 20.0)
     assert logger.stop() == 0
     measured = read_all(lake, Stream.MEASURED)
-    by = {s: measured.filter(pl.col("session") == s).sort("recv_ns") for s in ("orig", "copy", "loop", "window")}
+    by = {s: measured.filter(pl.col("session") == s).sort("recv_ns") for s in ("orig", "copy", "loop", "window", "over")}
     assert by["orig"].height == original.height  # nothing was replayed into the original session
 
     # verbatim: every field of every message, in order; only the session (key and partition) differs
@@ -121,3 +122,8 @@ def test_replay_reproduces_a_logged_session_exactly_and_restamps_loops_and_windo
 
     # a time window selects by receive time
     assert by["window"]["seq"].to_list() == window["seq"].to_list()
+
+    # overrides change exactly the named fields (replacing a live source with a variant of it)
+    assert by["over"]["label"].unique().to_list() == ["replayed"] and by["over"]["magnitude"].unique().to_list() == [0.5]
+    same = [f for f in FIELDS if f not in ("label", "magnitude")]
+    assert by["over"].select(same).equals(original.select(same))

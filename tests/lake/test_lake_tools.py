@@ -119,3 +119,14 @@ def test_tools_name_a_missing_lake_in_one_line(tmp_path: Path, capsys: pytest.Ca
     assert main(["lake", "info", "--lake", str(tmp_path / "nowhere")]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "nowhere does not exist" in err
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [("measured.nope=1", "has no field 'nope'"), ("measured.seq=3", "header fields are set by the replay"), ("nowhere.x=1", "unknown stream 'nowhere'"), ("measured", "STREAM.FIELD=VALUE")],
+)
+def test_replay_rejects_a_bad_override_before_touching_the_bus(lake: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], override: str, message: str) -> None:
+    config = tmp_path / "deploy.toml"
+    config.write_text('session = "s"\n')
+    assert main(["replay", "--config", str(config), "--lake", str(lake), "--session", "s", "--override", override]) == 2
+    assert message in capsys.readouterr().err

@@ -11,10 +11,11 @@ from teleassist.cli.lake_export_cmd import add_stream_arguments, selected_stream
 
 DESCRIPTION = """\
 Re-publishes the messages of --session (read from --lake) in the order and at the pace the logger received
-them. --streams picks what to replay (default: every logged stream except heartbeats), so replaying only
-`measured` into a session whose inference and policy run without the live adapter replaces that source:
-e.g. `teleassist replay --session s1 --streams measured --as-session s1-corrective` re-runs a session's
-measured inputs through whatever policy runs in s1-corrective (counterfactual analysis)."""
+them. --streams picks what to replay (default: every logged stream except heartbeats), so replaying the
+inputs of a session into another one where only inference and policy run replaces the live sources, and
+--override changes a field on the way. Counterfactual analysis of a no-assistance session s1:
+  teleassist replay --session s1 --as-session s1-cf --streams measured,state,control --override control.policy=corrective
+re-runs its measured inputs, robot states and per-trial settings through the corrective policy."""
 
 
 def _add(parser: argparse.ArgumentParser) -> None:
@@ -26,6 +27,9 @@ def _add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--end", type=float, metavar="S", help="end S seconds after the session's first message (default: the end)")
     parser.add_argument("--loop", type=int, default=1, metavar="N", help="passes over the selection, 0 = until Ctrl-C (default 1; needs --restamp)")
     parser.add_argument("--restamp", action="store_true", help="fresh headers from this replay (default: original headers, byte for byte)")
+    parser.add_argument(
+        "--override", action="append", default=[], metavar="STREAM.FIELD=VALUE", help="replayed messages of STREAM carry VALUE (TOML, else text) in FIELD (repeatable)"
+    )
     parser.add_argument("--wait", type=float, default=2.0, metavar="S", help="wait up to S seconds for subscribers on every key before starting (default 2)")
     bus_tool.add_arguments(parser)
 
@@ -38,11 +42,13 @@ def _run(args: argparse.Namespace) -> int:
 
     if not args.session:
         raise UsageError("--session is required: the logged session to replay")
-    lake = lake_path(argparse.Namespace(lake=Path(args.lake) if args.lake else None))
+    dep = bus_tool.deployment(args)
+    lake = lake_path(argparse.Namespace(lake=Path(dep.lake)))
     streams = selected_streams(args, reader.session_streams(lake, args.session), DEFAULT_EXCLUDED)
     if not streams:
         raise UsageError(f"nothing to replay: session {args.session!r} has none of the selected streams in {lake}")
     opts = ReplayOptions(
+        overrides=tuple(_override(o) for o in args.override),
         session=args.session,
         streams=tuple(streams),
         start_s=args.start,
@@ -53,7 +59,7 @@ def _run(args: argparse.Namespace) -> int:
         restamp=args.restamp,
         wait_matched_s=args.wait,
     )
-    node = bus_tool.node(args, "replay")
+    node = bus_tool.node(args, "replay", dep)
     node.install_signal_handlers()
     with node:
         stats = replay(node, lake, opts)
@@ -61,6 +67,21 @@ def _run(args: argparse.Namespace) -> int:
         sys.stderr.write(f"teleassist replay: warning: no subscriber on {key} when the replay started\n")
     sys.stdout.write(f"replayed {stats.published} messages on {stats.keys} keys in {stats.duration_s:.2f} s ({stats.passes} pass(es))\n")
     return 0
+
+
+def _override(text: str) -> tuple[object, str, object]:
+    from teleassist.errors import UsageError
+    from teleassist.runtime.config import parse_value
+    from teleassist.schemas import Stream
+
+    target, sep, value = text.partition("=")
+    stream, dot, field = target.strip().partition(".")
+    if not sep or not dot or not field:
+        raise UsageError(f"--override expects STREAM.FIELD=VALUE, got {text!r}")
+    try:
+        return Stream(stream), field, parse_value(value.strip())
+    except ValueError:
+        raise UsageError(f"--override: unknown stream {stream!r}; one of {', '.join(s.value for s in Stream)}") from None
 
 
 COMMAND = Command(help="re-publish a logged session from the lake", add_arguments=_add, run=_run, description=DESCRIPTION)

@@ -3,8 +3,10 @@
 ::
 
     <lake>/<stream>/session=<session>/part-<first_t_ns>-<writer>-<n>.parquet
-    <lake>/_wal/            the logger's write-ahead log (not data yet)
+    <lake>/_wal/            the logger's write-ahead log (not data yet; see teleassist.lake.wal)
     <lake>/_quarantine/     files `teleassist lake doctor` could not read
+    <lake>/_gaps/, _rejected/   the logger's tables (see teleassist.lake.tables)
+    <lake>/_staging/        compaction's work folders (see teleassist.lake.compact)
 
 One folder per stream (``measured``, ``decision``, … as in
 :class:`teleassist.schemas.Stream`), one Hive partition per session, so

@@ -11,12 +11,14 @@ Two ways to put a logged message back on the bus:
   shifted so that ``t_ns - origin_ns`` is kept). Needed for ``loop``: a
   consumer drops a repeated sequence number as a duplicate.
 
-*Replacing a live source* is a replay of just that source's stream into a
-session where the live source is not running: e.g. the measured actions of
-a no-assistance session, replayed with ``as_session`` into a fresh session
-whose inference and policy services run the corrective policy, give the
-decisions that policy would have taken on exactly those inputs
-(counterfactual analysis), logged like any live session.
+*Replacing a live source* is a replay of just that source's streams into a
+session where the live source is not running, optionally with fields
+overridden (``overrides``): e.g. the measured actions, robot states and
+per-trial assistance settings of a no-assistance session, replayed with
+``as_session`` into a fresh session where only inference and policy run, and
+with ``control.policy = "corrective"``, give the decisions the corrective
+policy would have taken on exactly those inputs (counterfactual analysis),
+logged like any live session.
 
 Timing follows the logged ``recv_ns`` scaled by ``speed``; ``speed = 0``
 publishes as fast as the bus accepts (blocking congestion control, so no
@@ -28,13 +30,14 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import msgspec
 
 from teleassist.bus import Node, Publisher, RawPublisher
 from teleassist.errors import UsageError
 from teleassist.lake import reader
-from teleassist.schemas import Header, Stream, encode
+from teleassist.schemas import STREAM_TYPES, Header, Stream, encode
 from teleassist.schemas import keys as K
 
 
@@ -57,6 +60,8 @@ class ReplayOptions(msgspec.Struct, kw_only=True, frozen=True):
     """Publish with fresh headers from this node (see the module docstring)."""
     wait_matched_s: float = 2.0
     """Wait up to this long, s, for a subscriber on every key before starting."""
+    overrides: tuple[tuple[Stream, str, Any], ...] = ()
+    """``(stream, field, value)``: replayed messages of ``stream`` carry ``value`` in ``field`` (validated)."""
 
     def __post_init__(self) -> None:
         if self.speed < 0:
@@ -70,6 +75,35 @@ class ReplayOptions(msgspec.Struct, kw_only=True, frozen=True):
                 K.check_segment(self.as_session, "session id")
             except ValueError as exc:
                 raise UsageError(str(exc)) from None
+        for stream, name, _ in self.overrides:
+            if name in HEADER_FIELDS:
+                raise UsageError(f"--override {stream.value}.{name}: header fields are set by the replay itself (see --restamp, --as-session)")
+            if not any(name in cls.__struct_fields__ for cls in STREAM_TYPES[stream]):
+                fields = sorted({f for cls in STREAM_TYPES[stream] for f in cls.__struct_fields__} - HEADER_FIELDS)
+                raise UsageError(f"--override: stream {stream.value!r} has no field {name!r}; its fields: {', '.join(fields)}")
+
+
+HEADER_FIELDS = frozenset(Header.__struct_fields__)
+
+
+def _overrider(overrides: tuple[tuple[Stream, str, Any], ...]) -> Callable[[Stream, Header], Header]:
+    """A function applying the overrides of one stream to a message, validated like a received one."""
+    by_stream: dict[Stream, dict[str, Any]] = {}
+    for stream, name, value in overrides:
+        by_stream.setdefault(stream, {})[name] = value
+
+    def apply(stream: Stream, msg: Header) -> Header:
+        changes = by_stream.get(stream)
+        if not changes:
+            return msg
+        data = msgspec.to_builtins(msg)
+        data.update({k: v for k, v in changes.items() if k in type(msg).__struct_fields__})
+        try:
+            return msgspec.convert(data, type(msg))
+        except msgspec.ValidationError as exc:
+            raise UsageError(f"--override on {stream.value}: {exc}") from None
+
+    return apply
 
 
 class ReplayStats(msgspec.Struct, kw_only=True):
@@ -88,15 +122,19 @@ DEFAULT_EXCLUDED = (Stream.HEARTBEAT,)
 class _Sink:
     """Publishes one logged message the configured way, on publishers declared up front."""
 
-    def __init__(self, node: Node, keys: list[str], target: str, restamp: bool) -> None:
+    def __init__(self, node: Node, keys: list[str], target: str, restamp: bool, overrides: tuple[tuple[Stream, str, Any], ...]) -> None:
         self.target = target
         self.restamp = restamp
+        self.override = _overrider(overrides)
         self.pubs: dict[str, Publisher[Header] | RawPublisher] = {}
+        self.streams: dict[str, Stream] = {}
         for k in keys:
             _, stream, name = K.parse(k)
+            self.streams[k] = stream
             self.pubs[k] = node.publisher(stream, name, session=target) if restamp else node.raw_publisher(K.key(target, stream, name))
 
     def send(self, key: str, msg: Header) -> None:
+        msg = self.override(self.streams[key], msg)
         msg.session = self.target
         pub = self.pubs[key]
         if isinstance(pub, RawPublisher):
@@ -112,7 +150,7 @@ def replay(node: Node, lake: Path, opts: ReplayOptions, *, on_message: Callable[
     start_ns = first + int(opts.start_s * 1e9)
     end_ns = last if opts.end_s is None else min(last, first + int(opts.end_s * 1e9))
     keys = sorted({k for s in streams for k in reader.keys(lake, opts.session, s, start_ns, end_ns)})
-    sink = _Sink(node, keys, opts.as_session or opts.session, opts.restamp)
+    sink = _Sink(node, keys, opts.as_session or opts.session, opts.restamp, opts.overrides)
     stats = ReplayStats(keys=len(keys))
     deadline = time.monotonic() + opts.wait_matched_s
     for k, pub in sink.pubs.items():
