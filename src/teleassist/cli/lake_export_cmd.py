@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from teleassist.cli import Command
 from teleassist.cli.lake_cmd import add_lake_argument, lake_path
+
+if TYPE_CHECKING:
+    from teleassist.schemas import Stream
 
 
 def add_stream_arguments(parser: argparse.ArgumentParser) -> None:
@@ -16,8 +21,8 @@ def add_stream_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--exclude", metavar="LIST", default="", help="comma-separated streams to leave out (default: none)")
 
 
-def selected_streams(args: argparse.Namespace, available: list, default_excluded: tuple = ()) -> list:
-    """The streams named by --streams/--exclude, validated, among ``available`` (the session's)."""
+def selected_streams(args: argparse.Namespace, available: Sequence[Stream], default_excluded: Sequence[Stream] = ()) -> list[Stream]:
+    """The streams of --streams (default: ``available`` less ``default_excluded``) less those of --exclude, validated."""
     from teleassist.errors import UsageError
     from teleassist.schemas import Stream
 
