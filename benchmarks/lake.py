@@ -12,6 +12,9 @@ messages, as any high-rate stream should).
    messages / time until the logger's WAL counter reached the total; then
    the logger is stopped, and every message must be in the lake exactly once
    (checked by sequence number per publisher) — zero loss or the run fails.
+   A last run caps the unlanded WAL backlog at ``--backlog-mb`` so the
+   logger must push back on the publishers (backpressure): its rate is the
+   sustained one, bounded by Parquet landing, and still lossless.
 3. **read-back**: the whole lake read by DuckDB and by Polars.
 
     python benchmarks/lake.py [--publishers 2] [--messages 150000] [--fsync interval,always]
@@ -122,12 +125,13 @@ def finish(procs: list[subprocess.Popen[str]]) -> list[float]:
 
 
 class LoggerProc:
-    def __init__(self, bus: BusConfig, lake: Path, workdir: Path, fsync: str) -> None:
+    def __init__(self, bus: BusConfig, lake: Path, workdir: Path, fsync: str, backlog_bytes: int = 512 << 20) -> None:
         cfg = workdir / "deploy.toml"
         cfg.write_text(f'session = "{SESSION}"\nlake = "{lake}"\n')
         self.log = workdir / f"logger-{fsync}.log"
         argv = [sys.executable, "-m", "teleassist", "run", "logger", "--config", str(cfg), "--rendezvous", bus.rendezvous]
         argv += ["--set", "metrics_port=0", "--set", f"wal_fsync={fsync}", "--set", "rotate_s=1.0", "--set", "streams=['raw']"]
+        argv += ["--set", f"max_backlog_bytes={backlog_bytes}", "--set", f"rotate_bytes={min(64 << 20, max(1 << 20, backlog_bytes // 4))}"]
         self.proc = subprocess.Popen(argv, stdout=self.log.open("wb"), stderr=subprocess.STDOUT)
         deadline = time.monotonic() + 30
         while "msg=running" not in self.log.read_text():
@@ -194,6 +198,7 @@ def main() -> int:
     ap.add_argument("--publishers", type=int, default=2, help="publisher processes (default 2)")
     ap.add_argument("--messages", type=int, default=150_000, help="messages per publisher and phase (default 150000)")
     ap.add_argument("--fsync", default="interval,always", help="logger WAL fsync policies to measure, comma-separated (default interval,always)")
+    ap.add_argument("--backlog-mb", type=float, default=16.0, help="unlanded WAL cap of the sustained run, MB (default 16; segments are a quarter of it)")
     ap.add_argument("--publish", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--rendezvous", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -218,9 +223,10 @@ def main() -> int:
         print(bench_line("lake_bare_subscriber", "baseline", bare_rate, "msg/s"))
 
         lake = work / "lake"
-        for fsync in filter(None, args.fsync.split(",")):
+        runs = [(f, f, 512 << 20) for f in filter(None, args.fsync.split(","))] + [("sustained", "interval", int(args.backlog_mb * 1e6))]
+        for name, fsync, backlog in runs:
             shutil.rmtree(lake, ignore_errors=True)
-            logger = LoggerProc(bus, lake, work, fsync)
+            logger = LoggerProc(bus, lake, work, fsync, backlog)
             bare2 = BareCounter(holder, total)
             procs = start_publishers(bus, args.publishers, args.messages)
             base_received = logger.metric("teleassist_logger_messages_received_total")  # the logger's own heartbeats are not in raw
@@ -231,16 +237,18 @@ def main() -> int:
             finish(procs)
             bare2.done.wait(30)
             bare2.close()
+            waits = logger.metric("teleassist_logger_backpressure_waits_total")
             logger.stop()
             check_lake(lake, args.publishers, args.messages)
             ingest = total / (t_wal - t0)
             landed = total / (t_land - t0)
             print(
-                f"logger (wal_fsync={fsync}): ingest {ingest:,.0f} msg/s into the WAL, all {total:,} in Parquet at {landed:,.0f} msg/s, "
-                f"zero loss; bare subscriber in the same run: {bare2.rate:,.0f} msg/s ({bare2.count:,} received)"
+                f"logger {name} (wal_fsync={fsync}, backlog cap {backlog / 1e6:g} MB, {waits:.0f} backpressure waits): "
+                f"ingest {ingest:,.0f} msg/s into the WAL, all {total:,} in Parquet at {landed:,.0f} msg/s, zero loss; "
+                f"bare subscriber in the same run: {bare2.rate:,.0f} msg/s ({bare2.count:,} received)"
             )
-            print(bench_line(f"lake_logger_ingest_{fsync}", ">=50000_msg/s_and_>=0.3x_bare", ingest, "msg/s", ingest / bare_rate))
-            print(bench_line(f"lake_logger_landed_{fsync}", "-", landed, "msg/s", landed / bare_rate))
+            print(bench_line(f"lake_logger_ingest_{name}", ">=50000_msg/s_and_>=0.3x_bare", ingest, "msg/s", ingest / bare_rate))
+            print(bench_line(f"lake_logger_landed_{name}", "-", landed, "msg/s", landed / bare_rate))
 
         rows, t_duck, t_pl = read_back(lake)
         print(f"read back the whole lake ({rows:,} rows, all columns): DuckDB {t_duck * 1e3:.0f} ms, Polars {t_pl * 1e3:.0f} ms")

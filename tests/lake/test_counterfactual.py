@@ -20,8 +20,7 @@ from teleassist.schemas import AssistanceDecision, SessionEvent, Stream
 
 pytestmark = pytest.mark.skipif(not {"adapter", "inference", "policy", "simulator"} <= set(service_classes()), reason="the pipeline services are not installed")
 
-LOGGED = """
-session = "orig"
+COMMON = """
 lake = "{lake}"
 [bus]
 rendezvous = "{rendezvous}"
@@ -29,6 +28,9 @@ rendezvous = "{rendezvous}"
 rotate_s = 0.5
 [services.inference]
 [services.policy]
+"""
+
+LOGGED = 'session = "orig"' + COMMON + """
 policy = "none"
 [services.simulator]
 speed = 0.0
@@ -41,16 +43,7 @@ seed = 11
 eta_um = 0.3
 """
 
-COUNTERFACTUAL = """
-session = "cf"
-lake = "{lake}"
-[bus]
-rendezvous = "{rendezvous}"
-[services.logger]
-rotate_s = 0.5
-[services.inference]
-[services.policy]
-"""
+COUNTERFACTUAL = 'session = "cf"' + COMMON
 
 
 def up(tmp_path: Path, name: str, text: str, bus: BusConfig) -> subprocess.Popen[str]:
