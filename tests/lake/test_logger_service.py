@@ -20,7 +20,7 @@ from teleassist.lake.tables import GAPS
 from teleassist.schemas import MeasuredAction, RobotState, Stream
 
 
-class Stream_:
+class Traffic:
     """Publishes measured actions and robot states continuously from a thread until stopped."""
 
     def __init__(self, node: Node, interval_s: float = 0.0002) -> None:
@@ -41,7 +41,7 @@ class Stream_:
             self.sent = i
             time.sleep(self.interval_s)
 
-    def __enter__(self) -> Stream_:
+    def __enter__(self) -> Traffic:
         self._thread.start()
         return self
 
@@ -70,7 +70,7 @@ def test_sigkill_at_any_moment_loses_nothing_the_logger_had_received(tmp_path: P
     received_before_kill: list[int] = []
     with Node(service="pub", session=session_id, bus=bus) as node:
         logger.start(node)
-        with Stream_(node) as pub:
+        with Traffic(node) as pub:
             assert pub.measured.wait_matched(10.0)
             for _ in range(3):
                 assert wait_until(lambda: logger.received() > 200, 10.0), logger.output()
@@ -94,7 +94,7 @@ def test_sigkill_at_any_moment_loses_nothing_the_logger_had_received(tmp_path: P
     assert found[0][0] == 0
     lower_bounds = [*received_before_kill, received_last]
     for (_, length), lower in zip(found, lower_bounds, strict=True):
-        assert length >= lower * 0.9 >= 1  # both keys count in `received`; measured is 10/11 of them
+        assert length >= lower * 0.9 >= 1  # `received` counts both keys; measured is 10 of every 11 messages
     # the messages published while the logger was down are recorded as gaps, not silently missing
     gaps = pl.read_parquet(str(lake / GAPS / "*" / "*.parquet")).filter((pl.col("kind") == "gap") & pl.col("key_expr").str.ends_with("/measured/snp"))
     holes = [(a + n, b) for (a, n), (b, _) in zip(found, found[1:], strict=False)]
