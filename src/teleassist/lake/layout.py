@@ -3,8 +3,10 @@
 ::
 
     <lake>/<stream>/session=<session>/part-<first_t_ns>-<writer>-<n>.parquet
-    <lake>/_wal/            the logger's write-ahead log (not data yet)
+    <lake>/_wal/            the logger's write-ahead log (not data yet; see teleassist.lake.wal)
     <lake>/_quarantine/     files `teleassist lake doctor` could not read
+    <lake>/_gaps/, _rejected/   the logger's tables (see teleassist.lake.tables)
+    <lake>/_staging/        compaction's work folders (see teleassist.lake.compact)
 
 One folder per stream (``measured``, ``decision``, … as in
 :class:`teleassist.schemas.Stream`), one Hive partition per session, so
@@ -83,9 +85,14 @@ def write_atomic(path: Path, data_writer: Callable[[Path], None]) -> Path:
     finally:
         os.close(fd)
     os.replace(tmp, path)
-    dfd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dfd)
-    finally:
-        os.close(dfd)
+    fsync_dir(path.parent)
     return path
+
+
+def fsync_dir(directory: Path) -> None:
+    """Make the names in ``directory`` (a rename, a new or deleted file) survive a power cut."""
+    fd = os.open(directory, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
