@@ -47,19 +47,24 @@ class Played:
         return ends[-1] if ends else None
 
 
+def fire_due(discretiser: Discretiser, t_ns: int) -> list[MeasuredAction]:
+    """The ticks a clock would have delivered up to ``t_ns``: each deadline at or before it, at its own time, in order."""
+    fired: list[MeasuredAction] = []
+    deadline = discretiser.deadline()
+    while deadline is not None and t_ns and deadline <= t_ns:
+        out = discretiser.tick(t_ns=deadline)
+        fired.extend(out)
+        following = discretiser.deadline()
+        if following == deadline and not out:
+            break  # a deadline that does not move would loop forever; the next sample resolves it
+        deadline = following
+    return fired
+
+
 def play(samples: Iterable[RawSample], discretiser: Discretiser) -> Iterator[Played]:
     """Feed ``samples`` in order; before each one, deliver the ticks that would have fired during the silence before it."""
     for sample in samples:
-        t = sample_time(sample)
-        ticked: list[MeasuredAction] = []
-        deadline = discretiser.deadline()
-        while deadline is not None and t and deadline <= t:
-            fired = discretiser.tick(t_ns=deadline)
-            ticked.extend(fired)
-            following = discretiser.deadline()
-            if following == deadline and not fired:
-                break  # a deadline that does not move would loop forever; the step below resolves it
-            deadline = following
+        ticked = fire_due(discretiser, sample_time(sample))
         yield Played(sample, ticked + discretiser.step(sample))
 
 

@@ -26,7 +26,7 @@ from teleassist.schemas.registry import (
 )
 from teleassist.schemas.robot import RobotState, TrialEvent, TrialEventKind
 from teleassist.schemas.study import CalibrationPrompt, CalibrationResponse, QuestionnaireResponse, SessionEvent, UserModelAnnouncement
-from teleassist.schemas.system import Heartbeat, LatencyProbe
+from teleassist.schemas.system import FrameAck, Heartbeat, LatencyProbe
 
 __all__ = [
     "MESSAGE_TYPES",
@@ -37,6 +37,7 @@ __all__ = [
     "CalibrationMessage",
     "CalibrationPrompt",
     "CalibrationResponse",
+    "FrameAck",
     "GenericSample",
     "HeadArraySample",
     "Header",

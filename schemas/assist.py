@@ -38,6 +38,10 @@ class InferenceResult(Header, tag="inference", kw_only=True):
     """Which form of the inference produced the posterior."""
     model: Name = ""
     """Id of the user model used (participant/interface/version)."""
+    measured_seq: Count = 0
+    """``seq`` of the :class:`~teleassist.schemas.MeasuredAction` this result answers (same interface instance): the policy joins on it."""
+    evidence: Unit = 1.0
+    """p(φm | a*, mode) (full form: Σ_a p(a) p(φm | a, mode)); 0 means the model deems φm impossible, and no policy intervenes."""
 
 
 Outcome = Literal["passed", "filtered", "corrected"]
@@ -87,6 +91,8 @@ class RobotCommand(Header, tag="command", kw_only=True):
     """True when the blow or press ended: motion stops."""
     outcome: Outcome = "passed"
     """How assistance treated the measured action this command descends from."""
+    frame: Count = 0
+    """The lock-step frame of the measured action this command descends from; 0 on the wall clock."""
 
 
 class AssistanceControl(Header, tag="assistance_control", kw_only=True):

@@ -90,3 +90,5 @@ class MeasuredAction(Header, tag="measured_action", kw_only=True):
     """True on the sample that ends a blow or press."""
     saturated: bool = False
     """True when the reading was at the sensor's full scale (a hard blow may be stronger than measured)."""
+    frame: Count = 0
+    """The lock-step frame of the robot state this input answers (see :class:`~teleassist.schemas.FrameAck`); 0 on the wall clock."""

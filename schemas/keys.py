@@ -32,10 +32,13 @@ class Stream(enum.StrEnum):
     MODEL = "model"
     HEARTBEAT = "heartbeat"
     PROBE = "probe"
+    SYNC = "sync"
 
 
 ALIVE = "alive"
 """Second-level segment of liveliness tokens (not a data stream)."""
+QUERY = "query"
+"""Second-level segment of queryables (not a data stream)."""
 
 
 def check_segment(value: str, what: str = "segment") -> str:
@@ -64,6 +67,11 @@ def pattern(session: str | None = None, stream: Stream | str | None = None) -> s
 def alive_key(session: str, service: str, instance: str) -> str:
     """The liveliness token of one service instance."""
     return "/".join([ROOT, check_segment(session, "session id"), ALIVE, check_segment(service, "service"), check_segment(instance, "instance")])
+
+
+def query_key(session: str, name: str) -> str:
+    """The key of a queryable, e.g. ``teleassist/s1/query/optimal_action`` (the simulator answers it)."""
+    return "/".join([ROOT, check_segment(session, "session id"), QUERY, check_segment(name, "query name")])
 
 
 def alive_pattern(session: str | None = None) -> str:

@@ -19,7 +19,7 @@ from teleassist.schemas.header import Header
 from teleassist.schemas.keys import Stream
 from teleassist.schemas.robot import RobotState, TrialEvent
 from teleassist.schemas.study import CalibrationPrompt, CalibrationResponse, QuestionnaireResponse, SessionEvent, UserModelAnnouncement
-from teleassist.schemas.system import Heartbeat, LatencyProbe
+from teleassist.schemas.system import FrameAck, Heartbeat, LatencyProbe
 
 STREAM_TYPES: Mapping[Stream, tuple[type[Header], ...]] = MappingProxyType(
     {
@@ -37,6 +37,7 @@ STREAM_TYPES: Mapping[Stream, tuple[type[Header], ...]] = MappingProxyType(
         Stream.MODEL: (UserModelAnnouncement,),
         Stream.HEARTBEAT: (Heartbeat,),
         Stream.PROBE: (LatencyProbe,),
+        Stream.SYNC: (FrameAck,),
     }
 )
 """Which messages may be published on each stream; a subscriber's decoder accepts exactly these."""

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
+
+import msgspec
 
 from teleassist.schemas.header import Header
 from teleassist.schemas.types import Count, Document, Finite, Name, NonNegative
@@ -35,6 +37,16 @@ class RobotState(Header, tag="robot_state", kw_only=True):
     """True while a motion command is being applied."""
     elapsed_s: NonNegative = 0.0
     """Time since the trial's start marker, seconds."""
+    frame: Count = 0
+    """Lock-step frame number (1, 2, …) when the simulator runs on simulated time and waits for the pipeline's answer to each state; 0 on the wall clock."""
+    sim_ns: Count = 0
+    """The session clock at this state, ns: simulated time in lock-step (raw samples that answer it are stamped on this clock), the wall clock otherwise."""
+    optimal_action: Name = ""
+    """a*: the task's optimal action here, for the known-goal inference ("" at the goal or between trials)."""
+    action_costs: Annotated[list[NonNegative], msgspec.Meta(max_length=32)] = []
+    """Per task action (in the task's order): 1 + the optimal cost-to-go after it, the values of the full inference's prior p(a|s)."""
+    time_to_next_s: NonNegative = 0.0
+    """Seconds at full speed until the next waypoint (or the goal heading) along the motion the task allows here; 0 when none is allowed."""
 
 
 TrialEventKind = Literal["start", "end", "restart", "timeout", "success"]

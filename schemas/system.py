@@ -36,3 +36,22 @@ class LatencyProbe(Header, tag="latency_probe", kw_only=True):
     """How many relays the probe has passed."""
     payload: Annotated[bytes, msgspec.Meta(max_length=1 << 20)] = b""
     """Filler bytes that set the message size."""
+
+
+class FrameAck(Header, tag="frame_ack", kw_only=True):
+    """Lock-step: an input source has answered one robot-state frame.
+
+    A simulator on simulated time publishes a :class:`~teleassist.schemas.RobotState`
+    with ``frame = n`` and waits, before it advances, for this acknowledgement
+    and for one :class:`~teleassist.schemas.RobotCommand` per measured action
+    the ack counts (the policy turns every measured action into exactly one
+    command). Counting instead of marking keeps the streams independent: the
+    ack may overtake the commands it counts.
+    """
+
+    interface: Name
+    """Interface instance that answered."""
+    frame: Count
+    """The frame answered."""
+    measured: Count = 0
+    """Measured actions published for this frame; the simulator waits for as many commands with this frame."""

@@ -2,7 +2,7 @@
 
 from teleassist.bus.config import DEFAULT_ENDPOINT, BusConfig
 from teleassist.bus.metrics import BusMetrics
-from teleassist.bus.node import MAX_PAYLOAD, Event, Node, Publisher, QueryReceived, Received, Tick, wait_until
+from teleassist.bus.node import MAX_PAYLOAD, Event, Injected, Node, Publisher, QueryReceived, Received, Tick, wait_until
 from teleassist.bus.sequence import Observation, SequenceTracker, Verdict
 
 __all__ = [
@@ -11,6 +11,7 @@ __all__ = [
     "BusConfig",
     "BusMetrics",
     "Event",
+    "Injected",
     "Node",
     "Observation",
     "Publisher",

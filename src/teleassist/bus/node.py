@@ -68,7 +68,14 @@ class QueryReceived(msgspec.Struct, frozen=True):
     payload: bytes
 
 
-Event = Received | Tick | QueryReceived
+class Injected(msgspec.Struct, frozen=True):
+    """Something a service's own thread hands to its loop with ``node.inject`` (e.g. samples a device reader read)."""
+
+    payload: Any
+    t_ns: int = 0
+
+
+Event = Received | Tick | QueryReceived | Injected
 
 
 @dataclass(frozen=True, slots=True)
@@ -350,10 +357,13 @@ class Node:
                 next_tick = max(next_tick + tick_s, time.monotonic())  # type: ignore[operator]
                 yield Tick(time.time_ns())
 
-    def inject(self, event: Event) -> None:
-        """Deliver an event from another thread (e.g. a device reader) under the node's lock."""
-        if self._deliver is not None:
-            self._deliver(event)
+    def inject(self, event: Event) -> bool:
+        """Deliver an event from another thread (e.g. a device reader) under the node's lock; False before ``run`` started or after it ended."""
+        deliver = self._deliver
+        if deliver is None or self._stop.is_set():
+            return False
+        deliver(event)
+        return True
 
     def _start_readers(self, deliver: Callable[[Event], None]) -> None:
         self._deliver = deliver

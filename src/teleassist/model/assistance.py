@@ -35,6 +35,7 @@ import numpy as np
 from teleassist.errors import PluginError
 from teleassist.model.inference import Inference, InferenceTables
 from teleassist.model.user_model import UserModel
+from teleassist.model.vocabulary import ControlMapping
 from teleassist.schemas import AssistanceDecision, Outcome
 
 OUTCOMES: tuple[Outcome, ...] = ("passed", "filtered", "corrected")
@@ -203,7 +204,7 @@ class DecisionTable:
             outcome, output = self._tabulate(tables, policy, eps)
         outcome = np.asarray(outcome, dtype=np.int8).reshape(K, M, A, J)
         output = np.asarray(output, dtype=np.int8).reshape(K, M, A, J)
-        self.rules = SafetyRules(tables, safety)
+        self.rules = SafetyRules(tables.mapping, tables.measured_labels, safety)
         outcome, output, rule = self.rules.apply(outcome, output, np.arange(M)[None, :, None, None], measured)
         goal_outcome = FILTERED if policy.uses_inference else PASSED
         self.outcome = np.concatenate([outcome, np.full((K, M, 1, J), goal_outcome, np.int8)], axis=2)
@@ -223,7 +224,7 @@ class DecisionTable:
                 for a in range(A):
                     for j in range(J):
                         verdict = policy.decide(tables.known_goal_at(m, a, j, k), epsilon=float(eps[k]))
-                        outcome[k, m, a, j], output[k, m, a, j] = verdict_codes(tables, policy, verdict)
+                        outcome[k, m, a, j], output[k, m, a, j] = verdict_codes(tables.measured_labels, policy, verdict)
         return outcome, output
 
     def lookup(self, mode: np.ndarray, optimal_action: np.ndarray, measured: np.ndarray, model: np.ndarray | None = None, *, event: np.ndarray | None = None, cap: CapState | None = None) -> DecisionBatch:
@@ -253,7 +254,7 @@ class DecisionTable:
         return DecisionBatch(outcome, output)
 
 
-def verdict_codes(tables: InferenceTables, policy: AssistancePolicy, verdict: Verdict) -> tuple[int, int]:
+def verdict_codes(measured_labels: Sequence[str], policy: AssistancePolicy, verdict: Verdict) -> tuple[int, int]:
     """A verdict as (outcome code, output index); rejects outputs outside the measured labels, naming the policy."""
     try:
         outcome = OUTCOMES.index(verdict.outcome)
@@ -262,7 +263,7 @@ def verdict_codes(tables: InferenceTables, policy: AssistancePolicy, verdict: Ve
     if verdict.output == "":
         return outcome, NO_COMMAND
     try:
-        return outcome, tables.measured_labels.index(verdict.output)
+        return outcome, list(measured_labels).index(verdict.output)
     except ValueError:
         raise PluginError(f"assistance policy {policy.name!r} returned output {verdict.output!r}, which is not an action of the interface") from None
 
@@ -270,8 +271,7 @@ def verdict_codes(tables: InferenceTables, policy: AssistancePolicy, verdict: Ve
 class SafetyRules:
     """The safety options compiled for one mapping and set of measured labels: per-label channels and action kinds."""
 
-    def __init__(self, tables: InferenceTables, options: SafetyOptions) -> None:
-        mapping, labels = tables.mapping, tables.measured_labels
+    def __init__(self, mapping: ControlMapping, labels: Sequence[str], options: SafetyOptions) -> None:
         self.options = options
         self.channel = np.array([mapping.interface.channel(label) for label in labels]) if options.same_channel and mapping.interface.channels else None
         self.is_switch = self.is_motion = None
@@ -299,6 +299,85 @@ class SafetyRules:
         return np.where(blocked, FILTERED, outcome).astype(np.int8), np.where(blocked, NO_COMMAND, output).astype(np.int8), rule
 
 
+class Decider:
+    """A policy bound to ε and the safety options for one interface: one explained decision per inference.
+
+    The per-message core shared by :class:`Assistant` (which tabulates every
+    known-goal decision up front) and the live policy service (which decides
+    on the inference results it receives over the bus). It holds the state of
+    the per-event cap, so use one per stream of measured actions.
+    """
+
+    def __init__(
+        self, policy: AssistancePolicy, *, mapping: ControlMapping, measured_labels: Sequence[str] = (),
+        epsilon: float = DEFAULT_EPSILON, safety: SafetyOptions = SafetyOptions(),
+    ) -> None:  # fmt: skip
+        if not 0.0 <= epsilon <= 1.0:
+            raise ValueError("epsilon must be in [0, 1]")
+        self.policy, self.mapping, self.epsilon, self.safety = policy, mapping, float(epsilon), safety
+        self.measured_labels = tuple(measured_labels) or mapping.interface.actions
+        self.rules = SafetyRules(mapping, self.measured_labels, safety)
+        self._event = -1
+        self._count = 0
+
+    def judge(self, inference: Inference) -> Decision:
+        """The policy's verdict on one inference, after the safety options, as an explained decision (no per-event cap)."""
+        verdict = self.policy.decide(inference, epsilon=self.epsilon)
+        outcome, output = verdict_codes(self.measured_labels, self.policy, verdict)
+        rule = 0
+        if self.rules.active and outcome == CORRECTED:
+            m = self.mapping.task.mode_index(inference.mode)
+            j = self.measured_labels.index(inference.measured)
+            outcomes, outputs, rules = self.rules.apply(np.array([outcome]), np.array([output]), np.array([m]), np.array([j]))
+            outcome, output, rule = int(outcomes[0]), int(outputs[0]), int(rules[0])
+        reason = verdict.reason
+        if rule:
+            reason += _SAFETY_NOTES[rule].format(channels="/".join(dict.fromkeys(self.mapping.interface.channels)))
+        label = "" if output == NO_COMMAND else self.measured_labels[output]
+        return Decision(self.policy.name, self.epsilon, inference.measured, OUTCOMES[outcome], label, reason, inference)
+
+    def decide(self, inference: Inference, *, event_id: int = 0) -> Decision:
+        """:meth:`judge`, then the per-event cap when ``safety.max_per_event`` is set."""
+        decision = self.judge(inference)
+        return decision if self.safety.max_per_event is None else self.cap(decision, event_id)
+
+    def no_optimal_action(self, measured: str) -> Decision:
+        """The decision when the task has no optimal action (the robot is at the goal): no command for a policy that uses inference."""
+        if self.policy.uses_inference:
+            return Decision(self.policy.name, self.epsilon, measured, "filtered", "", "the task has no optimal action (the robot is at the goal): no command")
+        return self.passed(measured)
+
+    def passed(self, measured: str) -> Decision:
+        """What a policy that never looks at the inference does: pass the measured action."""
+        return Decision(self.policy.name, self.epsilon, measured, "passed", measured, f"{self.policy.name}: passed as measured")
+
+    def blocked(self, measured: str, reason: str) -> Decision:
+        """No command, for a reason outside the policy (missing inference, no trial): safety first."""
+        return Decision(self.policy.name, self.epsilon, measured, "filtered", "", reason)
+
+    def cap(self, decision: Decision, event_id: int, capped: dict[object, Decision] | None = None, key: object = None) -> Decision:
+        """At most ``max_per_event`` interventions per event; later ones pass as measured (``capped`` caches those decisions by ``key``)."""
+        if event_id != self._event:
+            self._event, self._count = event_id, 0
+        if decision.outcome == "passed":
+            return decision
+        limit = self.safety.max_per_event
+        assert limit is not None
+        if self._count < limit:
+            self._count += 1
+            return decision
+        hit = capped.get(key) if capped is not None and key is not None else None
+        if hit is None:
+            hit = Decision(
+                decision.policy, decision.epsilon, decision.measured, "passed", decision.measured,
+                f"{decision.reason}; but this event already had {limit} intervention(s), so it passed as measured (safety: max per event)",
+                decision.inference,
+            )  # fmt: skip
+            if capped is not None and key is not None:
+                capped[key] = hit
+        return hit
+
+
 class Assistant:
     """One participant's assistance: a policy bound to a model, ε and safety options, deciding one measured action at a time.
 
@@ -314,24 +393,21 @@ class Assistant:
             raise ValueError("an Assistant decides for one model; use DecisionTable for stacks")
         self.tables, self.policy, self.epsilon, self.safety = tables, policy, float(epsilon), safety
         self.table = DecisionTable(tables, policy, epsilon=epsilon, safety=safety)
+        self.decider = Decider(policy, mapping=tables.mapping, measured_labels=tables.measured_labels, epsilon=epsilon, safety=safety)
         task = tables.mapping.task
         self._decisions: dict[tuple[str, str | None, str], Decision] = {}
         for m, mode in enumerate(task.modes):
             for a, action in enumerate((*task.actions, None)):
                 for j, measured in enumerate(tables.measured_labels):
                     self._decisions[(mode, action, measured)] = self._build(m, a if action else NO_ACTION, j)
-        self._capped: dict[tuple[str, str | None, str], Decision] = {}
-        self._event = -1
-        self._count = 0
+        self._capped: dict[object, Decision] = {}
 
     def _build(self, m: int, a: int, j: int) -> Decision:
         measured = self.tables.measured_labels[j]
         if a == NO_ACTION:
-            if self.policy.uses_inference:
-                return Decision(self.policy.name, self.epsilon, measured, "filtered", "", "the task has no optimal action (the robot is at the goal): no command")
-            return Decision(self.policy.name, self.epsilon, measured, "passed", measured, f"{self.policy.name}: passed as measured")
+            return self.decider.no_optimal_action(measured)
         inference = self.tables.known_goal_at(m, a, j)
-        decision = self._decision(m, j, inference)
+        decision = self.decider.judge(inference)
         expected = (OUTCOMES[int(self.table.outcome[0, m, a, j])], int(self.table.output[0, m, a, j]))
         if (decision.outcome, self._output_index(decision.output)) != expected:
             raise PluginError(
@@ -339,22 +415,6 @@ class Assistant:
                 f"a* {inference.optimal_action}, measured {measured} ({expected[0]} vs {decision.outcome})"
             )
         return decision
-
-    def _decision(self, m: int, j: int, inference: Inference) -> Decision:
-        """The policy's verdict on one inference, after the safety options, as an explained decision."""
-        verdict = self.policy.decide(inference, epsilon=self.epsilon)
-        outcome, output = verdict_codes(self.tables, self.policy, verdict)
-        if self.table.rules.active and outcome == CORRECTED:
-            outcomes, outputs, rules = self.table.rules.apply(np.array([outcome]), np.array([output]), np.array([m]), np.array([j]))
-            outcome, output, rule = int(outcomes[0]), int(outputs[0]), int(rules[0])
-        else:
-            rule = 0
-        out = output
-        reason = verdict.reason
-        if rule:
-            reason += _SAFETY_NOTES[rule].format(channels="/".join(dict.fromkeys(self.tables.mapping.interface.channels)))
-        label = "" if out == NO_COMMAND else self.tables.measured_labels[out]
-        return Decision(self.policy.name, self.epsilon, inference.measured, OUTCOMES[outcome], label, reason, inference)
 
     def _output_index(self, label: str) -> int:
         return NO_COMMAND if label == "" else self.tables.measured_labels.index(label)
@@ -371,35 +431,12 @@ class Assistant:
             return self._unknown(key)
         if self.safety.max_per_event is None or optimal_action is None:  # "no command at the goal" is never capped
             return decision
-        return self._cap(decision, event_id, key)
+        return self.decider.cap(decision, event_id, self._capped, key)
 
     def decide_full(self, mode: str, measured: str, prior: Sequence[float] | np.ndarray, *, event_id: int = 0) -> Decision:
         """The decision for φm with the full form of the inference (paper eq. 6); not tabulated, since the prior is continuous."""
-        inference = self.tables.full(mode, measured, prior)
-        decision = self._decision(self.tables.mode_index(mode), self.tables.measured_index(measured), inference)
-        return decision if self.safety.max_per_event is None else self._cap(decision, event_id, None)
-
-    def _cap(self, decision: Decision, event_id: int, key: tuple[str, str | None, str] | None) -> Decision:
-        """At most ``max_per_event`` interventions per event; later ones pass as measured."""
-        if event_id != self._event:
-            self._event, self._count = event_id, 0
-        if decision.outcome == "passed":
-            return decision
-        cap = self.safety.max_per_event
-        assert cap is not None
-        if self._count < cap:
-            self._count += 1
-            return decision
-        capped = self._capped.get(key) if key else None
-        if capped is None:
-            capped = Decision(
-                decision.policy, decision.epsilon, decision.measured, "passed", decision.measured,
-                f"{decision.reason}; but this event already had {cap} intervention(s), so it passed as measured (safety: max per event)",
-                decision.inference,
-            )
-            if key:
-                self._capped[key] = capped
-        return capped
+        self.tables.measured_index(measured)
+        return self.decider.decide(self.tables.full(mode, measured, prior), event_id=event_id)
 
     def _unknown(self, key: tuple[str, str | None, str]) -> Decision:
         mode, action, measured = key

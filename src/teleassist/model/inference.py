@@ -109,12 +109,14 @@ class Inference:
     model: str = ""
     """Store id of the user model used."""
 
-    def to_message(self, *, interface: str, event_id: int = 0, **header: object) -> InferenceResult:
+    def to_message(self, *, interface: str, event_id: int = 0, measured_seq: int = 0, **header: object) -> InferenceResult:
         """The bus message for this inference; ``header`` sets :class:`~teleassist.schemas.Header` fields."""
         return InferenceResult(
             **header,  # type: ignore[arg-type]
             interface=interface,
             event_id=event_id,
+            measured_seq=measured_seq,
+            evidence=min(1.0, max(0.0, self.evidence)),
             measured=self.measured,
             inferred=self.inferred,
             labels=list(self.labels),

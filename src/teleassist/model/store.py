@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 from teleassist.model.errors import StoreError
 from teleassist.model.user_model import PARTICIPANT_PATTERN, UserModel, load_model
+from teleassist.model.vocabulary import ControlMapping
 
 DEFAULT_STORE_ENV = "TELEASSIST_MODEL_STORE"
 DEFAULT_STORE = Path(".teleassist") / "models"
@@ -144,10 +145,12 @@ class ModelStore:
         have = ", ".join(str(v.version) for v in self.versions(participant, interface)) or "none"
         raise StoreError(f"no version {version} of {participant}/{interface} in {self.root}; versions: {have}")
 
-    def load(self, participant: str, interface: str, version: int | None = None) -> UserModel:
-        """The model, labelled with its store id."""
+    def load(
+        self, participant: str, interface: str, version: int | None = None, *, mappings: Mapping[tuple[str, str], ControlMapping] | None = None
+    ) -> UserModel:
+        """The model, labelled with its store id; ``mappings`` adds the control mappings of installed interface plugins."""
         stored = self.find(participant, interface, version)
-        return load_model(stored.path).with_ref(stored.ref)
+        return load_model(stored.path, mappings=mappings).with_ref(stored.ref)
 
     def resolve(self, ref: str, *, interface: str | None = None) -> StoredModel:
         """``participant[/interface[/version]]`` (interface defaults to the only one stored, or ``interface``)."""

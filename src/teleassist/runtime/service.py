@@ -56,8 +56,8 @@ class Service(Generic[C]):
 
     kind: ClassVar[str]
     Config: ClassVar[type[ServiceConfig]]
-    tick_s: ClassVar[float | None] = None
-    """Extra timer period for ``handle(Tick)``; heartbeats tick anyway."""
+    tick_s: float | None = None
+    """Extra timer period for ``handle(Tick)``, seconds (a class default; ``setup`` may set it from the config); heartbeats tick anyway."""
 
     def __init__(self, node: Node, config: C, context: Context) -> None:
         self.node = node
@@ -116,7 +116,7 @@ def run_service(cls: type[Service[C]], config: C, context: Context, *, log: logg
             service.setup()
             beats = node.publisher(Stream.HEARTBEAT, context.instance)
             interval = config.heartbeat_interval_s
-            tick = min(interval, cls.tick_s) if cls.tick_s else interval
+            tick = min(interval, service.tick_s) if service.tick_s else interval
             next_beat = 0.0
 
             def handle(event: Event) -> None:

@@ -25,12 +25,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 from teleassist.model.vocabulary import POINT_ROBOT, SNP_POINT_ROBOT, ControlMapping
 from teleassist.schemas import RobotState
 from teleassist.task.graph import MODE_STEP, MODE_T, MODE_X, MOVE_SIGN, TaskGraph, build_graph
 from teleassist.task.metrics import TrialOutcome, trial_outcome
 from teleassist.task.trial import Trial
 
+MAX_COST = 1e9
+"""Action costs in :class:`~teleassist.schemas.RobotState` are capped here (the goal is unreachable after such an action)."""
 NO_INPUT = -1
 """The held interface action when nothing is held (zero band, deadband, between blows)."""
 UNLOCKED = -1
@@ -68,6 +72,8 @@ class RobotInput:
     """The blow or press this input belongs to (every sample of one blow shares it)."""
     end: bool = False
     """True on the input that ends a blow or press (releases the mode-switch lock)."""
+    speed: float = 1.0
+    """Fraction of full speed for a motion action, in [0, 1] (proportional paradigms)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -109,6 +115,8 @@ class PointRobot:
         self.waypoints = trial.waypoints
         self._axes = [POINT_ROBOT.mode_index(a) for a in trial.segment_axes]
         self._goal_location = len(self.waypoints) - 1
+        costs = np.minimum(self.graph.action_costs(), MAX_COST)
+        self._costs = [[float(c) for c in row] for row in costs]
 
     def reset(self) -> PointRobotState:
         x, y = self.trial.start
@@ -131,29 +139,32 @@ class PointRobot:
             mode = (state.mode + MODE_STEP[action]) % len(POINT_ROBOT.modes)
             return replace(still, mode=mode, locked_event=command.event_id, mode_switches=state.mode_switches + 1, steps=state.steps + 1)
         if action in MOVE_SIGN:
-            return self._move(still, MOVE_SIGN[action], dt)
+            if not (math.isfinite(command.speed) and 0.0 <= command.speed <= 1.0):
+                raise ValueError(f"motion speed must be in [0, 1] (got {command.speed!r})")
+            return self._move(still, MOVE_SIGN[action], dt, command.speed) if command.speed > 0.0 else still
         return still
 
-    def _move(self, state: PointRobotState, sign: int, dt: float) -> PointRobotState:
-        """Motion along the active mode, constrained to what the path allows here."""
+    def _move(self, state: PointRobotState, sign: int, dt: float, speed: float = 1.0) -> PointRobotState:
+        """Motion along the active mode at ``speed`` × full speed, constrained to what the path allows here."""
         p, k = self.params, state.location
         if state.mode == MODE_T:
             if k != self.trial.turn_corner or state.oriented or sign != self.trial.rotation_sign:
                 return state
             goal = self.trial.goal_orientation
-            theta = state.theta + sign * p.angular_speed * dt
+            omega = sign * p.angular_speed * speed
+            theta = state.theta + omega * dt
             if sign * (goal - theta) <= p.orientation_tolerance:
-                return replace(state, theta=goal, oriented=True, omega=sign * p.angular_speed, steps=state.steps + 1)
-            return replace(state, theta=theta, omega=sign * p.angular_speed)
+                return replace(state, theta=goal, oriented=True, omega=omega, steps=state.steps + 1)
+            return replace(state, theta=theta, omega=omega)
         if k >= self._goal_location or (k == self.trial.turn_corner and not state.oriented) or self._axes[k] != state.mode:
             return state
         axis = 0 if state.mode == MODE_X else 1
         here, target = (state.x, state.y)[axis], self.waypoints[k + 1][axis]
         if int(math.copysign(1, target - here)) != sign:
             return state
-        speed = sign * p.linear_speed
-        moved = here + speed * dt
-        velocity = (speed, 0.0) if axis == 0 else (0.0, speed)
+        v = sign * p.linear_speed * speed
+        moved = here + v * dt
+        velocity = (v, 0.0) if axis == 0 else (0.0, v)
         if sign * (target - moved) <= p.position_tolerance:
             x, y = self.waypoints[k + 1]
             return replace(state, x=x, y=y, vx=velocity[0], vy=velocity[1], location=k + 1, steps=state.steps + 1)
@@ -173,6 +184,18 @@ class PointRobot:
     def at_goal(self, state: PointRobotState) -> bool:
         return bool(self.graph.is_goal[self.discrete_state(state)])
 
+    def time_to_next(self, state: PointRobotState) -> float:
+        """Seconds at full speed until the motion the path allows in the current mode reaches the next waypoint or the goal heading (0: none allowed)."""
+        p, k = self.params, state.location
+        if state.mode == MODE_T:
+            if k == self.trial.turn_corner and not state.oriented:
+                return abs(self.trial.goal_orientation - state.theta) / p.angular_speed
+            return 0.0
+        if k >= self._goal_location or (k == self.trial.turn_corner and not state.oriented) or self._axes[k] != state.mode:
+            return 0.0
+        axis = 0 if state.mode == MODE_X else 1
+        return abs(self.waypoints[k + 1][axis] - (state.x, state.y)[axis]) / p.linear_speed
+
     def timed_out(self, state: PointRobotState) -> bool:
         return state.elapsed_s > self.trial.time_limit_s
 
@@ -180,7 +203,13 @@ class PointRobot:
         return trial_outcome(self.trial, x=state.x, y=state.y, time_s=state.elapsed_s, mode_switches=state.mode_switches, steps=state.steps)
 
     def message(self, state: PointRobotState, trial_id: str = "") -> RobotState:
-        """The state as the bus message the simulator service publishes (header fields left to the bus runtime)."""
+        """The state as the bus message the simulator service publishes (header fields left to the bus runtime).
+
+        It carries what the inference needs, so no service has to ask: a* and
+        the action costs of the discrete state.
+        """
+        s = self.discrete_state(state)
+        a = int(self.graph.optimal_action[s])
         return RobotState(
             trial_id=trial_id,
             x=state.x,
@@ -194,5 +223,8 @@ class PointRobot:
             orientation=self.trial.goal_orientation if state.oriented else self.trial.start_orientation,
             moving=state.moving,
             elapsed_s=state.elapsed_s,
+            optimal_action="" if a < 0 else POINT_ROBOT.actions[a],
+            action_costs=self._costs[s],
+            time_to_next_s=self.time_to_next(state),
         )
 

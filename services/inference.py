@@ -1,0 +1,70 @@
+"""The inference service: the participant's model, and an inference result for every measured command.
+
+It loads the participant's current model from the model store at start
+and switches to each model announced for them (``UserModelAnnouncement``,
+e.g. after a recalibration). Each measured action that carries a command is
+answered on ``inference/<name>`` in the configured forms, with a* and the
+robot's mode from the latest robot state (in lock-step: the state of the
+measured action's frame).
+"""
+
+from __future__ import annotations
+
+from prometheus_client import Counter
+
+from teleassist.bus import Event, Received
+from teleassist.model.errors import ModelError
+from teleassist.pipeline import parts
+from teleassist.pipeline.config import InferenceConfig
+from teleassist.runtime.service import Service
+from teleassist.schemas import InferenceResult, MeasuredAction, RobotState, Stream, UserModelAnnouncement
+
+
+class Inference(Service[InferenceConfig]):
+    kind = "inference"
+    Config = InferenceConfig
+
+    def setup(self) -> None:
+        cfg = self.config
+        self.core = parts.inference(cfg, self.context.lake)
+        plugin, _ = parts.interface(cfg.interface)
+        self.name = cfg.name or plugin.name
+        registry = self.node.metrics.registry
+        self.results_total = Counter("teleassist_inference_results_total", "Inference results published, by form.", ["form"], registry=registry)
+        self.unanswered = Counter("teleassist_inference_unanswered_total", "Measured commands that got no inference result, by reason.", ["reason"], registry=registry)
+        self.models_total = Counter("teleassist_inference_model_loads_total", "User models taken into use.", registry=registry)
+        self._dropped = dict(self.core.dropped)
+        self.out = self.node.publisher(Stream.INFERENCE, self.name)
+        self.node.subscribe(Stream.MEASURED, name=self.name)
+        self.node.subscribe(Stream.STATE)
+        self.node.subscribe(Stream.MODEL)
+        if self.core.model is not None:
+            self.models_total.inc()
+        self.log.info("model", extra={"fields": {"model": self.core.model.ref if self.core.model else "none yet", "forms": ",".join(cfg.forms)}})
+
+    def handle(self, event: Event) -> None:
+        if not isinstance(event, Received):
+            return
+        msg = event.msg
+        if isinstance(msg, MeasuredAction):
+            self._publish(self.core.on_measured(msg, msg.seq))
+        elif isinstance(msg, RobotState):
+            self._publish(self.core.on_state(msg))
+        elif isinstance(msg, UserModelAnnouncement):
+            before = self.core.model
+            try:
+                self._publish(self.core.on_announcement(msg, pinned=self.config.version))
+            except ModelError as exc:
+                self.log.warning("announced model rejected; keeping the one in use", extra={"fields": {"error": str(exc)}})
+            if self.core.model is not before:
+                self.models_total.inc()
+                self.log.info("model switched", extra={"fields": {"model": self.core.model.ref if self.core.model else ""}})
+        for reason, n in self.core.dropped.items():
+            if n > self._dropped.get(reason, 0):
+                self.unanswered.labels(reason).inc(n - self._dropped.get(reason, 0))
+        self._dropped = dict(self.core.dropped)
+
+    def _publish(self, results: list[InferenceResult]) -> None:
+        for r in results:
+            self.out.publish(r)
+            self.results_total.labels(r.form).inc()

@@ -1,0 +1,219 @@
+"""The simulator service: the point robot, the trial lifecycle, optimal-action queries and the watchdog.
+
+It applies the commands of its interface instance through the interface's
+motion paradigm, publishes the robot state at a fixed rate (with a*, the
+action costs and the time to the next waypoint, so the inference never has
+to ask), runs the configured schedule of trials (``TrialEvent`` start,
+success or timeout, end; ``AssistanceControl`` for each trial's condition;
+``SessionEvent`` start and end) and answers ``query/optimal_action``.
+
+Two clocks:
+
+- ``wall``: physics on the service's timer. Watchdog: while a motion is
+  commanded, if no command arrived for ``watchdog_s`` and any watched
+  upstream service's heartbeat is older than that, the robot stops. A dead
+  adapter, inference or policy, or a stalled one, is a stop.
+- ``lockstep``: simulated time. Each state carries a frame number; the frame
+  is integrated once the adapter's :class:`~teleassist.schemas.FrameAck`
+  and as many commands as it counts have arrived, so the session is
+  deterministic given the seed. A frame still unanswered after
+  ``lockstep_timeout_s`` is closed with what came and the robot stops; no
+  time passes while the pipeline is silent, so a dead upstream cannot move
+  the robot. ``speed`` paces frames against the wall clock.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from prometheus_client import Counter, Gauge
+
+from teleassist.bus import Event, QueryReceived, Received, Tick
+from teleassist.pipeline import parts
+from teleassist.pipeline.config import SimulatorConfig
+from teleassist.runtime.service import Service
+from teleassist.schemas import FrameAck, Header, Heartbeat, RobotCommand, RobotState, Stream, decoder, stream_of
+from teleassist.schemas import keys as K
+
+_NS = 1_000_000_000
+_LATENCY_MAX = 10_000_000
+"""Applied commands kept for ``latency_log`` (80 MB); later ones are not recorded."""
+
+
+class Simulator(Service[SimulatorConfig]):
+    kind = "simulator"
+    Config = SimulatorConfig
+
+    def setup(self) -> None:
+        cfg = self.config
+        self.core = parts.simulator(cfg, self.context.deployment)
+        self.name = self.core.instance
+        self.lockstep = cfg.clock == "lockstep"
+        self.tick_s = 0.005 if self.lockstep else cfg.dt_s
+        node = self.node
+        self.pubs = {s: node.publisher(s, name) for s, name in ((Stream.STATE, None), (Stream.TRIAL, None), (Stream.CONTROL, "assistance"), (Stream.SESSION, None))}
+        node.subscribe(Stream.COMMAND, name=self.name, latency=not self.lockstep)  # simulated origins are no wall-clock latency
+        node.subscribe(Stream.HEARTBEAT)
+        if self.lockstep:
+            node.subscribe(Stream.SYNC, name=self.name)
+        node.serve(K.query_key(self.context.session, "optimal_action"))
+        self._state_decoder = decoder(Stream.STATE)
+        registry = node.metrics.registry
+        self.applied = Counter("teleassist_simulator_commands_applied_total", "Commands fed to the teleoperation layer.", registry=registry)
+        self.refused = Counter("teleassist_simulator_commands_refused_total", "Commands refused (wrong interface, unknown action, stale frame); each stops the robot.", registry=registry)
+        self.watchdog_stops = Counter("teleassist_simulator_watchdog_stops_total", "Stops because input went silent while the robot moved.", registry=registry)
+        self.unanswered = Counter("teleassist_simulator_frames_unanswered_total", "Lock-step frames closed by the timeout (the robot stopped).", registry=registry)
+        self.trials = Gauge("teleassist_simulator_trials_done", "Trials finished in this session.", registry=registry)
+        self.watch = set(cfg.watch)
+        self.heartbeats: dict[str, int] = {}
+        self.last_command_ns = 0
+        self.latencies: list[tuple[int, int]] = []
+        self.started = False
+        self._last_step_ns = 0
+        self._next_state_ns = 0
+        self._next_control_ns = 0
+        # lock-step: the frame awaiting its answer
+        self.frame: RobotState | None = None
+        self._ack: FrameAck | None = None
+        self._commands: list[RobotCommand] = []
+        self._frame_sent_ns = 0
+        self._given_up = False
+        self._wall0 = 0
+        self._sim0 = 0
+
+    # --- events ---------------------------------------------------------------------
+    def handle(self, event: Event) -> None:
+        now = time.time_ns()
+        if isinstance(event, Received):
+            msg = event.msg
+            if isinstance(msg, RobotCommand):
+                self._on_command(msg, now)
+            elif isinstance(msg, FrameAck):
+                if self.frame is not None and msg.frame == self.frame.frame and msg.interface == self.name:
+                    self._ack = msg
+                    self._maybe_advance(now)
+            elif isinstance(msg, Heartbeat):
+                if msg.state == "stopping":
+                    self.heartbeats.pop(msg.instance, None)
+                else:
+                    self.heartbeats[msg.instance] = now
+        elif isinstance(event, QueryReceived):
+            self._answer(event)
+        elif isinstance(event, Tick):
+            self._tick(now)
+
+    def _on_command(self, command: RobotCommand, now: int) -> None:
+        self.last_command_ns = now
+        if not self.lockstep:
+            self._apply(command, now, now)
+            return
+        if self.frame is not None and command.frame == self.frame.frame:
+            self._commands.append(command)
+            self._maybe_advance(now)
+        elif command.frame == 0 and not command.action:
+            self.core.stop()  # a stop from outside the frames (an adapter shutting down) is always taken
+        else:
+            self.refused.inc()  # late (its frame was closed by the timeout) or answering no frame we sent
+
+    def _apply(self, command: RobotCommand, t_ns: int, now: int) -> None:
+        if self.core.apply(command, t_ns=t_ns):
+            self.applied.inc()
+            if self.config.latency_log and command.origin_ns and len(self.latencies) < _LATENCY_MAX:
+                self.latencies.append((command.origin_ns, time.time_ns()))
+        else:
+            self.refused.inc()
+
+    def _tick(self, now: int) -> None:
+        if not self.started:
+            if not self._upstream_ready(now):
+                return
+            self.started = True
+            self._publish(self.core.start())
+            self._wall0, self._sim0 = now, self.core.clock_ns
+            self._last_step_ns = now
+            if self.lockstep:
+                self._send_frame(now)
+        if now >= self._next_control_ns and self.core.control is not None:
+            self._next_control_ns = now + round(self.config.control_every_s * _NS)
+            self.pubs[Stream.CONTROL].publish(self.core.control)
+        if self.lockstep:
+            self._maybe_advance(now)
+            return
+        self._watchdog(now)
+        dt = self.core.dt_ns
+        while now - self._last_step_ns >= dt:
+            self._last_step_ns += dt
+            if now - self._last_step_ns > 5 * dt:  # a stall: time jumps, it is not caught up in a burst
+                self._last_step_ns = now
+            self._publish(self.core.step(now_ns=self._last_step_ns))
+        if now >= self._next_state_ns:
+            self._next_state_ns = now + round(self.config.frame_s * _NS)
+            self.pubs[Stream.STATE].publish(self.core.state(sim_ns=now))
+
+    def _upstream_ready(self, now: int) -> bool:
+        """Lock-step starts once every watched service is up (its heartbeat comes after its setup), so no answer goes missing."""
+        return not self.lockstep or all(now - self.heartbeats.get(w, 0) < 2 * round(self.config.watchdog_s * _NS) for w in self.watch)
+
+    def _watchdog(self, now: int) -> None:
+        if not self.core.teleop.moving:
+            return
+        limit = round(self.config.watchdog_s * _NS)
+        stale = [w for w in self.watch if now - self.heartbeats.get(w, 0) > limit]
+        if now - self.last_command_ns > limit and stale:
+            self.core.stop()
+            self.watchdog_stops.inc()
+            self.log.warning("watchdog: no command and no heartbeat; the robot stopped", extra={"fields": {"silent": ",".join(sorted(stale))}})
+
+    # --- lock-step ---------------------------------------------------------------------
+    def _send_frame(self, now: int) -> None:
+        self.frame = self.core.begin_frame()
+        self._ack, self._commands, self._frame_sent_ns, self._given_up = None, [], now, False
+        self.pubs[Stream.STATE].publish(self.frame)
+
+    def _maybe_advance(self, now: int) -> None:
+        if self.frame is None or self.core.done:
+            return
+        answered = self._ack is not None and len(self._commands) >= self._ack.measured
+        if not answered and not self._given_up:
+            if now - self._frame_sent_ns < round(self.config.lockstep_timeout_s * _NS):
+                return
+            self._given_up = True
+            self.unanswered.inc()
+            self.log.warning("lock-step frame unanswered; closing it and stopping the robot", extra={"fields": {"frame": self.frame.frame}})
+            self.core.stop()
+        speed = self.config.speed
+        if speed > 0 and now < self._wall0 + (self.core.clock_ns + self.core.frame_ns - self._sim0) / speed:
+            return  # paced: the next tick advances it
+        self.applied.inc(len(self._commands))
+        self._publish(self.core.run_frame(self._commands))
+        if self.core.done:
+            self.pubs[Stream.STATE].publish(self.core.state())
+            self.frame = None
+            return
+        self._send_frame(now)
+
+    # --- output -------------------------------------------------------------------------
+    def _publish(self, messages: list[Header]) -> None:
+        for msg in messages:
+            self.pubs[stream_of(msg)].publish(msg)
+        self.trials.set(self.core.trials_done)
+
+    def _answer(self, event: QueryReceived) -> None:
+        asked = None
+        if event.payload:
+            try:
+                asked = self._state_decoder.decode(event.payload)
+            except Exception:
+                self.node.metrics.decode_errors.labels(K.metric_label(event.key_expr), "invalid").inc()
+                asked = None
+        reply = self.core.query(asked)
+        reply.session, reply.source = self.context.session, self.context.instance
+        self.node.reply(event, reply)
+
+    def teardown(self) -> None:
+        self.core.stop()
+        self.pubs[Stream.STATE].publish(self.core.state())
+        if self.config.latency_log:
+            np.asarray(self.latencies, dtype=np.int64).reshape(-1, 2).tofile(Path(self.config.latency_log))

@@ -1,0 +1,151 @@
+"""The inference service's core: one inference result per measured command, from the participant's model and the robot state.
+
+The robot state carries what the inference needs (a* and the robot's mode,
+the action costs for the full form's prior), so no query is made per sample.
+The mode used is the robot's mode when the inference runs, as in the 2020
+study (its logs match that mode, not the one at the raw sample; see
+:mod:`teleassist.studies.argallab2020.trials`).
+
+On the wall clock the latest state is used, and without a model or a state
+nothing is published (the policy then gives no command). In lock-step a
+measured action answers one state frame: it waits for that frame's state
+and for the model, so the result never depends on which message arrived
+first.
+
+A result with ``inferred == ""`` says that nothing could be inferred; with
+``optimal_action == ""`` in the known-goal form it says the task has no
+optimal action (the robot is at the goal): the policy gives no command.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict, deque
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from teleassist.model.inference import InferenceTables, softmax
+from teleassist.model.user_model import UserModel
+from teleassist.model.vocabulary import ControlMapping
+from teleassist.schemas import InferenceResult, MeasuredAction, RobotState, UserModelAnnouncement
+
+STATES_KEPT = 64
+"""Lock-step: states kept by frame, for measured actions that arrive late."""
+PENDING_MAX = 4096
+"""Measured actions waiting for their frame's state or the model; the oldest is dropped beyond this."""
+
+
+@dataclass
+class _Waiting:
+    measured: MeasuredAction
+    seq: int
+
+
+class InferenceCore:
+    """The participant's model, the recent robot states, and the measured actions waiting for them."""
+
+    def __init__(self, *, forms: list[str], beta: float, participant: str, mappings: Mapping[tuple[str, str], ControlMapping] | None = None) -> None:
+        self.forms, self.beta, self.participant = list(forms), float(beta), participant
+        self.mappings = mappings
+        self.model: UserModel | None = None
+        self.tables: InferenceTables | None = None
+        self.latest: RobotState | None = None
+        self._states: OrderedDict[int, RobotState] = OrderedDict()
+        self._waiting: deque[_Waiting] = deque()
+        self.dropped: dict[str, int] = {}
+        """Measured commands that got no result, by reason (exported as a counter)."""
+
+    # --- inputs -------------------------------------------------------------
+    def set_model(self, model: UserModel) -> list[InferenceResult]:
+        """Use ``model`` from now on (and answer what waited for one)."""
+        if self.model is None or model.ref != self.model.ref or model.digest != self.model.digest:
+            self.model, self.tables = model, InferenceTables.from_model(model)
+        return self._release()
+
+    def on_announcement(self, ann: UserModelAnnouncement, *, pinned: int | None = None) -> list[InferenceResult]:
+        """A new model of our participant was stored: load it from the message (a model_json that fails validation raises ModelError)."""
+        if ann.participant != self.participant or not ann.model_json or (pinned is not None and ann.version != str(pinned)):
+            return []
+        model = UserModel.from_json(ann.model_json, where=f"announcement of {ann.participant}/{ann.interface}/{ann.version}", mappings=self.mappings)
+        return self.set_model(model.with_ref(f"{ann.participant}/{ann.interface}/{ann.version}"))
+
+    def on_state(self, state: RobotState) -> list[InferenceResult]:
+        self.latest = state
+        if state.frame:
+            self._states[state.frame] = state
+            while len(self._states) > STATES_KEPT:
+                self._states.popitem(last=False)
+        return self._release()
+
+    def on_measured(self, measured: MeasuredAction, seq: int) -> list[InferenceResult]:
+        """Results for one measured action (none for one without a command)."""
+        if not measured.action:
+            return []
+        if measured.frame:
+            self._waiting.append(_Waiting(measured, seq))
+            if len(self._waiting) > PENDING_MAX:
+                self._waiting.popleft()
+                self._drop("overflow")
+            return self._release()
+        if self.tables is None:
+            return self._drop("no_model")
+        if self.latest is None:
+            return self._drop("no_state")
+        return self._infer(measured, seq, self.latest)
+
+    # --- work -----------------------------------------------------------------
+    def _release(self) -> list[InferenceResult]:
+        out: list[InferenceResult] = []
+        while self._waiting and self.tables is not None:
+            w = self._waiting[0]
+            state = self._states.get(w.measured.frame)
+            if state is None:
+                newest = next(reversed(self._states), 0)
+                if w.measured.frame > newest - STATES_KEPT:
+                    break  # its state is still to come
+                self._drop("state_lost")
+            else:
+                out += self._infer(w.measured, w.seq, state)
+            self._waiting.popleft()
+        return out
+
+    def _infer(self, m: MeasuredAction, seq: int, state: RobotState) -> list[InferenceResult]:
+        tables, model = self.tables, self.model
+        assert tables is not None and model is not None
+        if m.action not in tables.measured_labels or state.mode not in tables.mapping.task.modes:
+            return [self._nothing(m, seq, state, "known_goal")]
+        out = []
+        header = {"origin_ns": m.origin_ns}
+        for form in self.forms:
+            if form == "known_goal":
+                if not state.optimal_action or state.optimal_action not in tables.mapping.task.actions:
+                    out.append(self._nothing(m, seq, state, form))
+                    continue
+                inference = tables.known_goal(state.mode, state.optimal_action, m.action)
+            else:
+                inference = tables.full(state.mode, m.action, self._prior(state, tables))
+            out.append(inference.to_message(interface=m.interface, event_id=m.event_id, measured_seq=seq, **header))
+        return out
+
+    def _prior(self, state: RobotState, tables: InferenceTables) -> np.ndarray:
+        """p(a) = p(a|s) for the state the robot is in: a softmax over its action costs (uniform without them)."""
+        n = len(tables.mapping.task.actions)
+        costs = np.asarray(state.action_costs, dtype=np.float64)
+        if costs.shape != (n,):
+            return np.full(n, 1.0 / n)
+        return softmax(-(costs - costs.min()), beta=self.beta)
+
+    def _nothing(self, m: MeasuredAction, seq: int, state: RobotState, form: str) -> InferenceResult:
+        """The result that says nothing can be inferred (or, with no a*, that the robot is at the goal)."""
+        assert self.tables is not None and self.model is not None
+        optimal = state.optimal_action if state.optimal_action in self.tables.mapping.task.actions else ""
+        return InferenceResult(
+            interface=m.interface, event_id=m.event_id, measured=m.action, inferred="", labels=list(self.tables.labels), posterior=[],
+            entropy=1.0, mode=state.mode if state.mode in self.tables.mapping.task.modes else "", optimal_action=optimal,
+            form=form, model=self.model.ref, measured_seq=seq, evidence=0.0, origin_ns=m.origin_ns,  # type: ignore[arg-type]
+        )
+
+    def _drop(self, reason: str) -> list[InferenceResult]:
+        self.dropped[reason] = self.dropped.get(reason, 0) + 1
+        return []

@@ -1,0 +1,204 @@
+"""The policy service's core: every measured action becomes exactly one robot command, in order.
+
+A measured action without a command (zero band, deadband, end of a blow)
+passes at once as no command. A measured command under a policy that uses
+inference waits for the inference result that answers it (joined on the
+measured action's ``seq``) and is decided on it by the assistance plugin,
+with ε and the safety options (:class:`teleassist.model.assistance.Decider`).
+The ``none`` policy never waits. Commands leave in the order the measured
+actions came, so one late inference holds back the ones behind it.
+
+Safety first: an inference that does not come within ``inference_timeout_s``
+(wall clock), a result that answers another measurement, an unknown label
+or an uninstalled policy all give no command, with the reason in the
+decision.
+
+In lock-step the condition in force is the one the simulator set for the
+trial of the measured action's frame (the AssistanceControl whose trial_id
+is that frame's trial), so a trial's first commands are decided under its
+own condition whichever message arrives first.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict, deque
+from dataclasses import dataclass
+
+from teleassist.errors import PluginError
+from teleassist.model.assistance import Decider, Decision, SafetyOptions
+from teleassist.model.inference import Inference
+from teleassist.model.vocabulary import ControlMapping
+from teleassist.plugins.assistance import load_policy
+from teleassist.schemas import AssistanceControl, AssistanceDecision, InferenceResult, MeasuredAction, RobotCommand, RobotState
+
+Output = tuple[AssistanceDecision | None, RobotCommand]
+"""The decision (None for a measured action without a command) and the command, for the service to publish."""
+
+KEPT = 4096
+"""Bound on the inference results, frames and trial settings remembered."""
+_NS = 1_000_000_000
+
+
+@dataclass
+class _Pending:
+    measured: MeasuredAction
+    seq: int
+    boot_ns: int
+    arrived_ns: int
+
+
+class PolicyCore:
+    """The assistance in force, the measured actions in flight, and the inferences that answer them."""
+
+    def __init__(
+        self, *, policy: str, epsilon: float, mapping: ControlMapping, measured_labels: tuple[str, ...] = (), form: str = "known_goal",
+        safety: SafetyOptions = SafetyOptions(), inference_timeout_s: float = 0.05, lockstep_timeout_s: float = 5.0,
+    ) -> None:  # fmt: skip
+        self.mapping, self.form, self.safety = mapping, form, safety
+        self.measured_labels = measured_labels or mapping.interface.actions
+        self.inference_timeout_ns = round(inference_timeout_s * _NS)
+        self.lockstep_timeout_ns = round(lockstep_timeout_s * _NS)
+        self.control = AssistanceControl(policy=policy, epsilon=epsilon)
+        self._deciders: dict[tuple[str, float], Decider | str] = {}
+        self._by_trial: OrderedDict[str, AssistanceControl] = OrderedDict()
+        self._trial_of_frame: OrderedDict[int, str] = OrderedDict()
+        self._queue: deque[_Pending] = deque()
+        self._results: OrderedDict[int, InferenceResult] = OrderedDict()
+        self._boot = 0
+        self.blocked: dict[str, int] = {}
+        """Measured commands that became no command for a reason outside the policy, by reason (a counter)."""
+        self.decider_for(self.control)  # an uninstalled default policy fails at start, not at the first command
+
+    # --- inputs -----------------------------------------------------------------
+    def on_control(self, control: AssistanceControl, *, now_ns: int) -> list[Output]:
+        self.control = control
+        if control.trial_id:
+            _remember(self._by_trial, control.trial_id, control)
+        return self.drain(now_ns)
+
+    def on_state(self, state: RobotState, *, now_ns: int) -> list[Output]:
+        if state.frame:
+            _remember(self._trial_of_frame, state.frame, state.trial_id)
+        return self.drain(now_ns)
+
+    def on_measured(self, measured: MeasuredAction, *, seq: int, boot_ns: int, now_ns: int) -> list[Output]:
+        out: list[Output] = []
+        if boot_ns != self._boot:
+            # the adapter restarted: its seq counts again from 0, so what waits from the old one cannot be answered
+            while self._queue and self._queue[0].boot_ns != boot_ns:
+                out.append(self._no_command(self._queue.popleft(), "the adapter restarted before this was answered", "adapter_restart"))
+            self._results.clear()
+            self._boot = boot_ns
+        self._queue.append(_Pending(measured, seq, boot_ns, now_ns))
+        return out + self.drain(now_ns)
+
+    def on_inference(self, result: InferenceResult, *, now_ns: int) -> list[Output]:
+        if result.form == self.form:
+            _remember(self._results, result.measured_seq, result)
+        return self.drain(now_ns)
+
+    def drain(self, now_ns: int) -> list[Output]:
+        """Decide what can be decided, oldest first; a measured command still waiting stops the rest (order is kept)."""
+        out: list[Output] = []
+        while self._queue:
+            done = self._try(self._queue[0], now_ns)
+            if done is None:
+                break
+            self._queue.popleft()
+            out.append(done)
+        return out
+
+    # --- deciding -----------------------------------------------------------------
+    def decider_for(self, control: AssistanceControl) -> Decider | str:
+        """The decider of a setting, or why there is none (an uninstalled policy): cached per (policy, ε)."""
+        key = (control.policy, control.epsilon)
+        hit = self._deciders.get(key)
+        if hit is None:
+            try:
+                hit = Decider(load_policy(control.policy), mapping=self.mapping, measured_labels=self.measured_labels, epsilon=control.epsilon, safety=self.safety)
+            except (PluginError, ValueError) as exc:
+                if not self._deciders:
+                    raise
+                hit = str(exc)
+            self._deciders[key] = hit
+        return hit
+
+    def _try(self, p: _Pending, now_ns: int) -> Output | None:
+        m = p.measured
+        timeout = self.lockstep_timeout_ns if m.frame else self.inference_timeout_ns
+        late = now_ns - p.arrived_ns >= timeout
+        control = self.control
+        if m.frame:
+            trial = self._trial_of_frame.get(m.frame)
+            if trial is None:
+                return self._no_command(p, f"no robot state of frame {m.frame} within {timeout / _NS:g} s", "no_state") if late else None
+            if not trial:
+                return self._no_command(p, "no trial is running", "no_trial")
+            found = self._by_trial.get(trial)
+            if found is None:
+                return self._no_command(p, f"no assistance setting for trial {trial} within {timeout / _NS:g} s", "no_control") if late else None
+            control = found
+        decider = self.decider_for(control)
+        if isinstance(decider, str):
+            return self._no_command(p, decider, "unknown_policy")
+        if not m.action:
+            return None, _command(m, "", "passed")
+        if m.action not in self.measured_labels:
+            return self._no_command(p, f"{m.action!r} is not an action of {self.mapping.interface.name}", "unknown_action", decider)
+        if not decider.policy.uses_inference:
+            return self._out(m, decider.passed(m.action))
+        result = self._results.pop(p.seq, None)
+        if result is None:
+            return self._no_command(p, f"no inference within {timeout / 1e6:g} ms", "no_inference", decider) if late else None
+        if (result.measured, result.event_id, result.interface) != (m.action, m.event_id, m.interface) or result.origin_ns != m.origin_ns:
+            return self._no_command(p, "the inference result answers another measured action", "mismatch", decider)
+        if result.form == "known_goal" and not result.optimal_action:
+            return self._out(m, decider.no_optimal_action(m.action))
+        inference = _inference(result, self.mapping)
+        if inference is None:
+            return self._no_command(p, "nothing could be inferred from this measured action", "no_inference", decider)
+        return self._out(m, decider.decide(inference, event_id=m.event_id))
+
+    def _out(self, m: MeasuredAction, decision: Decision) -> Output:
+        message = decision.to_message(interface=m.interface, event_id=m.event_id, origin_ns=m.origin_ns)
+        return message, _command(m, decision.output, decision.outcome)
+
+    def _no_command(self, p: _Pending, reason: str, key: str, decider: Decider | None = None) -> Output:
+        """Safety first: no command, with the reason in the decision."""
+        m = p.measured
+        if not m.action:
+            return None, _command(m, "", "passed")
+        self.blocked[key] = self.blocked.get(key, 0) + 1
+        d = decider if decider is not None else self.decider_for(self.control)
+        if isinstance(d, str):
+            message = AssistanceDecision(
+                interface=m.interface, event_id=m.event_id, policy=self.control.policy, epsilon=self.control.epsilon, measured=m.action,
+                outcome="filtered", output="", reason=f"{reason}: no command (safety)", origin_ns=m.origin_ns,
+            )  # fmt: skip
+            return message, _command(m, "", "filtered")
+        return self._out(m, d.blocked(m.action, f"{reason}: no command (safety)"))
+
+
+def _command(m: MeasuredAction, action: str, outcome: str) -> RobotCommand:
+    return RobotCommand(
+        interface=m.interface, event_id=m.event_id, action=action, magnitude=m.magnitude if action else 0.0,
+        end=m.end, outcome=outcome, origin_ns=m.origin_ns, frame=m.frame,  # type: ignore[arg-type]
+    )
+
+
+def _inference(r: InferenceResult, mapping: ControlMapping) -> Inference | None:
+    """The inference a result message describes, or None when it describes none (or names labels outside the mapping)."""
+    labels = mapping.interface.actions
+    if not r.inferred or r.inferred not in labels or tuple(r.labels) != labels or r.mode not in mapping.task.modes:
+        return None
+    return Inference(
+        form=r.form, mode=r.mode, measured=r.measured, inferred=r.inferred, entropy=r.entropy, labels=labels,
+        posterior=tuple(r.posterior), evidence=r.evidence, optimal_action=r.optimal_action or None, model=r.model,
+    )
+
+
+def _remember(store: OrderedDict, key: object, value: object) -> None:  # type: ignore[type-arg]
+    store[key] = value
+    store.move_to_end(key)
+    while len(store) > KEPT:
+        store.popitem(last=False)

@@ -1,0 +1,94 @@
+"""The session's trial schedule: which trials run, in which blocks, under which assistance condition.
+
+A schedule is data the simulator works through: trials drawn by the seeded
+generator (:func:`teleassist.task.sample_trials`) or the 2020 study's own
+configurations, grouped into blocks of one condition each. The block order is
+``conditions`` repeated ``blocks`` times, so a counterbalanced order is just a
+different list (``["corrective", "none", "filter"]``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Annotated, Literal
+
+import msgspec
+
+from teleassist.errors import ConfigError
+from teleassist.task import Trial, sample_trials
+
+Condition = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9_.\-]{1,64}$", description="An installed assistance policy, e.g. none, filter, corrective.")]
+
+
+class ScheduleConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """Which trials the simulator runs (a table inside the simulator's configuration)."""
+
+    trials: Literal["generated", "argallab-2020"] = "generated"
+    """generated: seeded random trials; argallab-2020: the 2020 study's configurations from the fixture pack, each under its own condition."""
+    conditions: Annotated[list[Condition], msgspec.Meta(min_length=1, max_length=64)] = msgspec.field(default_factory=lambda: ["none", "filter", "corrective"])
+    """Block order: one block per entry, repeated ``blocks`` times."""
+    blocks: Annotated[int, msgspec.Meta(ge=1, le=100)] = 1
+    """How often the block order repeats (the study ran 2)."""
+    trials_per_block: Annotated[int, msgspec.Meta(ge=1, le=1000)] = 2
+    """Trials in each block (the study ran 6)."""
+    turns: Annotated[list[Annotated[int, msgspec.Meta(ge=1, le=20)]], msgspec.Meta(min_length=1)] = msgspec.field(default_factory=lambda: [3])
+    """generated: the numbers of turns to draw from (the study's paths have 3)."""
+    seed: int = 0
+    """generated: seed of the trial generator."""
+    time_limit_s: Annotated[float, msgspec.Meta(gt=0.0, le=3600.0)] = 50.0
+    """Trial time limit, seconds (the study's 50 s)."""
+
+
+@dataclass(frozen=True)
+class ScheduledTrial:
+    """One run of the schedule."""
+
+    number: int
+    """1 … n in schedule order."""
+    trial_id: str
+    block: int
+    """Block index, from 0."""
+    condition: str
+    trial: Trial
+    index: int = -1
+    """The study's configuration index (0-35), or -1 for a generated trial."""
+
+
+def block_order(config: ScheduleConfig) -> list[str]:
+    """The condition of every block, in order."""
+    return list(config.conditions) * config.blocks
+
+
+def build_schedule(config: ScheduleConfig, *, participant: str) -> list[ScheduledTrial]:
+    """The trials of a session in order; trial ids are ``<participant>-<number>``, the same in every run of the same configuration."""
+    order = block_order(config)
+    per_block = config.trials_per_block
+    if config.trials == "generated":
+        drawn = sample_trials(config.seed, len(order) * per_block, config.turns, time_limit_s=config.time_limit_s)
+        picks = [[(t, -1) for t in drawn[b * per_block : (b + 1) * per_block]] for b in range(len(order))]
+    else:
+        picks = _study_blocks(order, per_block, config.time_limit_s)
+    out = []
+    for block, (condition, trials) in enumerate(zip(order, picks)):
+        for trial, index in trials:
+            n = len(out) + 1
+            out.append(ScheduledTrial(n, f"{participant}-{n:03d}", block, condition, trial, index))
+    return out
+
+
+def _study_blocks(order: list[str], per_block: int, time_limit_s: float) -> list[list[tuple[Trial, int]]]:
+    from teleassist.studies.argallab2020.trial_configs import trial_configs
+
+    by_condition: dict[str, list[tuple[Trial, int]]] = {}
+    for c in trial_configs():
+        trial = msgspec.structs.replace(c.trial, time_limit_s=time_limit_s)
+        by_condition.setdefault(c.condition, []).append((trial, int(c.index)))
+    blocks = []
+    for condition in order:
+        left = by_condition.get(condition, [])
+        if len(left) < per_block:
+            have = ", ".join(f"{k}: {len(v)}" for k, v in sorted(by_condition.items()))
+            raise ConfigError(f"schedule: the argallab-2020 configurations have too few {condition!r} trials left for a block of {per_block} (left: {have})")
+        blocks.append(left[:per_block])
+        by_condition[condition] = left[per_block:]
+    return blocks

@@ -1,0 +1,268 @@
+"""The simulator's core: the point robot, its teleoperation layer and the trial lifecycle, as a pure state machine.
+
+- :class:`Teleop` turns robot commands (after assistance) into robot inputs
+  through the interface's motion paradigm (``plugin.motion()``): a mode
+  switch is one input, a motion is held until the paradigm says stop. A bad
+  command (an action outside Φ) stops the robot.
+- :class:`SimulatorCore` runs the schedule: before each trial it sets the
+  robot at the start, publishes the trial's :class:`~teleassist.schemas.AssistanceControl`
+  and waits ``inter_trial_s``; then ``start``, physics steps until the goal
+  (``success``) or the time limit (``timeout``), and ``end`` with the outcome.
+
+Time is the caller's: the wall-clock service steps it on its timer; in
+lock-step, :meth:`SimulatorCore.run_frame` integrates one frame with the
+commands that answered it. A command answering frame *k* descends from raw
+samples of the frame before; it takes effect one frame period after its
+origin, so the timing inside a blow (the pass through the soft band on the
+way to a hard puff) survives. Nothing here reads a clock, so a seeded
+session is a pure function of its inputs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import msgspec
+
+from teleassist.errors import ConfigError
+from teleassist.model.vocabulary import POINT_ROBOT, ControlMapping
+from teleassist.pipeline.schedule import ScheduledTrial
+from teleassist.plugins import STOP, Drive, LoadedInterface, MotionParadigm
+from teleassist.schemas import AssistanceControl, Header, RobotCommand, RobotState, SessionEvent, TrialEvent
+from teleassist.task import DynamicsParams, PointRobot, PointRobotState, RobotInput
+
+_NS = 1_000_000_000
+
+
+class Teleop:
+    """Commands → the motion paradigm → the input held during each physics step."""
+
+    def __init__(self, paradigm: MotionParadigm, mapping: ControlMapping, instance: str) -> None:
+        self.paradigm, self.instance = paradigm, instance
+        self.labels = mapping.interface.actions
+        self._held: Drive = STOP
+        self._held_event = 0
+        self._switch: RobotInput | None = None
+        self._open_event: int | None = None
+        """The event of the last command, until its end: commands of the event open when a trial starts are ignored."""
+        self._ignored_event: int | None = None
+        self.rejected = 0
+        """Commands refused: another interface instance or an action outside Φ."""
+
+    @property
+    def moving(self) -> bool:
+        """True while a motion is commanded (held or latched)."""
+        return self._held.moving
+
+    def apply(self, command: RobotCommand, *, t_ns: int, active: bool = True) -> bool:
+        """Feed one command to the paradigm (only noted when not ``active``, between trials); False (and a stop) when refused."""
+        if command.interface != self.instance or (command.action and command.action not in self.labels):
+            self.rejected += 1
+            self.stop()
+            return False
+        self._open_event = None if command.end else command.event_id
+        if not active:
+            return True
+        if command.event_id == self._ignored_event:
+            if command.end:
+                self._ignored_event = None
+            return True
+        drive = self.paradigm.step(command, t_ns=t_ns)
+        self._take(drive, command.event_id)
+        return True
+
+    def tick(self, *, t_ns: int) -> None:
+        """Let time-based paradigms (the timed latch) release."""
+        if self._switch is None:
+            self._take(self.paradigm.tick(t_ns=t_ns), self._held_event)
+
+    def input(self) -> RobotInput:
+        """The input of the next physics step (a mode switch is used once)."""
+        if self._switch is not None:
+            switch, self._switch = self._switch, None
+            return switch
+        if self._held.moving:
+            return RobotInput(phi=self.labels.index(self._held.phi), event_id=self._held_event, speed=self._held.speed)
+        return RobotInput()
+
+    def stop(self) -> None:
+        """Stop now and drop any latch or pending switch (watchdog, lost input, a new trial)."""
+        self.paradigm.stop()
+        self._held, self._switch = STOP, None
+
+    def new_trial(self) -> None:
+        """Stop, and ignore the rest of a blow that began before the trial did."""
+        self.stop()
+        self._ignored_event = self._open_event
+
+    def _take(self, drive: Drive, event_id: int) -> None:
+        if drive.phi and drive.phi not in self.labels:
+            self.rejected += 1
+            self.stop()
+        elif drive.switch:
+            self._switch = RobotInput(phi=self.labels.index(drive.phi), event_id=event_id)
+            self._held = STOP
+        else:
+            self._held, self._held_event = drive, event_id
+
+
+@dataclass
+class _Running:
+    scheduled: ScheduledTrial
+    robot: PointRobot
+    state: PointRobotState
+
+
+class SimulatorCore:
+    """One robot working through a schedule of trials."""
+
+    def __init__(
+        self, *, plugin: LoadedInterface, interface_config: object, instance: str, schedule: list[ScheduledTrial], params: DynamicsParams,
+        participant: str, epsilon: float, inter_trial_s: float, frame_s: float, epoch_ns: int, repeat: bool = False, protocol: str = "",
+    ) -> None:  # fmt: skip
+        self.plugin, self.instance, self.participant, self.protocol = plugin, instance, participant, protocol
+        self.mapping = plugin.default_mapping(task=POINT_ROBOT, config=interface_config)  # type: ignore[arg-type]
+        self.teleop = Teleop(plugin.motion(config=interface_config), self.mapping, instance)  # type: ignore[arg-type]
+        self.schedule, self.params, self.epsilon, self.repeat = schedule, params, epsilon, repeat
+        self.dt_ns = round(params.dt * _NS)
+        self.frame_ns = round(frame_s * _NS)
+        if self.frame_ns % self.dt_ns:
+            raise ConfigError(f"simulator: frame_s = {frame_s} must be a whole number of physics steps dt_s = {params.dt}")
+        self.inter_trial_ns = round(inter_trial_s * _NS)
+        self.clock_ns = epoch_ns
+        self.frame = 0
+        self.phase = "idle"
+        self.control: AssistanceControl | None = None
+        self._next = 0
+        self._gap_left_ns = 0
+        self._run: _Running | None = None
+        self.trials_done = 0
+
+    # --- lifecycle ------------------------------------------------------------------
+    @property
+    def done(self) -> bool:
+        return self.phase == "done"
+
+    @property
+    def running(self) -> _Running | None:
+        """The trial in progress (None between trials)."""
+        return self._run if self.phase == "running" else None
+
+    def start(self) -> list[Header]:
+        """The session's start marker and the first trial's setting."""
+        order = list(dict.fromkeys((s.block, s.condition) for s in self.schedule))
+        out: list[Header] = [SessionEvent(kind="start", participant=self.participant, interface=self.instance, protocol=self.protocol, block_order=[c for _, c in order][:64])]
+        return out + self._next_trial()
+
+    def _next_trial(self) -> list[Header]:
+        if self._next >= len(self.schedule) and self.repeat and self.schedule:
+            self._next = 0
+        if self._next >= len(self.schedule):
+            self.phase = "done"
+            self.teleop.stop()
+            return [SessionEvent(kind="end", participant=self.participant, interface=self.instance, protocol=self.protocol)]
+        scheduled = self.schedule[self._next]
+        self._next += 1
+        robot = PointRobot(scheduled.trial, mapping=self.mapping, params=self.params)
+        self._run = _Running(scheduled, robot, robot.reset())
+        self.teleop.stop()
+        self.phase, self._gap_left_ns = "gap", self.inter_trial_ns
+        self.control = AssistanceControl(policy=scheduled.condition, epsilon=self.epsilon, trial_id=scheduled.trial_id)
+        return [self.control]
+
+    def _event(self, kind: str, **fields: object) -> TrialEvent:
+        assert self._run is not None
+        s = self._run.scheduled
+        return TrialEvent(
+            kind=kind, trial_id=s.trial_id, participant=self.participant, condition=s.condition, block=s.block, trial=s.index,  # type: ignore[arg-type]
+            config=s.trial.to_json(), **fields,  # type: ignore[arg-type]
+        )
+
+    # --- commands and time ---------------------------------------------------------
+    def apply(self, command: RobotCommand, *, t_ns: int) -> bool:
+        """One command into the teleoperation layer (noted but not acted on between trials); False when refused (the robot stops)."""
+        return self.teleop.apply(command, t_ns=t_ns, active=self.phase == "running")
+
+    def stop(self) -> None:
+        """Stop the robot now (the watchdog)."""
+        self.teleop.stop()
+
+    def step(self, *, now_ns: int | None = None) -> list[Header]:
+        """One physics step of ``dt``; ``now_ns`` sets the clock (wall), else it advances by ``dt`` (simulated)."""
+        self.clock_ns = self.clock_ns + self.dt_ns if now_ns is None else now_ns
+        if self.phase == "gap":
+            self._gap_left_ns -= self.dt_ns
+            if self._gap_left_ns <= 0:
+                self.phase = "running"
+                self.teleop.new_trial()
+                return [self._event("start")]
+            return []
+        run = self.running
+        if run is None:
+            return []
+        run.state = run.robot.step(run.state, self.teleop.input(), self.params.dt)
+        self.teleop.tick(t_ns=self.clock_ns)
+        if run.robot.at_goal(run.state):
+            return self._finish("success")
+        if run.robot.timed_out(run.state):
+            return self._finish("timeout")
+        return []
+
+    def _finish(self, why: str) -> list[Header]:
+        assert self._run is not None
+        outcome = self._run.robot.outcome(self._run.state).event_fields()
+        out: list[Header] = [self._event(why, **outcome), self._event("end", **outcome)]
+        self.trials_done += 1
+        return out + self._next_trial()
+
+    def run_frame(self, commands: list[RobotCommand]) -> list[Header]:
+        """Lock-step: integrate the current frame, each command taking effect one frame period after its origin."""
+        start = self.clock_ns
+        pending = sorted(enumerate(commands), key=lambda ic: (ic[1].origin_ns + self.frame_ns, ic[0]))
+        out: list[Header] = []
+        for j in range(self.frame_ns // self.dt_ns):
+            step_end = start + (j + 1) * self.dt_ns
+            while pending and pending[0][1].origin_ns + self.frame_ns < step_end:
+                command = pending.pop(0)[1]
+                self.apply(command, t_ns=command.origin_ns + self.frame_ns)
+            out += self.step()
+        for _, command in pending:  # none normally: origins lie in the frame before
+            self.apply(command, t_ns=self.clock_ns)
+        return out
+
+    # --- views ----------------------------------------------------------------------
+    def begin_frame(self) -> RobotState:
+        """Lock-step: number the next frame and return its state."""
+        self.frame += 1
+        return self.state()
+
+    def state(self, *, sim_ns: int | None = None) -> RobotState:
+        """The robot state to publish (``sim_ns`` overrides the clock, e.g. with the wall clock)."""
+        run = self._run
+        clock = self.clock_ns if sim_ns is None else sim_ns
+        if run is None:
+            return RobotState(x=0.0, y=0.0, theta=0.0, mode=POINT_ROBOT.modes[0], frame=self.frame, sim_ns=clock)
+        msg = run.robot.message(run.state, run.scheduled.trial_id if self.phase == "running" else "")
+        msg.frame, msg.sim_ns = self.frame, clock
+        if self.phase != "running":
+            msg.optimal_action, msg.time_to_next_s = "", 0.0
+        return msg
+
+    def query(self, asked: RobotState | None) -> RobotState:
+        """Answer an optimal-action query: the current state, or ``asked``'s discrete state (location, orientation, mode) in the current trial."""
+        current = self.state()
+        run = self._run
+        if asked is None or run is None:
+            return current
+        reply = msgspec.structs.replace(asked, optimal_action="", action_costs=[], time_to_next_s=0.0)
+        trial = run.robot.trial
+        try:
+            location = int(asked.location.removeprefix("p"))
+            oriented = abs(asked.orientation - trial.goal_orientation) <= self.params.orientation_tolerance
+            mode = POINT_ROBOT.mode_index(asked.mode)
+            probe = PointRobotState(x=asked.x, y=asked.y, theta=asked.theta, mode=mode, location=location, oriented=oriented)
+            found = run.robot.message(probe, asked.trial_id)
+        except (ValueError, IndexError):
+            return reply
+        reply.optimal_action, reply.action_costs = found.optimal_action, found.action_costs
+        return reply
