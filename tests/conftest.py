@@ -43,3 +43,15 @@ def argallab_pack():
     if pack is None:
         pytest.skip("argallab-2020 fixture pack not found (set TELEASSIST_ARGALLAB_2020 or place it at ../shared/fixtures/argallab-2020)")
     return pack
+
+
+@pytest.fixture
+def services() -> Iterator["Services"]:
+    """Pipeline services started in threads of this process; all stopped and joined after the test."""
+    from pipeline_helpers import Services
+
+    s = Services()
+    try:
+        yield s
+    finally:
+        s.stop()

@@ -5,30 +5,39 @@ from __future__ import annotations
 import argparse
 import signal
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from teleassist.cli import Command
 from teleassist.cli.run_cmd import add_deployment_arguments, deployment_overrides
 
+if TYPE_CHECKING:
+    from teleassist.bus import Node
+    from teleassist.runtime.config import DeploymentConfig
+    from teleassist.runtime.supervisor import ChildSpec, Supervisor
 
-def _add(parser: argparse.ArgumentParser) -> None:
+
+def add_supervisor_arguments(parser: argparse.ArgumentParser) -> None:
+    """Flags shared by `up` and `demo`."""
     add_deployment_arguments(parser)
-    parser.add_argument("--duration", type=float, metavar="SECONDS", help="stop everything after this many seconds (default: run until Ctrl-C)")
-    parser.add_argument("--only", action="append", metavar="INSTANCE", help="start only these service instances (repeatable)")
+    parser.add_argument("--only", action="append", metavar="INSTANCE", help="start only these service instances (repeatable; default: all enabled)")
     parser.add_argument("--log-dir", type=Path, metavar="DIR", help="where each service's log goes (default: <lake>/../.teleassist/logs/<session>)")
 
 
-def _run(args: argparse.Namespace) -> int:
-    from teleassist.bus import Node
-    from teleassist.errors import UsageError
-    from teleassist.runtime.config import load_deployment
-    from teleassist.runtime.service import service_classes
-    from teleassist.runtime.supervisor import ChildSpec, Supervisor, alive_checker, child_argv
+def _add(parser: argparse.ArgumentParser) -> None:
+    add_supervisor_arguments(parser)
+    parser.add_argument("--duration", type=float, metavar="SECONDS", help="stop everything after this many seconds (default: run until Ctrl-C)")
 
-    deployment = load_deployment(args.config, overrides=deployment_overrides(args))
+
+def child_specs(args: argparse.Namespace, deployment: DeploymentConfig) -> list[ChildSpec]:
+    """One child per enabled service instance (or per ``--only``), with the command line that runs it."""
+    from teleassist.errors import UsageError
+    from teleassist.runtime.service import service_classes
+    from teleassist.runtime.supervisor import ChildSpec, child_argv
+
     installed = service_classes()
     specs = []
     for instance, table in deployment.services.items():
-        if not table.get("enabled", True) or (args.only and instance not in args.only):
+        if not table.get("enabled", True) or (getattr(args, "only", None) and instance not in args.only):
             continue
         kind = deployment.kind_of(instance)
         if kind not in installed:
@@ -43,13 +52,29 @@ def _run(args: argparse.Namespace) -> int:
         specs.append(ChildSpec(instance, kind, argv))
     if not specs:
         raise UsageError("no service to start: the configuration enables none (or --only matched none)")
-    lake = Path(deployment.lake)
-    log_dir = args.log_dir or lake.resolve().parent / ".teleassist" / "logs" / deployment.session
+    return specs
+
+
+def supervisor(args: argparse.Namespace, deployment: DeploymentConfig, node: Node) -> Supervisor:
+    """The supervisor of the deployment's services, its logs in ``--log-dir`` (default: beside the lake)."""
+    from teleassist.runtime.supervisor import Supervisor, alive_checker
+
+    log_dir = args.log_dir or Path(deployment.lake).resolve().parent / ".teleassist" / "logs" / deployment.session
+    sup = Supervisor(child_specs(args, deployment), log_dir=log_dir, is_alive=alive_checker(lambda k: node.alive(k, timeout_s=0.5), deployment.session))
+    sup.say(f"session {deployment.session}: starting {len(sup.children)} services; logs in {log_dir}")
+    return sup
+
+
+def _run(args: argparse.Namespace) -> int:
+    from teleassist.bus import Node
+    from teleassist.runtime.config import load_deployment
+
+    deployment = load_deployment(args.config, overrides=deployment_overrides(args))
+    child_specs(args, deployment)  # a configuration mistake fails before anything starts
     with Node(service="supervisor", session=deployment.session, bus=deployment.bus) as node:
-        sup = Supervisor(specs, log_dir=log_dir, is_alive=alive_checker(lambda k: node.alive(k, timeout_s=0.5), deployment.session))
+        sup = supervisor(args, deployment, node)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: sup.request_stop())
-        sup.say(f"session {deployment.session}: starting {len(specs)} services; logs in {log_dir}")
         code = sup.run(args.duration)
         sup.say("all services stopped\n" + sup.summary())
     return code

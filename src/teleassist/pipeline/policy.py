@@ -9,9 +9,9 @@ The ``none`` policy never waits. Commands leave in the order the measured
 actions came, so one late inference holds back the ones behind it.
 
 Safety first: an inference that does not come within ``inference_timeout_s``
-(wall clock), a result that answers another measurement, an unknown label
-or an uninstalled policy all give no command, with the reason in the
-decision.
+(wall clock; a result that answers another measurement does not count), an
+unknown label or an uninstalled policy all give no command, with the reason
+in the decision.
 
 In lock-step the condition in force is the one the simulator set for the
 trial of the measured action's frame (the AssistanceControl whose trial_id
@@ -65,6 +65,8 @@ class PolicyCore:
         self._queue: deque[_Pending] = deque()
         self._results: OrderedDict[int, InferenceResult] = OrderedDict()
         self._boot = 0
+        self.mismatched = 0
+        """Inference results that named a seq but answered another measured action (ignored)."""
         self.blocked: dict[str, int] = {}
         """Measured commands that became no command for a reason outside the policy, by reason (a counter)."""
         self.decider_for(self.control)  # an uninstalled default policy fails at start, not at the first command
@@ -87,7 +89,6 @@ class PolicyCore:
             # the adapter restarted: its seq counts again from 0, so what waits from the old one cannot be answered
             while self._queue and self._queue[0].boot_ns != boot_ns:
                 out.append(self._no_command(self._queue.popleft(), "the adapter restarted before this was answered", "adapter_restart"))
-            self._results.clear()
             self._boot = boot_ns
         self._queue.append(_Pending(measured, seq, boot_ns, now_ns))
         return out + self.drain(now_ns)
@@ -148,10 +149,11 @@ class PolicyCore:
         if not decider.policy.uses_inference:
             return self._out(m, decider.passed(m.action))
         result = self._results.pop(p.seq, None)
+        if result is not None and (result.measured, result.event_id, result.interface, result.origin_ns) != (m.action, m.event_id, m.interface, m.origin_ns):
+            self.mismatched += 1  # a result for another measured action with this seq (from before an adapter restart): not ours
+            result = None
         if result is None:
             return self._no_command(p, f"no inference within {timeout / 1e6:g} ms", "no_inference", decider) if late else None
-        if (result.measured, result.event_id, result.interface) != (m.action, m.event_id, m.interface) or result.origin_ns != m.origin_ns:
-            return self._no_command(p, "the inference result answers another measured action", "mismatch", decider)
         if result.form == "known_goal" and not result.optimal_action:
             return self._out(m, decider.no_optimal_action(m.action))
         inference = _inference(result, self.mapping)

@@ -19,7 +19,7 @@ from teleassist.errors import ConfigError
 from teleassist.pipeline import parts
 from teleassist.pipeline.config import AdapterConfig, InferenceConfig, PolicyConfig, SimulatorConfig
 from teleassist.runtime.config import DeploymentConfig, service_config
-from teleassist.schemas import AssistanceControl, Header, RobotCommand, SessionEvent, TrialEvent
+from teleassist.schemas import AssistanceControl, AssistanceDecision, Header, RobotCommand, SessionEvent, TrialEvent
 
 OUTCOME_FIELDS = ("trial_id", "kind", "condition", "block", "trial", "time_s", "final_distance", "success", "mode_switches", "steps")
 """The TrialEvent fields a live session and its in-process twin must agree on (everything but the header: times, sources, seqs)."""
@@ -38,6 +38,7 @@ class SessionRun:
     frames: int = 0
     measured: int = 0
     commands: list[RobotCommand] = field(default_factory=list)
+    decisions: list[AssistanceDecision] = field(default_factory=list)
     finished: bool = False
 
 
@@ -84,7 +85,6 @@ def run_in_process(deployment: DeploymentConfig, *, max_frames: int = 10_000_000
     while not sim.done and run.frames < max_frames:
         state = sim.begin_frame()
         run.frames += 1
-        commands: list[RobotCommand] = []
         inference.on_state(state)
         outs = policy.on_state(state, now_ns=0)
         for m in adapter.feed(user.respond(state), until_ns=state.sim_ns, frame=state.frame):
@@ -96,5 +96,6 @@ def run_in_process(deployment: DeploymentConfig, *, max_frames: int = 10_000_000
                 outs += policy.on_inference(r, now_ns=0)
         commands = [c for _, c in outs]
         run.commands += commands
+        run.decisions += [d for d, _ in outs if d is not None]
         route(sim.run_frame(commands))
     return run

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 import time
 from dataclasses import dataclass
 from importlib.metadata import entry_points
@@ -100,45 +101,68 @@ def service_class(kind: str) -> type[Service[ServiceConfig]]:
         raise PluginError(f"unknown service {kind!r}; installed: {', '.join(sorted(classes)) or 'none'}") from None
 
 
+class ServiceRunner(Generic[C]):
+    """One service's whole life: node, /metrics, setup, heartbeats, the loop, teardown. ``run`` blocks; ``request_stop`` ends it from anywhere.
+
+    ``teleassist run`` uses it in the main thread (SIGINT/SIGTERM stop it);
+    tests and embedders may run it in a thread and inspect ``service`` and
+    ``node`` while it runs.
+    """
+
+    def __init__(self, cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger) -> None:
+        self.cls, self.config, self.context, self.log = cls, config, context, log
+        self.registry = CollectorRegistry()
+        self.node = Node(service=cls.kind, instance=context.instance, session=context.session, bus=context.deployment.bus, registry=self.registry, log=log)
+        self.service: Service[C] | None = None
+        self.running = threading.Event()
+        """Set once ``setup`` is done and the loop runs."""
+
+    def request_stop(self) -> None:
+        self.node.request_stop()
+
+    def run(self) -> int:
+        cls, config, context, log, node = self.cls, self.config, self.context, self.log, self.node
+        node.install_signal_handlers()
+        started = time.monotonic()
+        server = None
+        with node:
+            if config.metrics_port >= 0:
+                server, _ = start_http_server(config.metrics_port, addr=config.metrics_host, registry=self.registry)
+                log.info("metrics endpoint up", extra={"fields": {"url": f"http://{config.metrics_host}:{server.server_port}/metrics"}})
+            try:
+                service = self.service = cls(node, config, context)
+                service.setup()
+                beats = node.publisher(Stream.HEARTBEAT, context.instance)
+                interval = config.heartbeat_interval_s
+                tick = min(interval, service.tick_s) if service.tick_s else interval
+                next_beat = 0.0
+
+                def handle(event: Event) -> None:
+                    nonlocal next_beat
+                    if isinstance(event, Tick) and time.monotonic() >= next_beat:
+                        next_beat = time.monotonic() + interval
+                        beats.publish(
+                            Heartbeat(service=cls.kind, instance=context.instance, pid=os.getpid(), uptime_s=time.monotonic() - started, interval_s=interval)
+                        )
+                    try:
+                        service.handle(event)
+                    except Exception:
+                        service.errors.inc()
+                        log.exception("event handling failed; event dropped")
+
+                log.info("running", extra={"fields": {"session": context.session, "pid": os.getpid()}})
+                self.running.set()
+                node.run(handle, tick_s=tick)
+                log.info("stopping")
+                service.teardown()
+                beats.publish(Heartbeat(service=cls.kind, instance=context.instance, state="stopping", pid=os.getpid(), interval_s=interval))
+            finally:
+                if server is not None:
+                    server.shutdown()
+                    server.server_close()
+        return 0
+
+
 def run_service(cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger) -> int:
     """Run one service until SIGINT/SIGTERM; returns the exit code."""
-    registry = CollectorRegistry()
-    node = Node(service=cls.kind, instance=context.instance, session=context.session, bus=context.deployment.bus, registry=registry, log=log)
-    node.install_signal_handlers()
-    started = time.monotonic()
-    server = None
-    with node:
-        if config.metrics_port >= 0:
-            server, _ = start_http_server(config.metrics_port, addr=config.metrics_host, registry=registry)
-            log.info("metrics endpoint up", extra={"fields": {"url": f"http://{config.metrics_host}:{server.server_port}/metrics"}})
-        try:
-            service = cls(node, config, context)
-            service.setup()
-            beats = node.publisher(Stream.HEARTBEAT, context.instance)
-            interval = config.heartbeat_interval_s
-            tick = min(interval, service.tick_s) if service.tick_s else interval
-            next_beat = 0.0
-
-            def handle(event: Event) -> None:
-                nonlocal next_beat
-                if isinstance(event, Tick) and time.monotonic() >= next_beat:
-                    next_beat = time.monotonic() + interval
-                    beats.publish(
-                        Heartbeat(service=cls.kind, instance=context.instance, pid=os.getpid(), uptime_s=time.monotonic() - started, interval_s=interval)
-                    )
-                try:
-                    service.handle(event)
-                except Exception:
-                    service.errors.inc()
-                    log.exception("event handling failed; event dropped")
-
-            log.info("running", extra={"fields": {"session": context.session, "pid": os.getpid()}})
-            node.run(handle, tick_s=tick)
-            log.info("stopping")
-            service.teardown()
-            beats.publish(Heartbeat(service=cls.kind, instance=context.instance, state="stopping", pid=os.getpid(), interval_s=interval))
-        finally:
-            if server is not None:
-                server.shutdown()
-                server.server_close()
-    return 0
+    return ServiceRunner(cls, config, context, log=log).run()

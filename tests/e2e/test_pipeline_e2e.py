@@ -1,0 +1,82 @@
+"""End to end over the bus: `teleassist up` runs the four services as processes; the seeded session equals its in-process twin.
+
+The live session runs the lock-step simulator unpaced (``speed = 0``), so it
+takes a few seconds. Compared per trial marker (start, success/timeout,
+end): trial id, kind, condition, block, trial index, trial time (simulated),
+final distance, success, mode switches and steps (see
+``teleassist.pipeline.session.OUTCOME_FIELDS``). Header fields (wall-clock
+``t_ns``, sources, sequence numbers) differ by nature and are not compared.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+from pipeline_helpers import collect
+
+from teleassist.bus import Node
+from teleassist.pipeline.session import outcome_rows, run_in_process
+from teleassist.runtime.config import load_deployment
+from teleassist.schemas import AssistanceDecision, SessionEvent, Stream, TrialEvent
+
+CONFIG = """
+session = "{session}"
+lake = "{lake}"
+[bus]
+rendezvous = "{rendezvous}"
+[services.inference]
+[services.policy]
+[services.simulator]
+speed = 0.0
+[services.simulator.schedule]
+conditions = ["none", "filter", "corrective"]
+trials_per_block = 2
+[services.adapter]
+[services.adapter.synthetic]
+seed = 11
+eta_um = 0.3
+"""
+
+
+def write_config(tmp_path: Path, rendezvous: str, session: str, text: str = CONFIG) -> Path:
+    path = tmp_path / "deployment.toml"
+    path.write_text(text.format(session=session, lake=tmp_path / "lake", rendezvous=rendezvous))
+    return path
+
+
+def up(config: Path, *extra: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config), *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def test_a_seeded_synthetic_session_over_the_bus_equals_the_in_process_session(tmp_path: Path, bus, session_id: str) -> None:  # type: ignore[no-untyped-def]
+    config = write_config(tmp_path, bus.rendezvous, session_id)
+    deployment = load_deployment(config)
+    twin = run_in_process(deployment)
+    expected_decisions = len(twin.decisions)
+
+    def finished(ms: list[object]) -> bool:  # the session ended and every decision arrived (they travel on another stream)
+        return any(isinstance(m, SessionEvent) and m.kind == "end" for m in ms) and sum(isinstance(m, AssistanceDecision) for m in ms) >= expected_decisions
+
+    with Node(service="probe", session=session_id, bus=deployment.bus) as probe:
+        for stream in (Stream.TRIAL, Stream.SESSION, Stream.DECISION):
+            probe.subscribe(stream)
+        proc = up(config)
+        try:
+            got = collect(probe, finished, timeout_s=90.0)
+        finally:
+            proc.send_signal(signal.SIGINT)
+            out, _ = proc.communicate(timeout=20)
+    assert proc.returncode == 0, out
+    live = [m for m in got if isinstance(m, TrialEvent)]
+    assert outcome_rows(live) == outcome_rows(twin.trial_events)
+    ends = [e for e in live if e.kind == "end"]
+    assert [e.condition for e in ends] == ["none", "none", "filter", "filter", "corrective", "corrective"] and all(e.success for e in ends)
+    live_decisions = [(d.policy, d.outcome, d.measured, d.output, d.reason) for d in got if isinstance(d, AssistanceDecision)]
+    assert live_decisions == [(d.policy, d.outcome, d.measured, d.output, d.reason) for d in twin.decisions]
+    interventions = Counter((p, o) for p, o, _, _, reason in live_decisions if not reason.endswith("(safety)"))
+    assert interventions[("filter", "filtered")] > 0 and interventions[("corrective", "corrected")] > 0  # both assisted conditions intervened
+    assert "exited with" not in out  # nothing crashed on the way
