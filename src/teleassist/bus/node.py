@@ -405,6 +405,8 @@ class Node:
                     self._deliver(QueryReceived(str(query.key_expr), query, payload))
             except Exception:
                 self.log.exception("handling of a query on %s failed", query.key_expr)
+            finally:
+                query.drop()  # the final reply: without it the asker waits for its whole timeout
 
     def _counters(self, key_expr: str, sub: _Subscription) -> _KeyCounters:
         label = K.metric_label(key_expr)
