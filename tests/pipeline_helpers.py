@@ -55,8 +55,8 @@ def collect(node: Node, predicate: Any, *, timeout_s: float = 10.0) -> list[Any]
     for ev in node.events(tick_s=0.05):
         if isinstance(ev, Received):
             got.append(ev.msg)
-        if predicate(got):
-            return got
+            if predicate(got):  # asked once per message, so a predicate may look at the newest one only
+                return got
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout_s} s with {len(got)} messages")
     return got

@@ -76,3 +76,57 @@ def test_the_allow_list_keeps_it_out_unless_named(external: tuple[str, Path]) ->
     assert check.returncode == 1 and "is installed but not allowed by TELEASSIST_PLUGINS=''" in check.stdout
     allowed = _run(str(BIN / "teleassist"), "plugins", "check", name, cwd=package.parent, env={"TELEASSIST_PLUGINS": f"interface:{name}"})
     assert allowed.returncode == 0, allowed.stdout
+
+
+PIPELINE = """
+session = "{session}"
+lake = "{lake}"
+[bus]
+rendezvous = "{rendezvous}"
+[services.inference]
+interface = "{name}"
+[services.policy]
+interface = "{name}"
+[services.simulator]
+interface = "{name}"
+speed = 0.0
+[services.simulator.schedule]
+trials_per_block = 1
+[services.adapter]
+interface = "{name}"
+[services.adapter.synthetic]
+eta_um = 0.2
+"""
+
+
+def test_the_pipeline_runs_with_it_over_the_bus(external: tuple[str, Path], tmp_path: Path, bus, session_id: str) -> None:  # type: ignore[no-untyped-def]
+    """The four services as processes, its mapping, discretiser, keyboard emulation (the synthetic user's hands) and motion paradigm: the session equals its in-process twin."""
+    import signal
+
+    from pipeline_helpers import collect
+
+    from teleassist.bus import Node
+    from teleassist.pipeline.session import outcome_rows, run_in_process
+    from teleassist.runtime.config import load_deployment
+    from teleassist.schemas import SessionEvent, Stream, TrialEvent
+
+    name, _ = external
+    config = tmp_path / "deployment.toml"
+    config.write_text(PIPELINE.format(session=session_id, lake=tmp_path / "lake", rendezvous=bus.rendezvous, name=name))
+    deployment = load_deployment(config)
+    with Node(service="probe", session=session_id, bus=deployment.bus) as probe:
+        probe.subscribe(Stream.TRIAL)
+        probe.subscribe(Stream.SESSION)
+        proc = subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            got = collect(probe, lambda ms: isinstance(ms[-1], SessionEvent) and ms[-1].kind == "end", timeout_s=90.0)
+        finally:
+            proc.send_signal(signal.SIGINT)
+            out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0, out
+    live = [m for m in got if isinstance(m, TrialEvent)]
+    ends = [e for e in live if e.kind == "end"]
+    assert [e.condition for e in ends] == ["none", "filter", "corrective"] and all(e.success for e in ends)
+    assert outcome_rows(live) == outcome_rows(run_in_process(deployment).trial_events)
+    stored = list((tmp_path / ".teleassist" / "models" / "synthetic").iterdir())
+    assert [p.name for p in stored] == [name]  # the synthetic participant's model, stored for this interface

@@ -150,11 +150,22 @@ def subject_agreement(pack: Path, subject: str, *, config: msgspec.Struct | dict
     from teleassist.plugins import Argallab2020Calibration, load_interface, play
 
     plugin = load_interface(interface)
-    folder = recording(pack, subject)
-    joy = read_joy(folder)
     disc = plugin.discretiser(config=plugin.config(config))
     played = list(play(Argallab2020Calibration(pack, subject).samples(), disc))
-    bands, ends = [p.label for p in played], [p.end_label for p in played]
+    return labels_agreement(pack, subject, [p.label for p in played], [p.end_label for p in played], config=config, interface=interface)
+
+
+def labels_agreement(
+    pack: Path, subject: str, bands: list[str], ends: list[str | None], *, config: msgspec.Struct | dict | None = None, interface: str = "sip_and_puff"
+) -> SubjectAgreement:
+    """Compare labels made elsewhere (e.g. by the live adapter over the bus) with the study's: ``bands[i]`` and ``ends[i]`` for raw message i."""
+    from teleassist.plugins import load_interface
+
+    plugin = load_interface(interface)
+    folder = recording(pack, subject)
+    joy = read_joy(folder)
+    if len(bands) != len(joy) or len(ends) != len(joy):
+        raise ValueError(f"subject {subject}: {len(bands)} labels for {len(joy)} raw messages")
     after = read_labels(folder, before=False)
     before = read_labels(folder, before=True)
     gaps = _sequence_gaps([r.label for r in before], [r.label for r in after if r.label != "input stopped"])
