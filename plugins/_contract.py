@@ -16,6 +16,7 @@ contract keeps working.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -175,13 +176,22 @@ def unknown_task(interface: str, task: TaskSpec, known: Sequence[TaskSpec]) -> E
 
 def call_accepting(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
     """Call ``fn`` with only the keyword arguments it declares: how the contract grows without breaking older plugins (pluggy's rule)."""
+    accepted = _accepted(getattr(fn, "__func__", fn))
+    if accepted is not None:
+        kwargs = {k: v for k, v in kwargs.items() if k in accepted}
+    return fn(*args, **kwargs)
+
+
+@functools.lru_cache(maxsize=1024)
+def _accepted(fn: Callable[..., Any]) -> frozenset[str] | None:
+    """The keyword names ``fn`` declares, or None when it takes any (``**kwargs``) or cannot be inspected; cached, since hosts call per sample."""
     try:
         params = inspect.signature(fn).parameters
     except (TypeError, ValueError):
-        return fn(*args, **kwargs)
-    if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
-        kwargs = {k: v for k, v in kwargs.items() if k in params}
-    return fn(*args, **kwargs)
+        return None
+    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        return None
+    return frozenset(params)
 
 
 def measured(

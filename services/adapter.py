@@ -94,9 +94,10 @@ class Adapter(Service[AdapterConfig]):
     def _emit(self, samples: list[RawSample], *, frame: int = 0) -> int:
         n = 0
         for sample in samples:
-            self.raw.publish(sample, origin_ns=sample_time(sample) or time.time_ns())
+            origin = sample_time(sample) or time.time_ns()
+            n += self._publish(self.core.step(sample, frame=frame))  # the measured actions first: they are on the way to the robot
+            self.raw.publish(sample, origin_ns=origin)
             self.samples_total.inc()
-            n += self._publish(self.core.step(sample, frame=frame))
         return n
 
     def _publish(self, actions: list) -> int:  # type: ignore[type-arg]

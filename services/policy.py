@@ -71,10 +71,10 @@ class Policy(Service[PolicyConfig]):
 
     def _publish(self, out: list[Output]) -> None:
         for decision, command in out:
+            self.commands.publish(command)  # the command first: it is on the way to the robot
             if decision is not None:
                 self.decisions.publish(decision)
                 self.outcomes.labels(decision.policy, decision.outcome).inc()
-            self.commands.publish(command)
         if self.core.blocked != self._blocked:
             for reason, n in self.core.blocked.items():
                 if n > self._blocked.get(reason, 0):

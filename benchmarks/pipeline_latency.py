@@ -1,0 +1,178 @@
+"""Pipeline latency: from a raw sample the adapter reads and publishes to the command the simulator applies, against bare Zenoh, in the same run.
+
+The pipeline is the real thing: `teleassist up` runs adapter, inference,
+policy and simulator as processes. The adapter reads a sip-and-puff (a
+Breeze-class js device) from a FIFO standing in for ``/dev/input/js0``; this
+script writes a soft-puff reading into it every 4 ms (250 Hz). Each reading
+becomes a raw sample (stamped when read), a measured "Soft Puff", a
+known-goal inference, a filter decision and a command; the simulator
+records origin and apply time of every command it applies
+(``latency_log``). Critical path: adapter → inference → policy → simulator,
+3 hops.
+
+The baseline, interleaved with it (2 ms apart, same rate, same machine):
+this process puts a payload as large as an inference result with its
+origin time, two bare relay processes (``bus_latency.py``'s) forward it,
+and this process receives it: also 3 hops.
+
+Prints p50/p99/p99.9 in µs and the pipeline/bare ratio at p50 and p99.
+Targets: p99 <= 2 ms, overhead ratio <= 1.5 (at p50).
+
+    python benchmarks/pipeline_latency.py [--events 10000] [--rate 250] [--policy filter]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import bench_line, free_port, percentiles_us  # noqa: E402
+from bus_latency import bare_key, spawn_relay  # noqa: E402
+
+from teleassist.bus import BusConfig, Node, wait_until  # noqa: E402
+from teleassist.model.noise import synthetic_model  # noqa: E402
+from teleassist.pipeline.parts import store_user_model  # noqa: E402
+from teleassist.plugins._devices.linux import JS_EVENT_AXIS, JS_EVENT_BUTTON  # noqa: E402
+from teleassist.schemas import Heartbeat, InferenceResult, Stream, encode  # noqa: E402
+
+WARMUP = 500
+CONFIG = """
+session = "bench"
+lake = "{lake}"
+[bus]
+rendezvous = "{rendezvous}"
+[services.inference]
+participant = "bench"
+[services.policy]
+[services.simulator]
+clock = "wall"
+inter_trial_s = 0.0
+watch = []
+latency_log = "{log}"
+[services.simulator.schedule]
+conditions = ["{policy}"]
+trials_per_block = 1
+time_limit_s = 3600.0
+[services.adapter]
+source = "device"
+[services.adapter.device]
+backend = "linux-js"
+device = "js0"
+dev_dir = "{dev}"
+"""
+
+
+def js_event(ms: int, value: int, kind: int, number: int) -> bytes:
+    return struct.pack("<IhBB", ms & 0xFFFFFFFF, value, kind, number)
+
+
+class BareSink:
+    """Receives the last hop and records receive time minus the origin carried in the payload."""
+
+    def __init__(self, session: zenoh.Session, hop: int) -> None:
+        self.sub = session.declare_subscriber(bare_key(hop), zenoh.handlers.FifoChannel(65536))
+        self.latencies: list[int] = []
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        for sample in self.sub.handler:
+            payload = sample.payload.to_bytes()
+            self.latencies.append(time.time_ns() - int.from_bytes(payload[:8], "little"))
+
+    def close(self) -> None:
+        self.sub.undeclare()
+        self._thread.join(5.0)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--events", type=int, default=10_000, help="measured events per variant, after a 500-event warm-up (default 10000)")
+    ap.add_argument("--rate", type=float, default=250.0, help="readings per second, Hz (default 250)")
+    ap.add_argument("--policy", default="filter", help="assistance in force: filter or corrective use the inference (default filter)")
+    args = ap.parse_args()
+
+    work = Path(tempfile.mkdtemp(prefix="teleassist-bench-"))
+    dev = work / "dev"
+    dev.mkdir()
+    fifo = dev / "js0"
+    os.mkfifo(fifo)
+    device = os.open(fifo, os.O_RDWR)  # held open, so the adapter never reads an end of file (an unplug)
+    bus = BusConfig(rendezvous=f"tcp/127.0.0.1:{free_port()}")
+    log = work / "latency.bin"
+    store_user_model(synthetic_model("paper", 0.1, 0.2, participant="bench"), work / ".teleassist" / "models")
+    config = work / "bench.toml"
+    config.write_text(CONFIG.format(lake=work / "lake", rendezvous=bus.rendezvous, log=log, policy=args.policy, dev=dev))
+    up = subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    relays = []
+    try:
+        with Node(service="bench", session="bench", bus=bus) as node:
+            node.subscribe(Stream.HEARTBEAT)
+            beats: set[str] = set()
+            for ev in node.events(tick_s=0.1):
+                if getattr(ev, "msg", None).__class__ is Heartbeat:
+                    beats.add(ev.msg.instance)  # type: ignore[union-attr]
+                if {"adapter", "inference", "policy", "simulator"} <= beats:
+                    break
+        relays = [spawn_relay("bare", bus, h, h + 1) for h in range(2)]
+        zs = zenoh.open(bus.zenoh())
+        sink = BareSink(zs, 2)
+        pub = zs.declare_publisher(bare_key(0), congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+        filler = b"x" * (len(encode(InferenceResult(interface="sip_and_puff", measured="Soft Puff", inferred="Soft Puff", labels=["Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip"], posterior=[0.1, 0.1, 0.7, 0.1], entropy=0.5, session="bench", source="inference"))) - 8)
+        period = 1.0 / args.rate
+        total = args.events + WARMUP
+        os.write(device, js_event(0, 1, JS_EVENT_BUTTON, 0))  # the puff side's button: a blow is going on
+        t0 = time.perf_counter()
+        for i in range(total):
+            wait = t0 + i * period - time.perf_counter()
+            if wait > 0:
+                time.sleep(wait)
+            os.write(device, js_event(4 * i + 1, 3000 + 300 * (i % 2), JS_EVENT_AXIS, 0))  # soft puff, two levels so every reading changes
+            wait = t0 + (i + 0.5) * period - time.perf_counter()
+            if wait > 0:
+                time.sleep(wait)
+            pub.put(time.time_ns().to_bytes(8, "little") + filler)
+        assert wait_until(lambda: len(sink.latencies) >= total, 10.0), f"bare: {len(sink.latencies)} of {total} arrived"
+        sink.close()
+        pub.undeclare()
+        zs.close()
+    finally:
+        up.send_signal(signal.SIGINT)
+        up.wait(30)
+        for r in relays:
+            r.terminate()
+            r.wait(5)
+        os.close(device)
+    pairs = np.fromfile(log, dtype=np.int64).reshape(-1, 2)
+    pipeline = (pairs[:, 1] - pairs[:, 0])[WARMUP:]
+    bare = np.asarray(sink.latencies[WARMUP:], dtype=np.int64)
+    if pipeline.size < args.events * 0.99:
+        print(f"warning: only {pipeline.size} of {args.events} pipeline events were applied", file=sys.stderr)
+    p, b = percentiles_us(pipeline), percentiles_us(bare)
+    r50, r99 = p["p50"] / b["p50"], p["p99"] / b["p99"]
+    print(f"raw sample -> applied command, {args.rate:g} Hz, policy {args.policy}, 3 hops   p50      p99      p99.9   (µs)")
+    print(f"  pipeline ({int(p['n'])} events)                                {p['p50']:8.1f} {p['p99']:8.1f} {p['p99.9']:8.1f}")
+    print(f"  bare zenoh relay chain ({int(b['n'])} events)                  {b['p50']:8.1f} {b['p99']:8.1f} {b['p99.9']:8.1f}")
+    print(f"  overhead ratio: {r50:.3f} at p50 (target <= 1.5), {r99:.3f} at p99; pipeline p99 {p['p99'] / 1000:.3f} ms (target <= 2 ms)")
+    print(bench_line("pipeline_latency_p50_us", "-", p["p50"], "us", r50))
+    print(bench_line("pipeline_latency_p99_us", "<=2000", p["p99"], "us", r99))
+    print(bench_line("pipeline_overhead_ratio_p50", "<=1.5", r50, "ratio", r50))
+    print(json.dumps({"pipeline_us": p, "bare_us": b, "ratio_p50": r50, "ratio_p99": r99}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
