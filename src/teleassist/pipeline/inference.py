@@ -23,6 +23,7 @@ from collections import OrderedDict, deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import msgspec
 import numpy as np
 
 from teleassist.model.inference import InferenceTables, softmax
@@ -53,6 +54,8 @@ class InferenceCore:
         self.latest: RobotState | None = None
         self._states: OrderedDict[int, RobotState] = OrderedDict()
         self._waiting: deque[_Waiting] = deque()
+        self._messages: dict[tuple[str, str, str], InferenceResult] = {}
+        """Known-goal results by (mode, a*, φm) for the model in use: a finite table, so each is built once and copied per message."""
         self.dropped: dict[str, int] = {}
         """Measured commands that got no result, by reason (exported as a counter)."""
 
@@ -61,6 +64,7 @@ class InferenceCore:
         """Use ``model`` from now on (and answer what waited for one)."""
         if self.model is None or model.ref != self.model.ref or model.digest != self.model.digest:
             self.model, self.tables = model, InferenceTables.from_model(model)
+            self._messages.clear()
         return self._release()
 
     def on_announcement(self, ann: UserModelAnnouncement, *, pinned: int | None = None) -> list[InferenceResult]:
@@ -122,7 +126,12 @@ class InferenceCore:
                 if not state.optimal_action or state.optimal_action not in tables.mapping.task.actions:
                     out.append(self._nothing(m, seq, state, form))
                     continue
-                inference = tables.known_goal(state.mode, state.optimal_action, m.action)
+                key = (state.mode, state.optimal_action, m.action)
+                template = self._messages.get(key)
+                if template is None:
+                    template = self._messages[key] = tables.known_goal(*key).to_message(interface=m.interface)
+                out.append(msgspec.structs.replace(template, interface=m.interface, event_id=m.event_id, measured_seq=seq, origin_ns=m.origin_ns))
+                continue
             else:
                 inference = tables.full(state.mode, m.action, self._prior(state, tables))
             out.append(inference.to_message(interface=m.interface, event_id=m.event_id, measured_seq=seq, **header))

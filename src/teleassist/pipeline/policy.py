@@ -64,6 +64,7 @@ class PolicyCore:
         self._trial_of_frame: OrderedDict[int, str] = OrderedDict()
         self._queue: deque[_Pending] = deque()
         self._results: OrderedDict[int, InferenceResult] = OrderedDict()
+        self._judged: OrderedDict[tuple[object, ...], Decision | None] = OrderedDict()
         self._boot = 0
         self.mismatched = 0
         """Inference results that named a seq but answered another measured action (ignored)."""
@@ -156,10 +157,20 @@ class PolicyCore:
             return self._no_command(p, f"no inference within {timeout / 1e6:g} ms", "no_inference", decider) if late else None
         if result.form == "known_goal" and not result.optimal_action:
             return self._out(m, decider.no_optimal_action(m.action))
-        inference = _inference(result, self.mapping)
-        if inference is None:
+        judged = self._judge(decider, result)
+        if judged is None:
             return self._no_command(p, "nothing could be inferred from this measured action", "no_inference", decider)
-        return self._out(m, decider.decide(inference, event_id=m.event_id))
+        return self._out(m, judged if self.safety.max_per_event is None else decider.cap(judged, m.event_id))
+
+    def _judge(self, decider: Decider, r: InferenceResult) -> Decision | None:
+        """The policy's verdict on a result (None: the result describes no inference); cached, since results repeat (a finite table per model)."""
+        key = (id(decider), r.form, r.mode, r.measured, r.inferred, r.entropy, r.evidence, r.optimal_action, tuple(r.posterior), tuple(r.labels), r.model)
+        if key in self._judged:
+            return self._judged[key]
+        inference = _inference(r, self.mapping)
+        judged = None if inference is None else decider.judge(inference)
+        _remember(self._judged, key, judged)
+        return judged
 
     def _out(self, m: MeasuredAction, decision: Decision) -> Output:
         message = decision.to_message(interface=m.interface, event_id=m.event_id, origin_ns=m.origin_ns)
