@@ -58,12 +58,13 @@ def test_a_seeded_synthetic_session_over_the_bus_equals_the_in_process_session(t
     twin = run_in_process(deployment)
     expected_decisions = len(twin.decisions)
 
-    seen = {"decisions": 0, "ended": False}
+    seen = {"decisions": 0, "markers": 0, "ended": False}
 
-    def finished(ms: list[object]) -> bool:  # the session ended and every decision arrived (they travel on another stream)
+    def finished(ms: list[object]) -> bool:  # the session ended and every decision and trial marker arrived (other streams: any may come first)
         seen["decisions"] += isinstance(ms[-1], AssistanceDecision)
+        seen["markers"] += isinstance(ms[-1], TrialEvent)
         seen["ended"] |= isinstance(ms[-1], SessionEvent) and ms[-1].kind == "end"
-        return bool(seen["ended"]) and seen["decisions"] >= expected_decisions
+        return bool(seen["ended"]) and seen["decisions"] >= expected_decisions and seen["markers"] >= len(twin.trial_events)
 
     with Node(service="probe", session=session_id, bus=deployment.bus) as probe:
         for stream in (Stream.TRIAL, Stream.SESSION, Stream.DECISION):

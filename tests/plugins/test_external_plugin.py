@@ -114,12 +114,21 @@ def test_the_pipeline_runs_with_it_over_the_bus(external: tuple[str, Path], tmp_
     config = tmp_path / "deployment.toml"
     config.write_text(PIPELINE.format(session=session_id, lake=tmp_path / "lake", rendezvous=bus.rendezvous, name=name))
     deployment = load_deployment(config)
+    twin = run_in_process(deployment)
+    markers = len(twin.trial_events)
     with Node(service="probe", session=session_id, bus=deployment.bus) as probe:
         probe.subscribe(Stream.TRIAL)
         probe.subscribe(Stream.SESSION)
         proc = subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
-            got = collect(probe, lambda ms: isinstance(ms[-1], SessionEvent) and ms[-1].kind == "end", timeout_s=90.0)
+            seen = {"markers": 0, "ended": False}
+
+            def finished(ms: list[object]) -> bool:  # the session's end and every trial marker (another stream: either may come first)
+                seen["markers"] += isinstance(ms[-1], TrialEvent)
+                seen["ended"] |= isinstance(ms[-1], SessionEvent) and ms[-1].kind == "end"
+                return bool(seen["ended"]) and seen["markers"] >= markers
+
+            got = collect(probe, finished, timeout_s=90.0)
         finally:
             proc.send_signal(signal.SIGINT)
             out, _ = proc.communicate(timeout=30)
@@ -127,6 +136,6 @@ def test_the_pipeline_runs_with_it_over_the_bus(external: tuple[str, Path], tmp_
     live = [m for m in got if isinstance(m, TrialEvent)]
     ends = [e for e in live if e.kind == "end"]
     assert [e.condition for e in ends] == ["none", "filter", "corrective"] and all(e.success for e in ends)
-    assert outcome_rows(live) == outcome_rows(run_in_process(deployment).trial_events)
+    assert outcome_rows(live) == outcome_rows(twin.trial_events)
     stored = list((tmp_path / ".teleassist" / "models" / "synthetic").iterdir())
     assert [p.name for p in stored] == [name]  # the synthetic participant's model, stored for this interface

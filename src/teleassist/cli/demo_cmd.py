@@ -13,16 +13,34 @@ import argparse
 import threading
 import time
 from collections import defaultdict
+from typing import TYPE_CHECKING
 
 from teleassist.cli import Command
 from teleassist.cli.run_cmd import deployment_overrides
 from teleassist.cli.up_cmd import add_supervisor_arguments
 from teleassist.schemas import TrialEvent
 
+if TYPE_CHECKING:
+    from teleassist.runtime.config import DeploymentConfig
+
 
 def _add(parser: argparse.ArgumentParser) -> None:
     add_supervisor_arguments(parser)
     parser.add_argument("--duration", type=float, default=90.0, metavar="SECONDS", help="stop after this many seconds even if the session goes on (default 90)")
+
+
+def scheduled_trials(deployment: DeploymentConfig) -> int | None:
+    """How many trials the deployment's simulator will run (None: no single simulator, or a repeating schedule)."""
+    from teleassist.pipeline.config import SimulatorConfig
+    from teleassist.pipeline.schedule import block_order
+    from teleassist.pipeline.session import instances_of
+    from teleassist.runtime.config import service_config
+
+    simulators = instances_of(deployment, "simulator")
+    if len(simulators) != 1:
+        return None
+    cfg = service_config(deployment, simulators[0], SimulatorConfig)
+    return None if cfg.repeat else len(block_order(cfg.schedule)) * cfg.schedule.trials_per_block
 
 
 def summary(events: list[TrialEvent]) -> str:
@@ -59,7 +77,9 @@ def _run(args: argparse.Namespace) -> int:
 
     deployment = load_deployment(args.config, overrides=deployment_overrides(args))
     child_specs(args, deployment)
+    expected = scheduled_trials(deployment)
     events: list[TrialEvent] = []
+    ended = False
     started = time.monotonic()
     with Node(service="demo", session=deployment.session, bus=deployment.bus) as node:
         node.subscribe(Stream.TRIAL)
@@ -75,7 +95,10 @@ def _run(args: argparse.Namespace) -> int:
                         if ev.msg.kind == "end":
                             sup.say(f"{ev.msg.trial_id} ({ev.msg.condition}): {'success' if ev.msg.success else 'failed'} in {ev.msg.time_s:.1f} s")
                     elif isinstance(ev.msg, SessionEvent) and ev.msg.kind == "end":
-                        break
+                        ended = True
+                finished = sum(e.kind == "end" for e in events)
+                if ended and (expected is None or finished >= expected):  # the markers travel on another stream: wait for all of them
+                    break
                 if not runner.is_alive() or time.monotonic() - started > args.duration:
                     break
         except KeyboardInterrupt:
