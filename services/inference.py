@@ -16,7 +16,7 @@ from teleassist.bus import Event, Received
 from teleassist.model.errors import ModelError
 from teleassist.pipeline import parts
 from teleassist.pipeline.config import InferenceConfig
-from teleassist.runtime.service import Service
+from teleassist.runtime.service import CountMirror, Service
 from teleassist.schemas import InferenceResult, MeasuredAction, RobotState, Stream, UserModelAnnouncement
 
 
@@ -31,9 +31,9 @@ class Inference(Service[InferenceConfig]):
         self.name = cfg.name or plugin.name
         registry = self.node.metrics.registry
         self.results_total = Counter("teleassist_inference_results_total", "Inference results published, by form.", ["form"], registry=registry)
-        self.unanswered = Counter("teleassist_inference_unanswered_total", "Measured commands that got no inference result, by reason.", ["reason"], registry=registry)
+        unanswered = Counter("teleassist_inference_unanswered_total", "Measured commands that got no inference result, by reason.", ["reason"], registry=registry)
+        self.unanswered = CountMirror(unanswered, self.core.dropped)
         self.models_total = Counter("teleassist_inference_model_loads_total", "User models taken into use.", registry=registry)
-        self._dropped = dict(self.core.dropped)
         self.out = self.node.publisher(Stream.INFERENCE, self.name)
         self.node.subscribe(Stream.MEASURED, name=self.name)
         self.node.subscribe(Stream.STATE)
@@ -59,10 +59,7 @@ class Inference(Service[InferenceConfig]):
             if self.core.model is not before:
                 self.models_total.inc()
                 self.log.info("model switched", extra={"fields": {"model": self.core.model.ref if self.core.model else ""}})
-        for reason, n in self.core.dropped.items():
-            if n > self._dropped.get(reason, 0):
-                self.unanswered.labels(reason).inc(n - self._dropped.get(reason, 0))
-        self._dropped = dict(self.core.dropped)
+        self.unanswered.sync()
 
     def _publish(self, results: list[InferenceResult]) -> None:
         for r in results:

@@ -18,7 +18,7 @@ from teleassist.bus import Event, Received, Tick
 from teleassist.pipeline import parts
 from teleassist.pipeline.config import PolicyConfig
 from teleassist.pipeline.policy import Output
-from teleassist.runtime.service import Service
+from teleassist.runtime.service import CountMirror, Service
 from teleassist.schemas import AssistanceControl, InferenceResult, MeasuredAction, RobotState, Stream
 
 
@@ -35,9 +35,9 @@ class Policy(Service[PolicyConfig]):
         self.name = cfg.name or plugin.name
         registry = self.node.metrics.registry
         self.outcomes = Counter("teleassist_policy_decisions_total", "Decisions on measured commands, by policy and outcome.", ["policy", "outcome"], registry=registry)
-        self.blocked = Counter("teleassist_policy_blocked_total", "Measured commands that became no command for a reason outside the policy, by reason.", ["reason"], registry=registry)
+        blocked = Counter("teleassist_policy_blocked_total", "Measured commands that became no command for a reason outside the policy, by reason.", ["reason"], registry=registry)
+        self.blocked = CountMirror(blocked, self.core.blocked)
         self.switches = Counter("teleassist_policy_switches_total", "AssistanceControl messages taken into use.", registry=registry)
-        self._blocked = dict(self.core.blocked)
         self.decisions = self.node.publisher(Stream.DECISION, self.name)
         self.commands = self.node.publisher(Stream.COMMAND, self.name)
         for stream in (Stream.MEASURED, Stream.INFERENCE):
@@ -75,8 +75,4 @@ class Policy(Service[PolicyConfig]):
             if decision is not None:
                 self.decisions.publish(decision)
                 self.outcomes.labels(decision.policy, decision.outcome).inc()
-        if self.core.blocked != self._blocked:
-            for reason, n in self.core.blocked.items():
-                if n > self._blocked.get(reason, 0):
-                    self.blocked.labels(reason).inc(n - self._blocked.get(reason, 0))
-            self._blocked = dict(self.core.blocked)
+        self.blocked.sync()

@@ -60,3 +60,25 @@ def collect(node: Node, predicate: Any, *, timeout_s: float = 10.0) -> list[Any]
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout_s} s with {len(got)} messages")
     return got
+
+
+def deployment_file(tmp_path: Path, bus: BusConfig, session: str, body: str) -> Path:
+    """A deployment TOML on the private bus: the session, a lake in ``tmp_path``, and ``body`` (the service tables)."""
+    path = tmp_path / "deployment.toml"
+    path.write_text(f'session = "{session}"\nlake = "{tmp_path / "lake"}"\n[bus]\nrendezvous = "{bus.rendezvous}"\n{body}')
+    return path
+
+
+def session_done(markers: int, decisions: int = 0) -> Any:
+    """A ``collect`` predicate: the session's end, ``markers`` trial markers and ``decisions`` decisions arrived (other streams: any may come first)."""
+    from teleassist.schemas import AssistanceDecision, SessionEvent, TrialEvent
+
+    seen = {"markers": 0, "decisions": 0, "ended": False}
+
+    def done(ms: list[Any]) -> bool:
+        seen["markers"] += isinstance(ms[-1], TrialEvent)
+        seen["decisions"] += isinstance(ms[-1], AssistanceDecision)
+        seen["ended"] |= isinstance(ms[-1], SessionEvent) and ms[-1].kind == "end"
+        return bool(seen["ended"]) and seen["markers"] >= markers and seen["decisions"] >= decisions
+
+    return done

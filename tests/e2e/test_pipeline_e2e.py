@@ -16,18 +16,14 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-from pipeline_helpers import collect
+from pipeline_helpers import collect, deployment_file, session_done
 
 from teleassist.bus import Node
 from teleassist.pipeline.session import outcome_rows, run_in_process
 from teleassist.runtime.config import load_deployment
-from teleassist.schemas import AssistanceDecision, SessionEvent, Stream, TrialEvent
+from teleassist.schemas import AssistanceDecision, Stream, TrialEvent
 
-CONFIG = """
-session = "{session}"
-lake = "{lake}"
-[bus]
-rendezvous = "{rendezvous}"
+SERVICES = """
 [services.inference]
 [services.policy]
 [services.simulator]
@@ -42,36 +38,21 @@ eta_um = 0.3
 """
 
 
-def write_config(tmp_path: Path, rendezvous: str, session: str, text: str = CONFIG) -> Path:
-    path = tmp_path / "deployment.toml"
-    path.write_text(text.format(session=session, lake=tmp_path / "lake", rendezvous=rendezvous))
-    return path
-
-
-def up(config: Path, *extra: str) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config), *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+def up(config: Path) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
 def test_a_seeded_synthetic_session_over_the_bus_equals_the_in_process_session(tmp_path: Path, bus, session_id: str) -> None:  # type: ignore[no-untyped-def]
-    config = write_config(tmp_path, bus.rendezvous, session_id)
+    config = deployment_file(tmp_path, bus, session_id, SERVICES)
     deployment = load_deployment(config)
     twin = run_in_process(deployment)
-    expected_decisions = len(twin.decisions)
-
-    seen = {"decisions": 0, "markers": 0, "ended": False}
-
-    def finished(ms: list[object]) -> bool:  # the session ended and every decision and trial marker arrived (other streams: any may come first)
-        seen["decisions"] += isinstance(ms[-1], AssistanceDecision)
-        seen["markers"] += isinstance(ms[-1], TrialEvent)
-        seen["ended"] |= isinstance(ms[-1], SessionEvent) and ms[-1].kind == "end"
-        return bool(seen["ended"]) and seen["decisions"] >= expected_decisions and seen["markers"] >= len(twin.trial_events)
 
     with Node(service="probe", session=session_id, bus=deployment.bus) as probe:
         for stream in (Stream.TRIAL, Stream.SESSION, Stream.DECISION):
             probe.subscribe(stream)
         proc = up(config)
         try:
-            got = collect(probe, finished, timeout_s=90.0)
+            got = collect(probe, session_done(len(twin.trial_events), len(twin.decisions)), timeout_s=90.0)
         finally:
             proc.send_signal(signal.SIGINT)
             out, _ = proc.communicate(timeout=20)

@@ -10,18 +10,14 @@ import sys
 import time
 from pathlib import Path
 
-from pipeline_helpers import collect
+from pipeline_helpers import collect, deployment_file
 
 from teleassist.bus import Node
 from teleassist.runtime.config import load_deployment
 from teleassist.schemas import Heartbeat, Stream, TrialEvent
 from teleassist.schemas import keys as K
 
-CONFIG = """
-session = "{session}"
-lake = "{lake}"
-[bus]
-rendezvous = "{rendezvous}"
+SERVICES = """
 [services.inference]
 [services.policy]
 [services.simulator]
@@ -71,8 +67,7 @@ def _processes_of(session: str) -> list[int]:
 
 
 def test_a_killed_service_is_restarted_and_sigint_stops_everything_cleanly(tmp_path: Path, bus, session_id: str) -> None:  # type: ignore[no-untyped-def]
-    config = tmp_path / "deployment.toml"
-    config.write_text(CONFIG.format(session=session_id, lake=tmp_path / "lake", rendezvous=bus.rendezvous))
+    config = deployment_file(tmp_path, bus, session_id, SERVICES)
     deployment = load_deployment(config)
     proc = subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     pids: dict[str, int] = {}

@@ -79,10 +79,6 @@ def test_the_allow_list_keeps_it_out_unless_named(external: tuple[str, Path]) ->
 
 
 PIPELINE = """
-session = "{session}"
-lake = "{lake}"
-[bus]
-rendezvous = "{rendezvous}"
 [services.inference]
 interface = "{name}"
 [services.policy]
@@ -103,16 +99,15 @@ def test_the_pipeline_runs_with_it_over_the_bus(external: tuple[str, Path], tmp_
     """The four services as processes, its mapping, discretiser, keyboard emulation (the synthetic user's hands) and motion paradigm: the session equals its in-process twin."""
     import signal
 
-    from pipeline_helpers import collect
+    from pipeline_helpers import collect, deployment_file, session_done
 
     from teleassist.bus import Node
     from teleassist.pipeline.session import outcome_rows, run_in_process
     from teleassist.runtime.config import load_deployment
-    from teleassist.schemas import SessionEvent, Stream, TrialEvent
+    from teleassist.schemas import Stream, TrialEvent
 
     name, _ = external
-    config = tmp_path / "deployment.toml"
-    config.write_text(PIPELINE.format(session=session_id, lake=tmp_path / "lake", rendezvous=bus.rendezvous, name=name))
+    config = deployment_file(tmp_path, bus, session_id, PIPELINE.format(name=name))
     deployment = load_deployment(config)
     twin = run_in_process(deployment)
     markers = len(twin.trial_events)
@@ -121,14 +116,7 @@ def test_the_pipeline_runs_with_it_over_the_bus(external: tuple[str, Path], tmp_
         probe.subscribe(Stream.SESSION)
         proc = subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
-            seen = {"markers": 0, "ended": False}
-
-            def finished(ms: list[object]) -> bool:  # the session's end and every trial marker (another stream: either may come first)
-                seen["markers"] += isinstance(ms[-1], TrialEvent)
-                seen["ended"] |= isinstance(ms[-1], SessionEvent) and ms[-1].kind == "end"
-                return bool(seen["ended"]) and seen["markers"] >= markers
-
-            got = collect(probe, finished, timeout_s=90.0)
+            got = collect(probe, session_done(markers), timeout_s=90.0)
         finally:
             proc.send_signal(signal.SIGINT)
             out, _ = proc.communicate(timeout=30)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import msgspec
 import pytest
-from pipeline_helpers import Services, deployment
+from pipeline_helpers import Services, deployment, deployment_file
 
 from teleassist.bus import BusConfig
 from teleassist.cli import main
@@ -17,23 +17,17 @@ from teleassist.cli.status_cmd import collect
 from teleassist.schemas import Heartbeat, TrialEvent
 
 
-def _config(tmp_path: Path, bus: BusConfig, session: str, services: str) -> Path:
-    path = tmp_path / "deployment.toml"
-    path.write_text(f'session = "{session}"\nlake = "{tmp_path / "lake"}"\n[bus]\nrendezvous = "{bus.rendezvous}"\n{services}')
-    return path
-
-
 def test_status_lists_every_expected_service_and_fails_when_one_is_missing(tmp_path: Path, bus: BusConfig, session_id: str, services: Services, capsys: pytest.CaptureFixture[str]) -> None:
     dep = deployment(bus, session_id, tmp_path / "lake", {"policy": {}, "simulator": {"clock": "wall"}})
     services.start(dep, "policy")
     services.start(dep, "simulator")
-    both = _config(tmp_path, bus, session_id, "[services.policy]\n[services.simulator]\n")
+    both = deployment_file(tmp_path, bus, session_id, "[services.policy]\n[services.simulator]\n")
     assert main(["status", "--config", str(both), "--wait", "0.3"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0] == f"session {session_id}"
     rows = {line.split()[0]: line.split() for line in out[2:]}
     assert rows["policy"][1:3] == ["policy", "ok"] and rows["simulator"][1:3] == ["simulator", "ok"] and "ms" in rows["policy"]
-    three = _config(tmp_path, bus, session_id, "[services.policy]\n[services.simulator]\n[services.inference]\n")
+    three = deployment_file(tmp_path, bus, session_id, "[services.policy]\n[services.simulator]\n[services.inference]\n")
     assert main(["status", "--config", str(three), "--wait", "0.3"]) == 1
     rows = {line.split()[0]: line.split() for line in capsys.readouterr().out.splitlines()[2:]}
     assert rows["inference"][1:3] == ["inference", "missing"]
@@ -61,7 +55,7 @@ def test_the_demo_summarises_per_trial_and_per_condition() -> None:
 
 
 def test_teleassist_demo_runs_a_session_and_prints_its_summary(tmp_path: Path, bus: BusConfig, session_id: str) -> None:
-    config = _config(tmp_path, bus, session_id, (
+    config = deployment_file(tmp_path, bus, session_id, (
         "[services.inference]\n[services.policy]\n[services.simulator]\nspeed = 0.0\n"
         "[services.simulator.schedule]\ntrials_per_block = 1\n[services.adapter]\n"
     ))  # fmt: skip

@@ -79,6 +79,21 @@ class Service(Generic[C]):
         """Flush what must not be lost; the session is still open."""
 
 
+class CountMirror:
+    """Mirrors a core's plain ``reason -> count`` dict into a labelled Prometheus counter, so the cores stay free of metrics."""
+
+    def __init__(self, counter: Counter, counts: dict[str, int]) -> None:
+        self.counter, self.counts = counter, counts
+        self._seen: dict[str, int] = {}
+
+    def sync(self) -> None:
+        for reason, n in self.counts.items():
+            delta = n - self._seen.get(reason, 0)
+            if delta:
+                self.counter.labels(reason).inc(delta)
+                self._seen[reason] = n
+
+
 def service_classes() -> dict[str, type[Service[ServiceConfig]]]:
     """Every installed service kind by name (entry points, validated)."""
     found: dict[str, type[Service[ServiceConfig]]] = {}
