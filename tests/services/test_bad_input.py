@@ -23,7 +23,7 @@ from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.model.noise import synthetic_model
 from teleassist.pipeline.parts import store_user_model
 from teleassist.schemas import (
-    AssistanceControl, FrameAck, Heartbeat, InferenceResult, MeasuredAction, RobotCommand, RobotState, Stream, UserModelAnnouncement, encode,
+    AssistanceControl, FrameAck, MeasuredAction, RobotCommand, RobotState, Stream, UserModelAnnouncement, encode,
 )  # fmt: skip
 from teleassist.schemas import keys as K
 
@@ -103,8 +103,6 @@ def test_every_subscriber_of_inference_policy_and_simulator_counts_bad_input_and
         state = RobotState(trial_id="synthetic-001", x=22.5, y=5.0, theta=0.0, mode="t", optimal_action="mode_r")
         measured = MeasuredAction(interface=snp, action="Soft Sip", label="Soft Sip", event_id=1, magnitude=0.2)
         command = RobotCommand(interface=snp, event_id=1, action="Soft Sip", magnitude=1.0)
-        result = InferenceResult(interface=snp, measured="Soft Sip", inferred="Soft Sip", labels=["Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip"], posterior=[0.0, 0.0, 0.0, 1.0], entropy=0.0)
-        beat = Heartbeat(service="policy", instance="policy")
         plan = [  # (runners that subscribe, stream, name, a valid map, a bounded numeric field, another stream's message, a value out of its range)
             ((inference, policy), Stream.MEASURED, snp, {"type": "measured_action", "interface": snp, "action": "Soft Sip"}, "magnitude", state, 7.5),
             ((policy,), Stream.INFERENCE, snp, {"type": "inference", "interface": snp, "measured": "Soft Sip", "inferred": "Soft Sip", "labels": [], "posterior": [], "entropy": 0.1}, "entropy", measured, 7.5),
@@ -118,7 +116,7 @@ def test_every_subscriber_of_inference_policy_and_simulator_counts_bad_input_and
             before = [rejected(r, stream, name) for r in runners]
             n = decode_attacks(f, stream, name, valid, numeric, other, out_of_range)
             for r, b in zip(runners, before):
-                assert wait_until(lambda r=r, b=b: rejected(r, stream, name) == b + n, 10.0), f"{stream.value}: {rejected(r, stream, name) - b} of {n} counted"
+                assert wait_until(lambda r=r, b=b, s=stream, k=name, n=n: rejected(r, s, k) == b + n, 10.0), f"{stream.value}: {rejected(r, stream, name) - b} of {n} counted"
         f.bytes(Stream.COMMAND, snp, b"\x00" * (3 << 20))  # oversized
         assert wait_until(lambda: metric(simulator, "teleassist_bus_decode_errors_total", {"key_expr": f"teleassist/*/command/{snp}", "reason": "oversized"}) == 1, 10.0)
 

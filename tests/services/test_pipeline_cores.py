@@ -28,8 +28,7 @@ from teleassist.pipeline.user import KeyboardSynth, SyntheticUserSource
 from teleassist.plugins import load_interface, play
 from teleassist.plugins.assistance import FILTER
 from teleassist.schemas import (
-    AssistanceControl, AssistanceDecision, InferenceResult, MeasuredAction, RobotCommand, RobotState, SessionEvent, SipPuffSample, TrialEvent,
-    UserModelAnnouncement,
+    AssistanceControl, InferenceResult, MeasuredAction, RobotCommand, RobotState, SipPuffSample, UserModelAnnouncement,
 )  # fmt: skip
 from teleassist.synthetic import SyntheticUser
 from teleassist.task import DynamicsParams, make_trial

@@ -13,13 +13,15 @@ Layout of the file (see ``teleassist/runtime/default.toml``)::
 Precedence, lowest first: the Struct defaults, the file, environment variables,
 command-line flags. Environment: ``TELEASSIST_SESSION``, ``TELEASSIST_LAKE``,
 ``TELEASSIST_BUS_<FIELD>`` (lists comma-separated) and
-``TELEASSIST__<INSTANCE>__<FIELD>`` for one service instance. A value from the
+``TELEASSIST__<INSTANCE>__<FIELD>`` for one service instance (``__<FIELD>``
+again for a field of a nested table, as ``--set TABLE.FIELD=VALUE`` does). A value from the
 environment or a ``--set FIELD=VALUE`` flag is read as a TOML value when it
 parses as one (``0.8``, ``true``, ``["a", "b"]``) and as a string otherwise.
 """
 
 from __future__ import annotations
 
+import copy
 import os
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -135,17 +137,27 @@ def service_config(
 ) -> S:
     """The validated config of one service instance: file table < environment < ``--set`` flags."""
     environ = os.environ if environ is None else environ
-    data = dict(deployment.services.get(instance, {}))
+    data = copy.deepcopy(dict(deployment.services.get(instance, {})))
     prefix = f"{ENV_PREFIX}_{instance.upper().replace('-', '_').replace('.', '_')}__"
     for name, raw in environ.items():
         if name.startswith(prefix):
-            data[name[len(prefix):].lower()] = parse_value(raw)
+            _set_path(data, name[len(prefix):].lower().split("__"), parse_value(raw))
     for setting in settings:
         field, sep, raw = setting.partition("=")
-        if not sep or not field:
+        if not sep or not field.strip():
             raise ConfigError(f"--set expects FIELD=VALUE, got {setting!r}")
-        data[field.strip()] = parse_value(raw.strip())
+        _set_path(data, field.strip().split("."), parse_value(raw.strip()))
     try:
         return msgspec.convert(data, config_type, strict=False)
     except msgspec.ValidationError as exc:
         raise ConfigError(f"configuration of service '{instance}': {exc}") from None
+
+
+def _set_path(data: dict[str, Any], path: list[str], value: Any) -> None:
+    """Set a field of a nested table: ``replay.subject`` (flag) or ``REPLAY__SUBJECT`` (environment) is the ``subject`` of the ``replay`` table."""
+    for part in path[:-1]:
+        inner = data.get(part)
+        if not isinstance(inner, dict):
+            inner = data[part] = {}
+        data = inner
+    data[path[-1]] = value
