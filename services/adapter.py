@@ -61,6 +61,7 @@ class Adapter(Service[AdapterConfig]):
         else:
             self.source = KeyboardSource(self.plugin, self.interface_config, self.name, cfg.keyboard, self.log)
         self._started = False
+        self._answered: tuple[int, str, int] = (0, "", 0)
         # the discretiser's clock is the samples' clock: the wall clock, unless a lock-step simulator or a fast replay sets another
         self._wall_clock = cfg.source in ("device", "keyboard") or (cfg.source == "replay" and cfg.replay.speed == 1.0 and cfg.replay.restamp)
 
@@ -87,6 +88,9 @@ class Adapter(Service[AdapterConfig]):
         if not state.frame:  # wall clock: decide now; the samples leave on the timer, at their times
             self.user.observe(state)
             return
+        if (state.boot_ns, state.source) == self._answered[:2] and state.frame <= self._answered[2]:
+            return  # a frame is answered once (a restarted simulator counts again: its boot differs)
+        self._answered = (state.boot_ns, state.source, state.frame)
         n = self._emit(self.user.respond(state), frame=state.frame)
         n += self._publish(self.core.due(state.sim_ns, frame=state.frame))
         self.sync.publish(FrameAck(interface=self.name, frame=state.frame, measured=n))

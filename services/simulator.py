@@ -188,8 +188,8 @@ class Simulator(Service[SimulatorConfig]):
             return  # paced: the next tick advances it
         self.applied.inc(len(self._commands))
         self._publish(self.core.run_frame(self._commands))
-        if self.core.done:
-            self.pubs[Stream.STATE].publish(self.core.state())
+        if self.core.done:  # the final state is a frame too (the pipeline answers it as any other), but time stops here
+            self.pubs[Stream.STATE].publish(self.core.begin_frame())
             self.frame = None
             return
         self._send_frame(now)
@@ -214,6 +214,7 @@ class Simulator(Service[SimulatorConfig]):
 
     def teardown(self) -> None:
         self.core.stop()
-        self.pubs[Stream.STATE].publish(self.core.state())
+        if not self.lockstep:  # the robot as it stopped (in lock-step the last frame said it)
+            self.pubs[Stream.STATE].publish(self.core.state(sim_ns=time.time_ns()))
         if self.config.latency_log:
             np.asarray(self.latencies, dtype=np.int64).reshape(-1, 2).tofile(Path(self.config.latency_log))

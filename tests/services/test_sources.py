@@ -51,7 +51,8 @@ def test_the_adapter_reads_a_js_device_and_a_lost_device_ends_the_blow(tmp_path:
         puff = next(m for m in got if isinstance(m, MeasuredAction) and m.action)
         assert (puff.action, puff.interface, puff.event_id) == ("Soft Puff", "sip_and_puff", 1)
         os.close(writer)  # unplugged: the stream reads end of file
-        ended = collect(probe, lambda ms: any(isinstance(m, MeasuredAction) and m.end for m in ms), timeout_s=10.0)
+        released = lambda ms: any(isinstance(m, MeasuredAction) and m.end for m in ms) and any(isinstance(m, SipPuffSample) and m.buttons == [0, 0] for m in ms)  # noqa: E731
+        ended = collect(probe, released, timeout_s=10.0)  # the end marker and the release sample travel on two streams
     stop = next(m for m in ended if isinstance(m, MeasuredAction) and m.end)
     assert (stop.label, stop.event_id) == ("input stopped", 1)
     raw = [m for m in got + ended if isinstance(m, SipPuffSample)]

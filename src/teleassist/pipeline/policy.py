@@ -59,6 +59,8 @@ class PolicyCore:
         self.inference_timeout_ns = round(inference_timeout_s * _NS)
         self.lockstep_timeout_ns = round(lockstep_timeout_s * _NS)
         self.control = AssistanceControl(policy=policy, epsilon=epsilon)
+        self.default = self.control
+        """The configured setting: what a no-trial decision in lock-step names (the latest setting would depend on arrival order)."""
         self._deciders: dict[tuple[str, float], Decider | str] = {}
         self._by_trial: OrderedDict[str, AssistanceControl] = OrderedDict()
         self._trial_of_frame: OrderedDict[int, str] = OrderedDict()
@@ -135,7 +137,8 @@ class PolicyCore:
             if trial is None:
                 return self._no_command(p, f"no robot state of frame {m.frame} within {timeout / _NS:g} s", "no_state") if late else None
             if not trial:
-                return self._no_command(p, "no trial is running", "no_trial")
+                default = self.decider_for(self.default)
+                return self._no_command(p, "no trial is running", "no_trial", default if isinstance(default, Decider) else None)
             found = self._by_trial.get(trial)
             if found is None:
                 return self._no_command(p, f"no assistance setting for trial {trial} within {timeout / _NS:g} s", "no_control") if late else None

@@ -19,7 +19,7 @@ from teleassist.errors import ConfigError
 from teleassist.pipeline import parts
 from teleassist.pipeline.config import AdapterConfig, InferenceConfig, PolicyConfig, SimulatorConfig
 from teleassist.runtime.config import DeploymentConfig, service_config
-from teleassist.schemas import AssistanceControl, AssistanceDecision, Header, RobotCommand, SessionEvent, TrialEvent
+from teleassist.schemas import AssistanceControl, AssistanceDecision, Header, RobotCommand, RobotState, SessionEvent, TrialEvent
 
 OUTCOME_FIELDS = ("trial_id", "kind", "condition", "block", "trial", "time_s", "final_distance", "success", "mode_switches", "steps")
 """The TrialEvent fields a live session and its in-process twin must agree on (everything but the header: times, sources, seqs)."""
@@ -81,9 +81,9 @@ def run_in_process(deployment: DeploymentConfig, *, max_frames: int = 10_000_000
             elif isinstance(msg, SessionEvent) and msg.kind == "end":
                 run.finished = True
 
-    route(sim.start())
-    while not sim.done and run.frames < max_frames:
-        state = sim.begin_frame()
+    def answer(state: RobotState) -> list[RobotCommand]:
+        """What the pipeline makes of one frame: the user's samples, their measured actions, inferences, decisions and commands."""
+        nonlocal seq
         run.frames += 1
         inference.on_state(state)
         outs = policy.on_state(state, now_ns=0)
@@ -97,5 +97,11 @@ def run_in_process(deployment: DeploymentConfig, *, max_frames: int = 10_000_000
         commands = [c for _, c in outs]
         run.commands += commands
         run.decisions += [d for d, _ in outs if d is not None]
-        route(sim.run_frame(commands))
+        return commands
+
+    route(sim.start())
+    while not sim.done and run.frames < max_frames:
+        route(sim.run_frame(answer(sim.begin_frame())))
+    if sim.done:
+        answer(sim.begin_frame())  # the final state: answered like any frame, never integrated
     return run
