@@ -79,9 +79,14 @@ def test_the_keyboard_source_holds_a_repeating_key_and_releases_it_when_the_repe
 
     source.start(emit)
     try:
-        os.write(master, b"\x1b[A")  # ArrowUp: a soft puff, ramping like the device
-        assert wait_until(lambda: any(s.pressure < -0.1 for s in got), 5.0)
-        assert wait_until(lambda: got and got[-1].buttons == [0, 0], 5.0)  # no repeat: released, the blow ended
+        repeat = threading.Event()
+        for _ in range(200):  # the terminal's auto-repeat of ArrowUp (a soft puff, ramping like the device), every 30 ms
+            os.write(master, b"\x1b[A")
+            if any(s.pressure < -0.14 for s in got):
+                break
+            repeat.wait(0.03)
+        assert any(s.pressure < -0.14 for s in got) and got[-1].buttons == [1, 0]  # still held while it repeats
+        assert wait_until(lambda: got[-1].buttons == [0, 0], 5.0)  # the repeats stopped: released, the blow ended
     finally:
         source.stop()
         os.close(master)
