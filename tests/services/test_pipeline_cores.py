@@ -337,6 +337,17 @@ def test_the_lifecycle_sets_the_condition_waits_starts_and_ends_the_session() ->
     assert core.done and not last[1].success
 
 
+def test_a_repeating_schedule_comes_round_again_with_fresh_trial_ids() -> None:
+    core = simulator(ScheduledTrial(1, "a", 0, "none", TRIAL), repeat=True)
+    controls = [m for m in core.start() if isinstance(m, AssistanceControl)]
+    for _ in range(2):
+        core.step()  # the pause (0 s) ends: the trial starts
+        assert core.running is not None
+        core.running.state = dataclasses.replace(core.running.state, location=4, oriented=True, x=7.5, y=15.0)
+        controls += [m for m in core.step() if isinstance(m, AssistanceControl)]
+    assert [c.trial_id for c in controls] == ["a", "a.1", "a.2"] and not core.done
+
+
 def test_a_held_hard_puff_switches_once_and_a_soft_puff_moves_while_held() -> None:
     core = simulator()
     core.start()

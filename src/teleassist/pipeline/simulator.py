@@ -111,6 +111,8 @@ class _Running:
     scheduled: ScheduledTrial
     robot: PointRobot
     state: PointRobotState
+    trial_id: str
+    """The schedule's id, with the round appended when a repeating schedule comes round again (ids stay unique in a session)."""
 
 
 class SimulatorCore:
@@ -134,6 +136,7 @@ class SimulatorCore:
         self.phase = "idle"
         self.control: AssistanceControl | None = None
         self._next = 0
+        self._round = 0
         self._gap_left_ns = 0
         self._run: _Running | None = None
         self.trials_done = 0
@@ -156,7 +159,7 @@ class SimulatorCore:
 
     def _next_trial(self) -> list[Header]:
         if self._next >= len(self.schedule) and self.repeat and self.schedule:
-            self._next = 0
+            self._next, self._round = 0, self._round + 1
         if self._next >= len(self.schedule):
             self.phase = "done"
             self.teleop.stop()
@@ -164,17 +167,18 @@ class SimulatorCore:
         scheduled = self.schedule[self._next]
         self._next += 1
         robot = PointRobot(scheduled.trial, mapping=self.mapping, params=self.params)
-        self._run = _Running(scheduled, robot, robot.reset())
+        trial_id = scheduled.trial_id if self._round == 0 else f"{scheduled.trial_id}.{self._round}"
+        self._run = _Running(scheduled, robot, robot.reset(), trial_id)
         self.teleop.stop()
         self.phase, self._gap_left_ns = "gap", self.inter_trial_ns
-        self.control = AssistanceControl(policy=scheduled.condition, epsilon=self.epsilon, trial_id=scheduled.trial_id)
+        self.control = AssistanceControl(policy=scheduled.condition, epsilon=self.epsilon, trial_id=trial_id)
         return [self.control]
 
     def _event(self, kind: str, **fields: object) -> TrialEvent:
         assert self._run is not None
         s = self._run.scheduled
         return TrialEvent(
-            kind=kind, trial_id=s.trial_id, participant=self.participant, condition=s.condition, block=s.block, trial=s.index,  # type: ignore[arg-type]
+            kind=kind, trial_id=self._run.trial_id, participant=self.participant, condition=s.condition, block=s.block, trial=s.index,  # type: ignore[arg-type]
             config=s.trial.to_json(), **fields,  # type: ignore[arg-type]
         )
 
@@ -242,7 +246,7 @@ class SimulatorCore:
         clock = self.clock_ns if sim_ns is None else sim_ns
         if run is None:
             return RobotState(x=0.0, y=0.0, theta=0.0, mode=POINT_ROBOT.modes[0], frame=self.frame, sim_ns=clock)
-        msg = run.robot.message(run.state, run.scheduled.trial_id if self.phase == "running" else "")
+        msg = run.robot.message(run.state, run.trial_id if self.phase == "running" else "")
         msg.frame, msg.sim_ns = self.frame, clock
         if self.phase != "running":
             msg.optimal_action, msg.time_to_next_s = "", 0.0
