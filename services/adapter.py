@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import time
 
-from prometheus_client import Counter, Gauge
+from prometheus_client import Counter
 
 from teleassist.bus import Event, Injected, Received, Tick
 from teleassist.pipeline import parts
 from teleassist.pipeline.config import AdapterConfig
 from teleassist.pipeline.user import SyntheticUserSource
-from teleassist.plugins import RawSample, sample_time
+from teleassist.plugins import MeasuredAction, RawSample, sample_time
 from teleassist.runtime.service import Service
 from teleassist.schemas import FrameAck, RobotState, Stream
 from teleassist.services.sources import DeviceSource, KeyboardSource, ReplaySource, Source
@@ -45,7 +45,8 @@ class Adapter(Service[AdapterConfig]):
         registry = node.metrics.registry
         self.samples_total = Counter("teleassist_adapter_samples_total", "Raw samples read from the source.", registry=registry)
         self.actions_total = Counter("teleassist_adapter_measured_total", "Measured actions published.", registry=registry)
-        self.rejected_total = Gauge("teleassist_adapter_rejected_samples", "Raw samples the discretiser refused (out of range, wrong type).", registry=registry)
+        self.rejected_total = Counter("teleassist_adapter_rejected_samples_total", "Raw samples the discretiser refused (out of range, wrong type).", registry=registry)
+        self._rejected = 0
         self.user: SyntheticUserSource | None = None
         self.source: Source | None = None
         if cfg.source == "synthetic":
@@ -80,7 +81,9 @@ class Adapter(Service[AdapterConfig]):
                 if self.user is not None:
                     self._emit(self.user.due(now))
                 self._publish(self.core.due(now))
-        self.rejected_total.set(self.core.rejected)
+        if self.core.rejected != self._rejected:
+            self.rejected_total.inc(self.core.rejected - self._rejected)
+            self._rejected = self.core.rejected
 
     def _answer(self, state: RobotState) -> None:
         assert self.user is not None
@@ -104,7 +107,7 @@ class Adapter(Service[AdapterConfig]):
             self.samples_total.inc()
         return n
 
-    def _publish(self, actions: list) -> int:  # type: ignore[type-arg]
+    def _publish(self, actions: list[MeasuredAction]) -> int:
         for a in actions:
             self.measured.publish(a)
         self.actions_total.inc(len(actions))

@@ -27,7 +27,7 @@ from teleassist.pipeline.schedule import build_schedule
 from teleassist.pipeline.simulator import SimulatorCore
 from teleassist.pipeline.user import SyntheticUserSource
 from teleassist.plugins import LoadedInterface, load_interface
-from teleassist.runtime.config import DeploymentConfig
+from teleassist.runtime.config import DeploymentConfig, service_config
 from teleassist.schemas import UserModelAnnouncement
 from teleassist.synthetic import SyntheticUser
 from teleassist.task import DynamicsParams
@@ -50,11 +50,12 @@ def mappings(plugin: LoadedInterface, config: msgspec.Struct) -> dict[tuple[str,
 
 
 def adapter_table(deployment: DeploymentConfig, instance: str, plugin_name: str) -> dict[str, Any]:
-    """The interface ``config`` of the deployment's adapter for interface instance ``instance`` ({} when there is none)."""
+    """The interface ``config`` of the deployment's adapter for interface instance ``instance`` of plugin ``plugin_name`` ({} when there is none)."""
     for name, table in deployment.services.items():
-        if deployment.kind_of(name) == "adapter" and (table.get("name") or table.get("interface", "sip_and_puff")) == instance:
-            if table.get("interface", "sip_and_puff") == plugin_name:
-                return dict(table.get("config", {}))
+        if deployment.kind_of(name) == "adapter" and table.get("enabled", True):
+            cfg = service_config(deployment, name, AdapterConfig)
+            if cfg.interface == plugin_name and (cfg.name or cfg.interface) == instance:
+                return dict(cfg.config)
     return {}
 
 
