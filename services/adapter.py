@@ -73,8 +73,8 @@ class Adapter(Service[AdapterConfig]):
         elif isinstance(event, Injected):
             self._emit(event.payload)
         elif isinstance(event, Tick):
-            if not self._started and self.source is not None:
-                self._started = True  # the loop runs now, so nothing the thread injects is lost
+            if not self._started and self.source is not None and (self.config.source != "replay" or self.measured.matched):
+                self._started = True  # the loop runs now, so nothing the thread injects is lost (and a recording waits for a listener)
                 self.source.start(lambda samples: self.node.inject(Injected(samples)))
             if self._wall_clock:
                 now = time.time_ns()

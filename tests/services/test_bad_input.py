@@ -17,13 +17,14 @@ from typing import Any
 
 import msgspec
 import pytest
+import zenoh
 from pipeline_helpers import Services, deployment, metric
 
 from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.model.noise import synthetic_model
 from teleassist.pipeline.parts import store_user_model
 from teleassist.schemas import (
-    AssistanceControl, FrameAck, MeasuredAction, RobotCommand, RobotState, Stream, UserModelAnnouncement, encode,
+    AssistanceControl, FrameAck, Heartbeat, InferenceResult, MeasuredAction, RobotCommand, RobotState, Stream, UserModelAnnouncement, encode,
 )  # fmt: skip
 from teleassist.schemas import keys as K
 
@@ -32,23 +33,40 @@ REASONS = ("undecodable", "invalid", "oversized", "session_mismatch")
 
 
 class Forger:
-    """Puts hand-made payloads on the session's keys, with headers it chooses."""
+    """Puts hand-made payloads on the session's keys, with headers it chooses, once the key's subscribers are matched."""
 
     def __init__(self, node: Node) -> None:
         self.node, self.session = node, node.session_id
+        self._pubs: dict[str, Any] = {}
 
     def key(self, stream: Stream, name: str | None) -> str:
         return K.key(self.session, stream, name)
 
+    def put(self, key: str, payload: bytes) -> None:
+        pub = self._pubs.get(key)
+        if pub is None:
+            pub = self._pubs[key] = self.node.zenoh_session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+        pub.put(payload)
+
+    def reach(self, stream: Stream, name: str | None, harmless: Any, runners: tuple[Any, ...]) -> None:
+        """Send a harmless valid message until every subscriber got one: then the routes exist (a put before them would reach nobody)."""
+        label = {"key_expr": K.metric_label(self.key(stream, name))}
+        before = [metric(r, "teleassist_bus_messages_received_total", label) for r in runners]
+        for seq in range(100):
+            self.msg(stream, name, msgspec.structs.replace(harmless), seq=seq, source="reacher")
+            if wait_until(lambda: all(metric(r, "teleassist_bus_messages_received_total", label) > b for r, b in zip(runners, before)), 0.2):
+                return
+        raise AssertionError(f"{stream.value}: not every subscriber was reached")
+
     def raw(self, stream: Stream, name: str | None, data: dict[str, Any]) -> None:
-        self.node.put_raw(self.key(stream, name), msgspec.msgpack.encode({"session": self.session, **data}))
+        self.put(self.key(stream, name), msgspec.msgpack.encode({"session": self.session, **data}))
 
     def msg(self, stream: Stream, name: str | None, msg: Any, *, seq: int, boot: int = 10, source: str = "forger", session: str | None = None) -> None:
         msg.session, msg.source, msg.boot_ns, msg.seq = session or self.session, source, boot, seq
-        self.node.put_raw(self.key(stream, name), encode(msg))
+        self.put(self.key(stream, name), encode(msg))
 
     def bytes(self, stream: Stream, name: str | None, payload: bytes) -> None:
-        self.node.put_raw(self.key(stream, name), payload)
+        self.put(self.key(stream, name), payload)
 
 
 def rejected(runner: Any, stream: Stream, name: str | None) -> float:
@@ -103,6 +121,15 @@ def test_every_subscriber_of_inference_policy_and_simulator_counts_bad_input_and
         state = RobotState(trial_id="synthetic-001", x=22.5, y=5.0, theta=0.0, mode="t", optimal_action="mode_r")
         measured = MeasuredAction(interface=snp, action="Soft Sip", label="Soft Sip", event_id=1, magnitude=0.2)
         command = RobotCommand(interface=snp, event_id=1, action="Soft Sip", magnitude=1.0)
+        harmless = {
+            Stream.MEASURED: MeasuredAction(interface=snp, action="", label="Zero Band"),
+            Stream.INFERENCE: InferenceResult(interface=snp, measured="Soft Sip", inferred="Soft Sip", labels=[], posterior=[], entropy=1.0, measured_seq=99_999),
+            Stream.STATE: state,
+            Stream.CONTROL: AssistanceControl(policy="filter"),
+            Stream.MODEL: UserModelAnnouncement(participant="someone-else", interface=snp, version="1"),
+            Stream.COMMAND: RobotCommand(interface=snp, event_id=0, action="", end=True),
+            Stream.HEARTBEAT: Heartbeat(service="reacher", instance="reacher"),
+        }
         plan = [  # (runners that subscribe, stream, name, a valid map, a bounded numeric field, another stream's message, a value out of its range)
             ((inference, policy), Stream.MEASURED, snp, {"type": "measured_action", "interface": snp, "action": "Soft Sip"}, "magnitude", state, 7.5),
             ((policy,), Stream.INFERENCE, snp, {"type": "inference", "interface": snp, "measured": "Soft Sip", "inferred": "Soft Sip", "labels": [], "posterior": [], "entropy": 0.1}, "entropy", measured, 7.5),
@@ -113,6 +140,7 @@ def test_every_subscriber_of_inference_policy_and_simulator_counts_bad_input_and
             ((simulator,), Stream.HEARTBEAT, "policy", {"type": "heartbeat", "service": "policy", "instance": "policy"}, "uptime_s", command, -1.0),
         ]
         for runners, stream, name, valid, numeric, other, out_of_range in plan:
+            f.reach(stream, name, harmless[stream], runners)
             before = [rejected(r, stream, name) for r in runners]
             n = decode_attacks(f, stream, name, valid, numeric, other, out_of_range)
             for r, b in zip(runners, before):
@@ -132,9 +160,14 @@ def test_every_subscriber_of_inference_policy_and_simulator_counts_bad_input_and
         assert wait_until(lambda: metric(simulator, "teleassist_simulator_commands_refused_total") >= 1, 10.0)
         f.msg(Stream.MEASURED, snp, MeasuredAction(interface=snp, action="Rocket Boost", event_id=3), seq=0, source="nonsense")
         assert wait_until(lambda: metric(policy, "teleassist_policy_blocked_total", {"reason": "unknown_action"}) == 1, 10.0)
+        models = {"key_expr": "teleassist/*/model/synthetic"}
+        before = metric(inference, "teleassist_bus_messages_received_total", models)
         f.msg(Stream.MODEL, "synthetic", UserModelAnnouncement(participant="synthetic", interface=snp, version="7", model_json='{"format": "x"}'), seq=0, source="nonsense")
-        assert wait_until(lambda: metric(inference, "teleassist_bus_messages_received_total", {"key_expr": "teleassist/*/model/synthetic"}) == 1, 10.0)
+        assert wait_until(lambda: metric(inference, "teleassist_bus_messages_received_total", models) == before + 1, 10.0)
+        controls = {"key_expr": "teleassist/*/control/assistance"}
+        before = metric(policy, "teleassist_bus_messages_received_total", controls)
         f.msg(Stream.CONTROL, "assistance", AssistanceControl(policy="no_such_policy"), seq=0, source="nonsense")
+        assert wait_until(lambda: metric(policy, "teleassist_bus_messages_received_total", controls) == before + 1, 10.0)  # in force before the next
         f.msg(Stream.MEASURED, snp, MeasuredAction(interface=snp, action="Soft Sip", event_id=5), seq=1, source="nonsense")
         assert wait_until(lambda: metric(policy, "teleassist_policy_blocked_total", {"reason": "unknown_policy"}) == 1, 10.0)
         replies = node.query(K.query_key(session_id, "optimal_action"), b"\xc1 garbage", timeout_s=5.0)
@@ -154,13 +187,14 @@ def test_the_adapters_state_subscriber_counts_bad_states_and_no_blow_comes_of_no
     adapter = services.start(deployment(bus, session_id, tmp_path / "lake", {"adapter": {}}), "adapter")
     with Node(service="forger", session=session_id, bus=bus) as node:
         f = Forger(node)
+        f.reach(Stream.STATE, None, RobotState(trial_id="", x=1.0, y=1.0, theta=0.0, mode="x"), (adapter,))
         n = decode_attacks(f, Stream.STATE, None, {"type": "robot_state", "x": 1.0, "y": 1.0, "theta": 0.0, "mode": "x"}, "elapsed_s", MeasuredAction(interface="a", action=""), -1.0)
         assert wait_until(lambda: rejected(adapter, Stream.STATE, None) == n, 10.0)
         for k, (mode, a) in enumerate([("z", "move_p"), ("x", "fly"), ("x", "")], start=1):  # an unknown mode, an unknown action, the goal
             f.msg(Stream.STATE, None, RobotState(trial_id="t", x=1.0, y=1.0, theta=0.0, mode=mode, optimal_action=a, frame=k, sim_ns=10**18 + k * 10**9), seq=k, source="sim")
         sequence_attacks(f, Stream.STATE, None, RobotState(trial_id="", x=1.0, y=1.0, theta=0.0, mode="x"), RobotState(trial_id="t", x=1.0, y=1.0, theta=0.0, mode="x", optimal_action="move_p", frame=9))
         assert wait_until(lambda: all(dropped(adapter, Stream.STATE, None, v) == 1 for v in ("duplicate", "out_of_order", "stale")), 10.0)
-    assert wait_until(lambda: metric(adapter, "teleassist_bus_messages_received_total", {"key_expr": "teleassist/*/state"}) == 4, 10.0)
+    assert wait_until(lambda: metric(adapter, "teleassist_bus_messages_received_total", {"key_expr": "teleassist/*/state"}) >= 5, 10.0)  # reached, 3 nonsense, 1 first
     assert adapter.service.user.blows == 0 and metric(adapter, "teleassist_adapter_samples_total") == 0
     assert metric(adapter, "teleassist_service_errors_total") == 0
 
@@ -173,6 +207,7 @@ def test_the_lockstep_simulator_counts_bad_acks_and_only_its_own_answer_advances
     frame = sim.frame.frame
     with Node(service="forger", session=session_id, bus=bus) as node:
         f = Forger(node)
+        f.reach(Stream.SYNC, "sip_and_puff", FrameAck(interface="sip_and_puff", frame=frame + 1000), (simulator,))
         n = decode_attacks(f, Stream.SYNC, "sip_and_puff", {"type": "frame_ack", "interface": "sip_and_puff", "frame": frame}, "measured", RobotCommand(interface="a", action=""))
         assert wait_until(lambda: rejected(simulator, Stream.SYNC, "sip_and_puff") == n, 10.0)
         f.msg(Stream.SYNC, "sip_and_puff", FrameAck(interface="sip_and_puff", frame=frame + 50, measured=0), seq=0, source="acker")  # a frame never sent

@@ -41,7 +41,7 @@ def test_filter_blocks_and_corrective_corrects_only_under_their_own_condition(tm
     assert by_policy[("filter", "filtered")] > 0 and by_policy[("corrective", "corrected")] > 0
     assert {p for p, o in by_policy if o == "corrected"} == {"corrective"}
     assert not any(o == "filtered" for p, o in by_policy if p == "none")
-    assert all(d.reason.endswith("no trial is running: no command (safety)") for d in run.decisions if "safety" in d.reason)
+    assert not any("safety" in d.reason for d in run.decisions)  # nothing was late or missing; between trials nothing is decided
 
 
 def test_the_in_process_session_needs_a_synthetic_user_and_the_lockstep_clock(tmp_path: Path) -> None:

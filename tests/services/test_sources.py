@@ -46,6 +46,7 @@ def test_the_adapter_reads_a_js_device_and_a_lost_device_ends_the_blow(tmp_path:
         probe.subscribe(Stream.RAW)
         adapter = services.start(dep, "adapter")
         assert adapter.service.source.device == "js0"  # the first device found
+        assert adapter.service.measured.wait_matched(10.0) and adapter.service.raw.wait_matched(10.0)
         os.write(writer, js(1, 1, JS_EVENT_BUTTON, 0) + js(1, 3300, JS_EVENT_AXIS, 0))  # the puff side closes, a soft puff
         got = collect(probe, lambda ms: any(isinstance(m, MeasuredAction) and m.action for m in ms), timeout_s=10.0)
         puff = next(m for m in got if isinstance(m, MeasuredAction) and m.action)

@@ -352,7 +352,7 @@ class Decider:
         return Decision(self.policy.name, self.epsilon, measured, "passed", measured, f"{self.policy.name}: passed as measured")
 
     def blocked(self, measured: str, reason: str) -> Decision:
-        """No command, for a reason outside the policy (missing inference, no trial): safety first."""
+        """No command, for a reason outside the policy (a missing inference, an unknown label): safety first."""
         return Decision(self.policy.name, self.epsilon, measured, "filtered", "", reason)
 
     def cap(self, decision: Decision, event_id: int, capped: dict[object, Decision] | None = None, key: object = None) -> Decision:

@@ -16,7 +16,9 @@ in the decision.
 In lock-step the condition in force is the one the simulator set for the
 trial of the measured action's frame (the AssistanceControl whose trial_id
 is that frame's trial), so a trial's first commands are decided under its
-own condition whichever message arrives first.
+own condition whichever message arrives first. Between trials no policy is
+in force: a measured command becomes no command, and no decision is
+recorded.
 """
 
 from __future__ import annotations
@@ -59,8 +61,6 @@ class PolicyCore:
         self.inference_timeout_ns = round(inference_timeout_s * _NS)
         self.lockstep_timeout_ns = round(lockstep_timeout_s * _NS)
         self.control = AssistanceControl(policy=policy, epsilon=epsilon)
-        self.default = self.control
-        """The configured setting: what a no-trial decision in lock-step names (the latest setting would depend on arrival order)."""
         self._deciders: dict[tuple[str, float], Decider | str] = {}
         self._by_trial: OrderedDict[str, AssistanceControl] = OrderedDict()
         self._trial_of_frame: OrderedDict[int, str] = OrderedDict()
@@ -136,9 +136,10 @@ class PolicyCore:
             trial = self._trial_of_frame.get(m.frame)
             if trial is None:
                 return self._no_command(p, f"no robot state of frame {m.frame} within {timeout / _NS:g} s", "no_state") if late else None
-            if not trial:
-                default = self.decider_for(self.default)
-                return self._no_command(p, "no trial is running", "no_trial", default if isinstance(default, Decider) else None)
+            if not trial:  # no trial, no policy in force: no decision to record, and no command
+                if m.action:
+                    self.blocked["no_trial"] = self.blocked.get("no_trial", 0) + 1
+                return None, _command(m, "", "filtered" if m.action else "passed")
             found = self._by_trial.get(trial)
             if found is None:
                 return self._no_command(p, f"no assistance setting for trial {trial} within {timeout / _NS:g} s", "no_control") if late else None
