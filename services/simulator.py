@@ -99,6 +99,8 @@ class Simulator(Service[SimulatorConfig]):
                     self.heartbeats.pop(msg.instance, None)
                 else:
                     self.heartbeats[msg.instance] = now
+                    if not self.lockstep and msg.instance in self.watch and not self._stale(now):
+                        self.core.teleop.alive(t_ns=now)  # every upstream beats: a held command stays fresh while the device is silent
         elif isinstance(event, QueryReceived):
             self._answer(event)
         elif isinstance(event, Tick):
@@ -156,12 +158,16 @@ class Simulator(Service[SimulatorConfig]):
         """Lock-step starts once every watched service is up (its heartbeat comes after its setup), so no answer goes missing."""
         return not self.lockstep or all(now - self.heartbeats.get(w, 0) < 2 * round(self.config.watchdog_s * _NS) for w in self.watch)
 
+    def _stale(self, now: int) -> list[str]:
+        """The watched upstream instances whose last heartbeat is older than the watchdog's limit."""
+        limit = round(self.config.watchdog_s * _NS)
+        return [w for w in self.watch if now - self.heartbeats.get(w, 0) > limit]
+
     def _watchdog(self, now: int) -> None:
         if not self.core.teleop.moving:
             return
-        limit = round(self.config.watchdog_s * _NS)
-        stale = [w for w in self.watch if now - self.heartbeats.get(w, 0) > limit]
-        if now - self.last_command_ns > limit and stale:
+        stale = self._stale(now)
+        if now - self.last_command_ns > round(self.config.watchdog_s * _NS) and stale:
             self.core.stop()
             self.watchdog_stops.inc()
             self.log.warning("watchdog: no command and no heartbeat; the robot stopped", extra={"fields": {"silent": ",".join(sorted(stale))}})

@@ -28,6 +28,7 @@ from teleassist.errors import ConfigError
 from teleassist.model.vocabulary import POINT_ROBOT, ControlMapping
 from teleassist.pipeline.schedule import ScheduledTrial
 from teleassist.plugins import STOP, Drive, LoadedInterface, MotionParadigm
+from teleassist.plugins._contract import call_accepting
 from teleassist.schemas import AssistanceControl, Header, RobotCommand, RobotState, SessionEvent, TrialEvent
 from teleassist.task import DynamicsParams, PointRobot, PointRobotState, RobotInput
 
@@ -54,8 +55,11 @@ class Teleop:
         """True while a motion is commanded (held or latched)."""
         return self._held.moving
 
-    def apply(self, command: RobotCommand, *, t_ns: int, active: bool = True) -> bool:
-        """Feed one command to the paradigm (only noted when not ``active``, between trials); False (and a stop) when refused."""
+    def apply(self, command: RobotCommand, *, t_ns: int, active: bool = True, mode: str | None = None) -> bool:
+        """Feed one command to the paradigm (only noted when not ``active``, between trials); False (and a stop) when refused.
+
+        ``mode`` is the robot's mode, for paradigms that tell motion from switches per mode.
+        """
         if command.interface != self.instance or (command.action and command.action not in self.labels):
             self.rejected += 1
             self.stop()
@@ -67,9 +71,15 @@ class Teleop:
             if command.end:
                 self._ignored_event = None
             return True
-        drive = self.paradigm.step(command, t_ns=t_ns)
+        drive = call_accepting(self.paradigm.step, command, t_ns=t_ns, mode=mode)
         self._take(drive, command.event_id)
         return True
+
+    def alive(self, *, t_ns: int) -> None:
+        """The upstream is alive at ``t_ns`` (a heartbeat, an answered frame): paradigms that hold a command until it goes stale keep it fresh."""
+        alive = getattr(self.paradigm, "alive", None)  # an optional capability: older paradigms have no staleness of their own
+        if alive is not None:
+            self._take(alive(t_ns=t_ns), self._held_event)
 
     def tick(self, *, t_ns: int) -> None:
         """Let time-based paradigms (the timed latch) release."""
@@ -185,7 +195,9 @@ class SimulatorCore:
     # --- commands and time ---------------------------------------------------------
     def apply(self, command: RobotCommand, *, t_ns: int) -> bool:
         """One command into the teleoperation layer (noted but not acted on between trials); False when refused (the robot stops)."""
-        return self.teleop.apply(command, t_ns=t_ns, active=self.phase == "running")
+        run = self.running
+        mode = POINT_ROBOT.modes[run.state.mode] if run is not None else None
+        return self.teleop.apply(command, t_ns=t_ns, active=run is not None, mode=mode)
 
     def stop(self) -> None:
         """Stop the robot now (the watchdog)."""
@@ -229,6 +241,7 @@ class SimulatorCore:
             while pending and pending[0][1].origin_ns + self.frame_ns < step_end:
                 command = pending.pop(0)[1]
                 self.apply(command, t_ns=command.origin_ns + self.frame_ns)
+            self.teleop.alive(t_ns=start + j * self.dt_ns)  # the pipeline answered this frame: its upstream is alive
             out += self.step()
         for _, command in pending:  # none normally: origins lie in the frame before
             self.apply(command, t_ns=self.clock_ns)
