@@ -132,6 +132,12 @@ def main() -> int:
         sink = BareSink(zs, 2)
         pub = zs.declare_publisher(bare_key(0), congestion_control=zenoh.CongestionControl.BLOCK, express=True)
         filler = b"x" * (len(encode(InferenceResult(interface="sip_and_puff", measured="Soft Puff", inferred="Soft Puff", labels=["Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip"], posterior=[0.1, 0.1, 0.7, 0.1], entropy=0.5, session="bench", source="inference"))) - 8)
+        for _ in range(500):  # until the bare chain's routes exist end to end (a put before them reaches nobody)
+            pub.put(time.time_ns().to_bytes(8, "little") + filler)
+            if wait_until(lambda: bool(sink.latencies), 0.02):
+                break
+        assert wait_until(lambda: bool(sink.latencies), 10.0), "the bare relay chain does not answer"
+        sink.latencies.clear()
         period = 1.0 / args.rate
         total = args.events + WARMUP
         os.write(device, js_event(0, 1, JS_EVENT_BUTTON, 0))  # the puff side's button: a blow is going on
