@@ -95,7 +95,7 @@ TRIALS_SQL = """
 create or replace view trials as
 with ev as (
     select session, trial_id, kind, t_ns, seq, participant, condition, block, trial, config,
-           time_s, final_distance, success, mode_switches, steps
+           time_s, final_distance, success, mode_switches, steps, coalesce(sim_ns, 0) as sim_ns
     from trial_events where trial_id <> ''
 ), starts as (
     select * from ev where kind = 'start' qualify row_number() over (partition by session, trial_id order by t_ns, seq) = 1
@@ -107,7 +107,8 @@ with ev as (
     select s.*, case when json_valid(s.config) then s.config end as doc from starts s
 )
 select s.session, s.trial_id, s.participant, s.condition, s.block, s.trial, s.config,
-       s.t_ns as start_ns, e.t_ns as end_ns, (e.t_ns - s.t_ns) / 1e9 as duration_s,
+       s.t_ns as start_ns, e.t_ns as end_ns,
+       case when s.sim_ns > 0 and e.sim_ns > 0 then (e.sim_ns - s.sim_ns) else (e.t_ns - s.t_ns) end / 1e9 as duration_s,
        coalesce(try_cast(json_extract(s.doc, '$.time_limit_s') as double), {default_limit}) as time_limit_s,
        try_cast(json_extract(s.doc, '$.goal[0]') as double) as goal_x,
        try_cast(json_extract(s.doc, '$.goal[1]') as double) as goal_y,
@@ -136,19 +137,27 @@ where x.t_ns <= w.end_ns
 """
 
 
-def _empty(con: duckdb.DuckDBPyConnection, stream: Stream) -> duckdb.DuckDBPyRelation:
-    schema = stream_schema(stream)
-    table = pa.schema([*schema, pa.field("session", pa.string())]).empty_table()
-    return con.from_arrow(table)
+def _empty(stream: Stream) -> pa.Table:
+    return pa.schema([*stream_schema(stream), pa.field("session", pa.string())]).empty_table()
 
 
 def register_streams(con: duckdb.DuckDBPyConnection, lake: Path) -> dict[str, int]:
-    """Create the stream views; returns the number of files behind each."""
+    """Create the stream views; returns the number of files behind each.
+
+    Each view is the files united by name with an empty table of the stream's
+    current schema, so a column appended after the files were written is
+    there (null) and queries written for the current schema run on old lakes.
+    """
     files = {}
     for stream, view in STREAM_VIEWS.items():
         found = sum(1 for _ in layout.parts(lake, stream))
         files[view] = found
-        rel = con.sql(_READ, params={"glob": layout.glob(lake, stream)}) if found else _empty(con, stream)
+        empty = f"_schema_{view}"
+        con.register(empty, _empty(stream))
+        if found:
+            rel = con.sql(f"{_READ} union all by name select * from {empty}", params={"glob": layout.glob(lake, stream)})
+        else:
+            rel = con.table(empty)
         rel.create_view(view, replace=True)
     return files
 

@@ -79,3 +79,5 @@ class TrialEvent(Header, tag="trial_event", kw_only=True):
     """Mode switches made by the user in this trial."""
     steps: Count = 0
     """Commands applied in this trial."""
+    sim_ns: Count = 0
+    """The trial clock at this event (the simulator's clock: simulated time in lock-step); 0 when not known."""

@@ -324,15 +324,17 @@ def test_the_lifecycle_sets_the_condition_waits_starts_and_ends_the_session() ->
     run = core.running
     assert run is not None
     run.state = dataclasses.replace(run.state, location=4, oriented=True, x=7.5, y=15.0)  # at the goal
-    done = core.step()
+    final, *done = core.step()
+    assert (type(final).__name__, final.trial_id, final.x, final.y) == ("RobotState", "a", 7.5, 15.0)  # the final pose reaches the lake
     assert [type(m).__name__ for m in done] == ["TrialEvent", "TrialEvent", "AssistanceControl"]
     assert (done[0].kind, done[1].kind, done[1].success, done[1].final_distance) == ("success", "end", True, 0.0)
+    assert done[0].sim_ns == done[1].sim_ns == core.clock_ns > 0
     assert (done[2].trial_id, done[2].policy) == ("b", "filter")
     assert [e.kind for _ in range(6) for e in core.step()] == ["start"]
     run = core.running
     assert run is not None
     run.state = dataclasses.replace(run.state, elapsed_s=60.0)
-    last = core.step()
+    _, *last = core.step()
     assert [(type(m).__name__, m.kind) for m in last] == [("TrialEvent", "timeout"), ("TrialEvent", "end"), ("SessionEvent", "end")]
     assert core.done and not last[1].success
 

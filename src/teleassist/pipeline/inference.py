@@ -76,7 +76,7 @@ class InferenceCore:
 
     def on_state(self, state: RobotState) -> list[InferenceResult]:
         self.latest = state
-        if state.frame:
+        if state.frame and state.frame not in self._states:  # the state that opened the frame, not a trial's final pose after it
             self._states[state.frame] = state
             while len(self._states) > STATES_KEPT:
                 self._states.popitem(last=False)

@@ -189,7 +189,7 @@ class SimulatorCore:
         s = self._run.scheduled
         return TrialEvent(
             kind=kind, trial_id=self._run.trial_id, participant=self.participant, condition=s.condition, block=s.block, trial=s.index,  # type: ignore[arg-type]
-            config=s.trial.to_json(), **fields,  # type: ignore[arg-type]
+            config=s.trial.to_json(), sim_ns=self.clock_ns, **fields,  # type: ignore[arg-type]
         )
 
     # --- commands and time ---------------------------------------------------------
@@ -227,7 +227,8 @@ class SimulatorCore:
     def _finish(self, why: str) -> list[Header]:
         assert self._run is not None
         outcome = self._run.robot.outcome(self._run.state).event_fields()
-        out: list[Header] = [self._event(why, **outcome), self._event("end", **outcome)]
+        # the final pose goes to the lake before the markers: the next state is already the next trial's start
+        out: list[Header] = [self.state(), self._event(why, **outcome), self._event("end", **outcome)]
         self.trials_done += 1
         return out + self._next_trial()
 
