@@ -245,7 +245,10 @@ def test_commands_that_waited_too_long_are_dropped(node_pair: tuple[Node, Node])
     pub.publish(RobotCommand(interface="snp", action="Soft Sip"))
     got = collect(b, 1)
     assert [r.msg.action for r in got] == ["Soft Sip"]
-    assert b.metrics.registry.get_sample_value("teleassist_bus_decode_errors_total", {"key_expr": "teleassist/*/command/snp", "reason": "too_old"}) == 1
+    # the forged one went out at normal priority, so it may be read after the live command
+    label = {"key_expr": "teleassist/*/command/snp", "reason": "too_old"}
+    assert wait_until(lambda: b.metrics.registry.get_sample_value("teleassist_bus_decode_errors_total", label) == 1, 5.0)
+    assert collect(b, 1, timeout_s=0.3) == []
 
 
 def test_node_api_misuse_fails_loudly(node_pair: tuple[Node, Node]) -> None:
