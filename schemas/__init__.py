@@ -24,7 +24,7 @@ from teleassist.schemas.registry import (
     tag_of,
     type_for_tag,
 )
-from teleassist.schemas.robot import RobotState, TrialEvent, TrialEventKind
+from teleassist.schemas.robot import RobotState, TrialAction, TrialControl, TrialEvent, TrialEventKind
 from teleassist.schemas.study import CalibrationPrompt, CalibrationResponse, QuestionnaireResponse, SessionEvent, UserModelAnnouncement
 from teleassist.schemas.system import Heartbeat, LatencyProbe
 
@@ -54,6 +54,8 @@ __all__ = [
     "SessionEvent",
     "SipPuffSample",
     "Stream",
+    "TrialAction",
+    "TrialControl",
     "TrialEvent",
     "TrialEventKind",
     "UserModelAnnouncement",

@@ -12,7 +12,7 @@ import json
 from teleassist.schemas.assist import AssistanceControl, AssistanceDecision, InferenceResult, RobotCommand
 from teleassist.schemas.device import GenericSample, HeadArraySample, JoystickSample, MeasuredAction, SipPuffSample
 from teleassist.schemas.header import Header
-from teleassist.schemas.robot import RobotState, TrialEvent
+from teleassist.schemas.robot import RobotState, TrialControl, TrialEvent
 from teleassist.schemas.study import CalibrationPrompt, CalibrationResponse, QuestionnaireResponse, SessionEvent, UserModelAnnouncement
 from teleassist.schemas.system import Heartbeat, LatencyProbe
 
@@ -39,6 +39,9 @@ EXAMPLES: tuple[Header, ...] = (
     TrialEvent(
         **_H, kind="end", trial_id="t3", participant="P01", condition="corrective", block=0, trial=13,
         config=json.dumps({"num_turns": 3}), time_s=21.4, final_distance=0.0, success=True, mode_switches=5, steps=10,
+    ),
+    TrialControl(
+        **_H, action="start", trial_id="t3", participant="P01", condition="corrective", block=0, trial=13, config=json.dumps({"turns": 3}),
     ),
     CalibrationPrompt(**_H, participant="P01", interface="sip_and_puff", phase=1, block=0, prompt_id=3, kind="show", target="move_p", mode="x", window_s=5.0),
     CalibrationResponse(**_H, participant="P01", interface="sip_and_puff", phase=1, prompt_id=3, response="Soft Puff", rt_s=1.2, event_id=0),

@@ -17,7 +17,7 @@ from teleassist.schemas.assist import AssistanceControl, AssistanceDecision, Inf
 from teleassist.schemas.device import GenericSample, HeadArraySample, JoystickSample, MeasuredAction, SipPuffSample
 from teleassist.schemas.header import Header
 from teleassist.schemas.keys import Stream
-from teleassist.schemas.robot import RobotState, TrialEvent
+from teleassist.schemas.robot import RobotState, TrialControl, TrialEvent
 from teleassist.schemas.study import CalibrationPrompt, CalibrationResponse, QuestionnaireResponse, SessionEvent, UserModelAnnouncement
 from teleassist.schemas.system import Heartbeat, LatencyProbe
 
@@ -30,7 +30,7 @@ STREAM_TYPES: Mapping[Stream, tuple[type[Header], ...]] = MappingProxyType(
         Stream.COMMAND: (RobotCommand,),
         Stream.STATE: (RobotState,),
         Stream.TRIAL: (TrialEvent,),
-        Stream.CONTROL: (AssistanceControl,),
+        Stream.CONTROL: (AssistanceControl, TrialControl),
         Stream.CALIBRATION: (CalibrationPrompt, CalibrationResponse),
         Stream.SESSION: (SessionEvent,),
         Stream.QUESTIONNAIRE: (QuestionnaireResponse,),

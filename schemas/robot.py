@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Literal
 
 from teleassist.schemas.header import Header
-from teleassist.schemas.types import Count, Document, Finite, Name, NonNegative
+from teleassist.schemas.types import Count, Document, Finite, Name, NonNegative, Text
 
 
 class RobotState(Header, tag="robot_state", kw_only=True):
@@ -67,3 +67,34 @@ class TrialEvent(Header, tag="trial_event", kw_only=True):
     """Mode switches made by the user in this trial."""
     steps: Count = 0
     """Commands applied in this trial."""
+
+
+TrialAction = Literal["start", "stop"]
+
+
+class TrialControl(Header, tag="trial_control", kw_only=True):
+    """Ask the simulator to start a trial, or to stop the running one early (sent by the study runner).
+
+    Published on ``teleassist/<session>/control/trial``. The simulator answers
+    with :class:`TrialEvent` markers (``start``, then ``end`` with the outcome);
+    the runner sets the assistance condition first with an
+    :class:`~teleassist.schemas.AssistanceControl` for the same ``trial_id``.
+    A ``stop`` for a trial that is not running changes nothing.
+    """
+
+    action: TrialAction
+    """start: run the trial in ``config``; stop: end the running trial ``trial_id`` now (it ends unsuccessful)."""
+    trial_id: Name
+    """Unique id of this trial run, echoed in every TrialEvent and RobotState of it."""
+    participant: Name = ""
+    """Pseudonymous participant id."""
+    condition: Name = ""
+    """Assistance condition of the trial: none, filter or corrective."""
+    block: int = -1
+    """Block index within the session (-1 = not in a block)."""
+    trial: int = -1
+    """Index of the trial configuration (the study's 0-35), or -1 for generated trials."""
+    config: Document = ""
+    """start: the :class:`teleassist.task.Trial` as JSON (the same document TrialEvent carries)."""
+    reason: Text = ""
+    """stop: why the experimenter stopped it."""
