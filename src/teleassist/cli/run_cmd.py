@@ -37,6 +37,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("service", metavar="SERVICE", help="service kind, e.g. policy (see `teleassist plugins list`)")
     parser.add_argument("--instance", metavar="NAME", help="instance name: its [services.NAME] table and liveliness key (default: SERVICE)")
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override one config field of this service (repeatable)")
+    parser.add_argument("--port", type=int, metavar="PORT", help="TCP port of a service that serves one, e.g. the study web app (same as --set port=PORT; default: its config)")
     add_deployment_arguments(parser)
 
 
@@ -50,7 +51,8 @@ def _run(args: argparse.Namespace) -> int:
     cls = service_class(args.service)
     instance = args.instance or args.service
     deployment = load_deployment(args.config, overrides=deployment_overrides(args))
-    config = service_config(deployment, instance, cls.Config, settings=args.set)
+    settings = [*args.set, *([f"port={args.port}"] if args.port is not None else [])]
+    config = service_config(deployment, instance, cls.Config, settings=settings)
     log = logs.configure(instance, config.log_level)
     context = Context(session=deployment.session, instance=instance, lake=Path(deployment.lake), deployment=deployment)
     return run_service(cls, config, context, log=log)

@@ -1,0 +1,75 @@
+"""The evaluation plan: counterbalanced block order and the trials of every block.
+
+Block order (domain notes §5): each participant gets one of the |C|!
+orders of the conditions in rotation (participant index mod |C|!), so over
+six participants every condition appears in every position equally often;
+with ``abccba`` the second half mirrors the first, which also balances a
+linear practice effect within each participant.
+
+Trials come from the seeded generator (``teleassist.task.sample_trials``,
+seeded by the study seed and the participant index) or from the 2020 study's
+36 configurations, where the configurations recorded under each condition are
+split over that condition's blocks in index order.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+
+import msgspec
+import numpy as np
+
+from teleassist.errors import ConfigError
+from teleassist.task import Trial
+from teleassist.task.trial import sample_trials
+
+
+class PlannedTrial(msgspec.Struct, frozen=True, kw_only=True):
+    """One slot of the plan: which configuration, and its index in the source (-1 = generated)."""
+
+    config: str
+    """The :class:`~teleassist.task.Trial` as JSON."""
+    index: int = -1
+
+
+class Block(msgspec.Struct, kw_only=True):
+    condition: str
+    trials: list[PlannedTrial]
+
+
+def block_order(conditions: Sequence[str], participant_index: int, *, blocks_per_condition: int = 2, design: str = "abccba") -> list[str]:
+    """The conditions in block order for one participant."""
+    orders = list(itertools.permutations(conditions))
+    first = list(orders[participant_index % len(orders)])
+    out: list[str] = []
+    for rep in range(blocks_per_condition):
+        out += list(reversed(first)) if (design == "abccba" and rep % 2) else first
+    return out
+
+
+def plan_blocks(
+    order: Sequence[str], *, trials_per_block: int, source: str, seed: int, participant_index: int, turns: Sequence[int] = (3,)
+) -> list[Block]:
+    """The trials of every block in ``order``."""
+    if source == "generator":
+        rng = np.random.default_rng([seed, participant_index])
+        return [Block(condition=c, trials=[PlannedTrial(config=t.to_json()) for t in sample_trials(rng, trials_per_block, tuple(turns))]) for c in order]
+    if source == "argallab-2020":
+        from teleassist.studies.argallab2020.trial_configs import trial_configs
+
+        by_condition: dict[str, list[tuple[int, Trial]]] = {}
+        for cfg in trial_configs():
+            by_condition.setdefault(cfg.condition, []).append((int(cfg.index), cfg.trial))
+        used: dict[str, int] = {}
+        blocks = []
+        for c in order:
+            pool = by_condition.get(c, [])
+            start = used.get(c, 0)
+            chosen = pool[start:start + trials_per_block]
+            if len(chosen) < trials_per_block:
+                raise ConfigError(f"the 2020 study has {len(pool)} trial configurations for condition {c!r}; the plan needs {start + trials_per_block}")
+            used[c] = start + trials_per_block
+            blocks.append(Block(condition=c, trials=[PlannedTrial(config=t.to_json(), index=i) for i, t in chosen]))
+        return blocks
+    raise ConfigError(f"unknown trial source {source!r}; expected generator or argallab-2020")
