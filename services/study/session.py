@@ -445,7 +445,7 @@ class Session:
         return [
             UserModelAnnouncement(
                 participant=self.state.participant, interface=self.state.interface, version=str(stored.version),
-                digest=model.digest(), model_json=data.decode(), origin_ns=now_ns,
+                digest=model.digest, model_json=data.decode(), origin_ns=now_ns,
             )
         ]
 
@@ -648,7 +648,7 @@ class Session:
                 "internal": [vars_of(q) for q in r.quality.internal], "distortion": [vars_of(q) for q in r.quality.distortion],
                 "warnings": list(r.quality.warnings), "unanswered": r.quality.unanswered,
             },
-            "model_ref": self.state.model_ref, "digest": m.digest(),
+            "model_ref": self.state.model_ref, "digest": m.digest,
         }
 
 
