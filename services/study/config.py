@@ -72,6 +72,8 @@ class StudyConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """Seed of the trial generator (with the participant's index, so participants differ but repeat)."""
     turns: list[int] = msgspec.field(default_factory=lambda: [3])
     """Generator: the number of turns to draw from (the study used 3)."""
+    time_limit_s: float = 50.0
+    """Trial time limit, seconds (the study's 50 s)."""
     epsilon: float = 0.9
     """Entropy threshold ε sent with each condition."""
     inter_trial_s: float = 3.0
@@ -91,7 +93,7 @@ class StudyConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
         for name, value in positive.items():
             if value < 1:
                 raise msgspec.ValidationError(f"{name} must be >= 1, got {value}")
-        for name, value in {"phase1_window_s": self.phase1_window_s, "start_timeout_s": self.start_timeout_s}.items():
+        for name, value in {"phase1_window_s": self.phase1_window_s, "start_timeout_s": self.start_timeout_s, "time_limit_s": self.time_limit_s}.items():
             if not value > 0:
                 raise msgspec.ValidationError(f"{name} must be > 0 seconds, got {value}")
         for name, value in {"phase2_window_s": self.phase2_window_s, "grace_s": self.grace_s, "pause_s": self.pause_s, "inter_trial_s": self.inter_trial_s}.items():

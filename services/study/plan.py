@@ -22,7 +22,7 @@ import numpy as np
 
 from teleassist.errors import ConfigError
 from teleassist.task import Trial
-from teleassist.task.trial import sample_trials
+from teleassist.task.trial import DEFAULT_TIME_LIMIT_S, sample_trials
 
 
 class PlannedTrial(msgspec.Struct, frozen=True, kw_only=True):
@@ -49,12 +49,16 @@ def block_order(conditions: Sequence[str], participant_index: int, *, blocks_per
 
 
 def plan_blocks(
-    order: Sequence[str], *, trials_per_block: int, source: str, seed: int, participant_index: int, turns: Sequence[int] = (3,)
+    order: Sequence[str], *, trials_per_block: int, source: str, seed: int, participant_index: int, turns: Sequence[int] = (3,),
+    time_limit_s: float = DEFAULT_TIME_LIMIT_S,
 ) -> list[Block]:
     """The trials of every block in ``order``."""
     if source == "generator":
         rng = np.random.default_rng([seed, participant_index])
-        return [Block(condition=c, trials=[PlannedTrial(config=t.to_json()) for t in sample_trials(rng, trials_per_block, tuple(turns))]) for c in order]
+        return [
+            Block(condition=c, trials=[PlannedTrial(config=t.to_json()) for t in sample_trials(rng, trials_per_block, tuple(turns), time_limit_s=time_limit_s)])
+            for c in order
+        ]
     if source == "argallab-2020":
         from teleassist.studies.argallab2020.trial_configs import trial_configs
 
@@ -70,6 +74,7 @@ def plan_blocks(
             if len(chosen) < trials_per_block:
                 raise ConfigError(f"the 2020 study has {len(pool)} trial configurations for condition {c!r}; the plan needs {start + trials_per_block}")
             used[c] = start + trials_per_block
-            blocks.append(Block(condition=c, trials=[PlannedTrial(config=t.to_json(), index=i) for i, t in chosen]))
+            trials = [PlannedTrial(config=msgspec.structs.replace(t, time_limit_s=time_limit_s).to_json(), index=i) for i, t in chosen]
+            blocks.append(Block(condition=c, trials=trials))
         return blocks
     raise ConfigError(f"unknown trial source {source!r}; expected generator or argallab-2020")

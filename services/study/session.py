@@ -119,7 +119,7 @@ class Session:
             raise SubmissionError(f"block order index must be >= 0, got {order_index}")
         order = block_order(cfg.conditions, order_index, blocks_per_condition=cfg.blocks_per_condition, design=cfg.design)
         try:
-            blocks = plan_blocks(order, trials_per_block=cfg.trials_per_block, source=cfg.trials, seed=cfg.trial_seed, participant_index=index, turns=cfg.turns)
+            blocks = plan_blocks(order, trials_per_block=cfg.trials_per_block, source=cfg.trials, seed=cfg.trial_seed, participant_index=index, turns=cfg.turns, time_limit_s=cfg.time_limit_s)
         except TeleassistError as exc:
             raise SubmissionError(str(exc)) from None
         state = SessionState(

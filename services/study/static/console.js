@@ -29,7 +29,7 @@
     $("no-session").classList.toggle("hidden", !!s);
     $("session").classList.toggle("hidden", !s);
     if (!s) return;
-    $("cue").value = s.cue;
+    $("cue-setting").value = s.cue;
     $("s-participant").textContent = s.participant;
     $("s-interface").textContent = `${s.interface}${s.keyboard ? " · page keyboard" : " · device"} · ${Study.STAGE_NAMES[s.stage]}`;
     $("s-paused").classList.toggle("hidden", !s.paused);
@@ -126,7 +126,7 @@
     });
     if (res.ok) { $("pid").value = ""; $("notes").value = ""; Study.toast("Participant created.", "info"); }
   });
-  $("cue").addEventListener("change", () => Study.api({ type: "settings", cue: $("cue").value }));
+  $("cue-setting").addEventListener("change", () => Study.api({ type: "settings", cue: $("cue-setting").value }));
 
   Study.connect("console", (msg) => {
     if (msg.type === "state") { state = msg; render(); }

@@ -23,7 +23,7 @@
   }
 
   function heatmap(title, rows, cols, values, truth) {
-    const cw = 92, ch = 58, left = 128, top = 44;
+    const cw = 68, ch = 48, left = 92, top = 40;
     const w = left + cw * cols.length + 8, h = top + ch * rows.length + 8;
     const s = svg("svg", { width: w, height: h, viewBox: `0 0 ${w} ${h}`, role: "img", "aria-label": title });
     cols.forEach((c, j) => s.append(svg("text", { x: left + cw * j + cw / 2, y: top - 14, "text-anchor": "middle", "font-size": 18, "font-weight": 700, fill: "#111" }, SHORT[c] || c)));
@@ -70,7 +70,9 @@
     const warn = $("warnings"); warn.textContent = "";
     if (!r.quality.warnings.length) warn.append(el("p", {}, el("span", { class: "badge ok" }, "No warnings")));
     for (const w of r.quality.warnings) warn.append(el("p", { class: "notice" }, w));
-    table($("q1"), r.quality.internal, [["row", "Row"], ["prompts", "Prompts"], ["answered", "Answered"]]);
+    const byRow = Object.fromEntries(r.quality.internal.map((q) => [q.row, q]));
+    table($("q1"), r.actions.map((a) => Object.fromEntries([["action", ACTION[a] || a], ...r.modes.map((m) => [m, `${byRow[m + "/" + a].answered} / ${byRow[m + "/" + a].prompts}`])])),
+      [["action", "Action"], ...r.modes.map((m) => [m, `Mode ${Study.MODE_NAMES[m] || m}`])]);
     table($("q2"), r.quality.distortion, [["row", "Command"], ["prompts", "Prompts"], ["answered", "Answered"], ["samples", "Samples"], ["blows", "Blows"], ["deadband_samples", "Deadband"]]);
   }
 

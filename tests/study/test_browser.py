@@ -1,0 +1,265 @@
+"""End to end in real headless Chromium: a short session from the experimenter console and the participant display.
+
+The steps run in order on one session (module-scoped): create the participant
+(after a refused id), phase 1 answered with keys 1-4, phase 2 with held keys
+through the keyboard emulation, the model review and save, then one evaluation
+block of two trials with the NASA-TLX, and finally ``teleassist analyze`` on the
+lake. The last two need the live pipeline (adapter, inference, policy,
+simulator) and the logger with the analysis package; where they are not
+installed those steps skip and say so. Without Chromium and chromedriver every
+step skips with the reason.
+
+Screenshots go to ``$TELEASSIST_SCREENSHOTS`` (e.g. ``docs/screenshots``) when
+set, else to the test's temporary folder.
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from teleassist.bus import BusConfig, Node
+from teleassist.runtime.service import service_classes
+from teleassist.schemas import CalibrationResponse, MeasuredAction, QuestionnaireResponse, SipPuffSample, Stream, UserModelAnnouncement
+
+from .conftest import SMALL, StudyProcess, Watcher, deployment
+
+pytestmark = pytest.mark.slow
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+DRIVER = shutil.which("chromedriver")
+PIPELINE_KINDS = {"adapter", "inference", "policy", "simulator"}
+PIPELINE = PIPELINE_KINDS <= set(service_classes())
+LAKE = "logger" in service_classes() and any(ep.name == "analyze" for ep in entry_points(group="teleassist.commands"))
+KEYS = {"Hard Puff": "1", "Hard Sip": "2", "Soft Puff": "3", "Soft Sip": "4"}
+
+if not (CHROMIUM and DRIVER):
+    pytest.skip(
+        "Chromium or chromedriver not found: install the Debian packages 'chromium' and 'chromium-driver' (.ci/run does) to run the browser test",
+        allow_module_level=True,
+    )
+webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed (pip install -e '.[test]')")
+from selenium.webdriver.common.action_chains import ActionChains  # noqa: E402
+from selenium.webdriver.common.by import By  # noqa: E402
+from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def chrome(profile: Path) -> Any:
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for flag in ("--headless=new", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--window-size=1280,800", f"--user-data-dir={profile}"):
+        opts.add_argument(flag)
+    if os.geteuid() == 0:
+        opts.add_argument("--no-sandbox")  # Chromium refuses to run as root with its sandbox
+    service = webdriver.ChromeService(executable_path=DRIVER)
+    return webdriver.Chrome(options=opts, service=service)
+
+
+class Run:
+    """The shared session: processes, browser windows, watcher, and what each step established."""
+
+    def __init__(self, tmp: Path) -> None:
+        self.tmp = tmp
+        self.shots = Path(os.environ.get("TELEASSIST_SCREENSHOTS") or tmp / "screenshots")
+        self.shots.mkdir(parents=True, exist_ok=True)
+        self.done: set[str] = set()
+        self.procs: list[subprocess.Popen[str]] = []
+
+    def shot(self, name: str, *, full: bool = False) -> Path:
+        """A PNG of the page; ``full`` captures the whole page, not only the viewport (through CDP)."""
+        path = self.shots / f"{name}.png"
+        if full:
+            size = self.driver.execute_cdp_cmd("Page.getLayoutMetrics", {})["cssContentSize"]
+            clip = {"x": 0, "y": 0, "width": size["width"], "height": min(size["height"], 2400), "scale": 1}
+            data = self.driver.execute_cdp_cmd("Page.captureScreenshot", {"format": "png", "captureBeyondViewport": True, "clip": clip})["data"]
+            path.write_bytes(base64.b64decode(data))
+        else:
+            self.driver.save_screenshot(str(path))
+        assert path.stat().st_size > 5000
+        return path
+
+    def window(self, name: str) -> None:
+        self.driver.switch_to.window(self.handles[name])
+
+    def wait(self, predicate: Any, timeout_s: float = 15.0) -> Any:
+        return WebDriverWait(self.driver, timeout_s, poll_frequency=0.05).until(lambda d: predicate())
+
+    def text(self, css: str) -> str:
+        return self.driver.find_element(By.CSS_SELECTOR, css).text
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Run]:
+    tmp = tmp_path_factory.mktemp("browser")
+    r = Run(tmp)
+    r.session_id = "e2e" + str(os.getpid())
+    r.bus = BusConfig(rendezvous=f"tcp/127.0.0.1:{free_port()}")
+    table = {**SMALL, "state_dir": str(tmp / "state"), "model_store": str(tmp / "models"), "time_limit_s": 6.0, "cue": "visual"}
+    r.config = deployment(tmp, r.session_id, r.bus, {"study": table})
+    with Node(service="e2e", session=r.session_id, bus=r.bus) as node:
+        r.node = node
+        r.watcher = Watcher(node)
+        r.study = StudyProcess(r.config).start()
+        r.driver = chrome(tmp / "profile")
+        try:
+            r.driver.get(r.study.url)
+            r.handles = {"console": r.driver.current_window_handle}
+            r.driver.switch_to.new_window("window")
+            r.driver.get(r.study.url + "participant")
+            r.handles["participant"] = r.driver.current_window_handle
+            yield r
+        finally:
+            r.driver.quit()
+            r.study.stop()
+            for p in r.procs:
+                p.terminate()
+                p.wait(15)
+
+
+def console_click(run: Run, element_id: str) -> None:
+    run.window("console")
+    run.wait(lambda: run.driver.find_elements(By.ID, element_id) and run.driver.find_element(By.ID, element_id).is_enabled())
+    run.driver.find_element(By.ID, element_id).click()
+
+
+def test_1_create_a_participant_from_the_console(run: Run) -> None:
+    run.window("console")
+    field = run.driver.find_element(By.ID, "pid")
+    field.send_keys("Jane Doe")
+    run.driver.find_element(By.ID, "create-btn").click()
+    run.wait(lambda: "never a name" in run.text("#toasts"))
+    assert run.study.session() is None and not (run.tmp / "state" / "Jane Doe.json").exists()
+    field.clear()
+    field.send_keys("P01")
+    run.driver.find_element(By.ID, "create-btn").click()
+    run.wait(lambda: run.text("#s-participant") == "P01")
+    assert "sip_and_puff" in run.text("#s-interface") and "New session" in run.text("#steps")
+    run.done.add("created")
+
+
+def test_2_phase1_answered_on_the_participant_display(run: Run) -> None:
+    assert "created" in run.done
+    console_click(run, "begin-phase1")
+    run.window("participant")
+    f = {("x", "move_p"): "Soft Puff", ("x", "move_n"): "Soft Sip", ("y", "move_p"): "Soft Puff", ("y", "move_n"): "Soft Sip",
+         ("t", "move_p"): "Soft Sip", ("t", "move_n"): "Soft Puff"}
+    answered: list[int] = []
+    while len(answered) < 12:
+        s = run.study.wait_for(lambda s: s["stage"] != "phase1" or (s["prompt"] and s["prompt"]["prompt_id"] not in answered), what="the next prompt")
+        if s["stage"] != "phase1":
+            break
+        p = s["prompt"]
+        run.wait(lambda: f"mode {({'x': 'X', 'y': 'Y', 't': 'θ'})[p['mode']]}" in (run.driver.find_element(By.ID, "picture").get_attribute("aria-label") or ""))
+        label = run.driver.find_element(By.ID, "picture").get_attribute("aria-label")
+        expect = {"move_p": ("right", "up", "counter-clockwise"), "move_n": ("left", "down", "clockwise"), "mode_r": ("switch mode clockwise",) * 3,
+                  "mode_l": ("switch mode counter-clockwise",) * 3}[p["target"]]["xyt".index(p["mode"])]
+        assert expect in label, (p, label)
+        if not answered:
+            run.shot("participant-phase1")
+        phi = {"mode_r": "Hard Puff", "mode_l": "Hard Sip"}.get(p["target"]) or f[(p["mode"], p["target"])]
+        ActionChains(run.driver).send_keys(KEYS[phi]).perform()
+        answered.append(p["prompt_id"])
+    s = run.study.wait_for(lambda s: s["stage"] == "phase1_done", what="the proficiency check")
+    assert s["phase1_check"]["passed"]
+    responses = run.watcher.wait(lambda m: sum(isinstance(x, CalibrationResponse) for x in m) >= 12, what="12 phase 1 answers")
+    assert sorted(r.prompt_id for r in responses if isinstance(r, CalibrationResponse)) == sorted(answered)
+    run.window("console")
+    run.wait(lambda: "Proficient" in run.text("#s-body"))
+    run.done.add("phase1")
+
+
+def test_3_phase2_with_held_keys(run: Run) -> None:
+    assert "phase1" in run.done
+    console_click(run, "begin-phase2")
+    run.window("participant")
+    measured = run.node.publisher(Stream.MEASURED, "sip_and_puff") if not PIPELINE else None
+    done: set[int] = set()
+    first = True
+    while True:
+        s = run.study.wait_for(lambda s: s["stage"] != "phase2" or (s["prompt"] and s["prompt"]["prompt_id"] not in done), what="the next command")
+        if s["stage"] != "phase2":
+            break
+        p = s["prompt"]
+        run.wait(lambda: run.text("#p2-command") == p["target"])
+        if first:
+            run.shot("participant-phase2")
+            first = False
+        raw_before = len(run.watcher.messages(SipPuffSample))
+        key = KEYS[p["target"]]
+        ActionChains(run.driver).key_down(key).pause(0.35).key_up(key).perform()
+        run.watcher.wait(lambda m: len([x for x in m if isinstance(x, SipPuffSample)]) > raw_before + 5, what="raw samples from the page keys")
+        if measured is not None:
+            # No adapter installed: publish the measured actions an adapter makes of this blow, as a device test rig would.
+            for _ in range(3):
+                measured.publish(MeasuredAction(interface="sip_and_puff", action=p["target"], label=p["target"], event_id=p["prompt_id"] + 1), origin_ns=time.time_ns())
+        done.add(p["prompt_id"])
+    assert s["stage"] == "review"
+    labelled = [m for m in run.watcher.messages(CalibrationResponse) if m.phase == 2]
+    assert {m.response for m in labelled} >= set(KEYS), "every command was measured in its window"
+    run.done.add("phase2")
+    if measured is not None:
+        print("phase 2: the adapter service is not installed; the test published the measured actions (raw samples came from the page keys)")
+
+
+def test_4_review_and_save_the_model(run: Run) -> None:
+    assert "phase2" in run.done
+    run.window("console")
+    run.wait(lambda: run.driver.find_elements(By.ID, "open-review"))
+    run.driver.switch_to.new_window("window")
+    run.handles["review"] = run.driver.current_window_handle
+    run.driver.get(run.study.url + "review")
+    run.wait(lambda: len(run.driver.find_elements(By.CSS_SELECTOR, "#ui-maps svg")) == 3 and run.driver.find_elements(By.CSS_SELECTOR, "#um-maps svg"))
+    assert "Proficient" in run.text("#prof") and "P01" in run.text("#who")
+    cells = run.driver.find_elements(By.CSS_SELECTOR, "#ui-maps svg text")
+    assert any(c.text == "0.97" for c in cells), "the true mapping dominates each row"
+    run.shot("model-review", full=True)
+    run.driver.find_element(By.ID, "save").click()
+    run.wait(lambda: "Saved as P01/sip_and_puff/1" in run.text("#saved"))
+    (ann,) = run.watcher.wait(lambda m: any(isinstance(x, UserModelAnnouncement) for x in m), what="the model announcement") and run.watcher.messages(UserModelAnnouncement)
+    assert ann.participant == "P01" and (run.tmp / "models" / "P01" / "sip_and_puff" / "v0001.json").is_file()
+    run.window("console")
+    run.wait(lambda: "Saved as" in run.text("#s-body"))
+    run.driver.execute_script("window.scrollTo(0, 0)")
+    run.shot("console-review", full=True)
+    run.done.add("model")
+
+
+def test_5_one_evaluation_block_and_its_tlx(run: Run) -> None:
+    assert "model" in run.done
+    if not PIPELINE:
+        pytest.skip(f"evaluation block skipped: the pipeline services {', '.join(sorted(PIPELINE_KINDS - set(service_classes())))} are not installed (branch 'pipeline' not merged yet)")
+    raise AssertionError("pipeline services are installed: wire the evaluation block into this test")
+
+
+def test_6_analyze_finds_the_session_in_the_lake(run: Run) -> None:
+    if not LAKE:
+        pytest.skip("teleassist analyze skipped: the logger service and the analyze command are not installed (branches 'lake' and 'analysis' not merged yet)")
+    assert "tlx" in run.done, "the analysis needs the evaluation block"
+    raise AssertionError("the lake is installed: wire teleassist analyze into this test")
+
+
+def test_7_console_shows_service_health(run: Run) -> None:
+    run.window("console")
+    run.wait(lambda: "Not running" in run.text("#missing") or "All services running" in run.text("#missing"))
+    text = run.text("#missing")
+    assert ("simulator" in text) != PIPELINE or "All services" in text
+    assert "study" in run.text("#health")
