@@ -103,6 +103,15 @@ def do_phase2(s: Session, clock: Clock, *, skip: set[int] = frozenset()) -> list
     return out
 
 
+def first_prompt(tmp_path: Path) -> tuple[Session, Clock]:
+    """A new session with the first phase 1 prompt on screen."""
+    s, _ = new_session(tmp_path)
+    clock = Clock()
+    s.handle(R.Advance(step="phase1"), clock.now)
+    clock.run_until_prompt(s)
+    return s, clock
+
+
 def snapshot(s: Session) -> bytes:
     return msgspec.json.encode(s.state)
 
@@ -175,10 +184,7 @@ def test_a_failed_phase1_needs_a_repeat_or_an_explicit_override(tmp_path: Path) 
 
 
 def test_phase1_rejects_late_foreign_and_invalid_answers_and_changes_nothing(tmp_path: Path) -> None:
-    s, _ = new_session(tmp_path)
-    clock = Clock()
-    s.handle(R.Advance(step="phase1"), clock.now)
-    clock.run_until_prompt(s)
+    s, clock = first_prompt(tmp_path)
     p = s.state.open
     truth = s.env.mapping.phi(p.prompt.mode, p.prompt.target)
     before = snapshot(s)
@@ -204,10 +210,7 @@ def test_phase1_rejects_late_foreign_and_invalid_answers_and_changes_nothing(tmp
 
 
 def test_an_unanswered_phase1_prompt_ends_with_its_window(tmp_path: Path) -> None:
-    s, _ = new_session(tmp_path)
-    clock = Clock()
-    s.handle(R.Advance(step="phase1"), clock.now)
-    clock.run_until_prompt(s)
+    s, clock = first_prompt(tmp_path)
     p = s.state.open
     assert s.deadline() == p.closes_ns + int(0.2 * NS)
     out = s.tick(s.deadline())
@@ -391,10 +394,7 @@ def test_the_whole_evaluation_ends_with_ranking_and_likert(tmp_path: Path) -> No
 
 
 def test_resume_reasks_an_interrupted_prompt_under_a_new_id(tmp_path: Path) -> None:
-    s, _ = new_session(tmp_path)
-    clock = Clock()
-    s.handle(R.Advance(step="phase1"), clock.now)
-    clock.run_until_prompt(s)
+    s, clock = first_prompt(tmp_path)
     s.env.store.save(s.state)
     interrupted = s.state.open.prompt
     queued = len(s.state.queue)
@@ -430,10 +430,7 @@ def test_resume_in_review_refits_from_the_journal(tmp_path: Path) -> None:
 
 
 def test_a_torn_journal_line_is_skipped_and_the_next_append_is_intact(tmp_path: Path) -> None:
-    s, _ = new_session(tmp_path)
-    clock = Clock()
-    s.handle(R.Advance(step="phase1"), clock.now)
-    clock.run_until_prompt(s)
+    s, clock = first_prompt(tmp_path)
     s.tick(s.deadline())
     path = s.env.store.journal_path("P01")
     path.write_bytes(path.read_bytes() + b'{"prompt": {"prompt_id"')  # a crash mid-write
