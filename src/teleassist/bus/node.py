@@ -23,7 +23,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
 import msgspec
@@ -37,6 +37,9 @@ from teleassist.schemas import STREAM_TYPES, Header, Stream, decoder, encode
 from teleassist.schemas import keys as K
 
 M = TypeVar("M", bound=Header)
+
+COMMAND_MAX_AGE_S = 0.5
+"""A command older than this when it arrives is dropped: acting on it late would be a guessed motion."""
 
 MAX_PAYLOAD = 2 << 20
 """Payloads above 2 MiB are rejected before decoding (the largest message, a user model, is a few kB)."""
@@ -73,10 +76,9 @@ Event = Received | Tick | QueryReceived
 
 @dataclass(frozen=True, slots=True)
 class _KeyCounters:
-    """The metric children of one concrete key, looked up once (``labels()`` costs µs per call)."""
+    """What one concrete key's messages update, looked up once per key (``labels()`` costs µs per call)."""
 
     label: str
-    received: Any
     latency: Any | None
     """None unless the subscription measures latency (a histogram observation costs µs per message)."""
 
@@ -92,7 +94,13 @@ class _Subscription:
     decoder: msgspec.msgpack.Decoder[Any] | None
     drop_stale: bool
     latency: bool = False
+    max_age_ns: int = 0
+    """Drop messages published longer ago than this (0 = no limit)."""
     handle: Any = None
+    tracker: SequenceTracker = field(default_factory=SequenceTracker)
+    """One per subscription: its reader thread is the only one that touches it."""
+    received: dict[str, int] = field(default_factory=dict)
+    """Accepted messages per metric label, owned by the reader thread (read at scrape time)."""
 
 
 class _RateLimitedLog:
@@ -116,16 +124,17 @@ class _RateLimitedLog:
 class Publisher(Generic[M]):
     """Publishes one stream's messages on one key, stamping the header (source, boot, seq, time)."""
 
-    __slots__ = ("_allowed", "_node", "_pub", "_published", "_seq", "key_expr", "stream")
+    __slots__ = ("_allowed", "_label", "_node", "_pub", "_seq", "key_expr", "stream")
 
     def __init__(self, node: Node, stream: Stream, key_expr: str, pub: zenoh.Publisher) -> None:
         self._node = node
         self._pub = pub
         self._seq = 0
         self._allowed = STREAM_TYPES[stream]
-        self._published = node.metrics.published.labels(K.metric_label(key_expr))
+        self._label = K.metric_label(key_expr)
         self.stream = stream
         self.key_expr = key_expr
+        node.metrics.published_sources.append(lambda: [(self._label, self._seq)])
 
     def publish(self, msg: M, *, origin_ns: int | None = None) -> M:
         """Stamp and send ``msg``; ``origin_ns`` carries the raw sample's time end to end. Returns msg."""
@@ -139,9 +148,8 @@ class Publisher(Generic[M]):
         msg.t_ns = time.time_ns()
         if origin_ns is not None:
             msg.origin_ns = origin_ns
-        self._seq += 1
         self._pub.put(encode(msg))
-        self._published.inc()
+        self._seq += 1  # also the published count
         return msg
 
     @property
@@ -193,7 +201,6 @@ class Node:
         self._deliver: Callable[[Event], None] | None = None
         self._readers: list[threading.Thread] = []
         self._events: queue.SimpleQueue[Event] | None = None
-        self._tracker = SequenceTracker()
         self._key_counters: dict[str, _KeyCounters] = {}
         self._stop = threading.Event()
         self._zs: zenoh.Session | None = None
@@ -257,6 +264,9 @@ class Node:
             priority=zenoh.Priority.INTERACTIVE_HIGH if stream in (Stream.COMMAND, Stream.CONTROL) else zenoh.Priority.DATA,
             express=(stream in _EXPRESS) if express is None else express,
         )
+        if any(p.key_expr == key_expr for p in self._publishers):
+            pub.undeclare()
+            raise RuntimeError(f"a publisher on {key_expr} exists already: reuse it (two would both count seq from 0)")
         p: Publisher[Any] = Publisher(self, Stream(stream), key_expr, pub)
         self._publishers.append(p)
         return p
@@ -267,13 +277,24 @@ class Node:
 
     # --- subscribing -----------------------------------------------------
     def subscribe(
-        self, stream: Stream, *, name: str | None = "*", session: str | None = None, drop_stale: bool = True, latency: bool | None = None
+        self,
+        stream: Stream,
+        *,
+        name: str | None = "*",
+        session: str | None = None,
+        drop_stale: bool = True,
+        latency: bool | None = None,
+        max_age_s: float | None = None,
     ) -> None:
         """Receive ``stream`` (any name, or one ``name``) of this session, decoded by the stream's typed decoder.
 
         ``latency`` records origin-to-receipt time in ``teleassist_pipeline_latency_seconds``; by
-        default only for commands, the end of the pipeline.
+        default only for commands, the end of the pipeline. ``max_age_s`` drops (and counts, reason
+        ``too_old``) messages published longer ago than that — by default 0.5 s for commands, so a
+        command that waited in a backed-up channel is never acted on late; ``0`` disables it.
         """
+        if self._readers:
+            raise RuntimeError("subscribe() before run()/events(): a subscription declared later would never be read")
         sess = session or self.session_id
         if name is None:
             key_expr = K.key(sess, stream)
@@ -282,7 +303,8 @@ class Node:
         else:
             key_expr = K.key(sess, stream, name)
         measure = (stream is Stream.COMMAND) if latency is None else latency
-        self._declare(key_expr, _Subscription(key_expr, Stream(stream), decoder(stream), drop_stale, measure))
+        age = (COMMAND_MAX_AGE_S if stream is Stream.COMMAND else 0.0) if max_age_s is None else max_age_s
+        self._declare(key_expr, _Subscription(key_expr, Stream(stream), decoder(stream), drop_stale, measure, int(age * 1e9)))
 
     def subscribe_bytes(self, key_expr: str) -> None:
         """Receive raw payloads on any key (the logger decodes and records everything itself)."""
@@ -291,6 +313,7 @@ class Node:
     def _declare(self, key_expr: str, sub: _Subscription) -> None:
         sub.handle = self.zenoh_session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(self._capacity))
         self._subs.append(sub)
+        self.metrics.received_sources.append(lambda: list(sub.received.items()))
 
     def serve(self, key_expr: str) -> None:
         """Declare a queryable; queries arrive as :class:`QueryReceived` events."""
@@ -352,8 +375,9 @@ class Node:
 
     def inject(self, event: Event) -> None:
         """Deliver an event from another thread (e.g. a device reader) under the node's lock."""
-        if self._deliver is not None:
-            self._deliver(event)
+        if self._deliver is None:
+            raise RuntimeError("inject() before run()/events(): nothing would receive the event")
+        self._deliver(event)
 
     def _start_readers(self, deliver: Callable[[Event], None]) -> None:
         self._deliver = deliver
@@ -400,7 +424,7 @@ class Node:
         label = K.metric_label(key_expr)
         m = self.metrics
         latency = m.latency.labels(sub.stream.value) if sub.latency and sub.stream else None
-        c = _KeyCounters(label, m.received.labels(label), latency)
+        c = _KeyCounters(label, latency)
         self._key_counters[key_expr] = c
         return c
 
@@ -419,7 +443,9 @@ class Node:
             return self._reject(c.label, "undecodable", f"rejected message on {key_expr}: {exc}")
         if not key_expr.startswith(msg.session, _SESSION_OFFSET) or key_expr[_SESSION_OFFSET + len(msg.session)] != "/":
             return self._reject(c.label, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
-        obs = self._tracker.observe(key_expr, msg.source, msg.boot_ns, msg.seq)
+        if sub.max_age_ns and recv_ns - msg.t_ns > sub.max_age_ns:
+            return self._reject(c.label, "too_old", f"dropped message seq={msg.seq} from {msg.source} on {key_expr}: published {(recv_ns - msg.t_ns) / 1e9:.3f} s ago")
+        obs = sub.tracker.observe(key_expr, msg.source, msg.boot_ns, msg.seq)
         verdict = obs.verdict
         if verdict is Verdict.GAP:
             self.metrics.gaps.labels(c.label).inc(obs.missing)
@@ -428,7 +454,7 @@ class Node:
             if sub.drop_stale:
                 self._warn.warning(c.label + verdict.value, f"dropped {verdict.value} message seq={msg.seq} from {msg.source} on {key_expr}")
                 return None
-        c.received.inc()
+        sub.received[c.label] = sub.received.get(c.label, 0) + 1
         if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
             c.latency.observe((recv_ns - msg.origin_ns) * 1e-9)
         return Received(key_expr, msg, recv_ns, obs)
