@@ -20,6 +20,14 @@ import pytest
 from teleassist.bus import BusConfig, Node, Received
 from teleassist.schemas import Stream
 
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
 SMALL = {
     "phase1_blocks": 1, "phase2_repeats": 1, "phase2_window_s": 1.2, "pause_s": 0.3, "grace_s": 0.3,
     "trials_per_block": 2, "blocks_per_condition": 1, "inter_trial_s": 0.5, "metrics_port": -1,

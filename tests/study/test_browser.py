@@ -15,11 +15,8 @@ set, else to the test's temporary folder.
 
 from __future__ import annotations
 
-import base64
 import os
-import shutil
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from importlib.metadata import entry_points
@@ -32,46 +29,20 @@ from teleassist.bus import BusConfig, Node
 from teleassist.runtime.service import service_classes
 from teleassist.schemas import CalibrationResponse, MeasuredAction, QuestionnaireResponse, SipPuffSample, Stream, UserModelAnnouncement
 
-from .conftest import SMALL, StudyProcess, Watcher, deployment
+from .browser import chrome, require_browser, screenshot, shots_dir
+from .conftest import SMALL, StudyProcess, Watcher, deployment, free_port
 
 pytestmark = pytest.mark.slow
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-DRIVER = shutil.which("chromedriver")
 PIPELINE_KINDS = {"adapter", "inference", "policy", "simulator"}
 PIPELINE = PIPELINE_KINDS <= set(service_classes())
 LAKE = "logger" in service_classes() and any(ep.name == "analyze" for ep in entry_points(group="teleassist.commands"))
 KEYS = {"Hard Puff": "1", "Hard Sip": "2", "Soft Puff": "3", "Soft Sip": "4"}
 
-if not (CHROMIUM and DRIVER):
-    pytest.skip(
-        "Chromium or chromedriver not found: install the Debian packages 'chromium' and 'chromium-driver' (.ci/run does) to run the browser test",
-        allow_module_level=True,
-    )
-webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed (pip install -e '.[test]')")
+webdriver = require_browser()
 from selenium.webdriver.common.action_chains import ActionChains  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
 from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
-
-
-def free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def chrome(profile: Path) -> Any:
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    for flag in ("--headless=new", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--window-size=1280,800", f"--user-data-dir={profile}"):
-        opts.add_argument(flag)
-    if os.geteuid() == 0:
-        opts.add_argument("--no-sandbox")  # Chromium refuses to run as root with its sandbox
-    service = webdriver.ChromeService(executable_path=DRIVER)
-    return webdriver.Chrome(options=opts, service=service)
 
 
 class Run:
@@ -79,23 +50,12 @@ class Run:
 
     def __init__(self, tmp: Path) -> None:
         self.tmp = tmp
-        self.shots = Path(os.environ.get("TELEASSIST_SCREENSHOTS") or tmp / "screenshots")
-        self.shots.mkdir(parents=True, exist_ok=True)
+        self.shots = shots_dir(tmp)
         self.done: set[str] = set()
         self.procs: list[subprocess.Popen[str]] = []
 
     def shot(self, name: str, *, full: bool = False) -> Path:
-        """A PNG of the page; ``full`` captures the whole page, not only the viewport (through CDP)."""
-        path = self.shots / f"{name}.png"
-        if full:
-            size = self.driver.execute_cdp_cmd("Page.getLayoutMetrics", {})["cssContentSize"]
-            clip = {"x": 0, "y": 0, "width": size["width"], "height": min(size["height"], 2400), "scale": 1}
-            data = self.driver.execute_cdp_cmd("Page.captureScreenshot", {"format": "png", "captureBeyondViewport": True, "clip": clip})["data"]
-            path.write_bytes(base64.b64decode(data))
-        else:
-            self.driver.save_screenshot(str(path))
-        assert path.stat().st_size > 5000
-        return path
+        return screenshot(self.driver, self.shots / f"{name}.png", full=full)
 
     def window(self, name: str) -> None:
         self.driver.switch_to.window(self.handles[name])

@@ -48,12 +48,17 @@
       wp.forEach(([x, y], i) => {
         const turn = i === g.turn_corner, last = i === wp.length - 1;
         if (last) return;
+        if (i === 0) label("start", X(x), Y(y) + s * 1.9, "#e5e7eb");
         ctx.fillStyle = turn ? "#b57edc" : "#e5e7eb"; ctx.strokeStyle = turn ? "#fff" : "#000"; ctx.lineWidth = Math.max(3, s * 0.1);
         ctx.beginPath(); ctx.arc(X(x), Y(y), s * (turn ? 0.9 : 0.45), 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
         if (turn) {  // the rotation to make here
           const r = s * 1.7, ccw = g.goal_orientation > g.start_orientation;
           ctx.strokeStyle = "#b57edc"; ctx.lineWidth = Math.max(4, s * 0.18);
           ctx.beginPath(); ctx.arc(X(x), Y(y), r, -g.start_orientation, -g.goal_orientation, ccw); ctx.stroke();
+          const a = -g.goal_orientation, ex = X(x) + r * Math.cos(a), ey = Y(y) + r * Math.sin(a), t = a + (ccw ? -Math.PI / 2 : Math.PI / 2), h = s * 0.6;
+          ctx.fillStyle = "#b57edc";
+          ctx.beginPath(); ctx.moveTo(ex + h * Math.cos(t), ey + h * Math.sin(t));
+          ctx.lineTo(ex + h * Math.cos(t + 2.3), ey + h * Math.sin(t + 2.3)); ctx.lineTo(ex + h * Math.cos(t - 2.3), ey + h * Math.sin(t - 2.3)); ctx.fill();
           label("turn here", X(x), Y(y) - s * 2.3, "#e9d5ff");
         }
       });
@@ -63,7 +68,7 @@
       pose(ctx, X, Y, s, gx, gy, g.goal_orientation, "rgba(52,211,153,0.35)", "#34d399", 0.8);
       label("goal", X(gx), Y(gy) + s * 2.4, "#a7f3d0");
     }
-    if (robot) pose(ctx, X, Y, s, robot.x, robot.y, robot.theta, "#f97316", "#ffffff", 0.75);
+    if (robot) pose(ctx, X, Y, s, robot.x, robot.y, robot.theta, "#f97316", "#ffffff", 0.9);
   }
 
   function label(text, x, y, color) {
@@ -85,6 +90,7 @@
       if (msg.geometry) $("limit").textContent = Math.round(msg.geometry.time_limit_s);
       $("timer").classList.toggle("hidden", !(msg.kind === "start"));
       if (msg.kind === "end" || msg.kind === "timeout" || msg.kind === "success") $("timer").classList.remove("hidden");
+      render();
       draw();
     } else if (msg.type === "cue") cue(msg);
   }
@@ -113,16 +119,20 @@
     for (const s of ["wait", "phase1", "phase2", "questionnaire"]) $(s).classList.toggle("hidden", s !== id);
   }
 
+  function trialLive() { return trial && trial.kind === "start"; }
+
   function render() {
+    const st = session ? session.stage : "", p = session && session.prompt;
+    // the simulator says a trial runs: show the world unless a prompt or questionnaire is due
+    if (trialLive() && !["phase1", "phase2", "tlx", "tlx_weights", "post", "done"].includes(st)) { show(null); return; }
     if (!session) { waitFor("Welcome", "The session has not started yet."); return; }
-    const st = session.stage, p = session.prompt;
     if (session.paused && (st === "phase1" || st === "phase2")) { waitFor("Short break", "The experimenter paused the session."); return; }
     if (st === "phase1") {
       if (p) promptPhase1(p); else waitFor("Get ready", "The next picture comes in a moment.");
     } else if (st === "phase2") {
       if (p) promptPhase2(p); else waitFor("Get ready", "The next command comes in a moment.");
     } else if (st === "evaluation") {
-      if (session.block_running || session.running) { show(null); }
+      if (session.block_running) waitFor("Get ready", "The next trial starts in a moment.");
       else waitFor(`Block ${session.block + 1} of ${session.blocks}`, "Drive the robot along the path to the goal, turning at the violet corner. The experimenter will start the block.");
     } else if (["tlx", "tlx_weights", "post"].includes(st) && session.questionnaire) questionnaire(session.questionnaire);
     else if (st === "done") waitFor("Thank you!", "The session is complete.");
@@ -268,6 +278,18 @@
   window.addEventListener("blur", () => Study.send({ type: "release_keys" }));
   document.addEventListener("visibilitychange", () => { if (document.hidden) Study.send({ type: "release_keys" }); });
   window.addEventListener("resize", resize);
+
+  // Where a world point is drawn, in CSS pixels (for tests and for debugging the display).
+  window.studyView = {
+    toScreen(x, y) {
+      const { X, Y } = transform((trial && trial.geometry && trial.geometry.world) || [30, 20]), dpr = window.devicePixelRatio || 1;
+      return [X(x) / dpr, Y(y) / dpr];
+    },
+    pixel(x, y) {
+      const { X, Y } = transform((trial && trial.geometry && trial.geometry.world) || [30, 20]);
+      return Array.from(ctx.getImageData(Math.round(X(x)), Math.round(Y(y)), 1, 1).data);
+    },
+  };
 
   resize();
   Study.connect("participant", onMessage);
