@@ -24,7 +24,7 @@ def require_browser() -> Any:
     return pytest.importorskip("selenium.webdriver", reason="selenium is not installed (pip install -e '.[test]')")
 
 
-def chrome(profile: Path, *, size: str = "1280,800") -> Any:
+def chrome(profile: Path, *, size: str = "1280,900") -> Any:
     """A new headless Chromium with an empty profile, no network chatter and (as root) no sandbox."""
     from selenium import webdriver
 
@@ -33,6 +33,7 @@ def chrome(profile: Path, *, size: str = "1280,800") -> Any:
     for flag in ("--headless=new", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync", f"--window-size={size}", f"--user-data-dir={profile}"):
         opts.add_argument(flag)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     if os.geteuid() == 0:
         opts.add_argument("--no-sandbox")  # Chromium refuses to run as root with its sandbox
     return webdriver.Chrome(options=opts, service=webdriver.ChromeService(executable_path=DRIVER))

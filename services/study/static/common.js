@@ -65,8 +65,14 @@ const Study = (() => {
     el.className = "toast" + (kind ? " " + kind : "");
     el.setAttribute("role", kind === "info" ? "status" : "alert");
     el.textContent = text;
+    el.addEventListener("click", () => el.remove());
     box.appendChild(el);
     setTimeout(() => el.remove(), 7000);
+  }
+
+  function clearToasts() {
+    const box = document.getElementById("toasts");
+    if (box) box.textContent = "";
   }
 
   function el(tag, attrs, ...children) {
@@ -86,5 +92,5 @@ const Study = (() => {
     review: "Model review", evaluation: "Evaluation", tlx: "NASA-TLX", tlx_weights: "TLX comparisons", post: "Post-session", done: "Done",
   };
 
-  return { connect, send, api, nonce, toast, el, MODE_NAMES, STAGE_NAMES };
+  return { connect, send, api, nonce, toast, clearToasts, el, MODE_NAMES, STAGE_NAMES };
 })();

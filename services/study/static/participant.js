@@ -187,7 +187,7 @@
     const box = Study.el("div", { class: "scale" + (points === 7 ? " likert" : ""), role: "radiogroup" });
     for (let i = 0; i < points; i++) {
       const v = start + i * (points === 21 ? 5 : 1);
-      box.append(Study.el("label", {}, Study.el("input", { type: "radio", name, value: v, "aria-label": labels ? labels(v) : String(v) }), Study.el("span", {}, points === 21 ? (v % 25 === 0 ? v : "") : v)));
+      box.append(Study.el("label", {}, Study.el("input", { type: "radio", name, value: v, "aria-label": labels ? labels(v) : String(v) }), Study.el("span", {}, v)));
     }
     return box;
   }
@@ -197,6 +197,7 @@
     show("questionnaire");
     if (formKey === key) return;
     formKey = key;
+    Study.clearToasts();  // the last form's messages no longer apply (and must not cover this one)
     const form = $("q-form"); form.textContent = "";
     if (q.instrument === "nasa_tlx") {
       form.append(Study.el("h1", {}, `How was block ${q.block + 1}?`), Study.el("p", { class: "question" }, "Click a box on each scale. Leave a scale empty if you prefer not to answer."));
