@@ -42,7 +42,6 @@ from teleassist.schemas import (
     CalibrationResponse,
     Header,
     MeasuredAction,
-    QuestionnaireResponse,
     SessionEvent,
     TrialControl,
     TrialEvent,

@@ -27,7 +27,7 @@ import pytest
 
 from teleassist.bus import BusConfig, Node
 from teleassist.runtime.service import service_classes
-from teleassist.schemas import CalibrationResponse, MeasuredAction, QuestionnaireResponse, SipPuffSample, Stream, UserModelAnnouncement
+from teleassist.schemas import CalibrationResponse, MeasuredAction, SipPuffSample, Stream, UserModelAnnouncement
 
 from .browser import chrome, require_browser, screenshot, shots_dir
 from .conftest import SMALL, StudyProcess, Watcher, deployment, free_port

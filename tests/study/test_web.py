@@ -12,7 +12,7 @@ import pytest
 
 from teleassist.schemas import CalibrationPrompt, CalibrationResponse, MeasuredAction, SessionEvent, SipPuffSample, Stream
 
-from .conftest import StudyProcess, Watcher
+from .conftest import StudyProcess
 
 pytestmark = pytest.mark.slow
 
@@ -166,7 +166,7 @@ def test_phase2_keys_become_raw_samples_and_measured_actions_become_labelled_res
     # the adapter's measured actions in the window become labelled responses
     pub = node.publisher(Stream.MEASURED, "sip_and_puff")
     assert pub.wait_matched(5)
-    for i in range(3):
+    for _ in range(3):
         pub.publish(MeasuredAction(interface="sip_and_puff", action=target, label=target, event_id=7, magnitude=0.2), origin_ns=time.time_ns())
     msgs = watcher.wait(lambda m: sum(isinstance(x, CalibrationResponse) and x.phase == 2 for x in m) >= 3, what="phase 2 responses")
     labelled = [m for m in msgs if isinstance(m, CalibrationResponse) and m.phase == 2]
