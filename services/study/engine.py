@@ -442,16 +442,22 @@ class StudyApp:
         return {"participant": self.active.state.participant, **self.active.review_view()}
 
     def health_view(self) -> dict[str, Any]:
+        """Every service seen by heartbeat or liveliness token: ok while its heartbeats are on time and its token is declared."""
         now = time.monotonic()
-        services = []
-        for seen in sorted(self._seen.values(), key=lambda x: (x.service, x.instance)):
-            age = now - seen.last
-            ok = age <= max(1.0, 5 * seen.interval_s) and seen.state == "running"
-            services.append({"service": seen.service, "instance": seen.instance, "state": seen.state, "age_s": round(age, 2), "ok": ok, "pid": seen.pid})
-        present = {x["service"] for x in services if x["ok"]}
-        alive = []
+        alive = set()
         for key_expr in self._alive:
             parts = key_expr.split("/")
             if len(parts) >= 5:
-                alive.append(f"{parts[3]}/{parts[4]}")
-        return {"services": services, "missing": [k for k in EXPECTED_SERVICES if k not in present], "alive": alive}
+                alive.add((parts[3], parts[4]))
+        services = []
+        for seen in sorted(self._seen.values(), key=lambda x: (x.service, x.instance)):
+            age = now - seen.last
+            late = age > max(1.0, 5 * seen.interval_s)
+            gone = bool(self._alive) and (seen.service, seen.instance) not in alive
+            note = "stopping" if seen.state == "stopping" else "late" if late else "token gone" if gone else ""
+            services.append({"service": seen.service, "instance": seen.instance, "state": seen.state, "age_s": round(age, 2), "ok": not note, "note": note, "pid": seen.pid})
+        beating = {(x["service"], x["instance"]) for x in services}
+        for service, instance in sorted(alive - beating):
+            services.append({"service": service, "instance": instance, "state": "alive", "age_s": None, "ok": False, "note": "no heartbeat", "pid": 0})
+        present = {x["service"] for x in services if x["ok"]}
+        return {"services": services, "missing": [k for k in EXPECTED_SERVICES if k not in present]}

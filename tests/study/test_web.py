@@ -10,7 +10,8 @@ from typing import Any
 import aiohttp
 import pytest
 
-from teleassist.schemas import CalibrationPrompt, CalibrationResponse, MeasuredAction, SessionEvent, SipPuffSample, Stream
+from teleassist.bus import Node, wait_until
+from teleassist.schemas import CalibrationPrompt, CalibrationResponse, Heartbeat, MeasuredAction, SessionEvent, SipPuffSample, Stream
 
 from .conftest import StudyProcess
 
@@ -193,3 +194,31 @@ def test_a_killed_service_resumes_its_session_where_it_stopped(study_env) -> Non
         assert s["prompt"]["prompt_id"] > interrupted["prompt_id"]
     finally:
         again.stop()
+
+
+def test_service_health_combines_heartbeats_and_liveliness(study_env, bus, session_id) -> None:
+    study, _, _, _ = study_env
+
+    def health() -> dict[str, Any]:
+        return study.get("/api/health")
+
+    def rows() -> dict[tuple[str, str], dict[str, Any]]:
+        return {(r["service"], r["instance"]): r for r in health()["services"]}
+
+    with Node(service="simulator", session=session_id, bus=bus) as sim:
+        beats = sim.publisher(Stream.HEARTBEAT, "simulator")
+        assert beats.wait_matched(5)
+
+        def beating() -> bool:
+            beats.publish(Heartbeat(service="simulator", instance="simulator", pid=1, interval_s=0.05))
+            r = rows()
+            return r.get(("simulator", "simulator"), {}).get("ok", False) and ("watcher", "watcher") in r
+
+        assert wait_until(beating, 10), rows()
+        h, r = health(), rows()
+        assert "simulator" not in h["missing"] and {"adapter", "inference", "policy", "logger"} <= set(h["missing"])
+        assert r[("study", "study")]["ok"], "the study's own heartbeats"
+        assert not r[("watcher", "watcher")]["ok"] and r[("watcher", "watcher")]["note"] == "no heartbeat", "a token without heartbeats"
+        beats.publish(Heartbeat(service="simulator", instance="simulator", pid=1, interval_s=0.05, state="stopping"))
+        assert wait_until(lambda: rows()[("simulator", "simulator")]["note"] == "stopping", 5)
+        assert "simulator" in health()["missing"]

@@ -109,8 +109,8 @@
   function renderHealth(h) {
     const body = $("health"); body.textContent = "";
     for (const s of h.services) {
-      body.append(el("tr", {}, el("td", {}, el("span", { class: "dot " + (s.ok ? "ok" : "bad"), "aria-hidden": "true" }), s.service, el("span", { class: "muted" }, s.ok ? "" : " (late)")),
-        el("td", {}, s.instance), el("td", {}, `${s.age_s.toFixed(1)} s ago`)));
+      body.append(el("tr", {}, el("td", {}, el("span", { class: "dot " + (s.ok ? "ok" : "bad"), "aria-hidden": "true" }), s.service, s.note ? el("span", { class: "muted" }, ` (${s.note})`) : null),
+        el("td", {}, s.instance), el("td", {}, s.age_s === null ? "–" : `${s.age_s.toFixed(1)} s ago`)));
     }
     $("missing").textContent = "";
     if (h.missing.length) $("missing").append(el("p", { class: "stalled" }, `Not running: ${h.missing.join(", ")}`));
