@@ -69,6 +69,8 @@ class Environment:
     store: StateStore
     models: ModelStore
     bus_session: str = ""
+    bindings: tuple[tuple[str, str], ...] = ()
+    """The interface's keyboard emulation: key → what it does (empty: no emulation)."""
 
     @classmethod
     def build(cls, config: StudyConfig, interface: str, *, bus_session: str = "") -> Environment:
@@ -83,7 +85,9 @@ class Environment:
             recipe, phase1_blocks=config.phase1_blocks, phase1_window_s=config.phase1_window_s, phase2_repeats=config.phase2_repeats,
             phase2_window_s=config.phase2_window_s or recipe.phase2_window_s, proficiency_l2=config.proficiency_l2,
         )
-        return cls(config, mapping, recipe, StateStore(config.state_dir), ModelStore(config.model_store or default_store()), bus_session)
+        keyboard = loaded.keyboard()
+        bindings = tuple(dict(keyboard.bindings).items()) if keyboard is not None else ()
+        return cls(config, mapping, recipe, StateStore(config.state_dir), ModelStore(config.model_store or default_store()), bus_session, bindings)
 
 
 def check_participant_id(participant: str, pattern: str) -> str:
@@ -607,7 +611,7 @@ class Session:
             "phase1_check": None if s.phase1_max_l2 is None else {
                 "max_l2": s.phase1_max_l2, "worst": s.phase1_worst, "threshold": self.env.config.proficiency_l2, "passed": self._phase1_passed(),
             },
-            "keys": dict(self.env.recipe.keys),
+            "keys": dict(self.env.recipe.keys), "bindings": [list(b) for b in self.env.bindings],
             "block": s.block, "blocks": len(s.blocks), "block_order": s.block_order, "condition": condition, "slot": s.slot,
             "trials_per_block": len(s.blocks[s.block].trials) if s.blocks and s.block < len(s.blocks) else 0,
             "block_running": s.block_running, "running": s.running.trial_id if s.running else "", "stalled": s.stalled,

@@ -41,7 +41,7 @@ def at_last_tlx(tmp_path: Path) -> None:
 
 def test_tlx_ranking_and_statements_in_the_browser(tmp_path: Path, bus: BusConfig, session_id: str) -> None:
     at_last_tlx(tmp_path)
-    table = {**SMALL, "state_dir": str(tmp_path / "state"), "model_store": str(tmp_path / "models")}
+    table = {**SMALL, "state_dir": str(tmp_path / "state"), "model_store": str(tmp_path / "models"), "tlx_weights": True}
     with Node(service="watcher", session=session_id, bus=bus) as node:
         watcher = Watcher(node)
         study = StudyProcess(deployment(tmp_path, session_id, bus, {"study": table})).start()
@@ -63,6 +63,12 @@ def test_tlx_ranking_and_statements_in_the_browser(tmp_path: Path, bus: BusConfi
             (tlx,) = [m for m in msgs if isinstance(m, QuestionnaireResponse)]
             assert tlx.instrument == "nasa_tlx" and tlx.block == 2 and tlx.participant == "P01"
             assert tlx.values == [55.0, 20.0, 0.0, 100.0, 35.0, None], "a blank stays None, 0 stays 0"
+            # the 15 pairwise comparisons of the weighted TLX (asked once, after the last block)
+            wait.until(lambda d: "Which mattered more" in d.find_element(By.CSS_SELECTOR, "#q-form h1").text)
+            for i in range(15):
+                options = driver.find_elements(By.CSS_SELECTOR, f'input[name="pair-{i}"]')
+                options[i % 2].find_element(By.XPATH, "..").click()
+            driver.find_element(By.ID, "q-submit").click()
             # the ranking: every condition once per question; a repeated condition is refused on the page
             wait.until(lambda d: "Rank the three conditions" in d.find_element(By.CSS_SELECTOR, "#q-form h1").text)
             order = ["corrective", "filter", "none"]
@@ -88,7 +94,9 @@ def test_tlx_ranking_and_statements_in_the_browser(tmp_path: Path, bus: BusConfi
             answers = {m.instrument: m for m in msgs if isinstance(m, QuestionnaireResponse)}
             assert answers["ranking"].answers == ["corrective>filter>none"] * 3 + ["none>filter>corrective"]
             assert answers["likert"].values == [None] + [6.0] * 14 and answers["likert"].items[0] == "none:efficient"
-            assert sum(isinstance(m, QuestionnaireResponse) for m in msgs) == 3
+            assert sum(isinstance(m, QuestionnaireResponse) for m in msgs) == 4
+            weights = answers["nasa_tlx_weights"]
+            assert weights.items[0] == "mental|physical" and weights.answers[:2] == ["mental", "temporal"] and len(weights.answers) == 15
         finally:
             driver.quit()
             study.stop()

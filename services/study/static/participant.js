@@ -123,6 +123,9 @@
 
   function render() {
     const st = session ? session.stage : "", p = session && session.prompt;
+    const help = $("keys-help");
+    help.textContent = session && session.keyboard ? bindingsText(session.bindings) : "";
+    help.classList.toggle("hidden", !(session && session.keyboard && trialLive()));
     // the simulator says a trial runs: show the world unless a prompt or questionnaire is due
     if (trialLive() && !["phase1", "phase2", "tlx", "tlx_weights", "post", "done"].includes(st)) { show(null); return; }
     if (!session) { waitFor("Welcome", "The session has not started yet."); return; }
@@ -137,6 +140,12 @@
     } else if (["tlx", "tlx_weights", "post"].includes(st) && session.questionnaire) questionnaire(session.questionnaire);
     else if (st === "done") waitFor("Thank you!", "The session is complete.");
     else waitFor("Please wait", "The experimenter is preparing the next part.");
+  }
+
+  const KEY_NAMES = { ArrowUp: "↑", ArrowDown: "↓", ArrowLeft: "←", ArrowRight: "→", " ": "Space" };
+  // The interface's keyboard emulation, from its plugin's bindings: "↑ puff (soft; hard with Shift) · …".
+  function bindingsText(bindings) {
+    return "Keys: " + (bindings || []).map(([k, what]) => `${KEY_NAMES[k] || k} ${what}`).join(" · ");
   }
 
   function waitFor(title, text) {
@@ -178,7 +187,7 @@
     if (promptShown === p.prompt_id) return;
     promptShown = p.prompt_id;
     $("p2-command").textContent = p.target;
-    $("p2-help").textContent = session.keyboard ? "Keyboard: ↑ puff, ↓ sip, hold Shift for hard; or keys 1–4." : "Use your interface.";
+    $("p2-help").textContent = session.keyboard ? bindingsText(session.bindings) : "Use your interface now.";
     countdown($("p2-bar"), p);
   }
 
