@@ -36,7 +36,8 @@ pytestmark = pytest.mark.slow
 
 PIPELINE_KINDS = {"adapter", "inference", "policy", "simulator"}
 PIPELINE = PIPELINE_KINDS <= set(service_classes())
-LAKE = "logger" in service_classes() and any(ep.name == "analyze" for ep in entry_points(group="teleassist.commands"))
+LAKE_MISSING = [what for what, there in (("the logger service (branch 'lake')", "logger" in service_classes()),
+                                         ("the analyze command (branch 'analysis')", any(ep.name == "analyze" for ep in entry_points(group="teleassist.commands")))) if not there]
 KEYS = {"Hard Puff": "1", "Hard Sip": "2", "Soft Puff": "3", "Soft Sip": "4"}
 
 webdriver = require_browser()
@@ -211,8 +212,8 @@ def test_5_one_evaluation_block_and_its_tlx(run: Run) -> None:
 
 
 def test_6_analyze_finds_the_session_in_the_lake(run: Run) -> None:
-    if not LAKE:
-        pytest.skip("teleassist analyze skipped: the logger service and the analyze command are not installed (branches 'lake' and 'analysis' not merged yet)")
+    if LAKE_MISSING:
+        pytest.skip(f"teleassist analyze skipped: {' and '.join(LAKE_MISSING)} not installed yet")
     assert "tlx" in run.done, "the analysis needs the evaluation block"
     raise AssertionError("the lake is installed: wire teleassist analyze into this test")
 
