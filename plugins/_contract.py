@@ -48,7 +48,9 @@ class Discretiser(Protocol):
     windows, auto-toggle timers) can fire while an event-driven device is
     silent; :meth:`deadline` says when the next one may. ``reset`` ends any
     open event, e.g. when the device went away. No method may raise on bad
-    input: a sample the discretiser cannot trust yields ``action=""``.
+    input: a sample the discretiser cannot trust yields ``action=""``; after
+    it, or a reset, in the middle of a blow or press, nothing carries a
+    command until the interface has been back at neutral (rule C12).
     """
 
     rejected: int
@@ -65,18 +67,30 @@ class Discretiser(Protocol):
 
 @dataclass(frozen=True)
 class InterfaceTraits:
-    """Physical facts about Φ that the assistance safety options need.
+    """Physical facts about Φ beyond its names.
 
     ``polarity[φ]`` names the physical side of φ (sip or puff; a stick
-    direction; a pad): "never correct across polarity" compares these.
+    direction; a pad). It is *derived* from ``InterfaceSpec.channels``, the one
+    place an interface declares its sides (the assistance safety option "never
+    correct across polarity" reads the spec): build traits with
+    :meth:`from_spec`, or leave ``polarity`` empty and the host fills it in;
+    a polarity that disagrees with the spec is rejected at load.
     ``switches`` are the φ that the default mapping uses as mode switches
-    (one per blow or press): "never turn a motion command into a mode switch"
-    tests membership. ``proportional`` are the φ whose magnitude is meaningful.
+    (one per blow or press). ``proportional`` are the φ whose magnitude is meaningful.
     """
 
-    polarity: Mapping[str, str]
+    polarity: Mapping[str, str] = field(default_factory=dict)
     switches: frozenset[str] = frozenset()
     proportional: frozenset[str] = frozenset()
+
+    @staticmethod
+    def polarity_of(spec: InterfaceSpec) -> dict[str, str]:
+        """Each φ's side from the spec's channels; without channels, every φ is its own side."""
+        return {a: (spec.channel(a) if spec.channels else a) for a in spec.actions}
+
+    @classmethod
+    def from_spec(cls, spec: InterfaceSpec, *, switches: frozenset[str] = frozenset(), proportional: frozenset[str] = frozenset()) -> InterfaceTraits:
+        return cls(polarity=cls.polarity_of(spec), switches=frozenset(switches), proportional=frozenset(proportional))
 
     def same_polarity(self, a: str, b: str) -> bool:
         return self.polarity.get(a) == self.polarity.get(b)
@@ -133,8 +147,8 @@ class InterfacePlugin:
         raise NotImplementedError
 
     def traits(self, *, config: msgspec.Struct) -> InterfaceTraits:
-        """Default: every φ its own polarity, no switches, nothing proportional."""
-        return InterfaceTraits(polarity={a: a for a in self.spec.actions})
+        """Default: polarity from the spec's channels, no switches, nothing proportional."""
+        return InterfaceTraits.from_spec(self.spec)
 
     def backends(self) -> Sequence[DeviceBackend]:
         """Device backends that can read this interface's hardware (default: none)."""
@@ -155,11 +169,13 @@ class InterfacePlugin:
         """Which prompts calibration phases 1 and 2 show (default: none)."""
         return None
 
-    def motion(self, *, config: msgspec.Struct) -> MotionParadigm:
-        """The motion paradigm the simulator's teleoperation layer applies to this interface's commands (default: momentary)."""
+    def motion(self, *, config: msgspec.Struct, mapping: ControlMapping | None = None) -> MotionParadigm:
+        """The motion paradigm the simulator's teleoperation layer applies to ``mapping`` (default: momentary on the first task's default mapping)."""
         from teleassist.plugins._paradigms import Momentary
 
-        return Momentary(switches=call_accepting(self.traits, config=config).switches)
+        if mapping is None:
+            mapping = call_accepting(self.default_mapping, task=self.tasks[0], config=config)
+        return Momentary(mapping=mapping, switches=call_accepting(self.traits, config=config).switches)
 
     def examples(self, *, instance: str) -> Sequence[Example]:
         """Raw streams with the actions they must produce; the contract kit runs them (default: none)."""

@@ -22,11 +22,20 @@ from teleassist.plugins.head_array.discretiser import HeadArrayDiscretiser
 from teleassist.plugins.head_array.keyboard import HeadArrayKeyboard
 from teleassist.schemas import HeadArraySample
 
-__all__ = ["HEAD_ARRAY", "INTERFACE", "HeadArray", "HeadArrayConfig", "HeadArrayDiscretiser", "HeadArrayKeyboard"]
+__all__ = ["HEAD_ARRAY", "INTERFACE", "HeadArray", "HeadArrayConfig", "HeadArrayDiscretiser", "HeadArrayKeyboard", "proximity"]
 
-HEAD_ARRAY = InterfaceSpec("head_array", ("Forward", "Reverse", "Left", "Right", "Switch"))
+HEAD_ARRAY = InterfaceSpec(
+    "head_array", ("Forward", "Reverse", "Left", "Right", "Switch"),
+    channels=("back pad forward", "back pad reverse", "left pad", "right pad", "user switch"),
+)
+"""Φ of the head array; the back pad's two directions, each side pad and the switch are separate channels."""
 
 SNP_LIKE = {"move_p": "Forward", "move_n": "Reverse", "mode_r": "Right", "mode_l": "Left"}
+
+
+def proximity(axis: float, rest: float) -> float:
+    """A pad axis reading as proximity in [0, 1]: 0 at (or below) the pad's rest reading, 1 at +1."""
+    return max(0.0, min(1.0, (axis - rest) / (1.0 - rest)))
 
 
 class HeadArray(InterfacePlugin):
@@ -45,9 +54,8 @@ class HeadArray(InterfacePlugin):
         return HeadArrayDiscretiser(config, instance=instance)
 
     def traits(self, *, config: HeadArrayConfig) -> InterfaceTraits:
-        return InterfaceTraits(
-            polarity={"Forward": "back pad forward", "Reverse": "back pad reverse", "Left": "left pad", "Right": "right pad", "Switch": "user switch"},
-            switches=frozenset({"Left", "Right", "Switch"}),
+        return InterfaceTraits.from_spec(
+            HEAD_ARRAY, switches=frozenset({"Left", "Right", "Switch"}),
             proportional=frozenset({"Forward", "Reverse"}) if config.pads == "proportional" else frozenset(),
         )
 
@@ -58,8 +66,8 @@ class HeadArray(InterfacePlugin):
         """Pads from buttons 0-2 or axes 0-2, the user switch from button 3; a lost device is a lost signal."""
         if not state.connected:
             return HeadArraySample(interface=instance, device=state.device, pads=[0.0, 0.0, 0.0], signal_ok=False, t_ns=state.t_ns, origin_ns=state.t_ns)
-        if config.source == "axes":
-            pads = [max(0.0, min(1.0, (state.axes[i] + 1.0) / 2.0)) if i < len(state.axes) else 0.0 for i in range(3)]
+        if config.source == "axes":  # proximity from each pad's rest reading; an axis the device does not have is a pad at rest
+            pads = [proximity(state.axes[i], config.axis_rest[i]) if i < len(state.axes) else 0.0 for i in range(3)]
         else:
             pads = [1.0 if i < len(state.buttons) and state.buttons[i] else 0.0 for i in range(3)]
         switch = len(state.buttons) > 3 and bool(state.buttons[3])
@@ -71,8 +79,11 @@ class HeadArray(InterfacePlugin):
     def calibration(self, *, task: TaskSpec) -> CalibrationRecipe:
         return standard_recipe(self.default_mapping(task=task))
 
-    def motion(self, *, config: HeadArrayConfig) -> MotionParadigm:
-        return paradigm(config.paradigm, switches=self.traits(config=config).switches, latch_s=config.latch_s, lo=0.0, hi=1.0)
+    def motion(self, *, config: HeadArrayConfig, mapping: ControlMapping | None = None) -> MotionParadigm:
+        return paradigm(
+            config.paradigm, mapping=mapping or self.default_mapping(task=POINT_ROBOT), switches=self.traits(config=config).switches,
+            latch_s=config.latch_s, lo=0.0, hi=1.0, max_silence_s=config.max_silence_s,
+        )
 
     def examples(self, *, instance: str) -> Sequence[Example]:
         def s(ms: int, back: float = 0.0, left: float = 0.0, right: float = 0.0, switch: bool = False, ok: bool = True) -> HeadArraySample:
