@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from importlib.metadata import entry_points
@@ -25,7 +26,7 @@ from typing import Any
 
 import pytest
 
-from teleassist.bus import BusConfig, Node
+from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.runtime.service import service_classes
 from teleassist.schemas import CalibrationResponse, MeasuredAction, SipPuffSample, Stream, UserModelAnnouncement
 
@@ -36,6 +37,7 @@ pytestmark = pytest.mark.slow
 
 PIPELINE_KINDS = {"adapter", "inference", "policy", "simulator"}
 PIPELINE = PIPELINE_KINDS <= set(service_classes())
+LOGGER = "logger" in service_classes()
 LAKE_MISSING = [what for what, there in (("the logger service (branch 'lake')", "logger" in service_classes()),
                                          ("the analyze command (branch 'analysis')", any(ep.name == "analyze" for ep in entry_points(group="teleassist.commands")))) if not there]
 KEYS = {"Hard Puff": "1", "Hard Sip": "2", "Soft Puff": "3", "Soft Sip": "4"}
@@ -75,10 +77,17 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Run]:
     r.session_id = "e2e" + str(os.getpid())
     r.bus = BusConfig(rendezvous=f"tcp/127.0.0.1:{free_port()}")
     table = {**SMALL, "state_dir": str(tmp / "state"), "model_store": str(tmp / "models"), "time_limit_s": 6.0, "cue": "visual"}
-    r.config = deployment(tmp, r.session_id, r.bus, {"study": table})
+    services: dict[str, dict[str, Any]] = {"study": table}
+    if LOGGER:
+        services["logger"] = {"rotate_s": 1.0, "metrics_port": -1}
+    r.config = deployment(tmp, r.session_id, r.bus, services)
     with Node(service="e2e", session=r.session_id, bus=r.bus) as node:
         r.node = node
         r.watcher = Watcher(node)
+        if LOGGER:  # the logger first, so it records the session from its start
+            r.logger = subprocess.Popen([sys.executable, "-m", "teleassist", "run", "logger", "--config", str(r.config)], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+            r.procs.append(r.logger)
+            assert wait_until(lambda: any("/alive/logger/" in k for k in node.alive()), 30), "the logger did not come up"
         r.study = StudyProcess(r.config).start()
         r.driver = chrome(tmp / "profile")
         try:
@@ -92,8 +101,9 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Run]:
             r.driver.quit()
             r.study.stop()
             for p in r.procs:
-                p.terminate()
-                p.wait(15)
+                if p.poll() is None:
+                    p.terminate()
+                    p.wait(15)
 
 
 def console_click(run: Run, element_id: str) -> None:
@@ -115,6 +125,15 @@ def test_1_create_a_participant_from_the_console(run: Run) -> None:
     run.wait(lambda: run.text("#s-participant") == "P01")
     assert "sip_and_puff" in run.text("#s-interface") and "New session" in run.text("#steps")
     run.done.add("created")
+
+
+def test_1b_console_shows_service_health(run: Run) -> None:
+    run.window("console")
+    run.wait(lambda: "Not running" in run.text("#missing") or "All services running" in run.text("#missing"))
+    text = run.text("#missing")
+    assert ("simulator" in text) != PIPELINE or "All services" in text
+    assert "study" in run.text("#health")
+    assert ("logger" in run.text("#health")) == LOGGER and ("logger" in text) != LOGGER
 
 
 def test_2_phase1_answered_on_the_participant_display(run: Run) -> None:
@@ -211,16 +230,31 @@ def test_5_one_evaluation_block_and_its_tlx(run: Run) -> None:
     raise AssertionError("pipeline services are installed: wire the evaluation block into this test")
 
 
-def test_6_analyze_finds_the_session_in_the_lake(run: Run) -> None:
+def test_6_the_session_landed_in_the_lake(run: Run) -> None:
+    """Calibration, the model announcement and the session events are in the lake, recorded by the logger from the bus."""
+    assert "model" in run.done
+    if not LOGGER:
+        pytest.skip("lake check skipped: the logger service is not installed")
+    from teleassist.analysis.views import connect
+
+    run.study.stop()  # the session's last messages are out; the logger lands what it holds when it stops
+    run.logger.terminate()
+    assert run.logger.wait(30) == 0
+    con = connect(run.tmp / "lake")
+    q = lambda sql: con.execute(sql, [run.session_id]).fetchall()  # noqa: E731
+    counts = dict(q("select type, count(*) from calibration where session = ? and participant = 'P01' group by type"))
+    prompts = [m for m in run.watcher.messages() if type(m).__name__ == "CalibrationPrompt"]
+    responses = [m for m in run.watcher.messages(CalibrationResponse)]
+    assert counts == {"calibration_prompt": len(prompts), "calibration_response": len(responses)}
+    assert q("select participant, interface, version from user_models where session = ?") == [("P01", "sip_and_puff", "1")]
+    assert [k for (k,) in q("select kind from session_events where session = ? order by t_ns")][:1] == ["start"]
+    assert q("select count(*) from raw_samples where session = ? and interface = 'sip_and_puff'")[0][0] == len(run.watcher.messages(SipPuffSample))
+    run.done.add("lake")
+
+
+def test_7_analyze_finds_the_session_in_the_lake(run: Run) -> None:
     if LAKE_MISSING:
         pytest.skip(f"teleassist analyze skipped: {' and '.join(LAKE_MISSING)} not installed yet")
-    assert "tlx" in run.done, "the analysis needs the evaluation block"
+    if not PIPELINE:
+        pytest.skip("teleassist analyze skipped: it needs the evaluation block's trials and TLX, which need the pipeline services")
     raise AssertionError("the lake is installed: wire teleassist analyze into this test")
-
-
-def test_7_console_shows_service_health(run: Run) -> None:
-    run.window("console")
-    run.wait(lambda: "Not running" in run.text("#missing") or "All services running" in run.text("#missing"))
-    text = run.text("#missing")
-    assert ("simulator" in text) != PIPELINE or "All services" in text
-    assert "study" in run.text("#health")
