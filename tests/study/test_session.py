@@ -12,6 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from teleassist.errors import ConfigError
 from teleassist.model.store import ModelStore
 from teleassist.model.user_model import UserModel
 from teleassist.schemas import (
@@ -451,3 +452,21 @@ def test_six_consecutive_participants_see_every_condition_in_every_position_equa
         assert Counter(o[position] for o in orders) == {c: 2 for c in conditions}
     for o in orders:
         assert Counter(o) == {c: blocks for c in conditions}
+
+
+@pytest.mark.fixtures
+def test_the_2020_configurations_fill_each_condition_s_blocks_in_index_order(argallab_pack) -> None:
+    from teleassist.services.study.plan import plan_blocks
+    from teleassist.studies.argallab2020.trial_configs import trial_configs
+
+    order = block_order(["none", "filter", "corrective"], 4)
+    blocks = plan_blocks(order, trials_per_block=6, source="argallab-2020", seed=0, participant_index=4, time_limit_s=50.0)
+    recorded = {int(c.index): c.condition for c in trial_configs(argallab_pack)}
+    assert [b.condition for b in blocks] == order
+    used = [t.index for b in blocks for t in b.trials]
+    assert sorted(used) == list(range(36)), "every configuration once"
+    for b in blocks:
+        assert all(recorded[t.index] == b.condition for t in b.trials)
+        assert [t.index for t in b.trials] == sorted(t.index for t in b.trials)
+    with pytest.raises(ConfigError, match="the plan needs"):
+        plan_blocks(order, trials_per_block=7, source="argallab-2020", seed=0, participant_index=0)
