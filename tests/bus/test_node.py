@@ -254,8 +254,7 @@ def test_node_api_misuse_fails_loudly(node_pair: tuple[Node, Node]) -> None:
     with pytest.raises(RuntimeError, match="exists already"):
         a.publisher(Stream.MEASURED, "snp")
     fresh = Node(service="fresh", session=a.session_id, bus=a.bus)
-    with pytest.raises(RuntimeError, match="inject\\(\\) before run"):
-        fresh.inject(Tick(0))
+    assert fresh.inject(Tick(0)) is False  # nothing would receive it: said, not silently dropped
     b.subscribe(Stream.MEASURED)
     next(iter(b.events(tick_s=0.01)))
     with pytest.raises(RuntimeError, match="subscribe\\(\\) before run"):
