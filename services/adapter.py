@@ -1,7 +1,10 @@
 """The adapter service: one interface instance's raw samples in, measured actions out.
 
 Raw samples come from the configured source (the synthetic user, a device
-backend, a recorded-raw replay or the terminal keyboard). Each is published
+backend, a recorded-raw replay, the terminal keyboard, or ``bus``: samples
+another service publishes on ``raw/<name>``, such as the study app's
+keyboard emulation, which are discretised but not republished; when that
+publisher's heartbeats stop, an open blow ends). Each is published
 on ``raw/<name>`` (the logger records everything; its ``origin_ns`` is the
 sample's own time) and then run through the interface's discretiser, whose
 measured actions go out on ``measured/<name>``. Time-based rules (ramp
@@ -25,7 +28,7 @@ from teleassist.pipeline.config import AdapterConfig
 from teleassist.pipeline.user import SyntheticUserSource
 from teleassist.plugins import MeasuredAction, RawSample, sample_time
 from teleassist.runtime.service import Service
-from teleassist.schemas import FrameAck, RobotState, Stream
+from teleassist.schemas import FrameAck, Heartbeat, RobotState, Stream
 from teleassist.services.sources import DeviceSource, KeyboardSource, ReplaySource, Source
 
 
@@ -59,23 +62,35 @@ class Adapter(Service[AdapterConfig]):
             self.source = DeviceSource(self.plugin, self.interface_config, self.name, cfg.device, self.log)
         elif cfg.source == "replay":
             self.source = ReplaySource(self.name, cfg.replay, self.log)
+        elif cfg.source == "bus":  # e.g. the study app's page keyboard; its heartbeats keep a blow alive
+            node.subscribe(Stream.RAW, name=self.name)
+            node.subscribe(Stream.HEARTBEAT, name=cfg.bus.publisher)
+            self._publisher_seen = 0
+            self._publisher_lost = False
+            self._since_reset = False
+            """A sample arrived since the last reset: there may be a blow to end."""
         else:
             self.source = KeyboardSource(self.plugin, self.interface_config, self.name, cfg.keyboard, self.log)
         self._started = False
         self._answered: tuple[int, str, int] = (0, "", 0)
         # the discretiser's clock is the samples' clock: the wall clock, unless a lock-step simulator or a fast replay sets another
-        self._wall_clock = cfg.source in ("device", "keyboard") or (cfg.source == "replay" and cfg.replay.speed == 1.0 and cfg.replay.restamp)
+        self._wall_clock = cfg.source in ("device", "keyboard", "bus") or (cfg.source == "replay" and cfg.replay.speed == 1.0 and cfg.replay.restamp)
 
     def handle(self, event: Event) -> None:
         if isinstance(event, Received):
-            if isinstance(event.msg, RobotState) and self.user is not None:
-                self._answer(event.msg)
+            msg = event.msg
+            if isinstance(msg, RobotState) and self.user is not None:
+                self._answer(msg)
+            elif self.config.source == "bus":
+                self._from_bus(msg)
         elif isinstance(event, Injected):
             self._emit(event.payload)
         elif isinstance(event, Tick):
             if not self._started and self.source is not None and (self.config.source != "replay" or self.measured.matched):
                 self._started = True  # the loop runs now, so nothing the thread injects is lost (and a recording waits for a listener)
                 self.source.start(lambda samples: self.node.inject(Injected(samples)))
+            if self.config.source == "bus":
+                self._watch_publisher()
             if self._wall_clock:
                 now = time.time_ns()
                 if self.user is not None:
@@ -97,6 +112,25 @@ class Adapter(Service[AdapterConfig]):
         n = self._emit(self.user.respond(state), frame=state.frame)
         n += self._publish(self.core.due(state.sim_ns, frame=state.frame))
         self.sync.publish(FrameAck(interface=self.name, frame=state.frame, measured=n))
+
+    def _from_bus(self, msg: object) -> None:
+        """A raw sample from the bus (discretised, not republished), or a heartbeat of its publisher."""
+        if isinstance(msg, Heartbeat):
+            self._publisher_seen = time.monotonic_ns() if msg.state != "stopping" else 0
+            self._publisher_lost = False
+        else:
+            self._publish(self.core.step(msg))  # type: ignore[arg-type]
+            self.samples_total.inc()
+            self._since_reset = True
+
+    def _watch_publisher(self) -> None:
+        """A silent raw publisher ends the open blow: a stop, never a guessed motion."""
+        limit = round(self.config.bus.timeout_s * 1e9)
+        if not self._publisher_lost and time.monotonic_ns() - self._publisher_seen > limit:
+            self._publisher_lost = True
+            if self._since_reset:
+                self._since_reset = False
+                self._publish(self.core.reset(time.time_ns()))
 
     def _emit(self, samples: list[RawSample], *, frame: int = 0) -> int:
         n = 0

@@ -5,7 +5,10 @@ motion paradigm, publishes the robot state at a fixed rate (with a*, the
 action costs and the time to the next waypoint, so the inference never has
 to ask), runs the configured schedule of trials (``TrialEvent`` start,
 success or timeout, end; ``AssistanceControl`` for each trial's condition;
-``SessionEvent`` start and end) and answers ``query/optimal_action``.
+``SessionEvent`` start and end) and answers ``query/optimal_action``. With
+``schedule.trials = "study"`` it has no schedule of its own: each trial is a
+``TrialControl`` from the study service on ``control/trial`` (start, or stop
+early), and the study publishes the conditions and session events.
 
 Two clocks:
 
@@ -34,7 +37,7 @@ from teleassist.bus import Event, QueryReceived, Received, Tick
 from teleassist.pipeline import parts
 from teleassist.pipeline.config import SimulatorConfig
 from teleassist.runtime.service import Service
-from teleassist.schemas import FrameAck, Header, Heartbeat, RobotCommand, RobotState, Stream, decoder, stream_of
+from teleassist.schemas import FrameAck, Header, Heartbeat, RobotCommand, RobotState, Stream, TrialControl, decoder, stream_of
 from teleassist.schemas import keys as K
 
 _NS = 1_000_000_000
@@ -56,6 +59,8 @@ class Simulator(Service[SimulatorConfig]):
         self.pubs = {s: node.publisher(s, name) for s, name in ((Stream.STATE, None), (Stream.TRIAL, None), (Stream.CONTROL, "assistance"), (Stream.SESSION, None))}
         node.subscribe(Stream.COMMAND, name=self.name, latency=not self.lockstep)  # simulated origins are no wall-clock latency
         node.subscribe(Stream.HEARTBEAT)
+        if self.core.external:  # the study service asks for each trial
+            node.subscribe(Stream.CONTROL, name="trial")
         if self.lockstep:
             node.subscribe(Stream.SYNC, name=self.name)
         node.serve(K.query_key(self.context.session, "optimal_action"))
@@ -94,6 +99,8 @@ class Simulator(Service[SimulatorConfig]):
                 if self.frame is not None and msg.frame == self.frame.frame and msg.interface == self.name:
                     self._ack = msg
                     self._maybe_advance(now)
+            elif isinstance(msg, TrialControl):
+                self._publish(self.core.request(msg))
             elif isinstance(msg, Heartbeat):
                 if msg.state == "stopping":
                     self.heartbeats.pop(msg.instance, None)

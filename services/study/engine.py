@@ -369,16 +369,25 @@ class StudyApp:
         return self._keyboard
 
     async def _drive(self, kb: Any, instance: str) -> None:
-        """The emulated device's clock: tick while keys are held or the pressure is still moving."""
-        period = 1.0 / kb.rate_hz
+        """The emulated device's clock: tick at its rate while keys are held or the pressure still moves.
+
+        A late wake-up catches up tick by tick at the ticks' own times, so the
+        emulated blow ramps in time as a real one does however busy the loop is.
+        """
+        period = round(1e9 / kb.rate_hz)
+        due = time.time_ns()
         try:
             while True:
-                samples = kb.tick(t_ns=time.time_ns())
-                for sample in samples:
-                    self._publish_msg(sample, instance)
-                if not samples and not any(c.held for c in self.clients):
+                now, moved = time.time_ns(), False
+                for _ in range(max(1, min(250, (now - due) // period + 1))):  # at most a second of catching up
+                    for sample in kb.tick(t_ns=due):
+                        self._publish_msg(sample, instance)
+                        moved = True
+                    due += period
+                due = max(due, now - period)
+                if not moved and not any(c.held for c in self.clients):
                     return
-                await asyncio.sleep(period)
+                await asyncio.sleep(max(0.0, (due - time.time_ns()) / 1e9))
         finally:
             self._driving = None
 

@@ -35,12 +35,19 @@ SMALL = {
 """A short protocol: one phase 1 block, one phase 2 prompt per command, two trials per block."""
 
 
+def toml_value(v: Any) -> str:
+    """A TOML value: inline tables for dicts, JSON for the rest (strings, numbers, booleans and lists agree)."""
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + "}"
+    return json.dumps(v)
+
+
 def deployment(tmp: Path, session: str, bus: BusConfig, services: dict[str, dict[str, Any]]) -> Path:
     lines = [f'session = "{session}"', f'lake = "{tmp / "lake"}"', "[bus]", f'rendezvous = "{bus.rendezvous}"']
     for name, table in services.items():
         lines.append(f"[services.{name}]")
         for k, v in table.items():
-            lines.append(f"{k} = {json.dumps(v)}")
+            lines.append(f"{k} = {toml_value(v)}")
     path = tmp / "deployment.toml"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -28,7 +28,7 @@ import pytest
 
 from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.runtime.service import service_classes
-from teleassist.schemas import CalibrationResponse, MeasuredAction, SipPuffSample, Stream, UserModelAnnouncement
+from teleassist.schemas import CalibrationResponse, MeasuredAction, QuestionnaireResponse, SipPuffSample, Stream, UserModelAnnouncement
 
 from .browser import chrome, require_browser, screenshot, shots_dir
 from .conftest import SMALL, StudyProcess, Watcher, deployment, free_port
@@ -80,14 +80,23 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Run]:
     services: dict[str, dict[str, Any]] = {"study": table}
     if LOGGER:
         services["logger"] = {"rotate_s": 1.0, "metrics_port": -1}
+    if PIPELINE:  # the page's keys through the adapter; the simulator runs the trials the console asks for
+        services |= {
+            "adapter": {"interface": "sip_and_puff", "source": "bus", "metrics_port": -1},
+            "inference": {"participant": "P01", "store": str(tmp / "models"), "metrics_port": -1},
+            "policy": {"metrics_port": -1},
+            "simulator": {"clock": "wall", "participant": "P01", "inter_trial_s": 0.3, "metrics_port": -1, "schedule": {"trials": "study"}},
+        }
     r.config = deployment(tmp, r.session_id, r.bus, services)
     with Node(service="e2e", session=r.session_id, bus=r.bus) as node:
         r.node = node
         r.watcher = Watcher(node)
-        if LOGGER:  # the logger first, so it records the session from its start
-            r.logger = subprocess.Popen([sys.executable, "-m", "teleassist", "run", "logger", "--config", str(r.config)], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-            r.procs.append(r.logger)
-            assert wait_until(lambda: any("/alive/logger/" in k for k in node.alive()), 30), "the logger did not come up"
+        kinds = (["logger"] if LOGGER else []) + (["adapter", "inference", "policy", "simulator"] if PIPELINE else [])
+        for kind in kinds:  # the logger first, so it records the session from its start
+            proc = subprocess.Popen([sys.executable, "-m", "teleassist", "run", kind, "--config", str(r.config)], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+            r.procs.append(proc)
+            setattr(r, kind, proc)
+            assert wait_until(lambda: any(f"/alive/{kind}/" in k for k in node.alive()), 30), f"the {kind} service did not come up"
         r.study = StudyProcess(r.config).start()
         r.driver = chrome(tmp / "profile")
         try:
@@ -185,7 +194,7 @@ def test_3_phase2_with_held_keys(run: Run) -> None:
             first = False
         raw_before = len(run.watcher.messages(SipPuffSample))
         key = KEYS[p["target"]]
-        ActionChains(run.driver).key_down(key).pause(0.35).key_up(key).perform()
+        ActionChains(run.driver).key_down(key).pause(0.6).key_up(key).perform()
         run.watcher.wait(lambda m: len([x for x in m if isinstance(x, SipPuffSample)]) > raw_before + 5, what="raw samples from the page keys")
         if measured is not None:
             # No adapter installed: publish the measured actions an adapter makes of this blow, as a device test rig would.
@@ -224,10 +233,38 @@ def test_4_review_and_save_the_model(run: Run) -> None:
 
 
 def test_5_one_evaluation_block_and_its_tlx(run: Run) -> None:
+    """Two trials run by the simulator, driven from the page's keys through adapter, inference and policy; then the TLX."""
     assert "model" in run.done
     if not PIPELINE:
-        pytest.skip(f"evaluation block skipped: the pipeline services {', '.join(sorted(PIPELINE_KINDS - set(service_classes())))} are not installed (branch 'pipeline' not merged yet)")
-    raise AssertionError("pipeline services are installed: wire the evaluation block into this test")
+        pytest.skip(f"evaluation block skipped: the pipeline services {', '.join(sorted(PIPELINE_KINDS - set(service_classes())))} are not installed")
+    console_click(run, "begin-evaluation")
+    console_click(run, "start-block")
+    condition = run.study.session()["condition"]
+    run.window("participant")
+    first = run.study.wait_for(lambda s: s["running"] != "", what="the first trial to be sent")["running"]
+    run.wait(lambda: not run.driver.find_element(By.ID, "wait").is_displayed() and run.text("#mode-value") in ("X", "Y", "θ"), 15)
+    start_mode = run.text("#mode-value")
+    ActionChains(run.driver).key_down("1").pause(0.4).key_up("1").perform()  # a hard puff: switch mode clockwise
+    run.wait(lambda: run.text("#mode-value") != start_mode, 5)
+    before = run.driver.execute_script("return window.studyView && document.getElementById('elapsed').textContent")
+    ActionChains(run.driver).key_down("3").pause(1.0).key_up("3").perform()  # a soft puff held: motion along the new mode
+    assert float(run.text("#elapsed")) > float(before), "the trial timer runs"
+    run.shot("participant-trial")
+    commands = run.study.wait_for(lambda s: len(s["results"]) >= 1, timeout_s=20, what="the first trial's end")
+    assert commands["results"][0]["trial_id"] == first
+    s = run.study.wait_for(lambda s: s["stage"] == "tlx", timeout_s=25, what="the end of the block")
+    assert [r["condition"] for r in s["results"]] == [condition, condition] and len({r["trial_id"] for r in s["results"]}) == 2
+    trial_events = [m for m in run.watcher.messages() if type(m).__name__ == "TrialControl"]
+    assert [m.action for m in trial_events] == ["start", "start"]
+    # the NASA-TLX for the block, one scale left blank
+    run.wait(lambda: run.driver.find_elements(By.CSS_SELECTOR, "fieldset[data-item]"))
+    for item, value in {"mental": 40, "physical": 15, "temporal": 30, "performance": 25, "effort": 45}.items():
+        run.driver.find_element(By.CSS_SELECTOR, f'input[name="tlx-{item}"][value="{value}"]').find_element(By.XPATH, "..").click()
+    run.driver.find_element(By.ID, "q-submit").click()
+    (tlx,) = run.watcher.wait(lambda m: any(isinstance(x, QuestionnaireResponse) for x in m), what="the TLX") and run.watcher.messages(QuestionnaireResponse)
+    assert tlx.values == [40.0, 15.0, 30.0, 25.0, 45.0, None] and tlx.block == 0 and tlx.condition == condition
+    run.study.wait_for(lambda s: s["stage"] == "evaluation" and s["block"] == 1, what="the next block")
+    run.done.add("tlx")
 
 
 def test_6_the_session_landed_in_the_lake(run: Run) -> None:
@@ -257,4 +294,15 @@ def test_7_analyze_finds_the_session_in_the_lake(run: Run) -> None:
         pytest.skip(f"teleassist analyze skipped: {' and '.join(LAKE_MISSING)} not installed yet")
     if not PIPELINE:
         pytest.skip("teleassist analyze skipped: it needs the evaluation block's trials and TLX, which need the pipeline services")
-    raise AssertionError("the lake is installed: wire teleassist analyze into this test")
+    assert {"tlx", "lake"} <= run.done
+    out = run.tmp / "analysis"
+    done = subprocess.run([sys.executable, "-m", "teleassist", "analyze", "--lake", str(run.tmp / "lake"), "--out", str(out), "--no-figures"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    import csv
+
+    trials = [r for r in csv.DictReader((out / "trials.csv").open()) if r["participant"] == "P01"]
+    results = run.watcher.messages(QuestionnaireResponse)
+    assert len(trials) == 2 and {r["block"] for r in trials} == {"0"} and {r["condition"] for r in trials} == {results[0].condition}
+    tlx = [r for r in csv.DictReader((out / "tlx.csv").open()) if r["participant"] == "P01"]
+    assert len(tlx) == 1 and tlx[0]["condition"] == results[0].condition

@@ -91,6 +91,15 @@ class KeyboardSourceConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unk
     """Terminals report no key-up: a key counts as released this long after its last press or auto-repeat, ms."""
 
 
+class BusSourceConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """Raw samples another service publishes on ``raw/<name>``, e.g. the study app's keyboard emulation of the participant page."""
+
+    publisher: str = "study"
+    """Instance whose heartbeats keep an open blow alive: when they stop, the blow ends (a stop)."""
+    timeout_s: Annotated[float, msgspec.Meta(gt=0.0, le=10.0)] = 0.5
+    """How long the publisher may be silent (no heartbeat) before an open blow is ended, seconds."""
+
+
 class AdapterConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """One interface instance: raw samples in, measured actions out."""
 
@@ -100,12 +109,13 @@ class AdapterConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """Interface instance name: the key segment of its streams; "" = the plugin name."""
     config: dict[str, Any] = {}
     """The interface plugin's configuration (its config_type's fields); the simulator's motion paradigm reads it too."""
-    source: Literal["synthetic", "device", "replay", "keyboard"] = "synthetic"
-    """Where raw samples come from."""
+    source: Literal["synthetic", "device", "replay", "keyboard", "bus"] = "synthetic"
+    """Where raw samples come from (bus: published by another service on ``raw/<name>``; the adapter does not republish them)."""
     synthetic: SyntheticUserConfig = msgspec.field(default_factory=SyntheticUserConfig)
     device: DeviceSourceConfig = msgspec.field(default_factory=DeviceSourceConfig)
     replay: ReplaySourceConfig = msgspec.field(default_factory=ReplaySourceConfig)
     keyboard: KeyboardSourceConfig = msgspec.field(default_factory=KeyboardSourceConfig)
+    bus: BusSourceConfig = msgspec.field(default_factory=BusSourceConfig)
 
 
 class InferenceConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):

@@ -23,8 +23,9 @@ Condition = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9_.\-]{1,64}$", desc
 class ScheduleConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     """Which trials the simulator runs (a table inside the simulator's configuration)."""
 
-    trials: Literal["generated", "argallab-2020"] = "generated"
-    """generated: seeded random trials; argallab-2020: the 2020 study's configurations from the fixture pack, each under its own condition."""
+    trials: Literal["generated", "argallab-2020", "study"] = "generated"
+    """generated: seeded random trials; argallab-2020: the 2020 study's configurations from the fixture pack, each under its own condition;
+    study: no schedule of its own, each trial is asked for by a TrialControl on ``control/trial`` (the study service's console)."""
     conditions: Annotated[list[Condition], msgspec.Meta(min_length=1, max_length=64)] = msgspec.field(default_factory=lambda: ["none", "filter", "corrective"])
     """Block order: one block per entry, repeated ``blocks`` times."""
     blocks: Annotated[int, msgspec.Meta(ge=1, le=100)] = 1
@@ -61,6 +62,8 @@ def block_order(config: ScheduleConfig) -> list[str]:
 
 def build_schedule(config: ScheduleConfig, *, participant: str) -> list[ScheduledTrial]:
     """The trials of a session in order; trial ids are ``<participant>-<number>``, the same in every run of the same configuration."""
+    if config.trials == "study":
+        return []
     order = block_order(config)
     per_block = config.trials_per_block
     if config.trials == "generated":

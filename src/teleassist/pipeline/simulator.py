@@ -29,8 +29,8 @@ from teleassist.model.vocabulary import POINT_ROBOT, ControlMapping
 from teleassist.pipeline.schedule import ScheduledTrial
 from teleassist.plugins import STOP, Drive, LoadedInterface, MotionParadigm
 from teleassist.plugins._contract import call_accepting
-from teleassist.schemas import AssistanceControl, Header, RobotCommand, RobotState, SessionEvent, TrialEvent
-from teleassist.task import DynamicsParams, PointRobot, PointRobotState, RobotInput
+from teleassist.schemas import AssistanceControl, Header, RobotCommand, RobotState, SessionEvent, TrialControl, TrialEvent
+from teleassist.task import DynamicsParams, PointRobot, PointRobotState, RobotInput, Trial
 
 _NS = 1_000_000_000
 
@@ -133,6 +133,8 @@ class SimulatorCore:
         participant: str, epsilon: float, inter_trial_s: float, frame_s: float, epoch_ns: int, repeat: bool = False, protocol: str = "",
     ) -> None:  # fmt: skip
         self.plugin, self.instance, self.participant, self.protocol = plugin, instance, participant, protocol
+        self.external = protocol == "study"
+        """Trials come one by one as TrialControl requests (the study service runs the protocol, its session events and conditions)."""
         self.mapping = plugin.default_mapping(task=POINT_ROBOT, config=interface_config)  # type: ignore[arg-type]
         self.teleop = Teleop(plugin.motion(config=interface_config), self.mapping, instance)  # type: ignore[arg-type]
         self.schedule, self.params, self.epsilon, self.repeat = schedule, params, epsilon, repeat
@@ -162,12 +164,18 @@ class SimulatorCore:
         return self._run if self.phase == "running" else None
 
     def start(self) -> list[Header]:
-        """The session's start marker and the first trial's setting."""
+        """The session's start marker and the first trial's setting (nothing for an external schedule: the study announces its session)."""
+        if self.external:
+            return []
         order = list(dict.fromkeys((s.block, s.condition) for s in self.schedule))
         out: list[Header] = [SessionEvent(kind="start", participant=self.participant, interface=self.instance, protocol=self.protocol, block_order=[c for _, c in order][:64])]
         return out + self._next_trial()
 
     def _next_trial(self) -> list[Header]:
+        if self.external:  # wait at the end pose for the next request
+            self.phase = "idle"
+            self.teleop.stop()
+            return []
         if self._next >= len(self.schedule) and self.repeat and self.schedule:
             self._next, self._round = 0, self._round + 1
         if self._next >= len(self.schedule):
@@ -183,6 +191,41 @@ class SimulatorCore:
         self.phase, self._gap_left_ns = "gap", self.inter_trial_ns
         self.control = AssistanceControl(policy=scheduled.condition, epsilon=self.epsilon, trial_id=trial_id)
         return [self.control]
+
+    def request(self, msg: TrialControl) -> list[Header]:
+        """An external schedule's request: start the trial in ``msg.config`` (after the pause between trials), or stop the running one.
+
+        A start while another trial is active ends that one first (unsuccessful); a request that does
+        not decode, or a stop for another trial, changes nothing and returns no message.
+        """
+        if not self.external:
+            return []
+        if msg.action == "stop":
+            if self._run is None or self.phase not in ("gap", "running") or self._run.trial_id != msg.trial_id:
+                return []
+            return self._abort()
+        try:
+            trial = msgspec.json.decode(msg.config, type=Trial)
+        except (msgspec.DecodeError, msgspec.ValidationError, ConfigError):
+            return []
+        out = self._abort() if self.phase in ("gap", "running") else []
+        scheduled = ScheduledTrial(self.trials_done + 1, msg.trial_id, msg.block, msg.condition, trial, msg.trial)
+        robot = PointRobot(trial, mapping=self.mapping, params=self.params)
+        self.participant = msg.participant or self.participant
+        self._run = _Running(scheduled, robot, robot.reset(), msg.trial_id)
+        self.teleop.stop()
+        self.phase, self._gap_left_ns = "gap", self.inter_trial_ns
+        return out
+
+    def _abort(self) -> list[Header]:
+        """End the active trial now, unsuccessful unless it happens to be at the goal (a start marker first if it had none)."""
+        assert self._run is not None
+        out: list[Header] = [] if self.phase == "running" else [self._event("start")]
+        self.phase = "running"
+        outcome = self._run.robot.outcome(self._run.state).event_fields()
+        out += [self.state(), self._event("end", **outcome)]
+        self.trials_done += 1
+        return out + self._next_trial()
 
     def _event(self, kind: str, **fields: object) -> TrialEvent:
         assert self._run is not None
