@@ -32,7 +32,7 @@
       cols.forEach((c, j) => {
         const p = values[i][j], x = left + cw * j, y = top + ch * i;
         s.append(svg("rect", { x, y, width: cw, height: ch, fill: color(p), stroke: "#9ca3af", "stroke-width": 1 }));
-        s.append(svg("text", { x: x + cw / 2, y: y + ch / 2 + 7, "text-anchor": "middle", "font-size": 20, "font-weight": 700, fill: p > 0.5 ? "#fff" : "#111" }, p.toFixed(2)));
+        s.append(svg("text", { x: x + cw / 2, y: y + ch / 2 + 7, "text-anchor": "middle", "font-size": 20, "font-weight": 700, fill: p > 0.65 ? "#fff" : "#111" }, p.toFixed(2)));
         if (truth && truth(i, j)) s.append(svg("rect", { x: x + 3, y: y + 3, width: cw - 6, height: ch - 6, fill: "none", stroke: "#f5a300", "stroke-width": 5 }));
       });
     });
