@@ -8,6 +8,7 @@ from pathlib import Path
 
 from teleassist.cli import Command
 from teleassist.cli.run_cmd import add_deployment_arguments, deployment_overrides
+from teleassist.runtime import profiles
 
 
 def _add(parser: argparse.ArgumentParser) -> None:
@@ -15,6 +16,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, metavar="SECONDS", help="stop everything after this many seconds (default: run until Ctrl-C)")
     parser.add_argument("--only", action="append", metavar="INSTANCE", help="start only these service instances (repeatable)")
     parser.add_argument("--log-dir", type=Path, metavar="DIR", help="where each service's log goes (default: <lake>/../.teleassist/logs/<session>)")
+    profiles.add_arguments(parser)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -45,6 +47,8 @@ def _run(args: argparse.Namespace) -> int:
         raise UsageError("no service to start: the configuration enables none (or --only matched none)")
     lake = Path(deployment.lake)
     log_dir = args.log_dir or lake.resolve().parent / ".teleassist" / "logs" / deployment.session
+    if args.profile == "compose":
+        return profiles.run_compose(args, deployment, specs, log_dir)
     with Node(service="supervisor", session=deployment.session, bus=deployment.bus) as node:
         sup = Supervisor(specs, log_dir=log_dir, is_alive=alive_checker(lambda k: node.alive(k, timeout_s=0.5), deployment.session))
         for sig in (signal.SIGINT, signal.SIGTERM):
