@@ -30,17 +30,17 @@ LABEL org.opencontainers.image.title="teleassist" \
 ENV PATH=/opt/teleassist/bin:$PATH \
     PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
-    TELEASSIST_LAKE=/lake
-# uid/gid 10001: no clash with host users; the lake folder exists in the image
-# so a new named volume is created owned by this user
+    TELEASSIST_LAKE=/data/lake \
+    TELEASSIST_MODEL_STORE=/data/models
+# uid/gid 10001: no clash with host users. The data folders exist in the image, so
+# the named volumes that compose mounts there are created owned by this user.
 RUN groupadd --system --gid 10001 teleassist \
  && useradd --system --uid 10001 --gid teleassist --home-dir /home/teleassist --create-home --shell /usr/sbin/nologin teleassist \
- && mkdir -p /lake \
- && chown teleassist:teleassist /lake
+ && mkdir -p /data/lake /data/models /data/study \
+ && chown -R teleassist:teleassist /data
 COPY --from=build /opt/teleassist /opt/teleassist
 USER teleassist:teleassist
 WORKDIR /home/teleassist
-VOLUME ["/lake"]
 # /metrics of the service (bound to 0.0.0.0 only through the compose environment)
 EXPOSE 9464
 ENTRYPOINT ["teleassist"]
