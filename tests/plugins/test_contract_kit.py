@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from teleassist.plugins import SipPuffSample, measured
+from teleassist.plugins import Momentary, SipPuffSample, measured
 from teleassist.plugins.sip_and_puff import SipAndPuff, SipPuffDiscretiser
 from teleassist.plugins.testing import RULES, ContractViolation, InterfaceContract, assert_conforms, check_interface, corruptions
 
@@ -46,10 +46,48 @@ class _Careless(SipAndPuff):
 
 def test_the_kit_fails_a_plugin_that_guesses_motion_from_garbage() -> None:
     failed = {r.rule: r.detail for r in check_interface(_Careless()) if not r.ok}
-    assert set(failed) == {"C6"}
+    assert set(failed) == {"C6", "C12"}  # the guess does not even end the blow, so the rest of it carries on too
     assert "garbage produced the command ['Soft Puff']" in failed["C6"]
+
+
+class _ResumesMidBlow(SipPuffDiscretiser):
+    def _cut(self, label, t_ns):  # type: ignore[no-untyped-def]
+        return self._end(None, label, t_ns)  # the pre-fix behaviour: end the blow, but arm no interlock
+
+
+class _Resumes(SipAndPuff):
+    def discretiser(self, *, config, instance):  # type: ignore[override]
+        return _ResumesMidBlow(config, instance=instance)
+
+
+def test_the_kit_fails_a_plugin_whose_blow_resumes_after_garbage_or_a_reset() -> None:
+    failed = {r.rule: r.detail for r in check_interface(_Resumes()) if not r.ok}
+    assert set(failed) == {"C12"}
+    assert "nothing may resume until neutral" in failed["C12"]
     with pytest.raises(ContractViolation, match="^C6 garbage: "):
         assert_conforms(_Careless())
+
+
+class _HoldsForever(SipAndPuff):
+    """A motion paradigm without hold-until-stale: a held command never expires (the pre-fix momentary)."""
+
+    def motion(self, *, config, mapping=None):  # type: ignore[override]
+        m = super().motion(config=config, mapping=mapping)
+        m._expire = lambda t_ns: None  # type: ignore[method-assign]
+        return m
+
+
+class _MovesOnAnything(SipAndPuff):
+    def motion(self, *, config, mapping=None):  # type: ignore[override]
+        with pytest.warns(DeprecationWarning):
+            return Momentary(switches=frozenset({"Hard Puff", "Hard Sip"}))  # no mapping: an unknown action moves
+
+
+def test_the_kit_fails_a_paradigm_that_holds_a_command_forever_or_moves_on_unknown_actions() -> None:
+    failed = {r.rule: r.detail for r in check_interface(_HoldsForever()) if not r.ok}
+    assert set(failed) == {"C10"} and "(hold-until-stale)" in failed["C10"]
+    failed = {r.rule: r.detail for r in check_interface(_MovesOnAnything()) if not r.ok}
+    assert set(failed) == {"C10"} and "an action outside the mapping was acted on" in failed["C10"]
 
 
 def test_a_plugin_that_does_not_load_fails_c1_only() -> None:
@@ -62,3 +100,19 @@ def test_corruptions_cover_every_numeric_field() -> None:
     sample = SipPuffSample(interface="x", pressure=-0.2, buttons=[1, 0])
     kinds = [what for what, _ in corruptions(sample)]
     assert "pressure=nan" in kinds and "pressure=inf" in kinds and "buttons[0]=nan" in kinds and "None" in kinds
+
+
+class _ForgetsAfterALostDevice(SipPuffDiscretiser):
+    def reset(self, *, t_ns):  # type: ignore[no-untyped-def]
+        return [self._cut("reset", t_ns)] if self._in_blow else []  # arms the interlock only when a blow is still open
+
+
+class _Forgets(SipAndPuff):
+    def discretiser(self, *, config, instance):  # type: ignore[override]
+        return _ForgetsAfterALostDevice(config, instance=instance)
+
+
+def test_the_kit_fails_a_plugin_whose_device_comes_back_mid_blow_and_opens_a_new_event() -> None:
+    """A lost device reads as a release, so the blow is closed before the host's reset: the reset must still arm the interlock."""
+    failed = {r.rule: r.detail for r in check_interface(_Forgets()) if not r.ok}
+    assert set(failed) == {"C12"} and "after a lost device" in failed["C12"]
