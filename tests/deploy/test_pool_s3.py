@@ -1,7 +1,9 @@
 """Pooling lakes from two sites in a bucket of an S3-compatible server on loopback, read back by DuckDB over httpfs.
 
-Needs the optional extras ``s3`` (DuckDB's httpfs extension) and ``s3-test``
-(moto's server); ``.ci/run`` installs both. Without them the tests skip.
+Needs moto's S3 server (test extra). Both readers of the pool are run: pyarrow's
+S3 file system (any DuckDB) and DuckDB's httpfs extension (the optional extra
+``s3``, which pins duckdb 1.5.5; ``.ci/run`` runs these tests again in a
+venv with it). A missing piece skips with the command that installs it.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from teleassist.lake.pool import PoolUrl, S3Settings, connect, filesystem, push
 from teleassist.schemas import MeasuredAction, Stream, TrialEvent
 from teleassist.schemas import keys as K
 
-pytest.importorskip("moto.server", reason="the S3 pool tests need an S3-compatible test server: pip install -e '.[s3-test]'")
+pytest.importorskip("moto.server", reason="the S3 pool tests need an S3-compatible test server: pip install -e '.[test]' (moto[server])")
 BUCKET = "teleassist-pool"
 
 
@@ -53,8 +55,12 @@ def s3() -> Iterator[S3Settings]:
         server.wait(10)
 
 
-def httpfs() -> None:
-    pytest.importorskip("duckdb_extension_httpfs", reason="reading the pool needs DuckDB's httpfs extension: pip install -e '.[s3]'")
+@pytest.fixture(params=["arrow", "httpfs"])
+def reader(request: pytest.FixtureRequest) -> str:
+    """Both ways DuckDB reads the pool: pyarrow's S3 file system (any DuckDB), and DuckDB's httpfs extension."""
+    if request.param == "httpfs":
+        pytest.importorskip("duckdb_extension_httpfs", reason="the httpfs reader needs DuckDB's httpfs extension: pip install -e '.[s3]' (CI runs it in .venv-s3)")
+    return str(request.param)
 
 
 def write_part(lake: Path, stream: Stream, session: str, msgs: list, n: int) -> Path:  # type: ignore[type-arg]
@@ -92,24 +98,22 @@ def test_pool_url_is_validated() -> None:
             PoolUrl.parse(bad)
 
 
-def test_two_sites_pool_and_query_together(tmp_path: Path, s3: S3Settings) -> None:
-    httpfs()
-    url = f"s3://{BUCKET}/two-sites"
+def test_two_sites_pool_and_query_together(tmp_path: Path, s3: S3Settings, reader: str) -> None:
+    url = f"s3://{BUCKET}/two-sites-{reader}"
     a = push(make_lake(tmp_path, "s-north-1", "P01"), url, site="north", settings=s3)
     b = push(make_lake(tmp_path, "s-south-1", "P07"), url, site="south", settings=s3)
     assert len(a.uploaded) == len(b.uploaded) == 3 and not a.unreadable
-    keys = remote_keys(s3, "two-sites")
+    keys = remote_keys(s3, f"two-sites-{reader}")
     assert all(layout.is_part(Path(k)) for k in keys), keys  # no WAL, no temporary file
-    assert keys[0].startswith(f"{BUCKET}/two-sites/site=north/measured/session=s-north-1/part-")
-    con = connect(url, s3)
+    assert keys[0].startswith(f"{BUCKET}/two-sites-{reader}/site=north/measured/session=s-north-1/part-")
+    con = connect(url, s3, reader=reader)  # type: ignore[arg-type]
     rows = con.sql("SELECT site, session, count(*), count(DISTINCT action) FROM measured GROUP BY ALL ORDER BY ALL").fetchall()
     assert rows == [("north", "s-north-1", 8, 2), ("south", "s-south-1", 8, 2)]
     assert con.sql("SELECT site, participant FROM trial ORDER BY site").fetchall() == [("north", "P01"), ("south", "P07")]
 
 
-def test_push_is_idempotent_and_follows_compaction(tmp_path: Path, s3: S3Settings) -> None:
-    httpfs()
-    url = f"s3://{BUCKET}/compaction"
+def test_push_is_idempotent_and_follows_compaction(tmp_path: Path, s3: S3Settings, reader: str) -> None:
+    url = f"s3://{BUCKET}/compaction-{reader}"
     lake = make_lake(tmp_path, "s-east-1", "P02")
     push(lake, url, site="east", settings=s3)
     again = push(lake, url, site="east", settings=s3)
@@ -122,10 +126,10 @@ def test_push_is_idempotent_and_follows_compaction(tmp_path: Path, s3: S3Setting
         p.unlink()
     dry = push(lake, url, site="east", settings=s3, dry_run=True)
     assert len(dry.uploaded) == 1 and len(dry.removed) == 2
-    assert len(remote_keys(s3, "compaction")) == 3  # a dry run changes nothing
+    assert len(remote_keys(s3, f"compaction-{reader}")) == 3  # a dry run changes nothing
     done = push(lake, url, site="east", settings=s3)
     assert done.removed == dry.removed
-    assert connect(url, s3).sql("SELECT count(*) FROM measured").fetchone() == (8,)
+    assert connect(url, s3, reader=reader).sql("SELECT count(*) FROM measured").fetchall() == [(8,)]  # type: ignore[arg-type]
 
 
 def credentials(monkeypatch: pytest.MonkeyPatch, s3: S3Settings) -> None:
@@ -146,14 +150,13 @@ def test_an_unreadable_part_never_enters_the_pool(tmp_path: Path, s3: S3Settings
     assert not any(k.endswith(broken.name) for k in remote_keys(s3, "broken"))
 
 
-def test_pool_sql_command(tmp_path: Path, s3: S3Settings, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
-    httpfs()
+def test_pool_sql_command(tmp_path: Path, s3: S3Settings, reader: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
     credentials(monkeypatch, s3)
-    url = f"s3://{BUCKET}/cli"
+    url = f"s3://{BUCKET}/cli-{reader}"
     assert main(["pool", "push", str(make_lake(tmp_path, "s-cli-1", "P04")), url, "--site", "lab"]) == 0
     capsys.readouterr()
-    assert main(["pool", "sql", url]) == 0
+    assert main(["pool", "sql", url, "--reader", reader]) == 0
     out = capsys.readouterr().out
     assert "measured       site=lab" in out and "session=s-cli-1" in out and "8 rows" in out
-    assert main(["pool", "sql", url, "SELECT count(*) AS n FROM trial"]) == 0
+    assert main(["pool", "sql", url, "SELECT count(*) AS n FROM trial", "--reader", reader]) == 0
     assert "1" in capsys.readouterr().out

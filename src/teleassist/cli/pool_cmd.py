@@ -22,6 +22,9 @@ def _add(parser: argparse.ArgumentParser) -> None:
     q = sub.add_parser("sql", parents=[endpoint], help="run one DuckDB query over the pool (views: one per stream, with site and session columns)")
     q.add_argument("url", metavar="URL", help="the pool, s3://BUCKET[/PREFIX]")
     q.add_argument("query", nargs="?", metavar="QUERY", help="SQL (default: rows per stream, site and session)")
+    q.add_argument(
+        "--reader", choices=["auto", "httpfs", "arrow"], default="auto", help="how DuckDB reads S3: its httpfs extension (teleassist[s3]) or pyarrow's S3 file system (default: auto, httpfs if installed)"
+    )
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -39,7 +42,7 @@ def _run(args: argparse.Namespace) -> int:
             print(f"skipped {path}: not a readable Parquet file (see `teleassist lake doctor`)")
         print(f"{len(report.uploaded)} files {verb} ({report.bytes_uploaded} bytes), {report.already_there} already in the pool, {len(report.removed)} removed, {len(report.unreadable)} unreadable")
         return 1 if report.unreadable else 0
-    con = pool.connect(args.url, settings)
+    con = pool.connect(args.url, settings, reader=args.reader)
     if args.query:
         rel = con.sql(args.query)
         if rel is not None:

@@ -7,8 +7,11 @@ Layout in the bucket: each site's lake under its own Hive partition::
 so one ``read_parquet('…/site=*/<stream>/session=*/*.parquet',
 hive_partitioning = true)`` gives every site's sessions with ``site`` and
 ``session`` as columns. :func:`push` uploads a local lake (pyarrow's S3
-filesystem, already a dependency); :func:`connect` opens DuckDB over the pool
-(the httpfs extension, from the optional extra ``teleassist[s3]``).
+filesystem, already a dependency); :func:`connect` opens DuckDB over the pool,
+through DuckDB's httpfs extension when the optional extra ``teleassist[s3]``
+is installed, else through pyarrow's S3 file system with any DuckDB (the
+httpfs wheel pins duckdb 1.5.5, whose analysis metrics query measured two
+orders of magnitude slower here than 2.x's).
 
 Why a push tool rather than ``aws s3 sync``: it uploads only finished parts
 (never the logger's ``_wal/``, ``_quarantine/`` or a hidden temporary file),
@@ -30,7 +33,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 from urllib.parse import urlparse
 
 from teleassist.errors import TeleassistError, UsageError
@@ -192,12 +195,24 @@ def _load_httpfs(con: duckdb.DuckDBPyConnection) -> None:
     con.load_extension(str(wanted))
 
 
-def connect(url: str, settings: S3Settings) -> duckdb.DuckDBPyConnection:
-    """DuckDB over the pool: one view per stream present (``measured``, ``decision``, …) with ``site`` and ``session`` columns."""
+Reader = Literal["auto", "httpfs", "arrow"]
+
+
+def connect(url: str, settings: S3Settings, *, reader: Reader = "auto") -> duckdb.DuckDBPyConnection:
+    """DuckDB over the pool: one view per stream present (``measured``, ``decision``, …) with ``site`` and ``session`` columns.
+
+    ``httpfs``: DuckDB reads S3 itself (its httpfs extension, ``teleassist[s3]``,
+    which pins the DuckDB it was built for). ``arrow``: pyarrow's S3 file
+    system lists and reads the files and DuckDB scans them as Arrow datasets,
+    with any DuckDB. ``auto``: httpfs when installed, else arrow.
+    """
     import duckdb
 
     pool = PoolUrl.parse(url)
     con = duckdb.connect()
+    if reader == "arrow" or (reader == "auto" and not _httpfs_installed()):
+        _arrow_views(con, pool, settings)
+        return con
     _load_httpfs(con)
     host, scheme = settings.endpoint
     con.execute(
@@ -215,7 +230,43 @@ def connect(url: str, settings: S3Settings) -> duckdb.DuckDBPyConnection:
     return con
 
 
+def _httpfs_installed() -> bool:
+    from importlib.util import find_spec
+
+    return find_spec("duckdb_extension_httpfs") is not None
+
+
+def _arrow_views(con: duckdb.DuckDBPyConnection, pool: PoolUrl, settings: S3Settings) -> None:
+    """One Arrow dataset per stream (schemas unified by name, as ``union_by_name``), registered with DuckDB."""
+    import pyarrow as pa
+    import pyarrow.dataset as ds
+    import pyarrow.parquet as pq
+    from pyarrow import fs
+
+    s3 = filesystem(settings)
+    try:
+        files = [i.path for i in s3.get_file_info(fs.FileSelector(pool.path(), recursive=True, allow_not_found=True)) if i.type == fs.FileType.File]
+    except OSError as exc:
+        raise PoolError(f"cannot list {pool.url()}: {exc}") from None
+    base = len(pool.path()) + 1
+    for stream in Stream:
+        paths = [f for f in files if layout.is_part(Path(f)) and _stream_of(f[base:]) == stream.value]
+        if not paths:
+            continue
+        keys = pa.schema([("site", pa.string()), ("session", pa.string())])
+        schema = pa.unify_schemas([*(pq.read_schema(p, filesystem=s3) for p in paths), keys])
+        partitioning = ds.partitioning(keys, flavor="hive")
+        dataset = ds.dataset(paths, schema=schema, filesystem=s3, format="parquet", partitioning=partitioning, partition_base_dir=pool.path())
+        con.register(stream.value, dataset)
+
+
+def _stream_of(relative: str) -> str:
+    """The stream folder of ``site=<site>/<stream>/session=<id>/part-….parquet``."""
+    parts = relative.split("/")
+    return parts[1] if len(parts) == 4 and parts[0].startswith("site=") and parts[2].startswith("session=") else ""
+
+
 def streams(con: duckdb.DuckDBPyConnection) -> list[str]:
     """The stream views :func:`connect` created."""
-    names = {r[0] for r in con.execute("SELECT view_name FROM duckdb_views() WHERE NOT internal").fetchall()}
+    names = {r[0] for r in con.execute("SHOW TABLES").fetchall()}
     return [s.value for s in Stream if s.value in names]
