@@ -71,7 +71,14 @@ class QueryReceived(msgspec.Struct, frozen=True):
     payload: bytes
 
 
-Event = Received | Tick | QueryReceived
+class Injected(msgspec.Struct, frozen=True):
+    """Something a service's own thread hands to its loop with ``node.inject`` (e.g. samples a device reader read)."""
+
+    payload: Any
+    t_ns: int = 0
+
+
+Event = Received | Tick | QueryReceived | Injected
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,6 +86,7 @@ class _KeyCounters:
     """What one concrete key's messages update, looked up once per key (``labels()`` costs µs per call)."""
 
     label: str
+    received: Any
     latency: Any | None
     """None unless the subscription measures latency (a histogram observation costs µs per message)."""
 
@@ -99,8 +107,6 @@ class _Subscription:
     handle: Any = None
     tracker: SequenceTracker = field(default_factory=SequenceTracker)
     """One per subscription: its reader thread is the only one that touches it."""
-    received: dict[str, int] = field(default_factory=dict)
-    """Accepted messages per metric label, owned by the reader thread (read at scrape time)."""
 
 
 class _RateLimitedLog:
@@ -124,7 +130,7 @@ class _RateLimitedLog:
 class Publisher(Generic[M]):
     """Publishes one stream's messages on one key, stamping the header (source, boot, seq, time)."""
 
-    __slots__ = ("_allowed", "_label", "_node", "_pub", "_seq", "key_expr", "session", "stream")
+    __slots__ = ("_allowed", "_node", "_pub", "_published", "_seq", "key_expr", "session", "stream")
 
     def __init__(self, node: Node, stream: Stream, key_expr: str, pub: zenoh.Publisher) -> None:
         self._node = node
@@ -133,10 +139,9 @@ class Publisher(Generic[M]):
         self._pub = pub
         self._seq = 0
         self._allowed = STREAM_TYPES[stream]
-        self._label = K.metric_label(key_expr)
+        self._published = node.metrics.published.labels(K.metric_label(key_expr))
         self.stream = stream
         self.key_expr = key_expr
-        node.metrics.published_sources.append(lambda: [(self._label, self._seq)])
 
     def publish(self, msg: M, *, origin_ns: int | None = None) -> M:
         """Stamp and send ``msg``; ``origin_ns`` carries the raw sample's time end to end. Returns msg."""
@@ -151,7 +156,8 @@ class Publisher(Generic[M]):
         if origin_ns is not None:
             msg.origin_ns = origin_ns
         self._pub.put(encode(msg))
-        self._seq += 1  # also the published count
+        self._seq += 1
+        self._published.inc()
         return msg
 
     @property
@@ -415,7 +421,6 @@ class Node:
     def _declare(self, key_expr: str, sub: _Subscription) -> None:
         sub.handle = self.zenoh_session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(self._capacity))
         self._subs.append(sub)
-        self.metrics.received_sources.append(lambda: list(sub.received.items()))
 
     def serve(self, key_expr: str) -> None:
         """Declare a queryable; queries arrive as :class:`QueryReceived` events."""
@@ -475,11 +480,13 @@ class Node:
                 next_tick = max(next_tick + tick_s, time.monotonic())  # type: ignore[operator]
                 yield Tick(time.time_ns())
 
-    def inject(self, event: Event) -> None:
-        """Deliver an event from another thread (e.g. a device reader) under the node's lock."""
-        if self._deliver is None:
-            raise RuntimeError("inject() before run()/events(): nothing would receive the event")
-        self._deliver(event)
+    def inject(self, event: Event) -> bool:
+        """Deliver an event from another thread (e.g. a device reader) under the node's lock; False before ``run`` started or after it ended."""
+        deliver = self._deliver
+        if deliver is None or self._stop.is_set():
+            return False
+        deliver(event)
+        return True
 
     def _start_readers(self, deliver: Callable[[Event], None]) -> None:
         self._deliver = deliver
@@ -521,12 +528,14 @@ class Node:
                     self._deliver(QueryReceived(str(query.key_expr), query, payload))
             except Exception:
                 self.log.exception("handling of a query on %s failed", query.key_expr)
+            finally:
+                query.drop()  # the final reply: without it the asker waits for its whole timeout
 
     def _counters(self, key_expr: str, sub: _Subscription) -> _KeyCounters:
         label = K.metric_label(key_expr)
         m = self.metrics
         latency = m.latency.labels(sub.stream.value) if sub.latency and sub.stream else None
-        c = _KeyCounters(label, latency)
+        c = _KeyCounters(label, m.received.labels(label), latency)
         self._key_counters[key_expr] = c
         return c
 
@@ -556,7 +565,7 @@ class Node:
             if sub.drop_stale:
                 self._warn.warning(c.label + verdict.value, f"dropped {verdict.value} message seq={msg.seq} from {msg.source} on {key_expr}")
                 return None
-        sub.received[c.label] = sub.received.get(c.label, 0) + 1
+        c.received.inc()
         if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
             c.latency.observe((recv_ns - msg.origin_ns) * 1e-9)
         return Received(key_expr, msg, recv_ns, obs)

@@ -27,13 +27,14 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 from teleassist.lake.layout import write_atomic
 from teleassist.model.errors import StoreError
 from teleassist.model.user_model import PARTICIPANT_PATTERN, UserModel, load_model
+from teleassist.model.vocabulary import ControlMapping
 
 DEFAULT_STORE_ENV = "TELEASSIST_MODEL_STORE"
 DEFAULT_STORE = Path(".teleassist") / "models"
@@ -171,10 +172,12 @@ class ModelStore:
         have = ", ".join(str(v.version) for v in self.versions(participant, interface)) or "none"
         raise StoreError(f"no version {version} of {participant}/{interface} in {self.root}; versions: {have}")
 
-    def load(self, participant: str, interface: str, version: int | None = None) -> UserModel:
-        """The model, labelled with its store id."""
+    def load(
+        self, participant: str, interface: str, version: int | None = None, *, mappings: Mapping[tuple[str, str], ControlMapping] | None = None
+    ) -> UserModel:
+        """The model, labelled with its store id; ``mappings`` adds the control mappings of installed interface plugins."""
         stored = self.find(participant, interface, version)
-        model = load_model(stored.path)
+        model = load_model(stored.path, mappings=mappings)
         if (model.participant, model.interface) != (participant, interface):
             raise StoreError(
                 f"{stored.path}: the file is the model of {model.participant}/{model.interface}, not of the folder it is in ({participant}/{interface})"
