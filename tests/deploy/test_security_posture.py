@@ -73,8 +73,7 @@ def test_every_command_line_default_address_is_loopback() -> None:
 
 
 def test_the_embedded_deployment_exposes_nothing() -> None:
-    if not default_config_path().exists():
-        pytest.skip("the embedded default.toml arrives with the pipeline services")
+    assert default_config_path().exists()
     assert exposed(posture.check_deployment(None, environ={})) == []
 
 
