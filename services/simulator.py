@@ -10,9 +10,11 @@ success or timeout, end; ``AssistanceControl`` for each trial's condition;
 Two clocks:
 
 - ``wall``: physics on the service's timer. Watchdog: while a motion is
-  commanded, if no command arrived for ``watchdog_s`` and any watched
-  upstream service's heartbeat is older than that, the robot stops. A dead
-  adapter, inference or policy, or a stalled one, is a stop.
+  commanded, if any watched upstream service's heartbeat is older than
+  ``watchdog_s``, the robot stops, whether or not commands still arrive (a
+  policy whose inference died keeps sending its no-command placeholders,
+  which must not keep a held motion going). A dead adapter, inference or
+  policy, or a stalled one, is a stop.
 - ``lockstep``: simulated time. Each state carries a frame number; the frame
   is integrated once the adapter's :class:`~teleassist.schemas.FrameAck`
   and as many commands as it counts have arrived, so the session is
@@ -68,7 +70,6 @@ class Simulator(Service[SimulatorConfig]):
         self.trials = Gauge("teleassist_simulator_trials_done", "Trials finished in this session.", registry=registry)
         self.watch = set(cfg.watch)
         self.heartbeats: dict[str, int] = {}
-        self.last_command_ns = 0
         self.latencies: list[tuple[int, int]] = []
         self.started = False
         self._last_step_ns = 0
@@ -107,7 +108,6 @@ class Simulator(Service[SimulatorConfig]):
             self._tick(now)
 
     def _on_command(self, command: RobotCommand, now: int) -> None:
-        self.last_command_ns = now
         if not self.lockstep:
             self._apply(command, now, now)
             return
@@ -167,10 +167,10 @@ class Simulator(Service[SimulatorConfig]):
         if not self.core.teleop.moving:
             return
         stale = self._stale(now)
-        if now - self.last_command_ns > round(self.config.watchdog_s * _NS) and stale:
+        if stale:
             self.core.stop()
             self.watchdog_stops.inc()
-            self.log.warning("watchdog: no command and no heartbeat; the robot stopped", extra={"fields": {"silent": ",".join(sorted(stale))}})
+            self.log.warning("watchdog: an upstream went silent; the robot stopped", extra={"fields": {"silent": ",".join(sorted(stale))}})
 
     # --- lock-step ---------------------------------------------------------------------
     def _send_frame(self, now: int) -> None:

@@ -182,8 +182,9 @@ class SimulatorConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """Pause between trials (the robot waits at the next start), seconds."""
     repeat: bool = False
     """Start the schedule again when it is done (otherwise the robot idles)."""
-    watchdog_s: Annotated[float, msgspec.Meta(gt=0.0, le=10.0)] = 0.2
-    """wall: while the robot moves, stop when no command arrived and an upstream heartbeat is older than this, seconds."""
+    watchdog_s: Annotated[float, msgspec.Meta(gt=0.0, le=10.0)] = 0.15
+    """wall: while the robot moves, stop when a watched upstream's heartbeat is older than this, seconds. The last heartbeat
+    can precede a failure by one heartbeat interval (50 ms), so 0.15 stops the robot within 200 ms of it (tests/deploy/test_faults.py)."""
     watch: list[str] = msgspec.field(default_factory=lambda: ["adapter", "inference", "policy"])
     """Upstream service instances whose heartbeats keep the robot alive; lockstep waits for all of them before the first frame."""
     lockstep_timeout_s: Annotated[float, msgspec.Meta(gt=0.0, le=600.0)] = 2.0

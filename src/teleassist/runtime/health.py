@@ -61,7 +61,7 @@ def check(bus: BusConfig, session: str, instances: Sequence[str], *, timeout_s: 
         zs = zenoh.open(bus.zenoh())
     except zenoh.ZError as exc:
         raise TeleassistError(f"cannot join the bus ({bus.mode} mode, {', '.join(bus.connect or [bus.rendezvous])}): {zenoh_reason(exc)}") from None
-    with zs:
+    try:
         kinds: dict[str, str] = {}
         for reply in zs.liveliness().get(K.alive_pattern(session), timeout=min(timeout_s, 1.0)):
             if reply.ok is not None:
@@ -85,6 +85,11 @@ def check(bus: BusConfig, session: str, instances: Sequence[str], *, timeout_s: 
                     if beat.instance in waiting:
                         beats[beat.instance] = beat
                         waiting.discard(beat.instance)
+    finally:
+        try:
+            zs.close()
+        except zenoh.ZError:  # a stalled (SIGSTOPped) peer cannot acknowledge the close: the answer stands
+            pass
     now = time.time_ns()
     out = []
     for instance in instances:
