@@ -73,6 +73,10 @@ class Header:
     recv_ns: int
 
 
+def session_of(key_expr: str) -> str:
+    return key_expr.split("/")[1]
+
+
 class Recorder:
     """Every message of the session: headers, robot states and heartbeats, with receive times."""
 
@@ -93,17 +97,19 @@ class Recorder:
         for sample in self._sub.handler:
             now = time.time_ns()
             key, payload = str(sample.key_expr), sample.payload.to_bytes()
-            try:
+            try:  # what the services would reject is not recorded (the fuzzer sends plenty)
                 h = self._any.decode(payload)
                 header = Header(key, str(h.get("source", "")), int(h.get("boot_ns", 0)), int(h.get("seq", -1)), int(h.get("t_ns", 0)), now)
-            except (msgspec.DecodeError, TypeError, ValueError):
+                state = self._state.decode(payload) if "/state" in key else None
+                beat = self._beat.decode(payload) if "/heartbeat/" in key else None
+            except (msgspec.DecodeError, TypeError, ValueError, OverflowError):
                 continue
             with self._lock:
                 self.headers.append(header)
-                if "/state" in key:
-                    self.states.append(self._state.decode(payload))
-                elif "/heartbeat/" in key:
-                    self.beats.append((now, self._beat.decode(payload)))
+                if state is not None and state.session == session_of(key):
+                    self.states.append(state)
+                if beat is not None:
+                    self.beats.append((now, beat))
 
     def moving_since(self, t_ns: int) -> bool:
         with self._lock:
