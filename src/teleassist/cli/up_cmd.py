@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 from teleassist.cli import Command
 from teleassist.cli.run_cmd import add_deployment_arguments, deployment_overrides
+from teleassist.runtime import profiles
 
 if TYPE_CHECKING:
     from teleassist.bus import Node
@@ -26,6 +27,7 @@ def add_supervisor_arguments(parser: argparse.ArgumentParser) -> None:
 def _add(parser: argparse.ArgumentParser) -> None:
     add_supervisor_arguments(parser)
     parser.add_argument("--duration", type=float, metavar="SECONDS", help="stop everything after this many seconds (default: run until Ctrl-C)")
+    profiles.add_arguments(parser)
 
 
 def child_specs(args: argparse.Namespace, deployment: DeploymentConfig) -> list[ChildSpec]:
@@ -55,11 +57,15 @@ def child_specs(args: argparse.Namespace, deployment: DeploymentConfig) -> list[
     return specs
 
 
+def log_dir_of(args: argparse.Namespace, deployment: DeploymentConfig) -> Path:
+    return args.log_dir or Path(deployment.lake).resolve().parent / ".teleassist" / "logs" / deployment.session
+
+
 def supervisor(args: argparse.Namespace, deployment: DeploymentConfig, node: Node) -> Supervisor:
     """The supervisor of the deployment's services, its logs in ``--log-dir`` (default: beside the lake)."""
     from teleassist.runtime.supervisor import Supervisor, alive_checker
 
-    log_dir = args.log_dir or Path(deployment.lake).resolve().parent / ".teleassist" / "logs" / deployment.session
+    log_dir = log_dir_of(args, deployment)
     sup = Supervisor(child_specs(args, deployment), log_dir=log_dir, is_alive=alive_checker(lambda k: node.alive(k, timeout_s=0.5), deployment.session))
     sup.say(f"session {deployment.session}: starting {len(sup.children)} services; logs in {log_dir}")
     return sup
@@ -70,7 +76,9 @@ def _run(args: argparse.Namespace) -> int:
     from teleassist.runtime.config import load_deployment
 
     deployment = load_deployment(args.config, overrides=deployment_overrides(args))
-    child_specs(args, deployment)  # a configuration mistake fails before anything starts
+    specs = child_specs(args, deployment)  # a configuration mistake fails before anything starts
+    if args.profile == "compose":
+        return profiles.run_compose(args, deployment, specs, log_dir_of(args, deployment))
     with Node(service="supervisor", session=deployment.session, bus=deployment.bus) as node:
         sup = supervisor(args, deployment, node)
         for sig in (signal.SIGINT, signal.SIGTERM):
