@@ -12,6 +12,7 @@ the fuzzer's.
 from __future__ import annotations
 
 import re
+import time
 from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
@@ -59,6 +60,7 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
         pubs = {key: zs.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE) for key in {c.key_expr for c in all_cases}}
         for case in all_cases:
             pubs[case.key_expr].put(case.make())
+        sent_ns = time.time_ns()
 
         def settled() -> bool:
             now = {i: counted(s.metrics(i)) - before[i] for i in services}
@@ -83,7 +85,8 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
 
     assert wait_until(lambda: logged() >= len(all_cases), 60.0, 0.5), f"the logger received {logged():.0f} of {len(all_cases)} cases"
     assert {i: s.pid(i) for i in INSTANCES} == pids and "exited with" not in s.output(), s.output()  # zero crashes
-    assert len(rec.states) > 100  # the robot was watched throughout (states at 50 Hz)
+    # The robot was watched throughout: the simulator kept publishing states after the last case.
+    assert wait_until(lambda: any(st.source == "simulator" and st.t_ns > sent_ns for st in rec.states[-20:]), 10.0), "the simulator published no state after the fuzzing"
     moved = [st for st in rec.states if st.moving]
     assert not moved, f"the robot moved: {moved[:3]}"
     assert len({(round(st.x, 6), round(st.y, 6), st.trial_id) for st in rec.states}) == len({st.trial_id for st in rec.states})

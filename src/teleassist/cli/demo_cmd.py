@@ -108,6 +108,10 @@ def _run(args: argparse.Namespace) -> int:
             runner.join()
     print()
     print(summary(events))
+    lake = deployment.lake
+    print(f"\nevery message of session {deployment.session} is in {lake}/ (Parquet); next:")
+    print(f"  teleassist lake info --lake {lake}")
+    print(f"  teleassist analyze --lake {lake} --out {lake}-report")
     return 0
 
 

@@ -51,7 +51,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
     source.add_argument("--grid", type=Path, metavar="FILE", help="a grid file, TOML or JSON with the Grid fields, or a run's simulation.json (default: --preset)")
     parser.add_argument("--episodes-per-cell", type=int, default=4800, metavar="N", help="episodes per assistance × noise × noise cell (default 4800, the original study's)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of every random draw, an integer >= 0 (default 0)")
-    parser.add_argument("--jobs", type=int, default=default_jobs(), metavar="J", help=f"worker processes; results do not depend on it (default {default_jobs()}, all cores)")
+    parser.add_argument("--jobs", type=int, default=default_jobs(), metavar="J", help="worker processes; results do not depend on it (default: all cores)")
     parser.add_argument("--out", type=Path, metavar="DIR", help="output folder (default ./simulations/<grid>-seed<S>)")
     parser.add_argument("--force", action="store_true", help="replace the outputs of an earlier run in DIR (default: refuse)")
     over = parser.add_argument_group("grid overrides (default: the preset's or grid file's value)")
