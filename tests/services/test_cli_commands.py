@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import msgspec
@@ -62,6 +63,11 @@ def test_teleassist_demo_runs_a_session_and_prints_its_summary(tmp_path: Path, b
     done = subprocess.run([sys.executable, "-m", "teleassist", "demo", "--config", str(config), "--duration", "90"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stdout + done.stderr
     lines = done.stdout.splitlines()
-    table = lines[next(i for i, line in enumerate(lines) if line.startswith("trial ") and "condition" in line) + 1 :]
+    start = next(i for i, line in enumerate(lines) if line.startswith("trial ") and "condition" in line) + 1
+    end = next(i for i, line in enumerate(lines) if line.startswith("every message of session"))
+    table = [row for row in lines[start:end] if row.strip()]
     assert [row.split()[2] for row in table[:3]] == ["none", "filter", "corrective"]
     assert [row.split()[0] for row in table[-3:]] == ["none", "filter", "corrective"]
+    lake = tomllib.loads(config.read_text())["lake"]
+    assert lines[end] == f"every message of session {session_id} is in {lake}/ (Parquet); next:"
+    assert lines[end + 2].strip() == f"teleassist analyze --lake {lake} --out {lake}-report"
