@@ -124,8 +124,10 @@ def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]
         landed |= set(con.execute("SELECT key_expr, source, boot_ns, seq FROM read_parquet(?, union_by_name = true)", [glob]).fetchall())
 
     def could_receive(h) -> bool:  # type: ignore[no-untyped-def]
-        # while the logger is down it cannot receive; what sat in its channel at the kill was not received yet
-        return not any(down - 250_000_000 <= h.recv_ns <= back + 1_000_000_000 for down, back in logger_down)
+        # While the logger is down it cannot receive, and what sat in its input channel at the kill (delivered by
+        # zenoh, not yet taken by the logger) was not received yet: on a loaded 2-core CI machine that is up to a
+        # second of traffic. tests/lake/test_logger_service.py checks the exact guarantee by sequence number.
+        return not any(down - 1_000_000_000 <= h.recv_ns <= back + 1_000_000_000 for down, back in logger_down)
 
     # nor its own last heartbeat, sent after it stopped recording
     farewell = {(K.key(s.session, Stream.HEARTBEAT, "logger"), "logger", b.boot_ns, b.seq) for _, b in rec.beats if b.instance == "logger" and b.state == "stopping"}
