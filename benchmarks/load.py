@@ -43,7 +43,7 @@ from _common import bench_line, free_port  # noqa: E402
 
 NOMINAL_HZ = 250.0
 JS_EVENT = struct.Struct("IhBB")  # time (ms), value, type, number: <linux/joystick.h>
-JS_AXIS = 0x02
+JS_BUTTON, JS_AXIS = 0x01, 0x02
 INSTANCES = ("logger", "inference", "policy", "simulator", "adapter")
 
 CONFIG = """
@@ -93,12 +93,31 @@ def pressure_stream(rate_hz: float, seconds: float, rng: np.random.Generator) ->
 
 
 class Device:
-    """Writes joystick events into the FIFO at a steady rate, from its own thread."""
+    """Writes joystick events into the FIFO at a steady rate, from its own thread.
+
+    As the Breeze does, a blow holds its side's button (0 puff, 1 sip) and
+    ends with the button's release: without the buttons every reading would
+    be a release event (no command), and the load would never reach the
+    inference, the decisions or the robot's motion.
+    """
 
     def __init__(self, fifo: Path) -> None:
         self.fd = os.open(fifo, os.O_RDWR)  # never blocks on open, and keeps the FIFO alive between readers
         self.sent = 0
         self.late_s = 0.0
+        self._held: int | None = None
+
+    def _events(self, stamp: int, value: int) -> bytes:
+        """One reading: the axis, with the button press or release it brings (same millisecond stamp: one reading)."""
+        side = None if value == 0 else (0 if value > 0 else 1)  # axis > 0 is a puff (the adapter negates axis 0)
+        out = b""
+        if side != self._held:
+            if self._held is not None:
+                out += JS_EVENT.pack(stamp, 0, JS_BUTTON, self._held)
+            if side is not None:
+                out += JS_EVENT.pack(stamp, 1, JS_BUTTON, side)
+            self._held = side
+        return JS_EVENT.pack(stamp, value, JS_AXIS, 0) + out
 
     def play(self, pressure: np.ndarray, rate_hz: float) -> None:
         values = np.clip(np.round(-pressure * 32767), -32767, 32767).astype(int)  # the adapter negates axis 0
@@ -113,11 +132,20 @@ class Device:
             else:
                 self.late_s = max(self.late_s, -wait)
             chunk = values[i : i + batch]
-            os.write(self.fd, b"".join(JS_EVENT.pack((self.sent + k) & 0xFFFFFFFF, int(v), JS_AXIS, 0) for k, v in enumerate(chunk)))
+            os.write(self.fd, b"".join(self._events((self.sent + k) & 0xFFFFFFFF, int(v)) for k, v in enumerate(chunk)))
             self.sent += chunk.size
 
     def close(self) -> None:
         os.close(self.fd)
+
+
+def cpu_s(pid: int) -> float:
+    """User + system CPU time of a process so far, s."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return float("nan")
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def rss_mb(pid: int) -> float:
@@ -129,18 +157,21 @@ def rss_mb(pid: int) -> float:
 
 
 class Memory:
-    """Samples every service's resident memory once a second."""
+    """Samples every service's resident memory (and CPU time) once a second."""
 
     def __init__(self, pids: dict[str, int]) -> None:
         self.pids = pids
         self.samples: list[tuple[float, dict[str, float]]] = []
+        self.cpu: list[tuple[float, dict[str, float]]] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
 
     def _run(self) -> None:
         while not self._stop.wait(1.0):
-            self.samples.append((time.monotonic(), {i: rss_mb(p) for i, p in self.pids.items()}))
+            now = time.monotonic()
+            self.samples.append((now, {i: rss_mb(p) for i, p in self.pids.items()}))
+            self.cpu.append((now, {i: cpu_s(p) for i, p in self.pids.items()}))
 
     def stop(self) -> None:
         self._stop.set()
@@ -148,6 +179,14 @@ class Memory:
 
     def between(self, t0: float, t1: float) -> list[dict[str, float]]:
         return [s for t, s in self.samples if t0 <= t <= t1]
+
+    def cpu_share(self, t0: float, t1: float) -> dict[str, float]:
+        """Each service's CPU use between two times, in cores (1.0 = one core busy)."""
+        inside = [(t, c) for t, c in self.cpu if t0 <= t <= t1]
+        if len(inside) < 2:
+            return {i: float("nan") for i in self.pids}
+        (ta, a), (tb, b) = inside[0], inside[-1]
+        return {i: (b[i] - a[i]) / (tb - ta) for i in self.pids}
 
 
 def store_model(store: Path) -> None:
@@ -243,6 +282,8 @@ def main() -> int:
             print(f"raw -> command applied, {name}: n={lat.size} p50={np.percentile(lat, 50):.2f} ms p99={np.percentile(lat, 99):.2f} ms max={lat.max():.2f} ms")
     print(f"logger: {landed} of {published} raw samples the adapter published are in the lake ({missing} missing)")
     print("memory, MB (peak / growth over the load phase): " + ", ".join(f"{i} {peak[i]:.0f}/{growth[i]:+.1f}" for i in INSTANCES))
+    cpu = memory.cpu_share(m0, m1)
+    print(f"CPU over the load phase, cores (of {os.cpu_count()}): " + ", ".join(f"{i} {cpu[i]:.2f}" for i in INSTANCES) + f"; machine load average {os.getloadavg()[0]:.1f}")
     if restarts:
         print("RESTARTS: " + "; ".join(restarts))
     p99_load = float(np.percentile(load, 99)) if load.size else float("nan")
