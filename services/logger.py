@@ -63,8 +63,9 @@ class LoggerConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """Period of ``wal_fsync = "interval"``, s."""
     batch_max: int = 4096
     """Most messages per WAL write."""
-    channel_capacity: int = 65536
-    """Samples the Zenoh channel of each subscription holds before it pushes back on publishers."""
+    channel_capacity: int = 16384
+    """Samples the Zenoh channel of each subscription holds before it pushes back on publishers. Each keeps its
+    network buffer alive until read (about 1 kB batched, 8 kB for an express publisher's), so this bounds memory."""
     max_backlog_bytes: int = 512 << 20
     """Sealed WAL bytes not landed yet beyond which ingest waits (backpressure), bytes."""
     compression: Literal["zstd", "snappy", "lz4", "gzip", "none"] = "zstd"

@@ -9,6 +9,14 @@ deadlocked). A full channel blocks the network thread, which pushes back on
 publishers using blocking congestion control instead of dropping messages.
 ``node.events()`` yields the same events as a generator for tools and tests.
 
+Memory and latency stay bounded under overload: a channel holds at most
+``channel_capacity`` samples (each keeps the network buffer it arrived in
+alive until it is read), and publishers let Zenoh batch (``express`` off):
+on an idle link a message still leaves at once, and under load many share
+one write and one wake-up of the receiver instead of one each, which cost
+~40 µs of CPU per message on both ends (``benchmarks/load.py`` saturated
+two cores at 2,500 samples/s with express publishers).
+
 A message that does not decode is counted and logged and the service
 carries on; sequence gaps are counted; duplicates, out-of-order and stale
 messages are counted and dropped, so a replayed or reordered command never
@@ -44,8 +52,8 @@ COMMAND_MAX_AGE_S = 0.5
 MAX_PAYLOAD = 2 << 20
 """Payloads above 2 MiB are rejected before decoding (the largest message, a user model, is a few kB)."""
 
-#: Streams whose latency matters more than batching efficiency.
-_EXPRESS = frozenset({Stream.RAW, Stream.MEASURED, Stream.INFERENCE, Stream.DECISION, Stream.COMMAND, Stream.CONTROL, Stream.HEARTBEAT, Stream.PROBE})
+CHANNEL_CAPACITY = 1024
+"""Samples a subscription's channel holds before it pushes back on the publisher: bounds memory (a few MB) and queueing."""
 
 
 class Received(msgspec.Struct, frozen=True, gc=False):
@@ -269,7 +277,7 @@ class Node:
         session: str,
         bus: BusConfig | None = None,
         registry: CollectorRegistry | None = None,
-        channel_capacity: int = 8192,
+        channel_capacity: int = CHANNEL_CAPACITY,
         log: logging.Logger | None = None,
     ) -> None:
         self.service = K.check_segment(service, "service")
@@ -346,18 +354,22 @@ class Node:
         zs.close()
 
     # --- publishing ------------------------------------------------------
-    def _declare_publisher(self, key_expr: str, stream: Stream, express: bool | None) -> zenoh.Publisher:
-        """Reliable, blocking congestion control; commands and control at high priority; latency streams express."""
+    def _declare_publisher(self, key_expr: str, stream: Stream, express: bool) -> zenoh.Publisher:
+        """Reliable, blocking congestion control; commands and control at high priority; batched unless ``express``."""
         return self.zenoh_session.declare_publisher(
             key_expr,
             congestion_control=zenoh.CongestionControl.BLOCK,
             reliability=zenoh.Reliability.RELIABLE,
             priority=zenoh.Priority.INTERACTIVE_HIGH if stream in (Stream.COMMAND, Stream.CONTROL) else zenoh.Priority.DATA,
-            express=(stream in _EXPRESS) if express is None else express,
+            express=express,
         )
 
-    def publisher(self, stream: Stream, name: str | None = None, *, session: str | None = None, express: bool | None = None) -> Publisher[Any]:
-        """A publisher on ``teleassist/<session>/<stream>[/<name>]``: reliable, blocking congestion control."""
+    def publisher(self, stream: Stream, name: str | None = None, *, session: str | None = None, express: bool = False) -> Publisher[Any]:
+        """A publisher on ``teleassist/<session>/<stream>[/<name>]``: reliable, blocking congestion control.
+
+        ``express`` sends each message in a write of its own; the default lets Zenoh batch under load
+        (an idle link sends at once, so latency is the same; see the module docstring).
+        """
         key_expr = K.key(session or self.session_id, stream, name)
         if any(p.key_expr == key_expr for p in self._publishers):
             raise RuntimeError(f"a publisher on {key_expr} exists already: reuse it (two would both count seq from 0)")
@@ -369,7 +381,7 @@ class Node:
         """Put already-encoded bytes (replay of logged messages keeps their original header)."""
         self.zenoh_session.put(key_expr, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
-    def raw_publisher(self, key_expr: str, *, express: bool | None = None) -> RawPublisher:
+    def raw_publisher(self, key_expr: str, *, express: bool = False) -> RawPublisher:
         """A declared publisher of encoded bytes on one concrete key, same QoS as :meth:`publisher`."""
         _, stream, _ = K.parse(key_expr)
         raw = RawPublisher(self, key_expr, self._declare_publisher(key_expr, stream, express))
