@@ -1,5 +1,9 @@
 """The inference service: the participant's model, and an inference result for every measured command.
 
+A wall-clock measured command that is older than ``max_input_age_s`` when
+it arrives (the service fell behind) gets no result and is counted
+(``teleassist_inference_unanswered_total{reason="stale"}``).
+
 It loads the participant's current model from the model store at start
 and switches to each model announced for them (``UserModelAnnouncement``,
 e.g. after a recalibration). Each measured action that carries a command is
@@ -9,6 +13,8 @@ measured action's frame).
 """
 
 from __future__ import annotations
+
+import time
 
 from prometheus_client import Counter
 
@@ -47,7 +53,7 @@ class Inference(Service[InferenceConfig]):
             return
         msg = event.msg
         if isinstance(msg, MeasuredAction):
-            self._publish(self.core.on_measured(msg, msg.seq))
+            self._publish(self.core.on_measured(msg, msg.seq, now_ns=time.time_ns()))
         elif isinstance(msg, RobotState):
             self._publish(self.core.on_state(msg))
         elif isinstance(msg, UserModelAnnouncement):

@@ -5,7 +5,9 @@ instance, the robot state (for the frame → trial map in lock-step) and the
 control stream (``AssistanceControl`` from the simulator or a study
 runner). Decisions go out on ``decision/<name>`` (for measured commands),
 commands on ``command/<name>`` (for every measured action, no command
-included). See :mod:`teleassist.pipeline.policy` for the rules.
+included). See :mod:`teleassist.pipeline.policy` for the rules, including
+how stale input is shed when the service falls behind
+(``teleassist_policy_shed_total``, ``teleassist_policy_blocked_total{reason="stale"}``).
 """
 
 from __future__ import annotations
@@ -38,6 +40,8 @@ class Policy(Service[PolicyConfig]):
         blocked = Counter("teleassist_policy_blocked_total", "Measured commands that became no command for a reason outside the policy, by reason.", ["reason"], registry=registry)
         self.blocked = CountMirror(blocked, self.core.blocked)
         self.switches = Counter("teleassist_policy_switches_total", "AssistanceControl messages taken into use.", registry=registry)
+        self.shed = Counter("teleassist_policy_shed_total", "Stale wall-clock measured actions dropped without a command (overload; the first of each run stopped the robot).", registry=registry)
+        self._shed = 0
         self.decisions = self.node.publisher(Stream.DECISION, self.name)
         self.commands = self.node.publisher(Stream.COMMAND, self.name)
         for stream in (Stream.MEASURED, Stream.INFERENCE):
@@ -76,3 +80,6 @@ class Policy(Service[PolicyConfig]):
                 self.decisions.publish(decision)
                 self.outcomes.labels(decision.policy, decision.outcome).inc()
         self.blocked.sync()
+        if self.core.shed != self._shed:
+            self.shed.inc(self.core.shed - self._shed)
+            self._shed = self.core.shed

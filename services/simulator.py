@@ -17,7 +17,9 @@ Two clocks:
   ``watchdog_s``, the robot stops, whether or not commands still arrive (a
   policy whose inference died keeps sending its no-command placeholders,
   which must not keep a held motion going). A dead adapter, inference or
-  policy, or a stalled one, is a stop.
+  policy, or a stalled one, is a stop. So is a command older than
+  ``max_input_age_s`` since its raw sample (a pipeline that fell behind):
+  it stops the robot instead of being applied, counted as stale.
 - ``lockstep``: simulated time. Each state carries a frame number; the frame
   is integrated once the adapter's :class:`~teleassist.schemas.FrameAck`
   and as many commands as it counts have arrived, so the session is
@@ -30,21 +32,22 @@ Two clocks:
 from __future__ import annotations
 
 import time
+from array import array
 from pathlib import Path
 
-import numpy as np
 from prometheus_client import Counter, Gauge
 
 from teleassist.bus import Event, QueryReceived, Received, Tick
 from teleassist.pipeline import parts
 from teleassist.pipeline.config import SimulatorConfig
+from teleassist.pipeline.freshness import max_age_ns, too_old
 from teleassist.runtime.service import Service
 from teleassist.schemas import FrameAck, Header, Heartbeat, RobotCommand, RobotState, Stream, TrialControl, decoder, stream_of
 from teleassist.schemas import keys as K
 
 _NS = 1_000_000_000
-_LATENCY_MAX = 10_000_000
-"""Applied commands kept for ``latency_log`` (80 MB); later ones are not recorded."""
+_LATENCY_MAX = 4_000_000
+"""Applied commands kept for ``latency_log`` (16 bytes each, at most 64 MB: 27 min at 2,500 commands/s); later ones are not recorded."""
 
 
 class Simulator(Service[SimulatorConfig]):
@@ -70,12 +73,15 @@ class Simulator(Service[SimulatorConfig]):
         registry = node.metrics.registry
         self.applied = Counter("teleassist_simulator_commands_applied_total", "Commands fed to the teleoperation layer.", registry=registry)
         self.refused = Counter("teleassist_simulator_commands_refused_total", "Commands refused (wrong interface, unknown action, stale frame); each stops the robot.", registry=registry)
+        self.stale = Counter("teleassist_simulator_commands_stale_total", "Wall-clock commands older than max_input_age_s since their raw sample; each stops the robot instead.", registry=registry)
+        self._max_age_ns = max_age_ns(cfg.max_input_age_s)
         self.watchdog_stops = Counter("teleassist_simulator_watchdog_stops_total", "Stops because input went silent while the robot moved.", registry=registry)
         self.unanswered = Counter("teleassist_simulator_frames_unanswered_total", "Lock-step frames closed by the timeout (the robot stopped).", registry=registry)
         self.trials = Gauge("teleassist_simulator_trials_done", "Trials finished in this session.", registry=registry)
         self.watch = set(cfg.watch)
         self.heartbeats: dict[str, int] = {}
-        self.latencies: list[tuple[int, int]] = []
+        self.latencies = array("q")
+        """(origin_ns, applied_ns) pairs, flat: a list of tuples costs ~120 bytes per command, memory that grows with traffic."""
         self.started = False
         self._last_step_ns = 0
         self._next_state_ns = 0
@@ -116,7 +122,11 @@ class Simulator(Service[SimulatorConfig]):
 
     def _on_command(self, command: RobotCommand, now: int) -> None:
         if not self.lockstep:
-            self._apply(command, now, now)
+            if too_old(command.origin_ns, command.frame, now, self._max_age_ns):
+                self.core.stop()  # the pipeline fell behind: stop, never a late motion
+                self.stale.inc()
+            else:
+                self._apply(command, now, now)
             return
         if self.frame is not None and command.frame == self.frame.frame:
             self._commands.append(command)
@@ -129,8 +139,8 @@ class Simulator(Service[SimulatorConfig]):
     def _apply(self, command: RobotCommand, t_ns: int, now: int) -> None:
         if self.core.apply(command, t_ns=t_ns):
             self.applied.inc()
-            if self.config.latency_log and command.origin_ns and len(self.latencies) < _LATENCY_MAX:
-                self.latencies.append((command.origin_ns, time.time_ns()))
+            if self.config.latency_log and command.origin_ns and len(self.latencies) < 2 * _LATENCY_MAX:
+                self.latencies.extend((command.origin_ns, time.time_ns()))
         else:
             self.refused.inc()
 
@@ -230,4 +240,4 @@ class Simulator(Service[SimulatorConfig]):
         if not self.lockstep:  # the robot as it stopped (in lock-step the last frame said it)
             self.pubs[Stream.STATE].publish(self.core.state(sim_ns=time.time_ns()))
         if self.config.latency_log:
-            np.asarray(self.latencies, dtype=np.int64).reshape(-1, 2).tofile(Path(self.config.latency_log))
+            Path(self.config.latency_log).write_bytes(self.latencies.tobytes())  # int64 pairs, native order

@@ -23,6 +23,14 @@ Seconds = Annotated[float, msgspec.Meta(ge=0.0, le=3600.0, description="A durati
 Range = Annotated[tuple[float, float], msgspec.Meta(description="A (low, high) range, drawn uniformly.")]
 Probability = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
 Form = Literal["known_goal", "full"]
+InputAge = Annotated[float, msgspec.Meta(gt=0.0, le=10.0, description="Wall clock: how old (since its raw sample) input may be when it is acted on, seconds.")]
+MAX_INPUT_AGE_S = 0.25
+"""Wall clock: input whose raw sample is older than this when a service reaches it is not acted on (stop, never a late motion).
+
+A service that cannot keep up (overload, a stall) so sheds what queued up
+instead of working through seconds of backlog; each shed message is counted.
+Lock-step input carries simulated time and is never shed.
+"""
 
 
 def model_store(configured: str, lake: Path) -> Path:
@@ -135,6 +143,8 @@ class InferenceConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """Inference forms published for every measured command: known_goal (a* from the robot state, the 2020 study's) and/or full (paper eq. 6)."""
     beta: Annotated[float, msgspec.Meta(ge=0.0, le=1000.0)] = 1.0
     """Full form: p(a|s) = softmax(-beta · action cost) over the robot state's action costs."""
+    max_input_age_s: InputAge = MAX_INPUT_AGE_S
+    """Wall clock: a measured command older than this (since its raw sample) gets no inference (counted as ``stale``), seconds."""
 
 
 class PolicyConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
@@ -160,6 +170,8 @@ class PolicyConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """Wall clock: a measured command whose inference has not arrived after this long becomes no command, seconds."""
     lockstep_timeout_s: Annotated[float, msgspec.Meta(gt=0.0, le=600.0)] = 5.0
     """Lock-step: how long to wait for an inference, robot state or trial setting before giving up (no command), seconds."""
+    max_input_age_s: InputAge = MAX_INPUT_AGE_S
+    """Wall clock: a measured action older than this (since its raw sample) is not decided: the first of a run becomes no command, the rest are shed (counted), seconds."""
 
 
 class SimulatorConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
@@ -201,5 +213,7 @@ class SimulatorConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """lockstep: a frame not answered after this long is closed with what arrived, and the robot stops, seconds."""
     control_every_s: Annotated[float, msgspec.Meta(gt=0.0, le=600.0)] = 1.0
     """The current AssistanceControl is published again this often (a restarted policy learns it), seconds."""
+    max_input_age_s: InputAge = MAX_INPUT_AGE_S
+    """wall: a command older than this (since its raw sample) is not applied: the robot stops (counted as stale), seconds."""
     latency_log: str = ""
     """Diagnostics: write (origin_ns, applied_ns) of every applied command to this file at exit (int64 pairs)."""

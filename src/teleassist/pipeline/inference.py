@@ -29,6 +29,7 @@ import numpy as np
 from teleassist.model.inference import InferenceTables, softmax
 from teleassist.model.user_model import UserModel
 from teleassist.model.vocabulary import ControlMapping
+from teleassist.pipeline.freshness import max_age_ns, too_old
 from teleassist.schemas import InferenceResult, MeasuredAction, RobotState, UserModelAnnouncement
 
 STATES_KEPT = 64
@@ -46,8 +47,11 @@ class _Waiting:
 class InferenceCore:
     """The participant's model, the recent robot states, and the measured actions waiting for them."""
 
-    def __init__(self, *, forms: list[str], beta: float, participant: str, mappings: Mapping[tuple[str, str], ControlMapping] | None = None) -> None:
+    def __init__(
+        self, *, forms: list[str], beta: float, participant: str, mappings: Mapping[tuple[str, str], ControlMapping] | None = None, max_input_age_s: float = 0.25,
+    ) -> None:  # fmt: skip
         self.forms, self.beta, self.participant = list(forms), float(beta), participant
+        self.max_age_ns = max_age_ns(max_input_age_s)
         self.mappings = mappings
         self.model: UserModel | None = None
         self.tables: InferenceTables | None = None
@@ -82,10 +86,12 @@ class InferenceCore:
                 self._states.popitem(last=False)
         return self._release()
 
-    def on_measured(self, measured: MeasuredAction, seq: int) -> list[InferenceResult]:
-        """Results for one measured action (none for one without a command)."""
+    def on_measured(self, measured: MeasuredAction, seq: int, *, now_ns: int = 0) -> list[InferenceResult]:
+        """Results for one measured action (none for one without a command, or a wall-clock one older than the limit at ``now_ns``)."""
         if not measured.action:
             return []
+        if now_ns and too_old(measured.origin_ns, measured.frame, now_ns, self.max_age_ns):
+            return self._drop("stale")  # the policy stops the robot for it: no work on input it will not act on
         if measured.frame:
             self._waiting.append(_Waiting(measured, seq))
             if len(self._waiting) > PENDING_MAX:

@@ -93,7 +93,7 @@ def synthetic_source(
 def inference(cfg: InferenceConfig, lake: Path) -> InferenceCore:
     """The inference core, with the participant's current model from the store when there is one."""
     plugin, config = interface(cfg.interface)
-    core = InferenceCore(forms=list(cfg.forms), beta=cfg.beta, participant=cfg.participant, mappings=mappings(plugin, config))
+    core = InferenceCore(forms=list(cfg.forms), beta=cfg.beta, participant=cfg.participant, mappings=mappings(plugin, config), max_input_age_s=cfg.max_input_age_s)
     store = ModelStore(model_store(cfg.store, lake))
     if store.current(cfg.participant, plugin.spec.name) is not None or cfg.version is not None:
         core.set_model(store.load(cfg.participant, plugin.spec.name, cfg.version, mappings=core.mappings))
@@ -107,7 +107,7 @@ def policy(cfg: PolicyConfig) -> PolicyCore:
     safety = SafetyOptions(same_channel=cfg.same_channel, no_motion_to_switch=cfg.no_motion_to_switch, max_per_event=cfg.max_per_event)
     return PolicyCore(
         policy=cfg.policy, epsilon=cfg.epsilon, mapping=mapping, measured_labels=mapping.interface.actions, form=cfg.form, safety=safety,
-        inference_timeout_s=cfg.inference_timeout_s, lockstep_timeout_s=cfg.lockstep_timeout_s,
+        inference_timeout_s=cfg.inference_timeout_s, lockstep_timeout_s=cfg.lockstep_timeout_s, max_input_age_s=cfg.max_input_age_s,
     )  # fmt: skip
 
 

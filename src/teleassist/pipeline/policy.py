@@ -13,6 +13,14 @@ Safety first: an inference that does not come within ``inference_timeout_s``
 unknown label or an uninstalled policy all give no command, with the reason
 in the decision.
 
+Overload: a wall-clock measured action older than ``max_input_age_s``
+(since its raw sample) when it arrives is never decided. The first of a run
+of such stale input becomes no command, which reaches the simulator as a
+stale command and stops the robot; the rest of the run are shed (counted in
+``shed``, no command at all), so a service that fell behind catches up at
+once instead of working through seconds of backlog. A fresh measured action
+ends the run.
+
 In lock-step the condition in force is the one the simulator set for the
 trial of the measured action's frame (the AssistanceControl whose trial_id
 is that frame's trial), so a trial's first commands are decided under its
@@ -30,6 +38,7 @@ from teleassist.errors import PluginError
 from teleassist.model.assistance import Decider, Decision, SafetyOptions
 from teleassist.model.inference import Inference
 from teleassist.model.vocabulary import ControlMapping
+from teleassist.pipeline.freshness import max_age_ns, too_old
 from teleassist.plugins.assistance import load_policy
 from teleassist.schemas import AssistanceControl, AssistanceDecision, InferenceResult, MeasuredAction, RobotCommand, RobotState
 
@@ -47,6 +56,8 @@ class _Pending:
     seq: int
     boot_ns: int
     arrived_ns: int
+    stale: bool = False
+    """Older than the input age limit on arrival: no command, whatever the policy (it stops the robot)."""
 
 
 class PolicyCore:
@@ -54,12 +65,13 @@ class PolicyCore:
 
     def __init__(
         self, *, policy: str, epsilon: float, mapping: ControlMapping, measured_labels: tuple[str, ...] = (), form: str = "known_goal",
-        safety: SafetyOptions = SafetyOptions(), inference_timeout_s: float = 0.05, lockstep_timeout_s: float = 5.0,
+        safety: SafetyOptions = SafetyOptions(), inference_timeout_s: float = 0.05, lockstep_timeout_s: float = 5.0, max_input_age_s: float = 0.25,
     ) -> None:  # fmt: skip
         self.mapping, self.form, self.safety = mapping, form, safety
         self.measured_labels = measured_labels or mapping.interface.actions
         self.inference_timeout_ns = round(inference_timeout_s * _NS)
         self.lockstep_timeout_ns = round(lockstep_timeout_s * _NS)
+        self.max_age_ns = max_age_ns(max_input_age_s)
         self.control = AssistanceControl(policy=policy, epsilon=epsilon)
         self._deciders: dict[tuple[str, float], Decider | str] = {}
         self._by_trial: OrderedDict[str, AssistanceControl] = OrderedDict()
@@ -72,6 +84,9 @@ class PolicyCore:
         """Inference results that named a seq but answered another measured action (ignored)."""
         self.blocked: dict[str, int] = {}
         """Measured commands that became no command for a reason outside the policy, by reason (a counter)."""
+        self.shed = 0
+        """Stale measured actions dropped without a command (a counter): the run's first one stopped the robot already."""
+        self._stale_run = False
         self.decider_for(self.control)  # an uninstalled default policy fails at start, not at the first command
 
     # --- inputs -----------------------------------------------------------------
@@ -88,12 +103,17 @@ class PolicyCore:
 
     def on_measured(self, measured: MeasuredAction, *, seq: int, boot_ns: int, now_ns: int) -> list[Output]:
         out: list[Output] = []
+        stale = too_old(measured.origin_ns, measured.frame, now_ns, self.max_age_ns)
+        if stale and self._stale_run:
+            self.shed += 1
+            return out
+        self._stale_run = stale
         if boot_ns != self._boot:
             # the adapter restarted: its seq counts again from 0, so what waits from the old one cannot be answered
             while self._queue and self._queue[0].boot_ns != boot_ns:
                 out.append(self._no_command(self._queue.popleft(), "the adapter restarted before this was answered", "adapter_restart"))
             self._boot = boot_ns
-        self._queue.append(_Pending(measured, seq, boot_ns, now_ns))
+        self._queue.append(_Pending(measured, seq, boot_ns, now_ns, stale))
         return out + self.drain(now_ns)
 
     def on_inference(self, result: InferenceResult, *, now_ns: int) -> list[Output]:
@@ -129,6 +149,8 @@ class PolicyCore:
 
     def _try(self, p: _Pending, now_ns: int) -> Output | None:
         m = p.measured
+        if p.stale:
+            return self._no_command(p, f"input {(now_ns - m.origin_ns) / 1e6:.0f} ms old, over the {self.max_age_ns / 1e6:g} ms limit", "stale")
         timeout = self.lockstep_timeout_ns if m.frame else self.inference_timeout_ns
         late = now_ns - p.arrived_ns >= timeout
         control = self.control
