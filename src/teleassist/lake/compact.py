@@ -106,17 +106,63 @@ def _chunks(small: list[Path], target_bytes: int) -> list[list[Path]]:
 
 
 def _merge(chunk: list[Path], out: Path, compression: str) -> int:
-    tables = [pq.read_table(p, partitioning=None) for p in chunk]
-    merged = pa.concat_tables(tables, promote_options="default").sort_by("recv_ns")
+    """Write the parts of ``chunk`` as one, sorted by ``recv_ns``; returns its rows.
+
+    Parts of one writer follow each other in time, so they are streamed one
+    at a time into the merged file: memory is one part, not the chunk (up
+    to ``target_bytes`` of compressed Parquet, several times that in Arrow,
+    which the live logger held while it compacted). Parts whose times
+    overlap (two writers, a recovery) are merged in memory and sorted.
+    """
+    schemas = [pq.read_schema(p) for p in chunk]
     replaced: list[str] = []
-    for p, t in zip(chunk, tables, strict=True):
+    for p, schema in zip(chunk, schemas, strict=True):
         replaced.append(p.name)
-        replaced.extend(json.loads((t.schema.metadata or {}).get(COMPACTED_FROM, b"[]")))
-    meta = dict(tables[-1].schema.metadata or {})  # the newest part describes the current schema
+        replaced.extend(json.loads((schema.metadata or {}).get(COMPACTED_FROM, b"[]")))
+    meta = dict(schemas[-1].metadata or {})  # the newest part describes the current schema
     meta[COMPACTED_FROM] = json.dumps(sorted(replaced)).encode()
-    merged = merged.replace_schema_metadata(meta)
-    layout.write_atomic(out, lambda tmp: pq.write_table(merged, tmp, compression=compression))
-    return merged.num_rows
+    schema = pa.unify_schemas([s.remove_metadata() for s in schemas], promote_options="default").with_metadata(meta)
+    ranges = [_recv_range(p) for p in chunk]
+    if any(r is None for r in ranges) or any(a[1] > b[0] for a, b in zip(ranges, ranges[1:])):  # type: ignore[index]
+        merged = pa.concat_tables([pq.read_table(p, partitioning=None) for p in chunk], promote_options="default").sort_by("recv_ns")
+        merged = merged.select(schema.names).cast(schema)
+        layout.write_atomic(out, lambda tmp: pq.write_table(merged, tmp, compression=compression))
+        return merged.num_rows
+    rows = 0
+
+    def write(tmp: Path) -> None:
+        nonlocal rows
+        with pq.ParquetWriter(tmp, schema, compression=compression) as writer:
+            for p in chunk:
+                table = _conform(pq.read_table(p, partitioning=None).sort_by("recv_ns"), schema)
+                writer.write_table(table)
+                rows += table.num_rows
+
+    layout.write_atomic(out, write)
+    return rows
+
+
+def _recv_range(p: Path) -> tuple[int, int] | None:
+    """(min, max) ``recv_ns`` of a part from its column statistics; None when they are missing."""
+    meta = pq.ParquetFile(p).metadata
+    names = meta.schema.names
+    if "recv_ns" not in names:
+        return None
+    col = names.index("recv_ns")
+    lo, hi = None, None
+    for i in range(meta.num_row_groups):
+        st = meta.row_group(i).column(col).statistics
+        if st is None or not st.has_min_max:
+            return None
+        lo = st.min if lo is None else min(lo, st.min)
+        hi = st.max if hi is None else max(hi, st.max)
+    return None if lo is None else (int(lo), int(hi))  # type: ignore[arg-type]
+
+
+def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:
+    """``table`` with the merged schema's columns, in its order (nulls for columns appended after it was written)."""
+    columns = [table.column(f.name).cast(f.type) if f.name in table.column_names else pa.nulls(table.num_rows, f.type) for f in schema]
+    return pa.Table.from_arrays(columns, schema=schema)
 
 
 def _first_t(p: Path) -> int:
