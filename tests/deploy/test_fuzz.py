@@ -12,6 +12,7 @@ the fuzzer's.
 from __future__ import annotations
 
 import re
+import time
 from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
@@ -57,6 +58,7 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
 
     with zenoh.open(s.bus.zenoh()) as zs:
         pubs = {key: zs.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE) for key in {c.key_expr for c in all_cases}}
+        fuzz_start = time.time_ns()
         for case in all_cases:
             pubs[case.key_expr].put(case.make())
 
@@ -83,7 +85,12 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
 
     assert wait_until(lambda: logged() >= len(all_cases), 60.0, 0.5), f"the logger received {logged():.0f} of {len(all_cases)} cases"
     assert {i: s.pid(i) for i in INSTANCES} == pids and "exited with" not in s.output(), s.output()  # zero crashes
-    assert len(rec.states) > 100  # the robot was watched throughout (states at 50 Hz)
+    fuzz_end = time.time_ns()
+    assert wait_until(lambda: rec.last_state() is not None and rec.last_state().t_ns > fuzz_end, 5.0)
+    # the robot was watched throughout: states at 50 Hz from before the first case to after the last was counted, no gap over 0.2 s
+    watched = [st.t_ns for st in rec.states if st.t_ns >= fuzz_start - 100_000_000]
+    assert watched and watched[0] <= fuzz_start and watched[-1] >= fuzz_end - 100_000_000, (fuzz_start, fuzz_end, watched[:1], watched[-1:])
+    assert max(b - a for a, b in zip(watched, watched[1:])) < 200_000_000
     moved = [st for st in rec.states if st.moving]
     assert not moved, f"the robot moved: {moved[:3]}"
     assert len({(round(st.x, 6), round(st.y, 6), st.trial_id) for st in rec.states}) == len({st.trial_id for st in rec.states})
