@@ -124,7 +124,7 @@ def _merge(chunk: list[Path], out: Path, compression: str) -> int:
     schema = pa.unify_schemas([s.remove_metadata() for s in schemas], promote_options="default").with_metadata(meta)
     ranges = [_recv_range(p) for p in chunk]
     if any(r is None for r in ranges) or any(a[1] > b[0] for a, b in zip(ranges, ranges[1:])):  # type: ignore[index]
-        merged = pa.concat_tables([pq.read_table(p, partitioning=None) for p in chunk], promote_options="default").sort_by("recv_ns")
+        merged = pa.concat_tables([_read(p) for p in chunk], promote_options="default").sort_by("recv_ns")
         merged = merged.select(schema.names).cast(schema)
         layout.write_atomic(out, lambda tmp: pq.write_table(merged, tmp, compression=compression))
         return merged.num_rows
@@ -134,12 +134,17 @@ def _merge(chunk: list[Path], out: Path, compression: str) -> int:
         nonlocal rows
         with pq.ParquetWriter(tmp, schema, compression=compression) as writer:
             for p in chunk:
-                table = _conform(pq.read_table(p, partitioning=None).sort_by("recv_ns"), schema)
+                table = _conform(_read(p).sort_by("recv_ns"), schema)
                 writer.write_table(table)
                 rows += table.num_rows
 
     layout.write_atomic(out, write)
     return rows
+
+
+def _read(p: Path) -> pa.Table:
+    """One part, read on this thread: Arrow's dataset reader and thread pools cost the live logger ~50 MB of resident memory."""
+    return pq.ParquetFile(p).read(use_threads=False)
 
 
 def _recv_range(p: Path) -> tuple[int, int] | None:

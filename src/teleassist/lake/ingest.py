@@ -41,7 +41,7 @@ from teleassist.schemas import SCHEMA_VERSION, STREAM_TYPES, Header, Stream, dec
 from teleassist.schemas import keys as K
 
 STATE_FILE = "state.json"
-_CHUNK_ROWS = 50_000
+_CHUNK_ROWS = 10_000
 """Decoded messages are turned into Arrow every this many rows, bounding the Python objects alive."""
 
 
