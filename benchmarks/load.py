@@ -189,6 +189,30 @@ class Memory:
         return {i: (b[i] - a[i]) / (tb - ta) for i in self.pids}
 
 
+SHED = (
+    ("inference", "teleassist_inference_unanswered_total", 'reason="stale"'),
+    ("policy", "teleassist_policy_blocked_total", 'reason="stale"'),
+    ("policy", "teleassist_policy_shed_total", ""),
+    ("simulator", "teleassist_simulator_commands_stale_total", ""),
+    ("simulator", "teleassist_simulator_commands_applied_total", ""),
+    ("simulator", "teleassist_simulator_watchdog_stops_total", ""),
+)
+"""What the services shed or stopped for under load (stale input), and what the robot applied."""
+
+
+def scrape(logs: Path) -> dict[str, float]:
+    """The SHED counters, from each service's /metrics (its URL is in its log)."""
+    from urllib.request import urlopen
+
+    out: dict[str, float] = {}
+    for instance, name, labels in SHED:
+        urls = re.findall(r'url=(http://\S+/metrics)', (logs / f"{instance}.log").read_text())
+        page = urlopen(urls[-1], timeout=5).read().decode() if urls else ""
+        found = re.search(rf"^{name}(?:\{{{labels}\}})? (\S+)$", page, re.M) if labels else re.search(rf"^{name} (\S+)$", page, re.M)
+        out[f"{instance}:{name.removeprefix('teleassist_')}{'{' + labels + '}' if labels else ''}"] = float(found.group(1)) if found else 0.0
+    return out
+
+
 def store_model(store: Path) -> None:
     from teleassist.pipeline import parts
     from teleassist.pipeline.config import SyntheticUserConfig
@@ -223,7 +247,7 @@ def main() -> int:
     ap.add_argument("--rate", type=float, default=10 * NOMINAL_HZ, metavar="HZ", help="raw samples per second under load (default: 2500)")
     ap.add_argument("--duration", type=float, default=60.0, metavar="SECONDS", help="length of the load phase (default: 60)")
     ap.add_argument("--baseline-s", type=float, default=15.0, metavar="SECONDS", help="length of the nominal-rate phase before it (default: 15)")
-    ap.add_argument("--keep", type=Path, metavar="DIR", help="keep the lake, logs and latency log here (default: a temporary folder, removed)")
+    ap.add_argument("--keep", type=Path, metavar="DIR", help="keep the lake, logs, latency log and memory.csv (RSS per service, MB, once a second) here (default: a temporary folder, removed)")
     args = ap.parse_args()
 
     work = Path(args.keep or tempfile.mkdtemp(prefix="teleassist-load-"))
@@ -260,6 +284,7 @@ def main() -> int:
             phases[name] = (t0, time.time_ns(), m0, time.monotonic(), device.sent - sent0)
         time.sleep(1.0)  # the last commands arrive
         memory.stop()
+        shed = scrape(logs)
         restarts = [line.strip() for line in out if "exited with" in line]
     finally:
         up.send_signal(signal.SIGINT)
@@ -284,6 +309,7 @@ def main() -> int:
     print("memory, MB (peak / growth over the load phase): " + ", ".join(f"{i} {peak[i]:.0f}/{growth[i]:+.1f}" for i in INSTANCES))
     cpu = memory.cpu_share(m0, m1)
     print(f"CPU over the load phase, cores (of {os.cpu_count()}): " + ", ".join(f"{i} {cpu[i]:.2f}" for i in INSTANCES) + f"; machine load average {os.getloadavg()[0]:.1f}")
+    print("shed and stopped for stale input (whole run): " + ", ".join(f"{k} {v:.0f}" for k, v in shed.items()))
     if restarts:
         print("RESTARTS: " + "; ".join(restarts))
     p99_load = float(np.percentile(load, 99)) if load.size else float("nan")
@@ -292,7 +318,10 @@ def main() -> int:
     print(bench_line("load_logger_missing", "0", missing, "samples", None))
     print(bench_line("load_p99_raw_to_command", "reported (ratio: vs 250/s baseline)", p99_load, "ms", p99_load / p99_base if p99_base else None))
     print(bench_line("load_rss_growth_max", "bounded (flat)", max(growth.values()), "MB", None))
-    if not args.keep:
+    if args.keep:  # resident memory per service over time, for a plot
+        rows = [",".join(["t_s", *INSTANCES])] + [",".join([f"{t - memory.samples[0][0]:.1f}", *(f"{s[i]:.1f}" for i in INSTANCES)]) for t, s in memory.samples]
+        (work / "memory.csv").write_text("\n".join(rows) + "\n")
+    else:
         shutil.rmtree(work, ignore_errors=True)
     return 0 if missing == 0 and not restarts else 1
 
