@@ -119,3 +119,25 @@ def test_staging_left_by_a_crashed_compaction_is_removed(tmp_path: Path) -> None
     (leftover / "part-x.parquet").write_bytes(b"half")
     assert clean_staging(tmp_path) == [leftover]
     assert len(list(partition(tmp_path, "measured", "s").glob("*.parquet"))) == 2
+
+
+def test_a_merged_part_merged_again_and_parts_of_two_writers_come_out_complete_and_in_time_order(tmp_path: Path) -> None:
+    """Parts that follow each other are streamed batch by batch; parts whose times interleave are sorted in memory."""
+    part_dir = partition(tmp_path, "measured", "s")
+    first = land_parts(tmp_path, 6, per_part=30_000)  # the merged part spans several row-group batches
+    compact_partition(tmp_path, part_dir, CompactPolicy(min_files=4))
+    lander = SegmentLander(tmp_path, "w")
+    for n in range(6, 10):  # a second round: the merged part and four new ones (a live session's partition)
+        lander.land(n, segment(tmp_path, n, [measured("s", first + (n - 6) * 10 + i) for i in range(10)]))
+    compact_partition(tmp_path, part_dir, CompactPolicy(min_files=2, small_bytes=1 << 30))
+    (merged,) = part_dir.glob("*.parquet")
+    assert pl.read_parquet(merged)["seq"].to_list() == list(range(first + 40))
+    assert pq.ParquetFile(merged).metadata.num_row_groups > 1
+
+    other = partition(tmp_path, "measured", "t")
+    for w, offset in (("a", 0), ("b", 5)):  # two writers whose recv_ns interleave
+        SegmentLander(tmp_path, w).land(0, segment(tmp_path, 0, [measured("t", i, source=w) for i in range(offset, 100, 10)], writer=w))
+    result = compact_partition(tmp_path, other, CompactPolicy(min_files=2))
+    assert result is not None
+    recv = pl.read_parquet(result.merged[0])["recv_ns"].to_list()
+    assert recv == sorted(recv) and len(recv) == 20 and len(list(other.glob("*.parquet"))) == 1

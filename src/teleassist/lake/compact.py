@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from teleassist.lake import layout
@@ -108,11 +109,13 @@ def _chunks(small: list[Path], target_bytes: int) -> list[list[Path]]:
 def _merge(chunk: list[Path], out: Path, compression: str) -> int:
     """Write the parts of ``chunk`` as one, sorted by ``recv_ns``; returns its rows.
 
-    Parts of one writer follow each other in time, so they are streamed one
-    at a time into the merged file: memory is one part, not the chunk (up
-    to ``target_bytes`` of compressed Parquet, several times that in Arrow,
-    which the live logger held while it compacted). Parts whose times
-    overlap (two writers, a recovery) are merged in memory and sorted.
+    A writer's parts follow each other in time and are sorted inside, so
+    they are streamed batch by batch into the merged file: memory is one
+    batch, not the chunk. (The chunk is up to ``target_bytes`` of
+    compressed Parquet, and its first part is the partition merged so far:
+    held in Arrow, the live logger's memory grew with the session.) Parts
+    whose times overlap or are out of order (two writers, a recovery) are
+    merged in memory and sorted.
     """
     schemas = [pq.read_schema(p) for p in chunk]
     replaced: list[str] = []
@@ -122,46 +125,52 @@ def _merge(chunk: list[Path], out: Path, compression: str) -> int:
     meta = dict(schemas[-1].metadata or {})  # the newest part describes the current schema
     meta[COMPACTED_FROM] = json.dumps(sorted(replaced)).encode()
     schema = pa.unify_schemas([s.remove_metadata() for s in schemas], promote_options="default").with_metadata(meta)
-    ranges = [_recv_range(p) for p in chunk]
-    if any(r is None for r in ranges) or any(a[1] > b[0] for a, b in zip(ranges, ranges[1:])):  # type: ignore[index]
-        merged = pa.concat_tables([_read(p) for p in chunk], promote_options="default").sort_by("recv_ns")
+    try:
+        return _stream(chunk, out, schema, compression)
+    except _Unsorted:
+        merged = pa.concat_tables([pq.ParquetFile(p).read(use_threads=False) for p in chunk], promote_options="default").sort_by("recv_ns")
         merged = merged.select(schema.names).cast(schema)
         layout.write_atomic(out, lambda tmp: pq.write_table(merged, tmp, compression=compression))
         return merged.num_rows
-    rows = 0
+
+
+class _Unsorted(Exception):
+    """The parts' rows are not in ``recv_ns`` order as they stand: they must be sorted in memory."""
+
+
+_GROUP_ROWS = 65_536
+"""Rows per row group of a merged part (and so the rows a streaming merge holds)."""
+
+
+def _stream(chunk: list[Path], out: Path, schema: pa.Schema, compression: str) -> int:
+    """Copy the parts' rows in order through a ParquetWriter; raises _Unsorted at the first row out of order.
+
+    Read on this thread: Arrow's dataset reader and thread pools cost the live logger ~50 MB of resident memory.
+    """
+    rows, last = 0, None
 
     def write(tmp: Path) -> None:
-        nonlocal rows
+        nonlocal rows, last
+        group: list[pa.Table] = []
         with pq.ParquetWriter(tmp, schema, compression=compression) as writer:
             for p in chunk:
-                table = _conform(_read(p).sort_by("recv_ns"), schema)
-                writer.write_table(table)
-                rows += table.num_rows
+                for batch in pq.ParquetFile(p).iter_batches(batch_size=_GROUP_ROWS, use_threads=False):
+                    recv = batch.column("recv_ns")
+                    if len(recv):
+                        in_order = pc.all(pc.greater_equal(recv[1:], recv[:-1])).as_py() is not False  # None: one row
+                        if not in_order or (last is not None and recv[0].as_py() < last):
+                            raise _Unsorted
+                        last = recv[-1].as_py()
+                    group.append(_conform(pa.Table.from_batches([batch]), schema))
+                    rows += batch.num_rows
+                    if sum(t.num_rows for t in group) >= _GROUP_ROWS:
+                        writer.write_table(pa.concat_tables(group))
+                        group = []
+            if group:
+                writer.write_table(pa.concat_tables(group))
 
     layout.write_atomic(out, write)
     return rows
-
-
-def _read(p: Path) -> pa.Table:
-    """One part, read on this thread: Arrow's dataset reader and thread pools cost the live logger ~50 MB of resident memory."""
-    return pq.ParquetFile(p).read(use_threads=False)
-
-
-def _recv_range(p: Path) -> tuple[int, int] | None:
-    """(min, max) ``recv_ns`` of a part from its column statistics; None when they are missing."""
-    meta = pq.ParquetFile(p).metadata
-    names = meta.schema.names
-    if "recv_ns" not in names:
-        return None
-    col = names.index("recv_ns")
-    lo, hi = None, None
-    for i in range(meta.num_row_groups):
-        st = meta.row_group(i).column(col).statistics
-        if st is None or not st.has_min_max:
-            return None
-        lo = st.min if lo is None else min(lo, st.min)
-        hi = st.max if hi is None else max(hi, st.max)
-    return None if lo is None else (int(lo), int(hi))  # type: ignore[arg-type]
 
 
 def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:
