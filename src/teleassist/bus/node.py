@@ -40,7 +40,7 @@ from prometheus_client import CollectorRegistry
 
 from teleassist.bus.config import BusConfig
 from teleassist.bus.metrics import BusMetrics
-from teleassist.bus.sequence import Observation, SequenceTracker, Verdict
+from teleassist.bus.sequence import FIRST, IN_ORDER, Observation, SequenceTracker, Verdict
 from teleassist.schemas import STREAM_TYPES, Header, Stream, decoder, encode
 from teleassist.schemas import keys as K
 
@@ -524,9 +524,10 @@ class Node:
 
     def _read(self, sub: _Subscription) -> None:
         accept = self._accept
+        fixed = None if "*" in sub.key_expr else sub.key_expr  # a concrete key: every sample has it, no str() per message
         for sample in sub.handle.handler:
             try:
-                event = accept(sub, str(sample.key_expr), sample.payload.to_bytes(), time.time_ns())
+                event = accept(sub, fixed or str(sample.key_expr), sample.payload.to_bytes(), time.time_ns())
                 if event is not None and self._deliver is not None:
                     self._deliver(event)
             except Exception:  # a failing handler must not end the subscription
@@ -569,14 +570,15 @@ class Node:
         if sub.max_age_ns and recv_ns - msg.t_ns > sub.max_age_ns:
             return self._reject(c.label, "too_old", f"dropped message seq={msg.seq} from {msg.source} on {key_expr}: published {(recv_ns - msg.t_ns) / 1e9:.3f} s ago")
         obs = sub.tracker.observe(key_expr, msg.source, msg.boot_ns, msg.seq)
-        verdict = obs.verdict
-        if verdict is Verdict.GAP:
-            self.metrics.gaps.labels(c.label).inc(obs.missing)
-        elif not verdict.accepted:
-            self.metrics.rejected.labels(c.label, verdict.value).inc()
-            if sub.drop_stale:
-                self._warn.warning(c.label + verdict.value, f"dropped {verdict.value} message seq={msg.seq} from {msg.source} on {key_expr}")
-                return None
+        if obs is not IN_ORDER and obs is not FIRST:
+            verdict = obs.verdict
+            if verdict is Verdict.GAP:
+                self.metrics.gaps.labels(c.label).inc(obs.missing)
+            elif not verdict.accepted:
+                self.metrics.rejected.labels(c.label, verdict.value).inc()
+                if sub.drop_stale:
+                    self._warn.warning(c.label + verdict.value, f"dropped {verdict.value} message seq={msg.seq} from {msg.source} on {key_expr}")
+                    return None
         c.received.inc()
         if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
             c.latency.observe((recv_ns - msg.origin_ns) * 1e-9)

@@ -37,8 +37,10 @@ class Observation(msgspec.Struct, frozen=True, gc=False):
     """For GAP: how many sequence numbers were skipped."""
 
 
-_FIRST = Observation(Verdict.FIRST)
-_IN_ORDER = Observation(Verdict.IN_ORDER)
+FIRST = Observation(Verdict.FIRST)
+IN_ORDER = Observation(Verdict.IN_ORDER)
+"""The verdicts of almost every message: callers test ``obs is IN_ORDER`` before looking at the verdict
+(an enum member or property lookup costs ~0.5 µs on Python 3.11, a noticeable share of a hop)."""
 _DUPLICATE = Observation(Verdict.DUPLICATE)
 _OUT_OF_ORDER = Observation(Verdict.OUT_OF_ORDER)
 _STALE = Observation(Verdict.STALE)
@@ -64,13 +66,13 @@ class SequenceTracker:
         if track is None or boot_ns > track.boot_ns or (boot_ns != track.boot_ns and seq == 0):
             self._tracks[(key_expr, source)] = _Track(boot_ns, seq)
             # a first message with seq > 0 means we joined late: that is not a loss we caused
-            return _FIRST
+            return FIRST
         if boot_ns < track.boot_ns:
             return _STALE
         expected = track.last_seq + 1
         if seq == expected:
             track.last_seq = seq
-            return _IN_ORDER
+            return IN_ORDER
         if seq > expected:
             track.last_seq = seq
             return Observation(Verdict.GAP, missing=seq - expected)
