@@ -61,7 +61,7 @@ def relay_runtime(bus: BusConfig, hop_in: int, hop_out: int) -> None:
 def relay_bare(bus: BusConfig, hop_in: int, hop_out: int) -> None:
     """The plainest zenoh relay: blocking FIFO receive, put. SIGTERM's default action ends it."""
     s = zenoh.open(bus.zenoh())
-    pub = s.declare_publisher(bare_key(hop_out), congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+    pub = s.declare_publisher(bare_key(hop_out), congestion_control=zenoh.CongestionControl.BLOCK, express=False)  # the QoS of the runtime's publishers
     sub = s.declare_subscriber(bare_key(hop_in), zenoh.handlers.FifoChannel(65536))
     print("ready", flush=True)
     while True:
@@ -115,7 +115,7 @@ class BareEnd:
     def __init__(self, bus: BusConfig, first_hop: int, last_hop: int) -> None:
         self.s = zenoh.open(bus.zenoh())
         self.sub = self.s.declare_subscriber(bare_key(last_hop), zenoh.handlers.FifoChannel(65536))
-        self.pub = self.s.declare_publisher(bare_key(first_hop), congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+        self.pub = self.s.declare_publisher(bare_key(first_hop), congestion_control=zenoh.CongestionControl.BLOCK, express=False)  # the QoS of the runtime's publishers
 
     def block(self, payload: bytes, n: int) -> list[int]:
         out = []

@@ -130,7 +130,7 @@ def main() -> int:
         relays = [spawn_relay("bare", bus, h, h + 1) for h in range(2)]
         zs = zenoh.open(bus.zenoh())
         sink = BareSink(zs, 2)
-        pub = zs.declare_publisher(bare_key(0), congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+        pub = zs.declare_publisher(bare_key(0), congestion_control=zenoh.CongestionControl.BLOCK, express=False)  # the QoS of the runtime's publishers
         filler = b"x" * (len(encode(InferenceResult(interface="sip_and_puff", measured="Soft Puff", inferred="Soft Puff", labels=["Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip"], posterior=[0.1, 0.1, 0.7, 0.1], entropy=0.5, session="bench", source="inference"))) - 8)
         for _ in range(500):  # until the bare chain's routes exist end to end (a put before them reaches nobody)
             pub.put(time.time_ns().to_bytes(8, "little") + filler)
