@@ -438,3 +438,39 @@ def test_the_schedule_is_blocks_of_conditions_with_stable_ids() -> None:
     ]  # fmt: skip
     assert [t.trial for t in s] == [t.trial for t in build_schedule(cfg, participant="P1")]
     assert all(math.isclose(t.trial.time_limit_s, 50.0) for t in s)
+
+
+# --- overload: stale wall-clock input ------------------------------------------------------------
+def test_stale_measured_actions_stop_the_robot_once_then_are_shed_until_fresh_input_comes() -> None:
+    core = policy("filter", max_input_age_s=0.25)
+    now = T0 + 300 * MS  # every origin at T0 is 300 ms old: stale
+    [(d, c)] = core.on_measured(measured("Soft Puff", seq=0), seq=0, boot_ns=1, now_ns=now)
+    assert (c.action, c.outcome, c.origin_ns) == ("", "filtered", T0)  # no command; the simulator stops the robot for it (stale)
+    assert d is not None and d.reason.startswith("input 300 ms old, over the 250 ms limit")
+    for seq in (1, 2, 3):  # the rest of the run: no command at all, no waiting for an inference
+        assert core.on_measured(measured("Soft Puff", seq=seq), seq=seq, boot_ns=1, now_ns=now) == []
+    assert (core.shed, core.blocked) == (3, {"stale": 1})
+    fresh = measured("Soft Puff", seq=4, origin=now - 10 * MS)
+    assert core.on_measured(fresh, seq=4, boot_ns=1, now_ns=now) == []  # decided as usual: it waits for its inference
+    [(d, c)] = core.on_inference(result(fresh), now_ns=now)
+    assert c.origin_ns == fresh.origin_ns and d.outcome in ("passed", "filtered", "corrected")
+    assert core.on_measured(measured("", seq=5, end=True), seq=5, boot_ns=1, now_ns=now)[0][1].end  # a new stale run starts with a command again
+
+
+def test_lockstep_input_and_input_without_an_origin_are_never_stale() -> None:
+    core = policy("none", max_input_age_s=0.25)
+    late = T0 + 3600 * 1000 * MS
+    [(_, c)] = core.on_measured(measured("Soft Puff", seq=0, frame=0, origin=0), seq=0, boot_ns=1, now_ns=late)
+    assert c.action == "Soft Puff"
+    inf = inference()
+    inf.on_state(state())
+    assert inf.on_measured(measured("Soft Puff", seq=1, frame=3), 1, now_ns=late) == []  # waits for its frame's state, not shed
+    assert "stale" not in inf.dropped
+
+
+def test_the_inference_gives_no_result_for_a_stale_measured_command_and_counts_it() -> None:
+    core = inference()
+    core.on_state(state())
+    assert core.on_measured(measured("Soft Puff", seq=0), 0, now_ns=T0 + 251 * MS) == []
+    assert core.dropped == {"stale": 1}
+    assert len(core.on_measured(measured("Soft Puff", seq=1), 1, now_ns=T0 + 249 * MS)) == 1

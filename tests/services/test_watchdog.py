@@ -7,6 +7,7 @@ and heartbeats as the instances the simulator watches.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -90,6 +91,17 @@ def test_a_held_motion_continues_while_upstream_beats_and_stops_when_one_goes_si
     stopped = core.state()
     assert wait_until(lambda: core.running.state.elapsed_s > stopped.elapsed_s + 0.1, 5.0)  # time goes on ...
     assert (core.state().x, core.state().y) == (stopped.x, stopped.y)  # ... and the robot stays where it stopped
+
+
+def test_a_command_older_than_the_input_age_limit_stops_a_held_motion_instead_of_being_applied(rig: dict[str, Any]) -> None:
+    sim, core = rig["sim"], rig["sim"].service.core
+    hold_a_motion(sim, rig["pub"])
+    state = core.state()
+    applied = metric(sim, "teleassist_simulator_commands_applied_total")
+    late = time.time_ns() - 400_000_000  # its raw sample was read 0.4 s ago: the pipeline fell behind
+    rig["pub"].publish(RobotCommand(interface=SNP, event_id=99, action=core.mapping.phi(state.mode, state.optimal_action)), origin_ns=late)
+    assert wait_until(lambda: metric(sim, "teleassist_simulator_commands_stale_total") == 1, 5.0)
+    assert not core.teleop.moving and metric(sim, "teleassist_simulator_commands_applied_total") == applied
 
 
 def test_a_lockstep_frame_nobody_answers_is_closed_by_the_timeout_without_motion(tmp_path: Path, bus: BusConfig, session_id: str, services: Services) -> None:
