@@ -43,7 +43,7 @@ from _common import bench_line, free_port  # noqa: E402
 
 NOMINAL_HZ = 250.0
 JS_EVENT = struct.Struct("IhBB")  # time (ms), value, type, number: <linux/joystick.h>
-JS_AXIS = 0x02
+JS_BUTTON, JS_AXIS = 0x01, 0x02
 INSTANCES = ("logger", "inference", "policy", "simulator", "adapter")
 
 CONFIG = """
@@ -93,12 +93,31 @@ def pressure_stream(rate_hz: float, seconds: float, rng: np.random.Generator) ->
 
 
 class Device:
-    """Writes joystick events into the FIFO at a steady rate, from its own thread."""
+    """Writes joystick events into the FIFO at a steady rate, from its own thread.
+
+    As the Breeze does, a blow holds its side's button (0 puff, 1 sip) and
+    ends with the button's release: without the buttons every reading would
+    be a release event (no command), and the load would never reach the
+    inference, the decisions or the robot's motion.
+    """
 
     def __init__(self, fifo: Path) -> None:
         self.fd = os.open(fifo, os.O_RDWR)  # never blocks on open, and keeps the FIFO alive between readers
         self.sent = 0
         self.late_s = 0.0
+        self._held: int | None = None
+
+    def _events(self, stamp: int, value: int) -> bytes:
+        """One reading: the axis, with the button press or release it brings (same millisecond stamp: one reading)."""
+        side = None if value == 0 else (0 if value > 0 else 1)  # axis > 0 is a puff (the adapter negates axis 0)
+        out = b""
+        if side != self._held:
+            if self._held is not None:
+                out += JS_EVENT.pack(stamp, 0, JS_BUTTON, self._held)
+            if side is not None:
+                out += JS_EVENT.pack(stamp, 1, JS_BUTTON, side)
+            self._held = side
+        return JS_EVENT.pack(stamp, value, JS_AXIS, 0) + out
 
     def play(self, pressure: np.ndarray, rate_hz: float) -> None:
         values = np.clip(np.round(-pressure * 32767), -32767, 32767).astype(int)  # the adapter negates axis 0
@@ -113,11 +132,20 @@ class Device:
             else:
                 self.late_s = max(self.late_s, -wait)
             chunk = values[i : i + batch]
-            os.write(self.fd, b"".join(JS_EVENT.pack((self.sent + k) & 0xFFFFFFFF, int(v), JS_AXIS, 0) for k, v in enumerate(chunk)))
+            os.write(self.fd, b"".join(self._events((self.sent + k) & 0xFFFFFFFF, int(v)) for k, v in enumerate(chunk)))
             self.sent += chunk.size
 
     def close(self) -> None:
         os.close(self.fd)
+
+
+def cpu_s(pid: int) -> float:
+    """User + system CPU time of a process so far, s."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return float("nan")
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def rss_mb(pid: int) -> float:
@@ -129,18 +157,21 @@ def rss_mb(pid: int) -> float:
 
 
 class Memory:
-    """Samples every service's resident memory once a second."""
+    """Samples every service's resident memory (and CPU time) once a second."""
 
     def __init__(self, pids: dict[str, int]) -> None:
         self.pids = pids
         self.samples: list[tuple[float, dict[str, float]]] = []
+        self.cpu: list[tuple[float, dict[str, float]]] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
 
     def _run(self) -> None:
         while not self._stop.wait(1.0):
-            self.samples.append((time.monotonic(), {i: rss_mb(p) for i, p in self.pids.items()}))
+            now = time.monotonic()
+            self.samples.append((now, {i: rss_mb(p) for i, p in self.pids.items()}))
+            self.cpu.append((now, {i: cpu_s(p) for i, p in self.pids.items()}))
 
     def stop(self) -> None:
         self._stop.set()
@@ -148,6 +179,38 @@ class Memory:
 
     def between(self, t0: float, t1: float) -> list[dict[str, float]]:
         return [s for t, s in self.samples if t0 <= t <= t1]
+
+    def cpu_share(self, t0: float, t1: float) -> dict[str, float]:
+        """Each service's CPU use between two times, in cores (1.0 = one core busy)."""
+        inside = [(t, c) for t, c in self.cpu if t0 <= t <= t1]
+        if len(inside) < 2:
+            return {i: float("nan") for i in self.pids}
+        (ta, a), (tb, b) = inside[0], inside[-1]
+        return {i: (b[i] - a[i]) / (tb - ta) for i in self.pids}
+
+
+SHED = (
+    ("inference", "teleassist_inference_unanswered_total", 'reason="stale"'),
+    ("policy", "teleassist_policy_blocked_total", 'reason="stale"'),
+    ("policy", "teleassist_policy_shed_total", ""),
+    ("simulator", "teleassist_simulator_commands_stale_total", ""),
+    ("simulator", "teleassist_simulator_commands_applied_total", ""),
+    ("simulator", "teleassist_simulator_watchdog_stops_total", ""),
+)
+"""What the services shed or stopped for under load (stale input), and what the robot applied."""
+
+
+def scrape(logs: Path) -> dict[str, float]:
+    """The SHED counters, from each service's /metrics (its URL is in its log)."""
+    from urllib.request import urlopen
+
+    out: dict[str, float] = {}
+    for instance, name, labels in SHED:
+        urls = re.findall(r'url=(http://\S+/metrics)', (logs / f"{instance}.log").read_text())
+        page = urlopen(urls[-1], timeout=5).read().decode() if urls else ""
+        found = re.search(rf"^{name}(?:\{{{labels}\}})? (\S+)$", page, re.M) if labels else re.search(rf"^{name} (\S+)$", page, re.M)
+        out[f"{instance}:{name.removeprefix('teleassist_')}{'{' + labels + '}' if labels else ''}"] = float(found.group(1)) if found else 0.0
+    return out
 
 
 def store_model(store: Path) -> None:
@@ -184,7 +247,7 @@ def main() -> int:
     ap.add_argument("--rate", type=float, default=10 * NOMINAL_HZ, metavar="HZ", help="raw samples per second under load (default: 2500)")
     ap.add_argument("--duration", type=float, default=60.0, metavar="SECONDS", help="length of the load phase (default: 60)")
     ap.add_argument("--baseline-s", type=float, default=15.0, metavar="SECONDS", help="length of the nominal-rate phase before it (default: 15)")
-    ap.add_argument("--keep", type=Path, metavar="DIR", help="keep the lake, logs and latency log here (default: a temporary folder, removed)")
+    ap.add_argument("--keep", type=Path, metavar="DIR", help="keep the lake, logs, latency log and memory.csv (RSS per service, MB, once a second) here (default: a temporary folder, removed)")
     args = ap.parse_args()
 
     work = Path(args.keep or tempfile.mkdtemp(prefix="teleassist-load-"))
@@ -221,6 +284,7 @@ def main() -> int:
             phases[name] = (t0, time.time_ns(), m0, time.monotonic(), device.sent - sent0)
         time.sleep(1.0)  # the last commands arrive
         memory.stop()
+        shed = scrape(logs)
         restarts = [line.strip() for line in out if "exited with" in line]
     finally:
         up.send_signal(signal.SIGINT)
@@ -243,6 +307,9 @@ def main() -> int:
             print(f"raw -> command applied, {name}: n={lat.size} p50={np.percentile(lat, 50):.2f} ms p99={np.percentile(lat, 99):.2f} ms max={lat.max():.2f} ms")
     print(f"logger: {landed} of {published} raw samples the adapter published are in the lake ({missing} missing)")
     print("memory, MB (peak / growth over the load phase): " + ", ".join(f"{i} {peak[i]:.0f}/{growth[i]:+.1f}" for i in INSTANCES))
+    cpu = memory.cpu_share(m0, m1)
+    print(f"CPU over the load phase, cores (of {os.cpu_count()}): " + ", ".join(f"{i} {cpu[i]:.2f}" for i in INSTANCES) + f"; machine load average {os.getloadavg()[0]:.1f}")
+    print("shed and stopped for stale input (whole run): " + ", ".join(f"{k} {v:.0f}" for k, v in shed.items()))
     if restarts:
         print("RESTARTS: " + "; ".join(restarts))
     p99_load = float(np.percentile(load, 99)) if load.size else float("nan")
@@ -251,7 +318,10 @@ def main() -> int:
     print(bench_line("load_logger_missing", "0", missing, "samples", None))
     print(bench_line("load_p99_raw_to_command", "reported (ratio: vs 250/s baseline)", p99_load, "ms", p99_load / p99_base if p99_base else None))
     print(bench_line("load_rss_growth_max", "bounded (flat)", max(growth.values()), "MB", None))
-    if not args.keep:
+    if args.keep:  # resident memory per service over time, for a plot
+        rows = [",".join(["t_s", *INSTANCES])] + [",".join([f"{t - memory.samples[0][0]:.1f}", *(f"{s[i]:.1f}" for i in INSTANCES)]) for t, s in memory.samples]
+        (work / "memory.csv").write_text("\n".join(rows) + "\n")
+    else:
         shutil.rmtree(work, ignore_errors=True)
     return 0 if missing == 0 and not restarts else 1
 

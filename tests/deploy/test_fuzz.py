@@ -58,9 +58,9 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
 
     with zenoh.open(s.bus.zenoh()) as zs:
         pubs = {key: zs.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE) for key in {c.key_expr for c in all_cases}}
+        fuzz_start = time.time_ns()
         for case in all_cases:
             pubs[case.key_expr].put(case.make())
-        sent_ns = time.time_ns()
 
         def settled() -> bool:
             now = {i: counted(s.metrics(i)) - before[i] for i in services}
@@ -85,8 +85,13 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
 
     assert wait_until(lambda: logged() >= len(all_cases), 60.0, 0.5), f"the logger received {logged():.0f} of {len(all_cases)} cases"
     assert {i: s.pid(i) for i in INSTANCES} == pids and "exited with" not in s.output(), s.output()  # zero crashes
-    # The robot was watched throughout: the simulator kept publishing states after the last case.
-    assert wait_until(lambda: any(st.source == "simulator" and st.t_ns > sent_ns for st in rec.states[-20:]), 10.0), "the simulator published no state after the fuzzing"
+    fuzz_end = time.time_ns()
+    assert wait_until(lambda: rec.last_state() is not None and rec.last_state().t_ns > fuzz_end, 5.0)
+    # the robot was watched throughout: the simulator's states (50 Hz) from before the first case to after the last was
+    # counted, with no gap over 0.5 s (forged states the recorder could decode are not the simulator's)
+    watched = [st.t_ns for st in rec.states if st.source == "simulator" and st.t_ns >= fuzz_start - 100_000_000]
+    assert watched and watched[0] <= fuzz_start and watched[-1] >= fuzz_end - 100_000_000, (fuzz_start, fuzz_end, watched[:1], watched[-1:])
+    assert max(b - a for a, b in zip(watched, watched[1:])) < 500_000_000
     moved = [st for st in rec.states if st.moving]
     assert not moved, f"the robot moved: {moved[:3]}"
     assert len({(round(st.x, 6), round(st.y, 6), st.trial_id) for st in rec.states}) == len({st.trial_id for st in rec.states})

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from teleassist.lake import layout
@@ -106,17 +107,76 @@ def _chunks(small: list[Path], target_bytes: int) -> list[list[Path]]:
 
 
 def _merge(chunk: list[Path], out: Path, compression: str) -> int:
-    tables = [pq.read_table(p, partitioning=None) for p in chunk]
-    merged = pa.concat_tables(tables, promote_options="default").sort_by("recv_ns")
+    """Write the parts of ``chunk`` as one, sorted by ``recv_ns``; returns its rows.
+
+    A writer's parts follow each other in time and are sorted inside, so
+    they are streamed batch by batch into the merged file: memory is one
+    batch, not the chunk. (The chunk is up to ``target_bytes`` of
+    compressed Parquet, and its first part is the partition merged so far:
+    held in Arrow, the live logger's memory grew with the session.) Parts
+    whose times overlap or are out of order (two writers, a recovery) are
+    merged in memory and sorted.
+    """
+    schemas = [pq.read_schema(p) for p in chunk]
     replaced: list[str] = []
-    for p, t in zip(chunk, tables, strict=True):
+    for p, schema in zip(chunk, schemas, strict=True):
         replaced.append(p.name)
-        replaced.extend(json.loads((t.schema.metadata or {}).get(COMPACTED_FROM, b"[]")))
-    meta = dict(tables[-1].schema.metadata or {})  # the newest part describes the current schema
+        replaced.extend(json.loads((schema.metadata or {}).get(COMPACTED_FROM, b"[]")))
+    meta = dict(schemas[-1].metadata or {})  # the newest part describes the current schema
     meta[COMPACTED_FROM] = json.dumps(sorted(replaced)).encode()
-    merged = merged.replace_schema_metadata(meta)
-    layout.write_atomic(out, lambda tmp: pq.write_table(merged, tmp, compression=compression))
-    return merged.num_rows
+    schema = pa.unify_schemas([s.remove_metadata() for s in schemas], promote_options="default").with_metadata(meta)
+    try:
+        return _stream(chunk, out, schema, compression)
+    except _Unsorted:
+        merged = pa.concat_tables([pq.ParquetFile(p).read(use_threads=False) for p in chunk], promote_options="default").sort_by("recv_ns")
+        merged = merged.select(schema.names).cast(schema)
+        layout.write_atomic(out, lambda tmp: pq.write_table(merged, tmp, compression=compression))
+        return merged.num_rows
+
+
+class _Unsorted(Exception):
+    """The parts' rows are not in ``recv_ns`` order as they stand: they must be sorted in memory."""
+
+
+_GROUP_ROWS = 65_536
+"""Rows per row group of a merged part (and so the rows a streaming merge holds)."""
+
+
+def _stream(chunk: list[Path], out: Path, schema: pa.Schema, compression: str) -> int:
+    """Copy the parts' rows in order through a ParquetWriter; raises _Unsorted at the first row out of order.
+
+    Read on this thread: Arrow's dataset reader and thread pools cost the live logger ~50 MB of resident memory.
+    """
+    rows, last = 0, None
+
+    def write(tmp: Path) -> None:
+        nonlocal rows, last
+        group: list[pa.Table] = []
+        with pq.ParquetWriter(tmp, schema, compression=compression) as writer:
+            for p in chunk:
+                for batch in pq.ParquetFile(p).iter_batches(batch_size=_GROUP_ROWS, use_threads=False):
+                    recv = batch.column("recv_ns")
+                    if len(recv):
+                        in_order = pc.all(pc.greater_equal(recv[1:], recv[:-1])).as_py() is not False  # None: one row
+                        if not in_order or (last is not None and recv[0].as_py() < last):
+                            raise _Unsorted
+                        last = recv[-1].as_py()
+                    group.append(_conform(pa.Table.from_batches([batch]), schema))
+                    rows += batch.num_rows
+                    if sum(t.num_rows for t in group) >= _GROUP_ROWS:
+                        writer.write_table(pa.concat_tables(group))
+                        group = []
+            if group:
+                writer.write_table(pa.concat_tables(group))
+
+    layout.write_atomic(out, write)
+    return rows
+
+
+def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:
+    """``table`` with the merged schema's columns, in its order (nulls for columns appended after it was written)."""
+    columns = [table.column(f.name).cast(f.type) if f.name in table.column_names else pa.nulls(table.num_rows, f.type) for f in schema]
+    return pa.Table.from_arrays(columns, schema=schema)
 
 
 def _first_t(p: Path) -> int:
