@@ -81,11 +81,15 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Run]:
     if LOGGER:
         services["logger"] = {"rotate_s": 1.0, "metrics_port": -1}
     if PIPELINE:  # the page's keys through the adapter; the simulator runs the trials the console asks for
+        # Chromium, the study app and five services share two cores here: the page's key samples can be a few hundred
+        # ms old before they reach the robot, which the default 0.25 s freshness limit (right for a lab PC) would shed
+        # as a stop. This test is about the study's flow; tests/services test the freshness rule.
+        age = {"max_input_age_s": 2.0}
         services |= {
             "adapter": {"interface": "sip_and_puff", "source": "bus", "metrics_port": -1},
-            "inference": {"participant": "P01", "store": str(tmp / "models"), "metrics_port": -1},
-            "policy": {"metrics_port": -1},
-            "simulator": {"clock": "wall", "participant": "P01", "inter_trial_s": 0.3, "metrics_port": -1, "schedule": {"trials": "study"}},
+            "inference": {"participant": "P01", "store": str(tmp / "models"), "metrics_port": -1, **age},
+            "policy": {"metrics_port": -1, **age},
+            "simulator": {"clock": "wall", "participant": "P01", "inter_trial_s": 0.3, "metrics_port": -1, "schedule": {"trials": "study"}, **age},
         }
     r.config = deployment(tmp, r.session_id, r.bus, services)
     with Node(service="e2e", session=r.session_id, bus=r.bus) as node:
