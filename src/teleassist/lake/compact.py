@@ -206,9 +206,9 @@ def compact_partition(lake: Path, partition: Path, policy: CompactPolicy = Compa
             result.rows += _merge(chunk, out, policy.compression)
             result.merged.append(partition / out.name)
             result.replaced += len(chunk)
-        layout.fsync_dir(staging)
+        layout.fsync_path(staging)
         _exchange(staging, partition)
-        layout.fsync_dir(partition.parent)
+        layout.fsync_path(partition.parent)
         shutil.rmtree(staging)
         return result
 

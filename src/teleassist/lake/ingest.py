@@ -197,7 +197,7 @@ class SegmentLander:
         self.done_through = n
         self._save_state()
         path.unlink()
-        layout.fsync_dir(self.dir)
+        layout.fsync_path(self.dir)
         return result
 
 

@@ -184,7 +184,7 @@ class WalWriter:
         self.path = self.directory / segment_name(n)
         self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
         self._write(FILE_HEADER)
-        layout.fsync_dir(self.directory)  # the segment's name survives a power cut along with its blocks
+        layout.fsync_path(self.directory)  # the segment's name survives a power cut along with its blocks
         self.bytes = len(FILE_HEADER)
         self.records = 0
         self.opened = time.monotonic()

@@ -31,7 +31,7 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from teleassist.lake.layout import write_atomic
+from teleassist.lake.layout import fsync_path, write_atomic
 from teleassist.model.errors import StoreError
 from teleassist.model.user_model import PARTICIPANT_PATTERN, UserModel, load_model
 from teleassist.model.vocabulary import ControlMapping
@@ -136,7 +136,7 @@ class ModelStore:
         version = versions[-1].version + 1 if versions else 1
         tmp = folder / f".v-{os.getpid()}-{id(data)}.tmp"
         tmp.write_bytes(data)
-        _fsync(tmp)
+        fsync_path(tmp)
         try:
             while True:
                 path = folder / f"v{version:04d}.json"
@@ -147,7 +147,7 @@ class ModelStore:
                     version += 1
         finally:
             tmp.unlink()
-        _fsync(folder)
+        fsync_path(folder)
         stored = StoredModel(model.participant, model.interface, version, path)
         if make_current:
             self.set_current(stored)
@@ -210,11 +210,3 @@ class ModelStore:
             except ValueError:
                 raise StoreError(f"model reference {ref!r}: version {parts[2]!r} is not a number") from None
         return self.find(participant, iface, version)
-
-
-def _fsync(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
