@@ -16,6 +16,7 @@ import msgspec
 
 from teleassist.model.assistance import DEFAULT_EPSILON
 from teleassist.model.store import DEFAULT_STORE_ENV
+from teleassist.pipeline.freshness import MAX_INPUT_AGE_S
 from teleassist.pipeline.schedule import ScheduleConfig
 from teleassist.runtime.config import ServiceConfig
 
@@ -24,13 +25,6 @@ Range = Annotated[tuple[float, float], msgspec.Meta(description="A (low, high) r
 Probability = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
 Form = Literal["known_goal", "full"]
 InputAge = Annotated[float, msgspec.Meta(gt=0.0, le=10.0, description="Wall clock: how old (since its raw sample) input may be when it is acted on, seconds.")]
-MAX_INPUT_AGE_S = 0.25
-"""Wall clock: input whose raw sample is older than this when a service reaches it is not acted on (stop, never a late motion).
-
-A service that cannot keep up (overload, a stall) so sheds what queued up
-instead of working through seconds of backlog; each shed message is counted.
-Lock-step input carries simulated time and is never shed.
-"""
 
 
 def model_store(configured: str, lake: Path) -> Path:

@@ -29,7 +29,7 @@ import numpy as np
 from teleassist.model.inference import InferenceTables, softmax
 from teleassist.model.user_model import UserModel
 from teleassist.model.vocabulary import ControlMapping
-from teleassist.pipeline.freshness import max_age_ns, too_old
+from teleassist.pipeline.freshness import MAX_INPUT_AGE_S, max_age_ns, too_old
 from teleassist.schemas import InferenceResult, MeasuredAction, RobotState, UserModelAnnouncement
 
 STATES_KEPT = 64
@@ -48,7 +48,7 @@ class InferenceCore:
     """The participant's model, the recent robot states, and the measured actions waiting for them."""
 
     def __init__(
-        self, *, forms: list[str], beta: float, participant: str, mappings: Mapping[tuple[str, str], ControlMapping] | None = None, max_input_age_s: float = 0.25,
+        self, *, forms: list[str], beta: float, participant: str, mappings: Mapping[tuple[str, str], ControlMapping] | None = None, max_input_age_s: float = MAX_INPUT_AGE_S,
     ) -> None:  # fmt: skip
         self.forms, self.beta, self.participant = list(forms), float(beta), participant
         self.max_age_ns = max_age_ns(max_input_age_s)

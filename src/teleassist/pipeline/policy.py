@@ -38,7 +38,7 @@ from teleassist.errors import PluginError
 from teleassist.model.assistance import Decider, Decision, SafetyOptions
 from teleassist.model.inference import Inference
 from teleassist.model.vocabulary import ControlMapping
-from teleassist.pipeline.freshness import max_age_ns, too_old
+from teleassist.pipeline.freshness import MAX_INPUT_AGE_S, max_age_ns, too_old
 from teleassist.plugins.assistance import load_policy
 from teleassist.schemas import AssistanceControl, AssistanceDecision, InferenceResult, MeasuredAction, RobotCommand, RobotState
 
@@ -65,7 +65,7 @@ class PolicyCore:
 
     def __init__(
         self, *, policy: str, epsilon: float, mapping: ControlMapping, measured_labels: tuple[str, ...] = (), form: str = "known_goal",
-        safety: SafetyOptions = SafetyOptions(), inference_timeout_s: float = 0.05, lockstep_timeout_s: float = 5.0, max_input_age_s: float = 0.25,
+        safety: SafetyOptions = SafetyOptions(), inference_timeout_s: float = 0.05, lockstep_timeout_s: float = 5.0, max_input_age_s: float = MAX_INPUT_AGE_S,
     ) -> None:  # fmt: skip
         self.mapping, self.form, self.safety = mapping, form, safety
         self.measured_labels = measured_labels or mapping.interface.actions
