@@ -32,6 +32,7 @@ from typing import Any
 import msgspec
 
 from teleassist.errors import TeleassistError
+from teleassist.lake.layout import write_atomic
 from teleassist.plugins import KeyEvent, available, load_interface
 from teleassist.schemas import (
     AssistanceControl,
@@ -110,6 +111,8 @@ class StudyApp:
         self.log = log
         self.bus_session = bus_session
         self.store = StateStore(config.state_dir)
+        self.interfaces = available("interface")
+        """The installed interface plugins, listed once: entry points are scanned at start, not for every view."""
         self.active: Session | None = None
         self.clients: set[Client] = set()
         self.loop: asyncio.AbstractEventLoop | None = None
@@ -166,8 +169,9 @@ class StudyApp:
             elif isinstance(msg, Heartbeat):
                 self._seen[msg.instance] = Seen(msg.service, msg.instance, msg.state, msg.interval_s, time.monotonic(), msg.pid, msg.uptime_s)
             elif isinstance(msg, MeasuredAction):
-                if self.active is not None:
-                    self._apply(lambda s: s.on_measured(msg))
+                # One per device sample: only a sample labelled in a phase 2 window changes the session (and is worth a view).
+                if self.active is not None and (out := self.active.on_measured(msg)):
+                    self._after(out)
             elif isinstance(msg, AssistanceDecision):
                 self._decision(msg)
             elif isinstance(msg, TrialEvent):
@@ -251,8 +255,8 @@ class StudyApp:
         participant = check_participant_id(request.participant, self.config.participant_pattern)
         if self.store.exists(participant):
             raise TeleassistError(f"participant {participant} already exists; select it to resume the session")
-        if request.interface not in available("interface"):
-            raise TeleassistError(f"no interface plugin {request.interface!r}; installed: {', '.join(available('interface'))}")
+        if request.interface not in self.interfaces:
+            raise TeleassistError(f"no interface plugin {request.interface!r}; installed: {', '.join(self.interfaces)}")
         self._require_idle()
         env = self._env(request.interface)
         instance = self.config.instances.get(request.interface, request.interface)
@@ -284,9 +288,7 @@ class StudyApp:
         self.active = session
         self._keyboard = None
         self._active_file().parent.mkdir(parents=True, exist_ok=True)
-        tmp = self._active_file().with_name(".active.tmp")
-        tmp.write_text(session.state.participant + "\n")
-        tmp.replace(self._active_file())
+        write_atomic(self._active_file(), lambda tmp: tmp.write_text(session.state.participant + "\n"))
 
     def _env(self, interface: str) -> Environment:
         if interface not in self._envs:
@@ -431,7 +433,7 @@ class StudyApp:
         s = self.active
         return {
             "type": "state", "session": s.view() if s else None, "participants": self.participants_view(),
-            "interfaces": available("interface"), "default_interface": self.config.interface, "conditions": list(self.config.conditions),
+            "interfaces": self.interfaces, "default_interface": self.config.interface, "conditions": list(self.config.conditions),
         }
 
     def participants_view(self) -> list[dict[str, Any]]:
