@@ -182,12 +182,8 @@ class Publisher(Generic[M]):
 
 
 def _wait(predicate: Callable[[], bool], node: Node, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if node.stopping or time.monotonic() >= deadline:
-            return False
-        time.sleep(0.005)
-    return True
+    """``wait_until`` that also gives up when the node is stopping."""
+    return wait_until(lambda: predicate() or node.stopping, timeout_s, 0.005) and predicate()
 
 
 RawRecord = tuple[str, bytes, int]

@@ -44,14 +44,13 @@ def _levels(kind: Callable[[str], T], what: str) -> Callable[[str], tuple[T, ...
 def _add(parser: argparse.ArgumentParser) -> None:
     from teleassist.sim.figure import ERROR_BARS
     from teleassist.sim.grid import PRESETS
-    from teleassist.sim.runner import default_jobs
 
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--preset", choices=list(PRESETS), default="paper", help="the study grid (default paper)")
     source.add_argument("--grid", type=Path, metavar="FILE", help="a grid file, TOML or JSON with the Grid fields, or a run's simulation.json (default: --preset)")
     parser.add_argument("--episodes-per-cell", type=int, default=4800, metavar="N", help="episodes per assistance × noise × noise cell (default 4800, the original study's)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of every random draw, an integer >= 0 (default 0)")
-    parser.add_argument("--jobs", type=int, default=default_jobs(), metavar="J", help="worker processes; results do not depend on it (default: all cores)")
+    parser.add_argument("--jobs", type=int, metavar="J", help="worker processes; results do not depend on it (default: all cores)")
     parser.add_argument("--out", type=Path, metavar="DIR", help="output folder (default ./simulations/<grid>-seed<S>)")
     parser.add_argument("--force", action="store_true", help="replace the outputs of an earlier run in DIR (default: refuse)")
     over = parser.add_argument_group("grid overrides (default: the preset's or grid file's value)")
@@ -81,8 +80,11 @@ def _grid(args: argparse.Namespace):  # noqa: ANN202 - Grid is imported lazily
 def _run(args: argparse.Namespace) -> int:
     from teleassist.sim.findings import paper_finding
     from teleassist.sim.progress import ProgressBar
+    from teleassist.sim.runner import default_jobs
     from teleassist.sim.study import simulate
 
+    if args.jobs is None:
+        args.jobs = default_jobs()
     if args.jobs < 1:
         raise UsageError("--jobs must be >= 1")
     grid = _grid(args)

@@ -7,11 +7,14 @@ display needed), so it works the same in a worker, a test or a headless server.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import polars as pl
 
 from teleassist.lake.layout import write_atomic
+
+if TYPE_CHECKING:
+    import polars as pl
 
 ERROR_BARS = {"ci95": "95% CI of the mean", "sem": "± 1 SEM", "sd": "± 1 SD"}
 """Choices for the error bars and how the y axis names them."""
@@ -27,6 +30,7 @@ def _colour(name: str, k: int) -> str:
 
 def figure5(summary: pl.DataFrame, path: Path, *, title: str = "", error_bars: str = "ci95", dpi: int = 150) -> Path:
     """Write the figure as a PNG at ``path``; ``summary`` is :func:`~teleassist.sim.summary.summarise` output."""
+    import polars as pl  # here, not at import: every `teleassist` start reads ERROR_BARS from this module
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
