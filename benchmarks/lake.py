@@ -6,7 +6,9 @@ blocking congestion control; ``express=False`` so Zenoh batches small
 messages, as any high-rate stream should).
 
 1. **bare**: a bare Zenoh callback subscriber alone counts the traffic: the
-   bus's ceiling here.
+   bus's ceiling here. Measured before and after every logger run; a run's
+   ratio is against the mean of the two around it (this shared machine's
+   ceiling drifts by +-30 % within minutes).
 2. **logger** (for each ``--fsync`` policy): ``teleassist run logger`` records
    the same traffic while the bare subscriber counts it again. Ingest rate =
    messages / time until the logger's WAL counter reached the total; then
@@ -28,6 +30,7 @@ import argparse
 import re
 import shutil
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -193,6 +196,19 @@ def read_back(lake: Path) -> tuple[int, float, float]:
     return rows, t_duck, t_pl
 
 
+def bare_alone(bus: BusConfig, holder: zenoh.Session, publishers: int, n: int) -> float:
+    """The baseline: the bare callback subscriber alone counting one round of the traffic, msg/s."""
+    bare = BareCounter(holder, publishers * n)
+    procs = start_publishers(bus, publishers, n)
+    go(procs)
+    if not bare.done.wait(120):
+        raise RuntimeError(f"bare subscriber got {bare.count} of {publishers * n}")
+    pub_rates = finish(procs)
+    bare.close()
+    print(f"bare zenoh callback subscriber alone: {bare.rate:,.0f} msg/s  (publishers: {', '.join(f'{r:,.0f}' for r in pub_rates)} msg/s)")
+    return bare.rate
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--publishers", type=int, default=2, help="publisher processes (default 2)")
@@ -211,17 +227,7 @@ def main() -> int:
     work = Path(tempfile.mkdtemp(prefix="teleassist-bench-lake-"))
     holder = zenoh.open(bus.zenoh())  # holds the rendezvous; also the bare subscriber's session
     try:
-        bare = BareCounter(holder, total)
-        procs = start_publishers(bus, args.publishers, args.messages)
-        go(procs)
-        if not bare.done.wait(120):
-            raise RuntimeError(f"bare subscriber got {bare.count} of {total}")
-        pub_rates = finish(procs)
-        bare.close()
-        bare_rate = bare.rate
-        print(f"bare zenoh callback subscriber alone: {bare_rate:,.0f} msg/s  (publishers: {', '.join(f'{r:,.0f}' for r in pub_rates)} msg/s)")
-        print(bench_line("lake_bare_subscriber", "baseline", bare_rate, "msg/s"))
-
+        bare_rates = [bare_alone(bus, holder, args.publishers, args.messages)]
         lake = work / "lake"
         runs = [(f, f, 512 << 20) for f in filter(None, args.fsync.split(","))] + [("sustained", "interval", int(args.backlog_mb * 1e6))]
         for name, fsync, backlog in runs:
@@ -240,16 +246,20 @@ def main() -> int:
             waits = logger.metric("teleassist_logger_backpressure_waits_total")
             logger.stop()
             check_lake(lake, args.publishers, args.messages)
+            bare_rates.append(bare_alone(bus, holder, args.publishers, args.messages))
+            bare_rate = (bare_rates[-2] + bare_rates[-1]) / 2
             ingest = total / (t_wal - t0)
             landed = total / (t_land - t0)
             print(
                 f"logger {name} (wal_fsync={fsync}, backlog cap {backlog / 1e6:g} MB, {waits:.0f} backpressure waits): "
                 f"ingest {ingest:,.0f} msg/s into the WAL, all {total:,} in Parquet at {landed:,.0f} msg/s, zero loss; "
-                f"bare subscriber in the same run: {bare2.rate:,.0f} msg/s ({bare2.count:,} received)"
+                f"bare subscriber next to it: {bare2.rate:,.0f} msg/s ({bare2.count:,} received); bare alone before/after: "
+                f"{bare_rates[-2]:,.0f} / {bare_rates[-1]:,.0f} msg/s"
             )
             print(bench_line(f"lake_logger_ingest_{name}", ">=50000_msg/s_and_>=0.3x_bare", ingest, "msg/s", ingest / bare_rate))
             print(bench_line(f"lake_logger_landed_{name}", "-", landed, "msg/s", landed / bare_rate))
 
+        print(bench_line("lake_bare_subscriber", "baseline", statistics.median(bare_rates), "msg/s"))  # median of the runs alone
         rows, t_duck, t_pl = read_back(lake)
         print(f"read back the whole lake ({rows:,} rows, all columns): DuckDB {t_duck * 1e3:.0f} ms, Polars {t_pl * 1e3:.0f} ms")
         print(bench_line("lake_read_back_duckdb", "-", rows / t_duck, "rows/s"))

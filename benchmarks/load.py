@@ -139,21 +139,46 @@ class Device:
         os.close(self.fd)
 
 
-def cpu_s(pid: int) -> float:
-    """User + system CPU time of a process so far, s."""
+def _own(pid: int, missing: float) -> float:
     try:
         fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     except OSError:
-        return float("nan")
+        return missing
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def rss_mb(pid: int) -> float:
+def family(pid: int) -> list[int]:
+    """A service's process and its children (the logger's landing process counts as the logger)."""
+    kids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    kids.append(int(entry.name))
+            except (OSError, IndexError):
+                pass
+    return [pid, *kids]
+
+
+def cpu_s(pid: int) -> float:
+    """User + system CPU time of a service (its process and its children) so far, s."""
+    pid, *kids = family(pid)
+    return _own(pid, float("nan")) + sum(_own(k, 0.0) for k in kids)  # a child that just ended counts 0
+
+
+def _rss(pid: int, missing: float) -> float:
     try:
         text = Path(f"/proc/{pid}/status").read_text()
     except OSError:
-        return float("nan")
-    return int(re.search(r"VmRSS:\s+(\d+) kB", text).group(1)) / 1024  # type: ignore[union-attr]
+        return missing
+    m = re.search(r"VmRSS:\s+(\d+) kB", text)  # a zombie has none
+    return int(m.group(1)) / 1024 if m else missing
+
+
+def rss_mb(pid: int) -> float:
+    """Resident memory of a service: its process and its children, MB."""
+    pid, *kids = family(pid)
+    return _rss(pid, float("nan")) + sum(_rss(k, 0.0) for k in kids)
 
 
 class Memory:

@@ -1,14 +1,18 @@
 """The logger: every message of a session (or of all sessions) lands in the lake, and nothing it received is lost.
 
-Three threads, so that the receive path never waits for Parquet:
+Three threads and a child process, so that the receive path never waits for Parquet:
 
 * **ingest** (one per subscription) drains its Zenoh channel in batches and
   appends each batch to the write-ahead log as one ``write(2)``
   (:mod:`teleassist.lake.wal`). When that returns, the batch is *received*:
   SIGKILL of this process from then on loses none of it.
-* **lander** turns each sealed WAL segment into Parquet parts, exactly once
+* **lander** hands each sealed WAL segment to the landing process
+  (:mod:`teleassist.lake.lander`, ``python -m teleassist.lake.lander`` in
+  ``ps``), which turns it into Parquet parts, exactly once
   (:mod:`teleassist.lake.ingest`), then compacts partitions that have
-  collected many small parts (:mod:`teleassist.lake.compact`).
+  collected many small parts (:mod:`teleassist.lake.compact`). It is a
+  process because here it shared the GIL with ingest, and landing costs
+  several times what receiving does per message.
 * the service loop (main thread) rotates the active segment by age and
   publishes heartbeats.
 
@@ -34,8 +38,9 @@ from prometheus_client import Counter, Gauge, Histogram
 
 from teleassist.bus import Event, RawSubscription, Tick
 from teleassist.errors import LakeError
-from teleassist.lake.compact import CompactPolicy, clean_staging, compact_partition
-from teleassist.lake.ingest import SegmentLander, pending_segments, wal_dir
+from teleassist.lake.compact import CompactPolicy, clean_staging
+from teleassist.lake.ingest import landed_through, pending_segments, wal_dir
+from teleassist.lake.lander import LanderProcess
 from teleassist.lake.locks import WriterLock
 from teleassist.lake.wal import WalWriter
 from teleassist.runtime.config import ServiceConfig
@@ -117,11 +122,12 @@ class Logger(Service[LoggerConfig]):
         writer = self.context.instance
         self._lock = WriterLock(wal_dir(self.lake, writer))
         self.metrics = _Metrics(self.node.metrics.registry)
-        self.lander = SegmentLander(self.lake, writer, compression=cfg.compression)
-        self.policy = CompactPolicy(cfg.compact_min_files, cfg.compact_small_bytes, cfg.compact_target_bytes, cfg.compression)
+        policy = CompactPolicy(cfg.compact_min_files, cfg.compact_small_bytes, cfg.compact_target_bytes, cfg.compression) if cfg.compact else None
+        self.lander = LanderProcess(self.lake, writer, compression=cfg.compression, compact=policy)
         clean_staging(self.lake)  # a compaction this logger was running when it died
         leftovers = pending_segments(self.lake, writer)
-        first = max([self.lander.done_through, *(n for n, _ in leftovers)]) + 1
+        self._done_through = landed_through(self.lake, writer)
+        first = max([self._done_through, *(n for n, _ in leftovers)]) + 1
         self.wal = WalWriter(wal_dir(self.lake, writer), first, fsync=cfg.wal_fsync, fsync_interval_s=cfg.wal_fsync_interval_s)
         self._wal_lock = threading.Lock()
         self._failure = ""
@@ -189,6 +195,14 @@ class Logger(Service[LoggerConfig]):
 
     # --- landing ---------------------------------------------------------
     def _land_loop(self) -> None:
+        """Runs on its own thread, which owns the landing process (it must not outlive this thread)."""
+        try:
+            self.lander.start()
+            self._land_all()
+        finally:
+            self.lander.close()
+
+    def _land_all(self) -> None:
         while (item := self._sealed.get()) is not None:
             n, path, size, recovering = item
             while not self._land_one(n, path, recovering):
@@ -205,11 +219,15 @@ class Logger(Service[LoggerConfig]):
         t0 = time.perf_counter()
         try:
             landed = self.lander.land(n, path, recovering=recovering)
-        except Exception:
+        except LakeError as exc:
             self.errors.inc()
-            self.log.exception("landing a WAL segment failed; will retry", extra={"fields": {"segment": n}})
-            self.lander.load_state()  # redo from the state before this segment
+            self.log.error("landing a WAL segment failed; will retry", extra={"fields": {"segment": n, "reason": str(exc)}})
             return False
+        if landed.error:
+            self.errors.inc()
+            self.log.error("landing a WAL segment failed; will retry", extra={"fields": {"segment": n, "reason": landed.error}})
+            return False
+        self._done_through = landed.done_through
         m.land_seconds.observe(time.perf_counter() - t0)
         m.segments.inc()
         for dataset, rows in landed.rows.items():
@@ -219,14 +237,10 @@ class Logger(Service[LoggerConfig]):
         if landed.damaged_bytes:
             m.damaged.inc(landed.damaged_bytes)
             self.log.warning("damaged WAL bytes quarantined", extra={"fields": {"segment": n, "bytes": landed.damaged_bytes}})
-        if self.config.compact:
-            for part_dir in sorted(landed.partitions):
-                try:
-                    if compact_partition(self.lake, part_dir, self.policy) is not None:
-                        m.compactions.inc()
-                except Exception:  # a failed compaction leaves the parts as they were
-                    self.errors.inc()
-                    self.log.exception("compaction failed", extra={"fields": {"partition": str(part_dir)}})
+        m.compactions.inc(landed.compactions)
+        for error in landed.compaction_errors:  # a failed compaction leaves the parts as they were
+            self.errors.inc()
+            self.log.error("compaction failed", extra={"fields": {"reason": error}})
         return True
 
     # --- shutdown --------------------------------------------------------
@@ -247,4 +261,4 @@ class Logger(Service[LoggerConfig]):
         self._lock.release()
         if self._failure:  # a non-zero exit, so a supervisor restarts the logger (with backoff) once there is room
             raise LakeError(self._failure)
-        self.log.info("stopped", extra={"fields": {"landed_through": self.lander.done_through}})
+        self.log.info("stopped", extra={"fields": {"landed_through": self._done_through}})

@@ -57,6 +57,11 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
     expected: Counter[str] = Counter(K.metric_label(c.key_expr) for c in all_cases if c.verdict != "accept")
 
     with zenoh.open(s.bus.zenoh()) as zs:
+        # a put before this session has its link to a service is never routed there: wait for every peer
+        # (the services, the supervisor, the recorder), then for their declarations to arrive
+        peers = len(INSTANCES) + 2
+        assert wait_until(lambda: len(zs.info.peers_zid()) >= peers, 30.0), f"linked to {len(zs.info.peers_zid())} of {peers} peers"
+        time.sleep(0.5)
         pubs = {key: zs.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE) for key in {c.key_expr for c in all_cases}}
         fuzz_start = time.time_ns()
         for case in all_cases:

@@ -71,9 +71,14 @@ class LoggerProcess:
         return int(self.metric("teleassist_logger_messages_received_total"))
 
     def kill(self) -> None:
+        """SIGKILL, and check that its landing process went with it (it must not write behind a successor's back)."""
         assert self.proc is not None
+        pid = self.proc.pid
+        assert wait_until(lambda: len(child_pids(pid, "teleassist.lake.lander")) == 1, 10.0), self.output()
+        (lander,) = child_pids(pid, "teleassist.lake.lander")
         self.proc.send_signal(signal.SIGKILL)
         self.proc.wait(10)
+        assert wait_until(lambda: (_stat(lander) or ("Z",))[0] == "Z", 10.0), f"landing process {lander} outlived the logger"
 
     def stop(self) -> int:
         assert self.proc is not None
@@ -82,6 +87,31 @@ class LoggerProcess:
 
     def output(self) -> str:
         return self.log.read_text(errors="replace") if self.log.exists() else ""
+
+
+def _stat(pid: int) -> tuple[str, int] | None:
+    """(state, parent pid) of a process from /proc; None when it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return fields[0], int(fields[1])
+
+
+def child_pids(parent: int, needle: str) -> list[int]:
+    """Live (not zombie) processes whose parent is ``parent`` and whose command line contains ``needle`` (Linux /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        st = _stat(int(entry.name)) if entry.name.isdigit() else None
+        if st is None or st[0] == "Z" or st[1] != parent:
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if needle in cmdline:
+            found.append(int(entry.name))
+    return found
 
 
 def read_all(lake: Path, stream: Stream) -> pl.DataFrame:

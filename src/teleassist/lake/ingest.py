@@ -249,6 +249,12 @@ class _Groups:
             yield dataset, session, pa.concat_tables(parts) if len(parts) > 1 else parts[0]
 
 
+def landed_through(lake: Path, writer: str) -> int:
+    """The last segment of ``writer`` landed so far (-1: none), from its saved landing state."""
+    path = wal_dir(lake, writer) / STATE_FILE
+    return int(json.loads(path.read_text())["done_through"]) if path.exists() else -1
+
+
 def pending_segments(lake: Path, writer: str) -> list[tuple[int, Path]]:
     """Segments of ``writer`` not landed yet (what a restart recovers)."""
     return segments(wal_dir(lake, writer))

@@ -1,0 +1,72 @@
+"""The landing process: same exactly-once landing as in-process, survives its own death, never outlives its owner."""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+from lake_helpers import child_pids
+from test_landing import measured, rows, segment
+
+from teleassist.bus import wait_until
+from teleassist.errors import LakeError
+from teleassist.lake.compact import CompactPolicy
+from teleassist.lake.ingest import landed_through, pending_segments
+from teleassist.lake.lander import LanderProcess
+
+
+def test_segments_land_in_the_child_with_their_counts_and_compaction(tmp_path: Path) -> None:
+    lander = LanderProcess(tmp_path, "w", compact=CompactPolicy(min_files=3))
+    try:
+        replies = [lander.land(n, segment(tmp_path, n, [measured("s", n * 10 + i) for i in range(10)])) for n in range(3)]
+    finally:
+        lander.close()
+    assert [r.error for r in replies] == ["", "", ""]
+    assert [r.rows for r in replies] == [{"measured": 10}] * 3
+    assert [r.compactions for r in replies] == [0, 0, 1]  # the third part made the partition worth merging
+    assert replies[-1].done_through == landed_through(tmp_path, "w") == 2
+    assert rows(tmp_path, "measured", "s")["seq"].sort().to_list() == list(range(30))
+    assert not pending_segments(tmp_path, "w")
+
+
+def test_a_failed_landing_is_reported_and_the_child_carries_on(tmp_path: Path) -> None:
+    lander = LanderProcess(tmp_path, "w")
+    try:
+        failed = lander.land(0, tmp_path / "no-such-segment.wal")
+        ok = lander.land(0, segment(tmp_path, 0, [measured("s", i) for i in range(5)]))
+    finally:
+        lander.close()
+    assert "FileNotFoundError" in failed.error and failed.done_through == -1
+    assert ok.error == "" and ok.rows == {"measured": 5}
+
+
+def test_a_dead_child_fails_the_request_and_the_next_one_redoes_the_segment_exactly_once(tmp_path: Path) -> None:
+    lander = LanderProcess(tmp_path, "w")
+    try:
+        lander.land(0, segment(tmp_path, 0, [measured("s", i) for i in range(5)]))
+        (pid,) = child_pids(os.getpid(), "teleassist.lake.lander")
+        os.kill(pid, 9)
+        path = segment(tmp_path, 1, [measured("s", 5 + i) for i in range(5)])
+        with pytest.raises(LakeError, match="died"):
+            lander.land(1, path)
+        assert path.exists(), "the segment stays in the WAL"
+        again = lander.land(1, path)
+    finally:
+        lander.close()
+    assert again.error == "" and again.done_through == 1
+    assert rows(tmp_path, "measured", "s")["seq"].sort().to_list() == list(range(10))
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux-only; elsewhere the child ends at EOF")
+def test_the_child_dies_with_the_thread_that_started_it(tmp_path: Path) -> None:
+    """What makes a SIGKILLed logger safe: its lander cannot keep writing behind a restarted logger's back."""
+    lander = LanderProcess(tmp_path, "w")
+    owner = threading.Thread(target=lambda: lander.land(0, segment(tmp_path, 0, [measured("s", 0)])))
+    owner.start()
+    owner.join()
+    assert wait_until(lambda: not child_pids(os.getpid(), "teleassist.lake.lander"), 10.0)
+    assert lander._proc is not None and lander._proc.wait(5) == -9  # killed, not a clean exit
+    lander._proc = None
