@@ -220,11 +220,11 @@ class Logger(Service[LoggerConfig]):
         try:
             landed = self.lander.land(n, path, recovering=recovering)
         except LakeError as exc:
-            self.errors.inc()
+            self.record_error()
             self.log.error("landing a WAL segment failed; will retry", extra={"fields": {"segment": n, "reason": str(exc)}})
             return False
         if landed.error:
-            self.errors.inc()
+            self.record_error()
             self.log.error("landing a WAL segment failed; will retry", extra={"fields": {"segment": n, "reason": landed.error}})
             return False
         self._done_through = landed.done_through
@@ -239,7 +239,7 @@ class Logger(Service[LoggerConfig]):
             self.log.warning("damaged WAL bytes quarantined", extra={"fields": {"segment": n, "bytes": landed.damaged_bytes}})
         m.compactions.inc(landed.compactions)
         for error in landed.compaction_errors:  # a failed compaction leaves the parts as they were
-            self.errors.inc()
+            self.record_error()
             self.log.error("compaction failed", extra={"fields": {"reason": error}})
         return True
 

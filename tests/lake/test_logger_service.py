@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import random
+import signal
 import subprocess
 import threading
 import time
@@ -11,7 +13,7 @@ from pathlib import Path
 import duckdb
 import polars as pl
 import pytest
-from lake_helpers import read_all
+from lake_helpers import child_pids, read_all
 
 from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.lake import layout
@@ -140,3 +142,25 @@ def test_a_second_logger_on_the_same_wal_refuses_to_start(tmp_path: Path, bus: B
     assert done.returncode == 1
     assert "in use by another logger" in done.stderr
     assert first.stop() == 0
+
+
+def test_a_killed_landing_process_is_replaced_and_loses_nothing(tmp_path: Path, bus: BusConfig, session_id: str, logger_factory) -> None:
+    lake = tmp_path / "lake"
+    logger = logger_factory(session_id, lake, "rotate_s=0.1")
+    with Node(service="pub", session=session_id, bus=bus) as node:
+        logger.start(node)
+        assert logger.proc is not None
+        pid = logger.proc.pid
+        pub = node.publisher(Stream.MEASURED, "snp")
+        assert pub.wait_matched(10.0)
+        assert wait_until(lambda: len(child_pids(pid, "teleassist.lake.lander")) == 1, 10.0)
+        (lander,) = child_pids(pid, "teleassist.lake.lander")
+        os.kill(lander, signal.SIGKILL)
+        for i in range(500):
+            pub.publish(MeasuredAction(interface="snp", action="Soft Puff", event_id=i))
+        assert wait_until(lambda: logger.received() >= 500, 20.0), logger.output()
+        assert wait_until(lambda: logger.metric("teleassist_logger_segments_landed_total") >= 1, 20.0), logger.output()
+        (replacement,) = child_pids(pid, "teleassist.lake.lander")
+        assert replacement != lander
+        assert logger.stop() == 0, logger.output()
+    assert read_all(lake, Stream.MEASURED)["seq"].sort().to_list() == list(range(500))

@@ -21,6 +21,7 @@ included.
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import threading
@@ -66,9 +67,15 @@ class Service(Generic[C]):
         self.context = context
         self.log = node.log
         self.error_count = 0
+        """Failures so far, as the heartbeats report them (what health verdicts read); change it only through ``record_error``."""
         self.errors = Counter(
-            "teleassist_service_errors_total", "Events whose handling raised; the event was dropped.", registry=node.metrics.registry
+            "teleassist_service_errors_total", "Events whose handling raised (the event was dropped), or work the service failed and retries.", registry=node.metrics.registry
         )
+
+    def record_error(self) -> None:
+        """Count one failure in /metrics and in the heartbeats alike (two counts kept by hand drifted apart)."""
+        self.error_count += 1
+        self.errors.inc()
 
     def setup(self) -> None:
         """Declare subscriptions and publishers."""
@@ -170,11 +177,11 @@ class ServiceRunner(Generic[C]):
                     try:
                         service.handle(event)
                     except Exception:
-                        service.error_count += 1
-                        service.errors.inc()
+                        service.record_error()
                         log.exception("event handling failed; event dropped")
 
                 log.info("running", extra={"fields": {"session": context.session, "pid": os.getpid()}})
+                gc.freeze()  # what setup built (imports, models, tables) lives to the end: no collection rescans it
                 self.running.set()
                 node.run(handle, tick_s=tick)
                 log.info("stopping")
