@@ -9,7 +9,12 @@ bare (zenoh put of the same bytes, FIFO channel receive):
 * relay chain: this process publishes, three relay processes forward it hop
   by hop (3 hops), and this process receives the last hop.
 
-Blocks of the two variants alternate so that machine noise hits both alike.
+A third variant, **codec**, is a diagnostic floor: at every hop only what
+any typed Python relay must do — msgspec decode of the probe, a new probe,
+encode, put — without the runtime's checks, metrics and dispatch. Its ratio
+to bare shows how much of the overhead is the Python message work itself.
+
+Blocks of the variants alternate so that machine noise hits all alike.
 Prints p50/p99/p99.9 in µs and the runtime/bare ratio at p50 (target <= 1.2).
 
     python benchmarks/bus_latency.py [--rounds 4000] [--payload 128]
@@ -31,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _common import bench_line, free_port, percentiles_us  # noqa: E402
 
 from teleassist.bus import BusConfig, Node, Received  # noqa: E402
-from teleassist.schemas import LatencyProbe, Stream, encode  # noqa: E402
+from teleassist.schemas import LatencyProbe, Stream, decoder, encode  # noqa: E402
 from teleassist.schemas import keys as K  # noqa: E402
 
 SESSION = "bench"
@@ -39,6 +44,10 @@ SESSION = "bench"
 
 def bare_key(hop: int) -> str:
     return f"benchbare/hop{hop}"
+
+
+def codec_key(hop: int) -> str:
+    return f"benchcodec/hop{hop}"
 
 
 # --- relay processes --------------------------------------------------------------------------
@@ -56,6 +65,21 @@ def relay_runtime(bus: BusConfig, hop_in: int, hop_out: int) -> None:
 
         print("ready", flush=True)
         node.run(relay)
+
+
+def relay_codec(bus: BusConfig, hop_in: int, hop_out: int) -> None:
+    """Decode, build, encode, put: the Python work of a typed relay, nothing else."""
+    s = zenoh.open(bus.zenoh())
+    pub = s.declare_publisher(codec_key(hop_out), congestion_control=zenoh.CongestionControl.BLOCK, express=False)
+    sub = s.declare_subscriber(codec_key(hop_in), zenoh.handlers.FifoChannel(65536))
+    dec = decoder(Stream.PROBE)
+    print("ready", flush=True)
+    seq = 0
+    while True:
+        msg = dec.decode(sub.recv().payload.to_bytes())
+        out = LatencyProbe(hop=msg.hop + 1, payload=msg.payload, session=SESSION, source="codec", boot_ns=1, seq=seq, t_ns=time.time_ns(), origin_ns=msg.origin_ns)
+        pub.put(encode(out))
+        seq += 1
 
 
 def relay_bare(bus: BusConfig, hop_in: int, hop_out: int) -> None:
@@ -132,6 +156,25 @@ class BareEnd:
         self.s.close()
 
 
+class CodecEnd(BareEnd):
+    """The codec floor's driver: encode a probe, put, receive, decode."""
+
+    def __init__(self, bus: BusConfig, first_hop: int, last_hop: int) -> None:
+        self.s = zenoh.open(bus.zenoh())
+        self.sub = self.s.declare_subscriber(codec_key(last_hop), zenoh.handlers.FifoChannel(65536))
+        self.pub = self.s.declare_publisher(codec_key(first_hop), congestion_control=zenoh.CongestionControl.BLOCK, express=False)
+        self.dec = decoder(Stream.PROBE)
+
+    def block(self, payload: bytes, n: int) -> list[int]:
+        out = []
+        for seq in range(n):
+            t0 = time.perf_counter_ns()
+            self.pub.put(encode(LatencyProbe(payload=payload, session=SESSION, source="codec", boot_ns=1, seq=seq, t_ns=time.time_ns(), origin_ns=time.time_ns())))
+            self.dec.decode(self.sub.recv().payload.to_bytes())
+            out.append(time.perf_counter_ns() - t0)
+        return out
+
+
 def spawn_relay(kind: str, bus: BusConfig, hop_in: int, hop_out: int) -> subprocess.Popen[str]:
     proc = subprocess.Popen(
         [sys.executable, __file__, "--relay", kind, "--rendezvous", bus.rendezvous, "--hop-in", str(hop_in), "--hop-out", str(hop_out)],
@@ -142,24 +185,28 @@ def spawn_relay(kind: str, bus: BusConfig, hop_in: int, hop_out: int) -> subproc
     return proc
 
 
+VARIANTS = ("runtime", "bare", "codec")
+
+
 def measure(bus: BusConfig, hops: int, rounds: int, payload_size: int, block: int = 250) -> dict[str, list[int]]:
     """``hops`` relays; ping-pong is one echo relay from hop0 back to hop1."""
     relays = []
-    for kind in ("runtime", "bare"):
+    for kind in VARIANTS:
         for h in range(hops):
             relays.append(spawn_relay(kind, bus, h, h + 1))
-    ends = {"runtime": RuntimeEnd(bus, 0, hops), "bare": BareEnd(bus, 0, hops)}
+    ends = {"runtime": RuntimeEnd(bus, 0, hops), "bare": BareEnd(bus, 0, hops), "codec": CodecEnd(bus, 0, hops)}
     time.sleep(0.5)
     probe_bytes = len(encode(LatencyProbe(session=SESSION, source="bench", payload=b"x" * payload_size)))
     payload = b"x" * payload_size
     bare_payload = b"x" * probe_bytes  # bare zenoh carries as many bytes as the runtime's encoded probe
     try:
-        ends["runtime"].block(payload, 200)  # warm-up
-        ends["bare"].block(bare_payload, 200)
-        out: dict[str, list[int]] = {"runtime": [], "bare": []}
+        sent = {"runtime": payload, "bare": bare_payload, "codec": payload}
+        for kind in VARIANTS:
+            ends[kind].block(sent[kind], 200)  # warm-up
+        out: dict[str, list[int]] = {kind: [] for kind in VARIANTS}
         while len(out["runtime"]) < rounds:
-            out["runtime"] += ends["runtime"].block(payload, block)
-            out["bare"] += ends["bare"].block(bare_payload, block)
+            for kind in VARIANTS:
+                out[kind] += ends[kind].block(sent[kind], block)
         return out
     finally:
         for end in ends.values():
@@ -174,7 +221,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rounds", type=int, default=4000, help="measured messages per variant and set-up (default 4000)")
     ap.add_argument("--payload", type=int, default=128, help="probe payload bytes (default 128)")
-    ap.add_argument("--relay", choices=["runtime", "bare"], help=argparse.SUPPRESS)
+    ap.add_argument("--relay", choices=VARIANTS, help=argparse.SUPPRESS)
     ap.add_argument("--rendezvous", help=argparse.SUPPRESS)
     ap.add_argument("--hop-in", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--hop-out", type=int, help=argparse.SUPPRESS)
@@ -185,7 +232,7 @@ def main() -> int:
 
         ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG: never outlive the driver
         bus = BusConfig(rendezvous=args.rendezvous)
-        (relay_runtime if args.relay == "runtime" else relay_bare)(bus, args.hop_in, args.hop_out)
+        {"runtime": relay_runtime, "bare": relay_bare, "codec": relay_codec}[args.relay](bus, args.hop_in, args.hop_out)
         return 0
 
     bus = BusConfig(rendezvous=f"tcp/127.0.0.1:{free_port()}")
@@ -194,18 +241,19 @@ def main() -> int:
     try:
         for name, hops in (("pingpong", 1), ("relay3", 3)):
             r = measure(bus, hops, args.rounds, args.payload)
-            rt, bare = percentiles_us(r["runtime"]), percentiles_us(r["bare"])
+            rt, bare, codec = (percentiles_us(r[kind]) for kind in VARIANTS)
             ratio = rt["p50"] / bare["p50"]
-            results[name] = {"runtime_us": rt, "bare_us": bare, "ratio_p50": ratio}
+            results[name] = {"runtime_us": rt, "bare_us": bare, "codec_us": codec, "ratio_p50": ratio, "codec_ratio_p50": codec["p50"] / bare["p50"]}
             print(f"{name:9} {'':8} {'p50':>9} {'p99':>9} {'p99.9':>9}   (µs, {int(rt['n'])} messages each)")
-            for kind, p in (("runtime", rt), ("bare", bare)):
+            for kind, p in (("runtime", rt), ("bare", bare), ("codec", codec)):
                 print(f"{'':9} {kind:8} {p['p50']:9.1f} {p['p99']:9.1f} {p['p99.9']:9.1f}")
-            print(f"{'':9} overhead ratio at p50: {ratio:.3f} (target <= 1.2)")
+            print(f"{'':9} overhead ratio at p50: {ratio:.3f} (target <= 1.2); codec floor (decode + encode only): {codec['p50'] / bare['p50']:.3f}")
     finally:
         holder.close()
     for name, r in results.items():
         print(bench_line(f"bus_{name}_p50_ratio", "<=1.2", r["ratio_p50"], "ratio", r["ratio_p50"]))
         print(bench_line(f"bus_{name}_p99_us", "-", r["runtime_us"]["p99"], "us"))
+        print(bench_line(f"bus_{name}_codec_floor_p50_ratio", "-", r["codec_ratio_p50"], "ratio", r["codec_ratio_p50"]))
     print(json.dumps({k: {"ratio_p50": v["ratio_p50"]} for k, v in results.items()}))
     return 0
 
