@@ -217,12 +217,16 @@ class Logger(Service[LoggerConfig]):
     def _land_one(self, n: int, path: Path, recovering: bool) -> bool:
         m = self.metrics
         t0 = time.perf_counter()
+        deaths = self.lander.deaths
         try:
             landed = self.lander.land(n, path, recovering=recovering)
         except LakeError as exc:
             self.record_error()
             self.log.error("landing a WAL segment failed; will retry", extra={"fields": {"segment": n, "reason": str(exc)}})
             return False
+        if self.lander.deaths > deaths:  # it had died between segments: nothing lost, but it should not happen
+            self.record_error()
+            self.log.warning("the landing process had died; a new one took over", extra={"fields": {"exit_code": self.lander.exit_code}})
         if landed.error:
             self.record_error()
             self.log.error("landing a WAL segment failed; will retry", extra={"fields": {"segment": n, "reason": landed.error}})

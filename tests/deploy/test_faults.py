@@ -117,17 +117,36 @@ def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]
     for part in parts:  # every file reads, by pyarrow, DuckDB and Polars
         pq.read_table(part)
     con = duckdb.connect()
-    landed = set()
+    rows: list[tuple[str, str, int, int, int]] = []
     for stream in {p.parent.parent.name for p in parts}:
         glob = layout.glob(s.lake, stream)
         assert pl.scan_parquet(glob, hive_partitioning=True, missing_columns="insert").collect().height > 0
-        landed |= set(con.execute("SELECT key_expr, source, boot_ns, seq FROM read_parquet(?, union_by_name = true)", [glob]).fetchall())
+        rows += con.execute("SELECT key_expr, source, boot_ns, seq, recv_ns FROM read_parquet(?, union_by_name = true)", [glob]).fetchall()
+    landed = {r[:4] for r in rows}
+
+    # After a restart, a publisher's messages reach the new logger once zenoh has linked the two, which takes
+    # a moment that depends on the machine's load. The first message of a publisher's key that the new logger
+    # landed marks that moment: from there on, nothing of that key may be missing.
+    first_after: dict[tuple[int, str, str, int], int] = {}
+    for key_expr, source, boot_ns, seq, recv_ns in rows:
+        for i, (down, _) in enumerate(logger_down):
+            if recv_ns > down:
+                k = (i, key_expr, source, boot_ns)
+                first_after[k] = min(first_after.get(k, seq), seq)
 
     def could_receive(h) -> bool:  # type: ignore[no-untyped-def]
-        # While the logger is down it cannot receive, and what sat in its input channel at the kill (delivered by
-        # zenoh, not yet taken by the logger) was not received yet: on a loaded 2-core CI machine that is up to a
-        # second of traffic. tests/lake/test_logger_service.py checks the exact guarantee by sequence number.
-        return not any(down - 1_000_000_000 <= h.recv_ns <= back + 1_000_000_000 for down, back in logger_down)
+        # What sat in the logger's input channel at the kill (delivered by zenoh, not yet taken by the logger)
+        # was not received: on a loaded 2-core CI machine that is up to a second of traffic before the kill.
+        # tests/lake/test_logger_service.py checks the exact guarantee by sequence number.
+        if any(down - 1_000_000_000 <= h.recv_ns <= down for down, _ in logger_down):
+            return False
+        after = [(i, back) for i, (down, back) in enumerate(logger_down) if h.recv_ns > down]
+        if not after:
+            return True
+        i, back = after[-1]  # the latest restart before it
+        first = first_after.get((i, h.key_expr, h.source, h.boot_ns))
+        # a publisher of which nothing landed after the restart must still be recorded 5 s after it
+        return h.seq >= first if first is not None else h.recv_ns > back + 5_000_000_000
 
     # nor its own last heartbeat, sent after it stopped recording
     farewell = {(K.key(s.session, Stream.HEARTBEAT, "logger"), "logger", b.boot_ns, b.seq) for _, b in rec.beats if b.instance == "logger" and b.state == "stopping"}

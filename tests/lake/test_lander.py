@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import threading
 from pathlib import Path
@@ -43,21 +44,39 @@ def test_a_failed_landing_is_reported_and_the_child_carries_on(tmp_path: Path) -
     assert ok.error == "" and ok.rows == {"measured": 5}
 
 
-def test_a_dead_child_fails_the_request_and_the_next_one_redoes_the_segment_exactly_once(tmp_path: Path) -> None:
+def test_a_child_that_dies_during_a_request_fails_it_and_the_next_one_redoes_the_segment_exactly_once(tmp_path: Path) -> None:
     lander = LanderProcess(tmp_path, "w")
     try:
         lander.land(0, segment(tmp_path, 0, [measured("s", i) for i in range(5)]))
         (pid,) = child_pids(os.getpid(), "teleassist.lake.lander")
-        os.kill(pid, 9)
+        stuck = tmp_path / "stuck.wal"
+        os.mkfifo(stuck)  # the child blocks opening it: the request is in hand when the child dies
+        killer = threading.Timer(0.5, os.kill, (pid, signal.SIGKILL))
+        killer.start()
+        with pytest.raises(LakeError, match=r"died \(exit code -9\); segment 1 stays in the WAL"):
+            lander.land(1, stuck)
+        killer.join()
         path = segment(tmp_path, 1, [measured("s", 5 + i) for i in range(5)])
-        with pytest.raises(LakeError, match="died"):
-            lander.land(1, path)
-        assert path.exists(), "the segment stays in the WAL"
         again = lander.land(1, path)
     finally:
         lander.close()
-    assert again.error == "" and again.done_through == 1
+    assert again.error == "" and again.done_through == 1 and lander.deaths == 1
     assert rows(tmp_path, "measured", "s")["seq"].sort().to_list() == list(range(10))
+
+
+def test_a_child_found_dead_is_replaced_and_counted(tmp_path: Path) -> None:
+    lander = LanderProcess(tmp_path, "w")
+    try:
+        lander.start()
+        (pid,) = child_pids(os.getpid(), "teleassist.lake.lander")
+        os.kill(pid, signal.SIGKILL)
+        assert lander._proc is not None
+        assert wait_until(lambda: lander._proc.poll() is not None, 10.0)  # type: ignore[union-attr]
+        landed = lander.land(0, segment(tmp_path, 0, [measured("s", 0)]))
+    finally:
+        lander.close()
+    assert landed.rows == {"measured": 1}
+    assert lander.deaths == 1 and lander.exit_code == -9
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux-only; elsewhere the child ends at EOF")
@@ -67,6 +86,8 @@ def test_the_child_dies_with_the_thread_that_started_it(tmp_path: Path) -> None:
     owner = threading.Thread(target=lambda: lander.land(0, segment(tmp_path, 0, [measured("s", 0)])))
     owner.start()
     owner.join()
-    assert wait_until(lambda: not child_pids(os.getpid(), "teleassist.lake.lander"), 10.0)
-    assert lander._proc is not None and lander._proc.wait(5) == -9  # killed, not a clean exit
-    lander._proc = None
+    assert lander._proc is not None
+    assert wait_until(lambda: lander._proc.poll() is not None, 10.0)  # type: ignore[union-attr]
+    lander.start()  # finds it dead: killed by the kernel, not a clean exit
+    lander.close()
+    assert lander.deaths == 1 and lander.exit_code == -9

@@ -133,3 +133,15 @@ def test_a_torn_wal_tail_is_quarantined_not_dropped(tmp_path: Path, cut: float) 
     assert landed.damaged_bytes == q.stat().st_size > 0
     assert torn.endswith(q.read_bytes())
     assert rows(tmp_path, "measured", "s")["seq"].to_list() == [0]
+
+
+def test_a_session_id_is_a_plain_segment_never_a_pattern(tmp_path: Path) -> None:
+    from teleassist.lake.tables import partitions
+
+    SegmentLander(tmp_path, "w").land(0, segment(tmp_path, 0, [measured("a", 0), measured("b", 0)]))
+    assert [layout.session_of(p) for p in partitions(tmp_path, "measured")] == ["a", "b"]
+    for pattern in ("*", "a*", "[ab]", "../measured"):
+        with pytest.raises(ValueError):
+            partitions(tmp_path, "measured", pattern)
+        with pytest.raises(ValueError):
+            list(layout.parts(tmp_path, Stream.MEASURED, pattern))

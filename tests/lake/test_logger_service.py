@@ -162,5 +162,7 @@ def test_a_killed_landing_process_is_replaced_and_loses_nothing(tmp_path: Path, 
         assert wait_until(lambda: logger.metric("teleassist_logger_segments_landed_total") >= 1, 20.0), logger.output()
         (replacement,) = child_pids(pid, "teleassist.lake.lander")
         assert replacement != lander
+        assert logger.metric("teleassist_service_errors_total") == 1  # reported, in /metrics and the heartbeats
+        assert "the landing process had died" in logger.output() and "exit_code=-9" in logger.output()
         assert logger.stop() == 0, logger.output()
     assert read_all(lake, Stream.MEASURED)["seq"].sort().to_list() == list(range(500))

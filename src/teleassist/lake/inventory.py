@@ -17,7 +17,7 @@ import pyarrow.parquet as pq
 from teleassist.lake import layout
 from teleassist.lake.ingest import wal_dir, writers
 from teleassist.lake.locks import writer_is_live
-from teleassist.lake.tables import GAPS, REJECTED, partitions, session_of
+from teleassist.lake.tables import GAPS, REJECTED, partitions
 from teleassist.lake.wal import segments
 
 
@@ -107,7 +107,7 @@ def summarize(lake: Path, session: str | None = None) -> LakeSummary:
     lake = Path(lake)
     by_session: dict[str, SessionSummary] = {}
     for part_dir in partitions(lake, session=session):
-        sid = session_of(part_dir)
+        sid = layout.session_of(part_dir)
         s = by_session.setdefault(sid, SessionSummary(session=sid))
         files = sorted(p for p in part_dir.glob("*.parquet") if layout.is_part(p))
         if not files:

@@ -76,11 +76,20 @@ class LanderProcess:
         self._proc: subprocess.Popen[bytes] | None = None
         self._exit_code: int | None = None
         self._decoder = msgspec.json.Decoder(LandReply)
+        self.deaths = 0
+        """Children that died (found dead, or died during a request); the logger reports each."""
+
+    @property
+    def exit_code(self) -> int | None:
+        """How the last dead child ended (negative: killed by that signal)."""
+        return self._exit_code
 
     def start(self) -> None:
-        """Start the child now (imports take about a second) rather than at the first segment."""
-        if self._proc is not None and self._proc.poll() is None:
-            return
+        """Start the child now (imports take about a second) rather than at the first segment; replace a dead one."""
+        if self._proc is not None:
+            if self._proc.poll() is None:
+                return
+            self._reap()
         argv = [sys.executable, "-m", "teleassist.lake.lander", "--lake", str(self.lake), "--writer", self.writer]
         argv += ["--compression", self.compression, "--parent", str(os.getpid())]
         if self.compact is not None:
@@ -105,10 +114,18 @@ class LanderProcess:
         return self._decoder.decode(line)
 
     def _reap(self) -> None:
+        """Collect a dead (or dying) child and its pipes."""
         proc, self._proc = self._proc, None
-        if proc is not None:
-            proc.kill()
-            self._exit_code = proc.wait()
+        if proc is None:
+            return
+        proc.kill()
+        self._exit_code = proc.wait()
+        self.deaths += 1
+        for pipe in (proc.stdin, proc.stdout):
+            try:
+                pipe.close()  # type: ignore[union-attr]
+            except OSError:
+                pass
 
     def close(self, timeout_s: float = 30.0) -> None:
         """EOF on the child's stdin ends it after the segment in hand; killed after ``timeout_s``."""

@@ -34,8 +34,18 @@ def stream_dir(lake: Path, stream: Stream | str) -> Path:
     return Path(lake) / Stream(stream).value
 
 
+def partition_name(session: str | None) -> str:
+    """``session=<id>``, or the pattern of every session for None; an id is a plain segment, never a pattern."""
+    return f"session={K.check_segment(session, 'session id')}" if session else "session=*"
+
+
+def session_of(partition: Path) -> str:
+    """The session id of a partition folder (``session=<id>``)."""
+    return partition.name.split("=", 1)[1]
+
+
 def partition_dir(lake: Path, stream: Stream | str, session: str) -> Path:
-    return stream_dir(lake, stream) / f"session={K.check_segment(session, 'session id')}"
+    return stream_dir(lake, stream) / partition_name(session)
 
 
 def part_name(first_t_ns: int, writer: str, n: int) -> str:
@@ -54,14 +64,14 @@ def sessions(lake: Path) -> list[str]:
     for stream in Stream:
         d = stream_dir(lake, stream)
         if d.is_dir():
-            found.update(p.name.split("=", 1)[1] for p in d.glob("session=*") if any(p.glob("*.parquet")))
+            found.update(session_of(p) for p in d.glob(partition_name(None)) if any(p.glob("*.parquet")))
     return sorted(found)
 
 
 def parts(lake: Path, stream: Stream | str | None = None, session: str | None = None) -> Iterator[Path]:
-    """Every data file, optionally of one stream and/or session, in name order (a session id is a plain segment, never a pattern)."""
+    """Every data file, optionally of one stream and/or session, in name order."""
     streams = [Stream(stream)] if stream is not None else list(Stream)
-    pattern = f"session={K.check_segment(session, 'session id')}" if session else "session=*"
+    pattern = partition_name(session)
     for s in streams:
         d = stream_dir(lake, s)
         yield from sorted(d.glob(f"{pattern}/part-*.parquet"))

@@ -32,8 +32,8 @@ from pathlib import Path
 import pyarrow as pa
 
 from teleassist import __version__
+from teleassist.lake.layout import partition_name
 from teleassist.schemas import Stream
-from teleassist.schemas import keys as K
 
 GAPS = "_gaps"
 REJECTED = "_rejected"
@@ -75,18 +75,14 @@ def partition(lake: Path, dataset: str, session: str) -> Path:
     """``<lake>/<dataset>/session=<session>`` for a stream or a table."""
     if dataset not in DATASETS:
         raise ValueError(f"unknown dataset {dataset!r}; one of {', '.join(DATASETS)}")
-    return Path(lake) / dataset / f"session={K.check_segment(session, 'session id')}"
+    return Path(lake) / dataset / partition_name(session)
 
 
 def partitions(lake: Path, dataset: str | None = None, session: str | None = None) -> list[Path]:
     """Existing partition folders, optionally of one dataset and/or session, in name order."""
     names = [dataset] if dataset else list(DATASETS)
-    pattern = f"session={session}" if session else "session=*"
+    pattern = partition_name(session)
     return [p for name in names for p in sorted((Path(lake) / name).glob(pattern)) if p.is_dir()]
-
-
-def session_of(partition_dir: Path) -> str:
-    return partition_dir.name.split("=", 1)[1]
 
 
 def table(schema: pa.Schema, rows: list[tuple[object, ...]]) -> pa.Table:
