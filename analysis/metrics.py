@@ -38,10 +38,11 @@ import duckdb
 import msgspec
 import polars as pl
 
+from teleassist.model.assistance import PAPER_CONDITIONS
 from teleassist.task.metrics import SUCCESS_DISTANCE
 from teleassist.task.trial import Trial
 
-CONDITIONS: tuple[str, ...] = ("none", "filter", "corrective")
+CONDITIONS = PAPER_CONDITIONS
 """Assistance conditions in report order."""
 INTERVENED = ("filtered", "corrected")
 

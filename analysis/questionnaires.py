@@ -29,8 +29,9 @@ import duckdb
 import polars as pl
 
 from teleassist.analysis.metrics import CONDITIONS
+from teleassist.schemas.study import TLX_SUBSCALES
 
-TLX_ITEMS: tuple[str, ...] = ("mental", "physical", "temporal", "performance", "effort", "frustration")
+TLX_ITEMS = TLX_SUBSCALES
 TLX_PAIRS: frozenset[frozenset[str]] = frozenset(frozenset(p) for p in itertools.combinations(TLX_ITEMS, 2))
 RANKING_ITEMS: tuple[str, ...] = ("preference", "intuitiveness", "helpfulness", "difficulty")
 LIKERT_MIDPOINT = 4

@@ -89,6 +89,9 @@ class SessionEvent(Header, tag="session_event", kw_only=True):
 
 Instrument = Literal["nasa_tlx", "nasa_tlx_weights", "likert", "ranking"]
 
+TLX_SUBSCALES: tuple[str, ...] = ("mental", "physical", "temporal", "performance", "effort", "frustration")
+"""The ``nasa_tlx`` item ids, in the order of Hart & Staveland (the study app asks them, the analysis scores them)."""
+
 
 class QuestionnaireResponse(Header, tag="questionnaire", kw_only=True):
     """One completed questionnaire.

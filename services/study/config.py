@@ -6,14 +6,13 @@ from typing import Literal
 
 import msgspec
 
+from teleassist.model.assistance import PAPER_CONDITIONS
 from teleassist.runtime.config import ServiceConfig
 
 Design = Literal["abccba", "abcabc"]
 TrialSource = Literal["generator", "argallab-2020"]
 Cue = Literal["off", "visual", "sound"]
 
-CONDITIONS: tuple[str, ...] = ("none", "filter", "corrective")
-"""The paper's three assistance conditions, by assistance-plugin name."""
 
 PARTICIPANT_RULE = r"^(?=[A-Za-z0-9._-]*[0-9])[A-Za-z0-9][A-Za-z0-9._-]{0,31}$"
 """A pseudonymous code such as ``P07``: letters, digits, '.', '_' and '-', at least one digit, at most 32 characters."""
@@ -58,7 +57,7 @@ class StudyConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     proficiency_l2: float = 0.22
     """Phase 1 is passed when every fitted p(φi|a) row is within this L2 distance of the true one-hot."""
 
-    conditions: list[str] = msgspec.field(default_factory=lambda: list(CONDITIONS))
+    conditions: list[str] = msgspec.field(default_factory=lambda: list(PAPER_CONDITIONS))
     """Assistance conditions (assistance plugin names) compared in the evaluation."""
     blocks_per_condition: int = 2
     """Evaluation blocks per condition."""

@@ -347,3 +347,10 @@ def test_no_optimal_action_is_none_or_the_empty_string_of_the_messages() -> None
     assistant = Assistant(one_hot_model(), CORRECTIVE)
     assert assistant.decide("t", "", "Hard Sip") == assistant.decide("t", None, "Hard Sip")
     assert assistant.decide("t", "", "Hard Sip").output == ""
+
+
+def test_the_paper_conditions_are_the_built_in_policies_in_the_papers_order() -> None:
+    from teleassist.model.assistance import PAPER_CONDITIONS
+
+    assert tuple(p.name for p in (NONE, FILTER, CORRECTIVE)) == PAPER_CONDITIONS
+    assert set(PAPER_CONDITIONS) <= set(installed_policies())

@@ -470,3 +470,11 @@ def test_the_2020_configurations_fill_each_condition_s_blocks_in_index_order(arg
         assert [t.index for t in b.trials] == sorted(t.index for t in b.trials)
     with pytest.raises(ConfigError, match="the plan needs"):
         plan_blocks(order, trials_per_block=7, source="argallab-2020", seed=0, participant_index=0)
+
+
+def test_the_study_asks_the_tlx_subscales_of_the_schema_in_order() -> None:
+    """The analysis scores :data:`TLX_SUBSCALES`; a subscale the app asked under another id would go unscored."""
+    from teleassist.schemas.study import TLX_SUBSCALES
+    from teleassist.services.study.questionnaires import TLX_ITEMS
+
+    assert tuple(i.id for i in TLX_ITEMS) == TLX_SUBSCALES

@@ -43,6 +43,10 @@ from teleassist.model.user_model import UserModel
 from teleassist.model.vocabulary import NO_COMMAND, ControlMapping
 from teleassist.schemas import AssistanceDecision, Outcome
 
+PAPER_CONDITIONS: tuple[str, ...] = ("none", "filter", "corrective")
+"""The paper's three assistance conditions, by assistance-plugin name, in its order (schedules, tables, plots and
+statistics follow it; the built-in plugins of these names are in :mod:`teleassist.plugins.assistance`)."""
+
 OUTCOMES: tuple[Outcome, ...] = ("passed", "filtered", "corrected")
 """Outcome codes of the array API are indices into this tuple."""
 PASSED, FILTERED, CORRECTED = 0, 1, 2

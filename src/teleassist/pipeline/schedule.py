@@ -15,6 +15,7 @@ from typing import Annotated, Literal
 import msgspec
 
 from teleassist.errors import ConfigError
+from teleassist.model.assistance import PAPER_CONDITIONS
 from teleassist.task import Trial, sample_trials
 
 Condition = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9_.\-]{1,64}$", description="An installed assistance policy, e.g. none, filter, corrective.")]
@@ -26,7 +27,7 @@ class ScheduleConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
     trials: Literal["generated", "argallab-2020", "study"] = "generated"
     """generated: seeded random trials; argallab-2020: the 2020 study's configurations from the fixture pack, each under its own condition;
     study: no schedule of its own, each trial is asked for by a TrialControl on ``control/trial`` (the study service's console)."""
-    conditions: Annotated[list[Condition], msgspec.Meta(min_length=1, max_length=64)] = msgspec.field(default_factory=lambda: ["none", "filter", "corrective"])
+    conditions: Annotated[list[Condition], msgspec.Meta(min_length=1, max_length=64)] = msgspec.field(default_factory=lambda: list(PAPER_CONDITIONS))
     """Block order: one block per entry, repeated ``blocks`` times."""
     blocks: Annotated[int, msgspec.Meta(ge=1, le=100)] = 1
     """How often the block order repeats (the study ran 2)."""

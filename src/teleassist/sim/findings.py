@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import polars as pl
 
+from teleassist.model.assistance import PAPER_CONDITIONS
+
 ACCURATE = 0.3
 """Internal-model noise up to which the claim is made."""
 STRICT_FROM = 0.3
@@ -89,7 +91,7 @@ def paper_finding(comparisons: pl.DataFrame, *, alpha: float = 0.001) -> Finding
     from scipy.special import ndtri
 
     conditions = set(comparisons["baseline"].to_list()) | set(comparisons["condition"].to_list())
-    if not {"none", "filter", "corrective"} <= conditions:
+    if not set(PAPER_CONDITIONS) <= conditions:
         return None
 
     def diff(ui: float, um: float, a: str, b: str) -> tuple[float, float]:

@@ -50,7 +50,7 @@ import msgspec
 import numpy as np
 
 from teleassist.errors import ConfigError
-from teleassist.model.assistance import DEFAULT_EPSILON
+from teleassist.model.assistance import DEFAULT_EPSILON, PAPER_CONDITIONS
 from teleassist.model.noise import NOISE_MODELS
 from teleassist.synthetic.episodes import DEFAULT_MAX_STEPS
 from teleassist.task.graph import TaskGraph, build_graph
@@ -61,7 +61,6 @@ FACTORS: tuple[Factor, ...] = ("turns", "start_corner", "start_direction", "star
 """The trial factors a grid can cross; the rest are drawn per episode."""
 
 NOISE_LEVELS = (0.1, 0.3, 0.5, 0.7)
-CONDITIONS = ("none", "filter", "corrective")
 
 
 class Grid(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
@@ -75,7 +74,7 @@ class Grid(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True
     """Levels η of the noise in p(φi|a), the internal model; 0 = exact, 1 = as noisy as the definition goes."""
     noise_um_ui: tuple[float, ...] = NOISE_LEVELS
     """Levels η of the noise in p(φm|φi), the input distortion."""
-    assistance: tuple[str, ...] = CONDITIONS
+    assistance: tuple[str, ...] = PAPER_CONDITIONS
     """Assistance policies by plugin name (entry-point group ``teleassist.assistance``)."""
     epsilon: tuple[float, ...] = (DEFAULT_EPSILON,)
     """Entropy thresholds ε (normalised entropy), always crossed."""

@@ -70,6 +70,7 @@ import polars as pl
 from teleassist import __version__
 from teleassist.errors import ConfigError, TeleassistError
 from teleassist.lake import layout
+from teleassist.model.assistance import PAPER_CONDITIONS
 from teleassist.model.errors import DataError
 from teleassist.model.vocabulary import SIP_AND_PUFF
 from teleassist.schemas import (
@@ -123,7 +124,6 @@ COMMAND_WINDOW_S = 0.05
 COMMAND_LOOKAHEAD = 3
 PHASE1_WINDOW_S = 5.0
 """The study's phase-1 answer window, seconds."""
-TIMELINE_CONDITIONS = ("none", "filter", "corrective")
 _COMMANDS = frozenset(SIP_AND_PUFF.actions)
 _STOPPED = "input stopped"
 _PER_INTERFACE = frozenset({Stream.RAW, Stream.MEASURED, Stream.INFERENCE, Stream.DECISION, Stream.COMMAND})
@@ -439,7 +439,7 @@ class _Subject:
 
 
 def _timeline_order(trials: Iterable[TrialFile]) -> list[TrialFile]:
-    return sorted(trials, key=lambda t: (t.block, TIMELINE_CONDITIONS.index(CONDITION_POLICY[t.condition]), t.trial))
+    return sorted(trials, key=lambda t: (t.block, PAPER_CONDITIONS.index(CONDITION_POLICY[t.condition]), t.trial))
 
 
 def _study_model(path: Path, subject: str, src: Path) -> Any:
