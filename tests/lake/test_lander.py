@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 import signal
 import sys
@@ -91,3 +92,18 @@ def test_the_child_dies_with_the_thread_that_started_it(tmp_path: Path) -> None:
     lander.start()  # finds it dead: killed by the kernel, not a clean exit
     lander.close()
     assert lander.deaths == 1 and lander.exit_code == -9
+
+
+def test_a_garbled_reply_or_a_failed_start_is_a_lake_error_never_a_crash(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    lander = LanderProcess(tmp_path, "w")
+    lander.start()
+    assert lander._proc is not None and lander._proc.stdout is not None
+    real = lander._proc.stdout
+    monkeypatch.setattr(lander._proc, "stdout", io.BytesIO(b"not json\n"))
+    with pytest.raises(LakeError, match="answered b'not json"):
+        lander.land(0, segment(tmp_path, 0, [measured("s", 0)]))
+    real.close()
+    assert lander.deaths == 1  # the child that said it is gone; the next request gets a new one
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "no-python"))
+    with pytest.raises(LakeError, match="cannot start the landing process"):
+        lander.land(0, tmp_path / "seg.wal")

@@ -95,10 +95,14 @@ class LanderProcess:
         if self.compact is not None:
             p = self.compact
             argv += ["--compact", f"{p.min_files},{p.small_bytes},{p.target_bytes}"]
-        self._proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+        try:
+            self._proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+        except OSError as exc:  # no memory or processes left: the segments wait in the WAL, and landing retries
+            raise LakeError(f"cannot start the landing process of writer {self.writer}: {exc}") from None
 
     def land(self, n: int, path: Path, *, recovering: bool = False) -> LandReply:
-        """Land one segment in the child; :class:`LakeError` if the child died on the way (it restarts next time)."""
+        """Land one segment in the child; :class:`LakeError` if it cannot start, died on the way or answered
+        garbage (a new child takes the next request)."""
         self.start()
         proc = self._proc
         assert proc is not None and proc.stdin is not None and proc.stdout is not None
@@ -111,7 +115,11 @@ class LanderProcess:
         if not line:
             self._reap()
             raise LakeError(f"the landing process of writer {self.writer} died (exit code {self._exit_code}); segment {n} stays in the WAL")
-        return self._decoder.decode(line)
+        try:
+            return self._decoder.decode(line)
+        except msgspec.DecodeError as exc:
+            self._reap()
+            raise LakeError(f"the landing process of writer {self.writer} answered {line[:80]!r}: {exc}; segment {n} stays in the WAL") from None
 
     def _reap(self) -> None:
         """Collect a dead (or dying) child and its pipes."""
