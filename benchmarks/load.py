@@ -160,10 +160,19 @@ def family(pid: int) -> list[int]:
     return [pid, *kids]
 
 
+def _reaped(pid: int) -> float:
+    """CPU time of a process's children that ended and were waited for (stat cutime + cstime), s."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[13]) + int(fields[14])) / os.sysconf("SC_CLK_TCK")
+
+
 def cpu_s(pid: int) -> float:
-    """User + system CPU time of a service (its process and its children) so far, s."""
+    """User + system CPU time of a service (its process, its live children and those it reaped) so far, s."""
     pid, *kids = family(pid)
-    return _own(pid, float("nan")) + sum(_own(k, 0.0) for k in kids)  # a child that just ended counts 0
+    return _own(pid, float("nan")) + _reaped(pid) + sum(_own(k, 0.0) for k in kids)
 
 
 def _rss(pid: int, missing: float) -> float:

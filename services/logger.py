@@ -49,6 +49,10 @@ from teleassist.schemas import Stream
 from teleassist.schemas import keys as K
 
 
+STOP_RETRIES = 3
+"""Attempts to land a segment once stopping, before leaving it (and the rest) in the WAL for the next start."""
+
+
 class LoggerConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """``[services.logger]``: what to record and how hard to try to keep it."""
 
@@ -197,7 +201,11 @@ class Logger(Service[LoggerConfig]):
     def _land_loop(self) -> None:
         """Runs on its own thread, which owns the landing process (it must not outlive this thread)."""
         try:
-            self.lander.start()
+            try:
+                self.lander.start()
+            except LakeError as exc:  # land() tries again for every segment
+                self.record_error()
+                self.log.error("the landing process did not start; will retry", extra={"fields": {"reason": str(exc)}})
             self._land_all()
         finally:
             self.lander.close()
@@ -205,9 +213,12 @@ class Logger(Service[LoggerConfig]):
     def _land_all(self) -> None:
         while (item := self._sealed.get()) is not None:
             n, path, size, recovering = item
+            failures_while_stopping = 0
             while not self._land_one(n, path, recovering):
-                if self.node.stopping and self._sealed.empty():
-                    return  # what is left stays in the WAL for the next start
+                failures_while_stopping += self.node.stopping
+                if failures_while_stopping >= STOP_RETRIES:
+                    self.log.error("stopping with segments not landed; the next start lands them", extra={"fields": {"from_segment": n}})
+                    return  # what is left stays in the WAL
                 time.sleep(1.0)
             with self._backlog:
                 self._backlog_bytes -= size

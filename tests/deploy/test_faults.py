@@ -127,12 +127,14 @@ def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]
     # After a restart, a publisher's messages reach the new logger once zenoh has linked the two, which takes
     # a moment that depends on the machine's load. The first message of a publisher's key that the new logger
     # landed marks that moment: from there on, nothing of that key may be missing.
-    first_after: dict[tuple[int, str, str, int], int] = {}
+    first_after: dict[tuple[int, str, str, int], tuple[int, int]] = {}
     for key_expr, source, boot_ns, seq, recv_ns in rows:
         for i, (down, _) in enumerate(logger_down):
             if recv_ns > down:
                 k = (i, key_expr, source, boot_ns)
-                first_after[k] = min(first_after.get(k, seq), seq)
+                first_after[k] = min(first_after.get(k, (seq, recv_ns)), (seq, recv_ns))
+    late = {k: (recv_ns - logger_down[k[0]][1]) / 1e9 for k, (_, recv_ns) in first_after.items() if recv_ns > logger_down[k[0]][1] + 5_000_000_000}
+    assert not late, f"after a restart the logger's first message of these keys came more than 5 s after it was back: {late}"
 
     def could_receive(h) -> bool:  # type: ignore[no-untyped-def]
         # What sat in the logger's input channel at the kill (delivered by zenoh, not yet taken by the logger)
@@ -146,7 +148,7 @@ def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]
         i, back = after[-1]  # the latest restart before it
         first = first_after.get((i, h.key_expr, h.source, h.boot_ns))
         # a publisher of which nothing landed after the restart must still be recorded 5 s after it
-        return h.seq >= first if first is not None else h.recv_ns > back + 5_000_000_000
+        return h.seq >= first[0] if first is not None else h.recv_ns > back + 5_000_000_000
 
     # nor its own last heartbeat, sent after it stopped recording
     farewell = {(K.key(s.session, Stream.HEARTBEAT, "logger"), "logger", b.boot_ns, b.seq) for _, b in rec.beats if b.instance == "logger" and b.state == "stopping"}

@@ -136,7 +136,7 @@ def test_a_torn_wal_tail_is_quarantined_not_dropped(tmp_path: Path, cut: float) 
 
 
 def test_a_session_id_is_a_plain_segment_never_a_pattern(tmp_path: Path) -> None:
-    from teleassist.lake.tables import partitions
+    from teleassist.lake.tables import partition, partitions
 
     SegmentLander(tmp_path, "w").land(0, segment(tmp_path, 0, [measured("a", 0), measured("b", 0)]))
     assert [layout.session_of(p) for p in partitions(tmp_path, "measured")] == ["a", "b"]
@@ -145,3 +145,8 @@ def test_a_session_id_is_a_plain_segment_never_a_pattern(tmp_path: Path) -> None
             partitions(tmp_path, "measured", pattern)
         with pytest.raises(ValueError):
             list(layout.parts(tmp_path, Stream.MEASURED, pattern))
+    for empty in ("", "*"):  # a write target is never a glob
+        with pytest.raises(ValueError):
+            layout.partition_dir(tmp_path, Stream.MEASURED, empty)
+        with pytest.raises(ValueError):
+            partition(tmp_path, "measured", empty)

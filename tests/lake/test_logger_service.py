@@ -146,7 +146,7 @@ def test_a_second_logger_on_the_same_wal_refuses_to_start(tmp_path: Path, bus: B
 
 def test_a_killed_landing_process_is_replaced_and_loses_nothing(tmp_path: Path, bus: BusConfig, session_id: str, logger_factory) -> None:
     lake = tmp_path / "lake"
-    logger = logger_factory(session_id, lake, "rotate_s=0.1")
+    logger = logger_factory(session_id, lake, "rotate_s=0.1", "streams=['measured']")  # idle until we publish
     with Node(service="pub", session=session_id, bus=bus) as node:
         logger.start(node)
         assert logger.proc is not None
@@ -162,7 +162,7 @@ def test_a_killed_landing_process_is_replaced_and_loses_nothing(tmp_path: Path, 
         assert wait_until(lambda: logger.metric("teleassist_logger_segments_landed_total") >= 1, 20.0), logger.output()
         (replacement,) = child_pids(pid, "teleassist.lake.lander")
         assert replacement != lander
-        assert logger.metric("teleassist_service_errors_total") == 1  # reported, in /metrics and the heartbeats
+        assert logger.metric("teleassist_service_errors_total") == 1  # reported (the heartbeats carry the same count)
         assert "the landing process had died" in logger.output() and "exit_code=-9" in logger.output()
         assert logger.stop() == 0, logger.output()
     assert read_all(lake, Stream.MEASURED)["seq"].sort().to_list() == list(range(500))

@@ -34,9 +34,13 @@ def stream_dir(lake: Path, stream: Stream | str) -> Path:
     return Path(lake) / Stream(stream).value
 
 
-def partition_name(session: str | None) -> str:
-    """``session=<id>``, or the pattern of every session for None; an id is a plain segment, never a pattern."""
-    return f"session={K.check_segment(session, 'session id')}" if session else "session=*"
+ALL_PARTITIONS = "session=*"
+"""The glob of every session's partition folder."""
+
+
+def partition_name(session: str) -> str:
+    """``session=<id>``; an id is a plain segment, never a pattern (an empty or wildcard id is refused)."""
+    return f"session={K.check_segment(session, 'session id')}"
 
 
 def session_of(partition: Path) -> str:
@@ -64,14 +68,14 @@ def sessions(lake: Path) -> list[str]:
     for stream in Stream:
         d = stream_dir(lake, stream)
         if d.is_dir():
-            found.update(session_of(p) for p in d.glob(partition_name(None)) if any(p.glob("*.parquet")))
+            found.update(session_of(p) for p in d.glob(ALL_PARTITIONS) if any(p.glob("*.parquet")))
     return sorted(found)
 
 
 def parts(lake: Path, stream: Stream | str | None = None, session: str | None = None) -> Iterator[Path]:
     """Every data file, optionally of one stream and/or session, in name order."""
     streams = [Stream(stream)] if stream is not None else list(Stream)
-    pattern = partition_name(session)
+    pattern = partition_name(session) if session else ALL_PARTITIONS
     for s in streams:
         d = stream_dir(lake, s)
         yield from sorted(d.glob(f"{pattern}/part-*.parquet"))

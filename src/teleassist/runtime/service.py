@@ -67,6 +67,7 @@ class Service(Generic[C]):
         self.context = context
         self.log = node.log
         self.error_count = 0
+        self._error_lock = threading.Lock()
         """Failures so far, as the heartbeats report them (what health verdicts read); change it only through ``record_error``."""
         self.errors = Counter(
             "teleassist_service_errors_total", "Events whose handling raised (the event was dropped), or work the service failed and retries.", registry=node.metrics.registry
@@ -74,7 +75,8 @@ class Service(Generic[C]):
 
     def record_error(self) -> None:
         """Count one failure in /metrics and in the heartbeats alike (two counts kept by hand drifted apart)."""
-        self.error_count += 1
+        with self._error_lock:  # the loop and a service's own threads (the logger's lander) both record
+            self.error_count += 1
         self.errors.inc()
 
     def setup(self) -> None:
@@ -132,8 +134,11 @@ class ServiceRunner(Generic[C]):
     ``node`` while it runs.
     """
 
-    def __init__(self, cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger) -> None:
+    def __init__(self, cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger, freeze: bool = False) -> None:
         self.cls, self.config, self.context, self.log = cls, config, context, log
+        self.freeze = freeze
+        """``gc.freeze()`` after setup: for a process of its own (a full collection of a service's start-up objects
+        took ~14 ms, a latency stall); never in a shared process such as a test's, whose garbage it would pin."""
         self.registry = CollectorRegistry()
         self.node = Node(service=cls.kind, instance=context.instance, session=context.session, bus=context.deployment.bus, registry=self.registry, log=log)
         self.service: Service[C] | None = None
@@ -181,7 +186,9 @@ class ServiceRunner(Generic[C]):
                         log.exception("event handling failed; event dropped")
 
                 log.info("running", extra={"fields": {"session": context.session, "pid": os.getpid()}})
-                gc.freeze()  # what setup built (imports, models, tables) lives to the end: no collection rescans it
+                if self.freeze:  # what setup built (imports, models, tables) lives to the end: no collection rescans it
+                    gc.collect()
+                    gc.freeze()
                 self.running.set()
                 node.run(handle, tick_s=tick)
                 log.info("stopping")
@@ -196,4 +203,4 @@ class ServiceRunner(Generic[C]):
 
 def run_service(cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger) -> int:
     """Run one service until SIGINT/SIGTERM; returns the exit code."""
-    return ServiceRunner(cls, config, context, log=log).run()
+    return ServiceRunner(cls, config, context, log=log, freeze=True).run()
