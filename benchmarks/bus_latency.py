@@ -50,6 +50,11 @@ def codec_key(hop: int) -> str:
     return f"benchcodec/hop{hop}"
 
 
+def codec_probe(payload: bytes, seq: int, origin_ns: int, hop: int = 0) -> bytes:
+    """An encoded probe with a header stamped by hand, as the codec floor sends it."""
+    return encode(LatencyProbe(hop=hop, payload=payload, session=SESSION, source="codec", boot_ns=1, seq=seq, t_ns=time.time_ns(), origin_ns=origin_ns))
+
+
 # --- relay processes --------------------------------------------------------------------------
 def relay_runtime(bus: BusConfig, hop_in: int, hop_out: int) -> None:
     node = Node(service="relay", instance=f"relay{hop_in}", session=SESSION, bus=bus)
@@ -77,8 +82,7 @@ def relay_codec(bus: BusConfig, hop_in: int, hop_out: int) -> None:
     seq = 0
     while True:
         msg = dec.decode(sub.recv().payload.to_bytes())
-        out = LatencyProbe(hop=msg.hop + 1, payload=msg.payload, session=SESSION, source="codec", boot_ns=1, seq=seq, t_ns=time.time_ns(), origin_ns=msg.origin_ns)
-        pub.put(encode(out))
+        pub.put(codec_probe(msg.payload, seq, msg.origin_ns, msg.hop + 1))
         seq += 1
 
 
@@ -136,10 +140,12 @@ class RuntimeEnd:
 
 
 class BareEnd:
+    key = staticmethod(bare_key)
+
     def __init__(self, bus: BusConfig, first_hop: int, last_hop: int) -> None:
         self.s = zenoh.open(bus.zenoh())
-        self.sub = self.s.declare_subscriber(bare_key(last_hop), zenoh.handlers.FifoChannel(65536))
-        self.pub = self.s.declare_publisher(bare_key(first_hop), congestion_control=zenoh.CongestionControl.BLOCK, express=False)  # the QoS of the runtime's publishers
+        self.sub = self.s.declare_subscriber(self.key(last_hop), zenoh.handlers.FifoChannel(65536))
+        self.pub = self.s.declare_publisher(self.key(first_hop), congestion_control=zenoh.CongestionControl.BLOCK, express=False)  # the QoS of the runtime's publishers
 
     def block(self, payload: bytes, n: int) -> list[int]:
         out = []
@@ -159,17 +165,17 @@ class BareEnd:
 class CodecEnd(BareEnd):
     """The codec floor's driver: encode a probe, put, receive, decode."""
 
+    key = staticmethod(codec_key)
+
     def __init__(self, bus: BusConfig, first_hop: int, last_hop: int) -> None:
-        self.s = zenoh.open(bus.zenoh())
-        self.sub = self.s.declare_subscriber(codec_key(last_hop), zenoh.handlers.FifoChannel(65536))
-        self.pub = self.s.declare_publisher(codec_key(first_hop), congestion_control=zenoh.CongestionControl.BLOCK, express=False)
+        super().__init__(bus, first_hop, last_hop)
         self.dec = decoder(Stream.PROBE)
 
     def block(self, payload: bytes, n: int) -> list[int]:
         out = []
         for seq in range(n):
             t0 = time.perf_counter_ns()
-            self.pub.put(encode(LatencyProbe(payload=payload, session=SESSION, source="codec", boot_ns=1, seq=seq, t_ns=time.time_ns(), origin_ns=time.time_ns())))
+            self.pub.put(codec_probe(payload, seq, time.time_ns()))
             self.dec.decode(self.sub.recv().payload.to_bytes())
             out.append(time.perf_counter_ns() - t0)
         return out
@@ -185,7 +191,8 @@ def spawn_relay(kind: str, bus: BusConfig, hop_in: int, hop_out: int) -> subproc
     return proc
 
 
-VARIANTS = ("runtime", "bare", "codec")
+RELAYS = {"runtime": relay_runtime, "bare": relay_bare, "codec": relay_codec}
+VARIANTS = tuple(RELAYS)
 
 
 def measure(bus: BusConfig, hops: int, rounds: int, payload_size: int, block: int = 250) -> dict[str, list[int]]:
@@ -232,7 +239,7 @@ def main() -> int:
 
         ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG: never outlive the driver
         bus = BusConfig(rendezvous=args.rendezvous)
-        {"runtime": relay_runtime, "bare": relay_bare, "codec": relay_codec}[args.relay](bus, args.hop_in, args.hop_out)
+        RELAYS[args.relay](bus, args.hop_in, args.hop_out)
         return 0
 
     bus = BusConfig(rendezvous=f"tcp/127.0.0.1:{free_port()}")

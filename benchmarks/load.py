@@ -139,12 +139,14 @@ class Device:
         os.close(self.fd)
 
 
-def _own(pid: int, missing: float) -> float:
+def _cpu(pid: int, missing: float, *, reaped: bool = False) -> float:
+    """User + system CPU time of a process (with ``reaped``: plus its children that ended and were waited for), s."""
     try:
         fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     except OSError:
         return missing
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    ticks = int(fields[11]) + int(fields[12]) + (int(fields[13]) + int(fields[14]) if reaped else 0)
+    return ticks / os.sysconf("SC_CLK_TCK")
 
 
 def family(pid: int) -> list[int]:
@@ -160,19 +162,10 @@ def family(pid: int) -> list[int]:
     return [pid, *kids]
 
 
-def _reaped(pid: int) -> float:
-    """CPU time of a process's children that ended and were waited for (stat cutime + cstime), s."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return 0.0
-    return (int(fields[13]) + int(fields[14])) / os.sysconf("SC_CLK_TCK")
-
-
-def cpu_s(pid: int) -> float:
-    """User + system CPU time of a service (its process, its live children and those it reaped) so far, s."""
-    pid, *kids = family(pid)
-    return _own(pid, float("nan")) + _reaped(pid) + sum(_own(k, 0.0) for k in kids)
+def cpu_s(procs: list[int]) -> float:
+    """User + system CPU time of a service (its :func:`family`: process, live children, and those it reaped) so far, s."""
+    pid, *kids = procs
+    return _cpu(pid, float("nan"), reaped=True) + sum(_cpu(k, 0.0) for k in kids)
 
 
 def _rss(pid: int, missing: float) -> float:
@@ -184,9 +177,9 @@ def _rss(pid: int, missing: float) -> float:
     return int(m.group(1)) / 1024 if m else missing
 
 
-def rss_mb(pid: int) -> float:
-    """Resident memory of a service: its process and its children, MB."""
-    pid, *kids = family(pid)
+def rss_mb(procs: list[int]) -> float:
+    """Resident memory of a service (its :func:`family`: process and children), MB."""
+    pid, *kids = procs
     return _rss(pid, float("nan")) + sum(_rss(k, 0.0) for k in kids)
 
 
@@ -204,8 +197,9 @@ class Memory:
     def _run(self) -> None:
         while not self._stop.wait(1.0):
             now = time.monotonic()
-            self.samples.append((now, {i: rss_mb(p) for i, p in self.pids.items()}))
-            self.cpu.append((now, {i: cpu_s(p) for i, p in self.pids.items()}))
+            families = {i: family(p) for i, p in self.pids.items()}  # one scan of /proc per service and sample
+            self.samples.append((now, {i: rss_mb(f) for i, f in families.items()}))
+            self.cpu.append((now, {i: cpu_s(f) for i, f in families.items()}))
 
     def stop(self) -> None:
         self._stop.set()

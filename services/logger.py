@@ -231,16 +231,16 @@ class Logger(Service[LoggerConfig]):
         deaths = self.lander.deaths
         try:
             landed = self.lander.land(n, path, recovering=recovering)
-        except LakeError as exc:
+            failure = landed.error
+        except LakeError as exc:  # the child could not start, died or answered garbage
+            failure = str(exc)
+        else:
+            if self.lander.deaths > deaths:  # it had died between segments: nothing lost, but it should not happen
+                self.record_error()
+                self.log.warning("the landing process had died; a new one took over", extra={"fields": {"exit_code": self.lander.exit_code}})
+        if failure:
             self.record_error()
-            self.log.error("landing a WAL segment failed; will retry", extra={"fields": {"segment": n, "reason": str(exc)}})
-            return False
-        if self.lander.deaths > deaths:  # it had died between segments: nothing lost, but it should not happen
-            self.record_error()
-            self.log.warning("the landing process had died; a new one took over", extra={"fields": {"exit_code": self.lander.exit_code}})
-        if landed.error:
-            self.record_error()
-            self.log.error("landing a WAL segment failed; will retry", extra={"fields": {"segment": n, "reason": landed.error}})
+            self.log.error("landing a WAL segment failed; will retry", extra={"fields": {"segment": n, "reason": failure}})
             return False
         self._done_through = landed.done_through
         m.land_seconds.observe(time.perf_counter() - t0)

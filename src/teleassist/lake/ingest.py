@@ -25,6 +25,7 @@ from collections import defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import msgspec
 import pyarrow as pa
@@ -92,13 +93,10 @@ class SegmentLander:
     # --- state -----------------------------------------------------------
     def load_state(self) -> None:
         """(Re)load the state saved after the last landed segment."""
-        path = self.dir / STATE_FILE
+        state = _read_state(self.dir)
         self.tracker = SequenceTracker()
-        self.done_through = -1
-        if path.exists():
-            state = json.loads(path.read_text())
-            self.done_through = int(state["done_through"])
-            self.tracker.restore([tuple(t) for t in state["tracks"]])
+        self.done_through = int(state["done_through"])
+        self.tracker.restore([tuple(t) for t in state["tracks"]])
 
     def _save_state(self) -> None:
         state = {"version": 1, "writer": self.writer, "done_through": self.done_through, "tracks": self.tracker.snapshot()}
@@ -249,10 +247,15 @@ class _Groups:
             yield dataset, session, pa.concat_tables(parts) if len(parts) > 1 else parts[0]
 
 
+def _read_state(directory: Path) -> dict[str, Any]:
+    """The landing state saved after the last landed segment of a WAL folder; nothing landed yet if there is none."""
+    path = directory / STATE_FILE
+    return json.loads(path.read_text()) if path.exists() else {"done_through": -1, "tracks": []}
+
+
 def landed_through(lake: Path, writer: str) -> int:
     """The last segment of ``writer`` landed so far (-1: none), from its saved landing state."""
-    path = wal_dir(lake, writer) / STATE_FILE
-    return int(json.loads(path.read_text())["done_through"]) if path.exists() else -1
+    return int(_read_state(wal_dir(lake, writer))["done_through"])
 
 
 def pending_segments(lake: Path, writer: str) -> list[tuple[int, Path]]:

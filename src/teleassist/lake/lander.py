@@ -38,7 +38,8 @@ from typing import IO
 import msgspec
 
 from teleassist.errors import LakeError
-from teleassist.lake.compact import CompactPolicy
+from teleassist.lake.compact import CompactPolicy, compact_partition
+from teleassist.lake.ingest import SegmentLander
 
 
 class LandRequest(msgspec.Struct, frozen=True):
@@ -57,7 +58,6 @@ class LandReply(msgspec.Struct, frozen=True):
     rows: dict[str, int] = {}
     rejected: dict[str, int] = {}
     damaged_bytes: int = 0
-    partitions: list[str] = []
     compactions: int = 0
     compaction_errors: list[str] = []
     """A failed compaction leaves the parts as they were; the text says which partition and why."""
@@ -74,15 +74,11 @@ class LanderProcess:
         self.compression = compression
         self.compact = compact
         self._proc: subprocess.Popen[bytes] | None = None
-        self._exit_code: int | None = None
         self._decoder = msgspec.json.Decoder(LandReply)
         self.deaths = 0
         """Children that died (found dead, or died during a request); the logger reports each."""
-
-    @property
-    def exit_code(self) -> int | None:
+        self.exit_code: int | None = None
         """How the last dead child ended (negative: killed by that signal)."""
-        return self._exit_code
 
     def start(self) -> None:
         """Start the child now (imports take about a second) rather than at the first segment; replace a dead one."""
@@ -114,7 +110,7 @@ class LanderProcess:
             line = b""
         if not line:
             self._reap()
-            raise LakeError(f"the landing process of writer {self.writer} died (exit code {self._exit_code}); segment {n} stays in the WAL")
+            raise LakeError(f"the landing process of writer {self.writer} died (exit code {self.exit_code}); segment {n} stays in the WAL")
         try:
             return self._decoder.decode(line)
         except msgspec.DecodeError as exc:
@@ -122,35 +118,35 @@ class LanderProcess:
             raise LakeError(f"the landing process of writer {self.writer} answered {line[:80]!r}: {exc}; segment {n} stays in the WAL") from None
 
     def _reap(self) -> None:
-        """Collect a dead (or dying) child and its pipes."""
-        proc, self._proc = self._proc, None
+        """Collect a dead (or dying) child and count it."""
+        self.exit_code = self._collect()
+        self.deaths += 1
+
+    def close(self, timeout_s: float = 30.0) -> None:
+        """EOF on the child's stdin ends it after the segment in hand; killed after ``timeout_s``."""
+        proc = self._proc
         if proc is None:
             return
+        try:
+            proc.stdin.close()  # type: ignore[union-attr]
+            proc.wait(timeout_s)
+        except (OSError, subprocess.TimeoutExpired):
+            pass
+        self._collect()
+
+    def _collect(self) -> int | None:
+        """Kill the child if it still runs, wait for it, close its pipes; its exit code."""
+        proc, self._proc = self._proc, None
+        if proc is None:
+            return None
         proc.kill()
-        self._exit_code = proc.wait()
-        self.deaths += 1
+        code = proc.wait()
         for pipe in (proc.stdin, proc.stdout):
             try:
                 pipe.close()  # type: ignore[union-attr]
             except OSError:
                 pass
-
-    def close(self, timeout_s: float = 30.0) -> None:
-        """EOF on the child's stdin ends it after the segment in hand; killed after ``timeout_s``."""
-        proc, self._proc = self._proc, None
-        if proc is None:
-            return
-        assert proc.stdin is not None and proc.stdout is not None
-        try:
-            proc.stdin.close()
-        except OSError:
-            pass
-        try:
-            proc.wait(timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        proc.stdout.close()
+        return code
 
 
 # --- the child ----------------------------------------------------------------------------------
@@ -166,9 +162,6 @@ def _die_with_parent(parent: int) -> None:
 
 def serve(lake: Path, writer: str, compression: str, policy: CompactPolicy | None, requests: IO[bytes], replies: IO[bytes]) -> None:
     """Land every request read from ``requests`` until EOF, one reply line each."""
-    from teleassist.lake.compact import compact_partition
-    from teleassist.lake.ingest import SegmentLander
-
     lander = SegmentLander(lake, writer, compression=compression)
     decode = msgspec.json.Decoder(LandRequest).decode
     for line in requests:
@@ -190,7 +183,6 @@ def serve(lake: Path, writer: str, compression: str, policy: CompactPolicy | Non
                 rows=dict(landed.rows),
                 rejected=dict(landed.rejected),
                 damaged_bytes=landed.damaged_bytes,
-                partitions=sorted(map(str, landed.partitions)),
                 compactions=compactions,
                 compaction_errors=errors,
                 done_through=lander.done_through,

@@ -34,13 +34,14 @@ def stream_dir(lake: Path, stream: Stream | str) -> Path:
     return Path(lake) / Stream(stream).value
 
 
-ALL_PARTITIONS = "session=*"
-"""The glob of every session's partition folder."""
-
-
 def partition_name(session: str) -> str:
     """``session=<id>``; an id is a plain segment, never a pattern (an empty or wildcard id is refused)."""
     return f"session={K.check_segment(session, 'session id')}"
+
+
+def partition_glob(session: str | None = None) -> str:
+    """The folder glob of one session's partition, or of every session's (None or empty)."""
+    return partition_name(session) if session else "session=*"
 
 
 def session_of(partition: Path) -> str:
@@ -68,14 +69,14 @@ def sessions(lake: Path) -> list[str]:
     for stream in Stream:
         d = stream_dir(lake, stream)
         if d.is_dir():
-            found.update(session_of(p) for p in d.glob(ALL_PARTITIONS) if any(p.glob("*.parquet")))
+            found.update(session_of(p) for p in d.glob(partition_glob()) if any(p.glob("*.parquet")))
     return sorted(found)
 
 
 def parts(lake: Path, stream: Stream | str | None = None, session: str | None = None) -> Iterator[Path]:
     """Every data file, optionally of one stream and/or session, in name order."""
     streams = [Stream(stream)] if stream is not None else list(Stream)
-    pattern = partition_name(session) if session else ALL_PARTITIONS
+    pattern = partition_glob(session)
     for s in streams:
         d = stream_dir(lake, s)
         yield from sorted(d.glob(f"{pattern}/part-*.parquet"))

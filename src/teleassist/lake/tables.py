@@ -32,7 +32,7 @@ from pathlib import Path
 import pyarrow as pa
 
 from teleassist import __version__
-from teleassist.lake.layout import ALL_PARTITIONS, partition_name
+from teleassist.lake.layout import partition_glob, partition_name
 from teleassist.schemas import Stream
 
 GAPS = "_gaps"
@@ -81,8 +81,7 @@ def partition(lake: Path, dataset: str, session: str) -> Path:
 def partitions(lake: Path, dataset: str | None = None, session: str | None = None) -> list[Path]:
     """Existing partition folders, optionally of one dataset and/or session, in name order."""
     names = [dataset] if dataset else list(DATASETS)
-    pattern = partition_name(session) if session else ALL_PARTITIONS
-    return [p for name in names for p in sorted((Path(lake) / name).glob(pattern)) if p.is_dir()]
+    return [p for name in names for p in sorted((Path(lake) / name).glob(partition_glob(session))) if p.is_dir()]
 
 
 def table(schema: pa.Schema, rows: list[tuple[object, ...]]) -> pa.Table:

@@ -67,8 +67,8 @@ class Service(Generic[C]):
         self.context = context
         self.log = node.log
         self.error_count = 0
-        self._error_lock = threading.Lock()
         """Failures so far, as the heartbeats report them (what health verdicts read); change it only through ``record_error``."""
+        self._error_lock = threading.Lock()
         self.errors = Counter(
             "teleassist_service_errors_total", "Events whose handling raised (the event was dropped), or work the service failed and retries.", registry=node.metrics.registry
         )
