@@ -192,10 +192,24 @@ def unknown_task(interface: str, task: TaskSpec, known: Sequence[TaskSpec]) -> E
 
 def call_accepting(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
     """Call ``fn`` with only the keyword arguments it declares: how the contract grows without breaking older plugins (pluggy's rule)."""
+    return bind_accepting(fn, **kwargs)(*args)
+
+
+def accepting(fn: Callable[..., Any], *names: str) -> Callable[..., Any]:
+    """``fn``, called with any of the keywords ``names``, passed only those it declares: :func:`call_accepting`
+    resolved once for a call made per command. ``fn`` itself when it declares them all (the built-ins do)."""
+    accepted = _accepted(getattr(fn, "__func__", fn))
+    if accepted is None or accepted.issuperset(names):
+        return fn
+    return lambda *args, **kwargs: fn(*args, **{k: v for k, v in kwargs.items() if k in accepted})
+
+
+def bind_accepting(fn: Callable[..., Any], **kwargs: Any) -> Callable[..., Any]:
+    """``fn`` with those of ``kwargs`` it declares bound: :func:`call_accepting` resolved once, for a per-sample call."""
     accepted = _accepted(getattr(fn, "__func__", fn))
     if accepted is not None:
         kwargs = {k: v for k, v in kwargs.items() if k in accepted}
-    return fn(*args, **kwargs)
+    return functools.partial(fn, **kwargs)
 
 
 @functools.lru_cache(maxsize=1024)

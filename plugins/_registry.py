@@ -24,7 +24,7 @@ import msgspec
 
 from teleassist.errors import ConfigError, PluginError
 from teleassist.model.vocabulary import ControlMapping, InterfaceSpec, TaskSpec
-from teleassist.plugins._contract import Discretiser, Example, InterfacePlugin, InterfaceTraits, call_accepting
+from teleassist.plugins._contract import Discretiser, Example, InterfacePlugin, InterfaceTraits, bind_accepting, call_accepting
 from teleassist.schemas import STREAM_TYPES, RawSample, Stream
 
 INTERFACE_GROUP = "teleassist.interfaces"
@@ -267,10 +267,14 @@ class LoadedInterface:
         return self.info.name
 
     def _call(self, method: str, *args: Any, **kwargs: Any) -> Any:
+        return self._bound(method, **kwargs)(*args)
+
+    def _bound(self, method: str, **kwargs: Any) -> Callable[..., Any]:
+        """The plugin's ``method`` (else the contract's default) with those of ``kwargs`` it declares."""
         fn = getattr(self.plugin, method, None)
         if not callable(fn):
             fn = getattr(InterfacePlugin, method).__get__(self._shim)
-        return call_accepting(fn, *args, **kwargs)
+        return bind_accepting(fn, **kwargs)
 
     @property
     def _shim(self) -> InterfacePlugin:
@@ -316,7 +320,12 @@ class LoadedInterface:
         return tuple(self._call("backends"))
 
     def from_device(self, state: Any, *, instance: str | None = None, config: msgspec.Struct | None = None) -> RawSample:
-        return self._call("from_device", state, instance=instance or self.name, config=self._cfg(config))
+        return self.device_reader(instance=instance, config=config)(state)
+
+    def device_reader(self, *, instance: str | None = None, config: msgspec.Struct | None = None) -> Callable[[Any], RawSample]:
+        """``from_device`` bound once to an instance and a configuration: what a device thread calls per reading
+        (resolving the plugin's method and its keywords per reading cost several µs of each sample's latency)."""
+        return self._bound("from_device", instance=instance or self.name, config=self._cfg(config))
 
     def keyboard(self, *, config: msgspec.Struct | None = None, instance: str | None = None) -> Any:
         return self._call("keyboard", config=self._cfg(config), instance=instance or self.name)

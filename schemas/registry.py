@@ -7,7 +7,7 @@ defaults while old readers keep working.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import Any, Union
 
@@ -75,12 +75,8 @@ def stream_of(cls: type[Header] | Header) -> Stream:
     raise KeyError(f"{t.__name__} is not a bus message")
 
 
-_encoder = msgspec.msgpack.Encoder()
-
-
-def encode(msg: Header) -> bytes:
-    """Encode one message to its wire bytes."""
-    return _encoder.encode(msg)
+encode: Callable[[Header], bytes] = msgspec.msgpack.Encoder().encode
+"""Encode one message to its wire bytes (the encoder's own method: a wrapper would cost a Python frame per message on every hop)."""
 
 
 def decoder(stream: Stream | None = None) -> msgspec.msgpack.Decoder[Any]:

@@ -138,9 +138,9 @@ class Simulator(Service[SimulatorConfig]):
 
     def _apply(self, command: RobotCommand, t_ns: int, now: int) -> None:
         if self.core.apply(command, t_ns=t_ns):
-            self.applied.inc()
             if self.config.latency_log and command.origin_ns and len(self.latencies) < 2 * _LATENCY_MAX:
-                self.latencies.extend((command.origin_ns, time.time_ns()))
+                self.latencies.extend((command.origin_ns, time.time_ns()))  # the moment it took effect, before the bookkeeping
+            self.applied.inc()
         else:
             self.refused.inc()
 

@@ -71,9 +71,10 @@ class DeviceSource(Source):
         self.stream = Reconnecting(self.backend, self.device, retry_s=cfg.retry_s)
 
     def run(self, emit: Emit) -> None:
+        sample = self.plugin.device_reader(instance=self.instance, config=self.config)
         while not self._stop.is_set():
             states = self.stream.read(timeout_s=0.05)
-            if states and not emit([self.plugin.from_device(s, instance=self.instance, config=self.config) for s in states]):
+            if states and not emit([sample(s) for s in states]):
                 break
         self.stream.close()
 

@@ -21,6 +21,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
+import msgspec
+
 from teleassist.errors import TeleassistError
 
 
@@ -43,9 +45,12 @@ class DeviceInfo:
         return f"{self.id} ({self.name or 'unnamed'}, {self.path})"
 
 
-@dataclass(frozen=True)
-class DeviceState:
-    """The whole state of a device after one reading: axes in [-1, 1], buttons 0/1."""
+class DeviceState(msgspec.Struct, frozen=True, gc=False):
+    """The whole state of a device after one reading: axes in [-1, 1], buttons 0/1.
+
+    A Struct, not a frozen dataclass: one is made per reading on the way to the robot, and a frozen
+    dataclass sets each field through ``object.__setattr__``.
+    """
 
     device: str
     t_ns: int

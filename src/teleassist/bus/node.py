@@ -99,7 +99,6 @@ class _KeyCounters:
     """None unless the subscription measures latency (a histogram observation costs µs per message)."""
 
 
-_SESSION_OFFSET = len(K.ROOT) + 1
 _UNCHECKED = Observation(Verdict.FIRST)
 
 
@@ -109,6 +108,8 @@ class _Subscription:
     stream: Stream | None
     decoder: msgspec.msgpack.Decoder[Any] | None
     drop_stale: bool
+    session: str = ""
+    """The session in the key expression: a header naming another one is rejected."""
     latency: bool = False
     max_age_ns: int = 0
     """Drop messages published longer ago than this (0 = no limit)."""
@@ -138,13 +139,15 @@ class _RateLimitedLog:
 class Publisher(Generic[M]):
     """Publishes one stream's messages on one key, stamping the header (source, boot, seq, time)."""
 
-    __slots__ = ("_allowed", "_node", "_pub", "_published", "_seq", "key_expr", "session", "stream")
+    __slots__ = ("_allowed", "_boot_ns", "_node", "_pub", "_published", "_put", "_seq", "_source", "key_expr", "session", "stream")
 
     def __init__(self, node: Node, stream: Stream, key_expr: str, pub: zenoh.Publisher) -> None:
         self._node = node
         self.session = K.parse(key_expr)[0]
         """The session of the key, stamped in every header (subscribers reject a mismatch)."""
+        self._source, self._boot_ns = node.source, node.boot_ns
         self._pub = pub
+        self._put = pub.put
         self._seq = 0
         self._allowed = STREAM_TYPES[stream]
         self._published = node.metrics.published.labels(K.metric_label(key_expr))
@@ -155,17 +158,16 @@ class Publisher(Generic[M]):
         """Stamp and send ``msg``; ``origin_ns`` carries the raw sample's time end to end. Returns msg."""
         if type(msg) not in self._allowed:
             raise TypeError(f"{type(msg).__name__} cannot be published on stream {self.stream.value!r}")
-        node = self._node
         msg.session = self.session
-        msg.source = node.source
-        msg.boot_ns = node.boot_ns
+        msg.source = self._source
+        msg.boot_ns = self._boot_ns
         msg.seq = self._seq
         msg.t_ns = time.time_ns()
         if origin_ns is not None:
             msg.origin_ns = origin_ns
-        self._pub.put(encode(msg))
+        self._put(encode(msg))
         self._seq += 1
-        self._published.inc()
+        self._published.value += 1
         return msg
 
     @property
@@ -413,7 +415,7 @@ class Node:
             key_expr = K.key(sess, stream, name)
         measure = (stream is Stream.COMMAND) if latency is None else latency
         age = (COMMAND_MAX_AGE_S if stream is Stream.COMMAND else 0.0) if max_age_s is None else max_age_s
-        self._declare(key_expr, _Subscription(key_expr, Stream(stream), decoder(stream), drop_stale, measure, int(age * 1e9)))
+        self._declare(key_expr, _Subscription(key_expr, Stream(stream), decoder(stream), drop_stale, sess, measure, int(age * 1e9)))
 
     def subscribe_bytes(self, key_expr: str) -> None:
         """Receive raw payloads on any key (the logger decodes and records everything itself)."""
@@ -519,13 +521,16 @@ class Node:
         self._readers.clear()
 
     def _read(self, sub: _Subscription) -> None:
-        accept = self._accept
+        deliver = self._deliver
+        assert deliver is not None
+        accept = self._acceptor(sub)
         fixed = None if "*" in sub.key_expr else sub.key_expr  # a concrete key: every sample has it, no str() per message
+        now = time.time_ns
         for sample in sub.handle.handler:
             try:
-                event = accept(sub, fixed or str(sample.key_expr), sample.payload.to_bytes(), time.time_ns())
-                if event is not None and self._deliver is not None:
-                    self._deliver(event)
+                event = accept(fixed or str(sample.key_expr), sample.payload.to_bytes(), now())
+                if event is not None:
+                    deliver(event)
             except Exception:  # a failing handler must not end the subscription
                 self.log.exception("delivery of a message on %s failed", sub.key_expr)
 
@@ -548,37 +553,52 @@ class Node:
         self._key_counters[key_expr] = c
         return c
 
-    def _accept(self, sub: _Subscription, key_expr: str, payload: bytes, recv_ns: int) -> Received | None:
-        """Decode and check one payload; None (counted, logged) when it must not reach the service."""
+    def _acceptor(self, sub: _Subscription) -> Callable[[str, bytes, int], Received | None]:
+        """The checks of one subscription, as a function of (key_expr, payload, recv_ns): the event, or None (counted, logged).
+
+        Built once per subscription, with everything a message touches bound
+        as a local. A service wakes for each message after other processes
+        ran, and then every Python step costs about ten times its warm price:
+        these checks took ~19 µs after a 4 ms idle and ~1.8 µs back to back
+        (on the 2-core development VM), so each lookup saved shortens every hop.
+        """
         if sub.decoder is None:
-            return Received(key_expr, payload, recv_ns, _UNCHECKED)
-        c = self._key_counters.get(key_expr) or self._counters(key_expr, sub)
-        if len(payload) > MAX_PAYLOAD:
-            return self._reject(c.label, "oversized", f"rejected {len(payload)}-byte payload on {key_expr}: over {MAX_PAYLOAD} bytes")
-        try:
-            msg = sub.decoder.decode(payload)
-        except msgspec.ValidationError as exc:
-            return self._reject(c.label, "invalid", f"rejected message on {key_expr}: {exc}")
-        except msgspec.DecodeError as exc:
-            return self._reject(c.label, "undecodable", f"rejected message on {key_expr}: {exc}")
-        if not key_expr.startswith(msg.session, _SESSION_OFFSET) or key_expr[_SESSION_OFFSET + len(msg.session)] != "/":
-            return self._reject(c.label, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
-        if sub.max_age_ns and recv_ns - msg.t_ns > sub.max_age_ns:
-            return self._reject(c.label, "too_old", f"dropped message seq={msg.seq} from {msg.source} on {key_expr}: published {(recv_ns - msg.t_ns) / 1e9:.3f} s ago")
-        obs = sub.tracker.observe(key_expr, msg.source, msg.boot_ns, msg.seq)
-        if obs is not IN_ORDER and obs is not FIRST:
-            verdict = obs.verdict
-            if verdict is Verdict.GAP:
-                self.metrics.gaps.labels(c.label).inc(obs.missing)
-            elif not verdict.accepted:
-                self.metrics.rejected.labels(c.label, verdict.value).inc()
-                if sub.drop_stale:
-                    self._warn.warning(c.label + verdict.value, f"dropped {verdict.value} message seq={msg.seq} from {msg.source} on {key_expr}")
-                    return None
-        c.received.inc()
-        if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
-            c.latency.observe((recv_ns - msg.origin_ns) * 1e-9)
-        return Received(key_expr, msg, recv_ns, obs)
+            return lambda key_expr, payload, recv_ns: Received(key_expr, payload, recv_ns, _UNCHECKED)
+        decode, session, max_age_ns, drop_stale = sub.decoder.decode, sub.session, sub.max_age_ns, sub.drop_stale
+        observe = sub.tracker.observe
+        known = self._key_counters
+        counters, reject, metrics = self._counters, self._reject, self.metrics
+
+        def accept(key_expr: str, payload: bytes, recv_ns: int) -> Received | None:
+            c = known.get(key_expr) or counters(key_expr, sub)
+            if len(payload) > MAX_PAYLOAD:
+                return reject(c.label, "oversized", f"rejected {len(payload)}-byte payload on {key_expr}: over {MAX_PAYLOAD} bytes")
+            try:
+                msg = decode(payload)
+            except msgspec.ValidationError as exc:
+                return reject(c.label, "invalid", f"rejected message on {key_expr}: {exc}")
+            except msgspec.DecodeError as exc:
+                return reject(c.label, "undecodable", f"rejected message on {key_expr}: {exc}")
+            if msg.session != session:
+                return reject(c.label, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
+            if max_age_ns and recv_ns - msg.t_ns > max_age_ns:
+                return reject(c.label, "too_old", f"dropped message seq={msg.seq} from {msg.source} on {key_expr}: published {(recv_ns - msg.t_ns) / 1e9:.3f} s ago")
+            obs = observe(key_expr, msg.source, msg.boot_ns, msg.seq)
+            if obs is not IN_ORDER and obs is not FIRST:
+                verdict = obs.verdict
+                if verdict is Verdict.GAP:
+                    metrics.gaps.labels(c.label).inc(obs.missing)
+                elif not verdict.accepted:
+                    metrics.rejected.labels(c.label, verdict.value).inc()
+                    if drop_stale:
+                        self._warn.warning(c.label + verdict.value, f"dropped {verdict.value} message seq={msg.seq} from {msg.source} on {key_expr}")
+                        return None
+            c.received.value += 1
+            if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
+                c.latency.observe((recv_ns - msg.origin_ns) * 1e-9)
+            return Received(key_expr, msg, recv_ns, obs)
+
+        return accept
 
     def _reject(self, label: str, reason: str, message: str) -> None:
         self.metrics.decode_errors.labels(label, reason).inc()

@@ -28,7 +28,7 @@ from teleassist.errors import ConfigError
 from teleassist.model.vocabulary import POINT_ROBOT, ControlMapping
 from teleassist.pipeline.schedule import ScheduledTrial
 from teleassist.plugins import STOP, Drive, LoadedInterface, MotionParadigm
-from teleassist.plugins._contract import call_accepting
+from teleassist.plugins._contract import accepting
 from teleassist.schemas import AssistanceControl, Header, RobotCommand, RobotState, SessionEvent, TrialControl, TrialEvent
 from teleassist.task import DynamicsParams, PointRobot, PointRobotState, RobotInput, Trial
 
@@ -40,6 +40,7 @@ class Teleop:
 
     def __init__(self, paradigm: MotionParadigm, mapping: ControlMapping, instance: str) -> None:
         self.paradigm, self.instance = paradigm, instance
+        self._step = accepting(paradigm.step, "t_ns", "mode")
         self.labels = mapping.interface.actions
         self._held: Drive = STOP
         self._held_event = 0
@@ -71,7 +72,7 @@ class Teleop:
             if command.end:
                 self._ignored_event = None
             return True
-        drive = call_accepting(self.paradigm.step, command, t_ns=t_ns, mode=mode)
+        drive = self._step(command, t_ns=t_ns, mode=mode)
         self._take(drive, command.event_id)
         return True
 
