@@ -74,8 +74,9 @@ class Policy(Service[PolicyConfig]):
         self._publish(out)
 
     def _publish(self, out: list[Output]) -> None:
-        for decision, command in out:
-            self.commands.publish(command)  # the command first: it is on the way to the robot
+        for o in out:
+            self.commands.publish(o.command)  # the command first: it is on the way to the robot (its decision is built after)
+            decision = o.decision
             if decision is not None:
                 self.decisions.publish(decision)
                 self.outcomes.labels(decision.policy, decision.outcome).inc()

@@ -199,6 +199,8 @@ class SipPuffDiscretiser:
 
     def deadline(self) -> int | None:
         """When :meth:`tick` may next emit something (ns), or None."""
+        if not self._timed:  # no window configured (the default): time alone never releases anything; asked per sample
+            return None
         times = [t for t in (self._ramp_deadline(), self._idle_end_at()) if t is not None]
         return min(times) if times else None
 

@@ -454,7 +454,7 @@ def test_stale_measured_actions_stop_the_robot_once_then_are_shed_until_fresh_in
     assert core.on_measured(fresh, seq=4, boot_ns=1, now_ns=now) == []  # decided as usual: it waits for its inference
     [(d, c)] = core.on_inference(result(fresh), now_ns=now)
     assert c.origin_ns == fresh.origin_ns and d.outcome in ("passed", "filtered", "corrected")
-    assert core.on_measured(measured("", seq=5, end=True), seq=5, boot_ns=1, now_ns=now)[0][1].end  # a new stale run starts with a command again
+    assert core.on_measured(measured("", seq=5, end=True), seq=5, boot_ns=1, now_ns=now)[0].command.end  # a new stale run starts with a command again
 
 
 def test_lockstep_input_and_input_without_an_origin_are_never_stale() -> None:

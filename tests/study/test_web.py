@@ -212,12 +212,12 @@ def test_service_health_combines_heartbeats_and_liveliness(study_env, bus, sessi
         def beating() -> bool:
             beats.publish(Heartbeat(service="simulator", instance="simulator", pid=1, interval_s=0.05))
             r = rows()
-            return r.get(("simulator", "simulator"), {}).get("ok", False) and ("watcher", "watcher") in r
+            ok = [r.get(row, {}).get("ok", False) for row in (("simulator", "simulator"), ("study", "study"))]  # the study's own heartbeats too (its first may come after the simulator's)
+            return all(ok) and ("watcher", "watcher") in r
 
         assert wait_until(beating, 10), rows()
         h, r = health(), rows()
         assert "simulator" not in h["missing"] and {"adapter", "inference", "policy", "logger"} <= set(h["missing"])
-        assert r[("study", "study")]["ok"], "the study's own heartbeats"
         assert not r[("watcher", "watcher")]["ok"] and r[("watcher", "watcher")]["note"] == "no heartbeat", "a token without heartbeats"
         beats.publish(Heartbeat(service="simulator", instance="simulator", pid=1, interval_s=0.05, state="stopping"))
         assert wait_until(lambda: rows()[("simulator", "simulator")]["note"] == "stopping", 5)

@@ -126,7 +126,6 @@ class InferenceCore:
         if m.action not in tables.measured_labels or state.mode not in tables.mapping.task.modes:
             return [self._nothing(m, seq, state, "known_goal")]
         out = []
-        header = {"origin_ns": m.origin_ns}
         for form in self.forms:
             if form == "known_goal":
                 if not state.optimal_action or state.optimal_action not in tables.mapping.task.actions:
@@ -137,10 +136,9 @@ class InferenceCore:
                 if template is None:
                     template = self._messages[key] = tables.known_goal(*key).to_message(interface=m.interface)
                 out.append(msgspec.structs.replace(template, interface=m.interface, event_id=m.event_id, measured_seq=seq, origin_ns=m.origin_ns))
-                continue
             else:
                 inference = tables.full(state.mode, m.action, self._prior(state, tables))
-            out.append(inference.to_message(interface=m.interface, event_id=m.event_id, measured_seq=seq, **header))
+                out.append(inference.to_message(interface=m.interface, event_id=m.event_id, measured_seq=seq, origin_ns=m.origin_ns))
         return out
 
     def _prior(self, state: RobotState, tables: InferenceTables) -> np.ndarray:

@@ -31,7 +31,9 @@ recorded.
 
 from __future__ import annotations
 
+import functools
 from collections import OrderedDict, deque
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 from teleassist.errors import PluginError
@@ -42,8 +44,27 @@ from teleassist.pipeline.freshness import MAX_INPUT_AGE_S, max_age_ns, too_old
 from teleassist.plugins.assistance import load_policy
 from teleassist.schemas import AssistanceControl, AssistanceDecision, InferenceResult, MeasuredAction, RobotCommand, RobotState
 
-Output = tuple[AssistanceDecision | None, RobotCommand]
-"""The decision (None for a measured action without a command) and the command, for the service to publish."""
+class Output:
+    """A command and the decision behind it (None for a measured action without a command), for the service to publish.
+
+    Unpacks as ``(decision, command)``. A decision message that needs building
+    is built when first asked for: the service publishes the command first,
+    so building it (~15 µs on a service's cold path) is not on the way to the robot.
+    """
+
+    __slots__ = ("_build", "_decision", "command")
+
+    def __init__(self, command: RobotCommand, decision: AssistanceDecision | None = None, build: Callable[[], AssistanceDecision] | None = None) -> None:
+        self.command, self._decision, self._build = command, decision, build
+
+    @property
+    def decision(self) -> AssistanceDecision | None:
+        if self._build is not None:
+            self._decision, self._build = self._build(), None
+        return self._decision
+
+    def __iter__(self) -> Iterator[AssistanceDecision | RobotCommand | None]:
+        return iter((self.decision, self.command))
 
 KEPT = 4096
 """Bound on the inference results, frames and trial settings remembered."""
@@ -161,7 +182,7 @@ class PolicyCore:
             if not trial:  # no trial, no policy in force: no decision to record, and no command
                 if m.action:
                     self.blocked["no_trial"] = self.blocked.get("no_trial", 0) + 1
-                return None, _command(m, "", "filtered" if m.action else "passed")
+                return Output(_command(m, "", "filtered" if m.action else "passed"))
             found = self._by_trial.get(trial)
             if found is None:
                 return self._no_command(p, f"no assistance setting for trial {trial} within {timeout / _NS:g} s", "no_control") if late else None
@@ -170,7 +191,7 @@ class PolicyCore:
         if isinstance(decider, str):
             return self._no_command(p, decider, "unknown_policy")
         if not m.action:
-            return None, _command(m, "", "passed")
+            return Output(_command(m, "", "passed"))
         if m.action not in self.measured_labels:
             return self._no_command(p, f"{m.action!r} is not an action of {self.mapping.interface.name}", "unknown_action", decider)
         if not decider.policy.uses_inference:
@@ -199,14 +220,13 @@ class PolicyCore:
         return judged
 
     def _out(self, m: MeasuredAction, decision: Decision) -> Output:
-        message = decision.to_message(interface=m.interface, event_id=m.event_id, origin_ns=m.origin_ns)
-        return message, _command(m, decision.output, decision.outcome)
+        return Output(_command(m, decision.output, decision.outcome), build=functools.partial(decision.to_message, interface=m.interface, event_id=m.event_id, origin_ns=m.origin_ns))
 
     def _no_command(self, p: _Pending, reason: str, key: str, decider: Decider | None = None) -> Output:
         """Safety first: no command, with the reason in the decision."""
         m = p.measured
         if not m.action:
-            return None, _command(m, "", "passed")
+            return Output(_command(m, "", "passed"))
         self.blocked[key] = self.blocked.get(key, 0) + 1
         d = decider if decider is not None else self.decider_for(self.control)
         if isinstance(d, str):
@@ -214,7 +234,7 @@ class PolicyCore:
                 interface=m.interface, event_id=m.event_id, policy=self.control.policy, epsilon=self.control.epsilon, measured=m.action,
                 outcome="filtered", output="", reason=f"{reason}: no command (safety)", origin_ns=m.origin_ns,
             )  # fmt: skip
-            return message, _command(m, "", "filtered")
+            return Output(_command(m, "", "filtered"), message)
         return self._out(m, d.blocked(m.action, f"{reason}: no command (safety)"))
 
 
