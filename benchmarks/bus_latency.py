@@ -15,9 +15,11 @@ encode, put — without the runtime's checks, metrics and dispatch. Its ratio
 to bare shows how much of the overhead is the Python message work itself.
 
 Blocks of the variants alternate so that machine noise hits all alike.
-Prints p50/p99/p99.9 in µs and the runtime/bare ratio at p50 (target <= 1.2).
+Prints p50/p99/p99.9 in µs and the runtime/bare ratio at p50 (target <= 1.2)
+for each of ``--repeat`` whole runs (one run's ratio moves by ±0.06 with what
+else this shared host runs), then their medians.
 
-    python benchmarks/bus_latency.py [--rounds 4000] [--payload 128]
+    python benchmarks/bus_latency.py [--rounds 4000] [--payload 128] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import zenoh
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -228,6 +231,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rounds", type=int, default=4000, help="measured messages per variant and set-up (default 4000)")
     ap.add_argument("--payload", type=int, default=128, help="probe payload bytes (default 128)")
+    ap.add_argument("--repeat", type=int, default=3, help="whole runs of both set-ups; the figures are their medians (default 3)")
     ap.add_argument("--relay", choices=VARIANTS, help=argparse.SUPPRESS)
     ap.add_argument("--rendezvous", help=argparse.SUPPRESS)
     ap.add_argument("--hop-in", type=int, help=argparse.SUPPRESS)
@@ -244,24 +248,32 @@ def main() -> int:
 
     bus = BusConfig(rendezvous=f"tcp/127.0.0.1:{free_port()}")
     holder = zenoh.open(bus.zenoh())  # holds the rendezvous for the whole run
-    results = {}
+    results: dict[str, list[dict]] = {"pingpong": [], "relay3": []}
     try:
-        for name, hops in (("pingpong", 1), ("relay3", 3)):
-            r = measure(bus, hops, args.rounds, args.payload)
-            rt, bare, codec = (percentiles_us(r[kind]) for kind in VARIANTS)
-            ratio = rt["p50"] / bare["p50"]
-            results[name] = {"runtime_us": rt, "bare_us": bare, "codec_us": codec, "ratio_p50": ratio, "codec_ratio_p50": codec["p50"] / bare["p50"]}
-            print(f"{name:9} {'':8} {'p50':>9} {'p99':>9} {'p99.9':>9}   (µs, {int(rt['n'])} messages each)")
-            for kind, p in (("runtime", rt), ("bare", bare), ("codec", codec)):
-                print(f"{'':9} {kind:8} {p['p50']:9.1f} {p['p99']:9.1f} {p['p99.9']:9.1f}")
-            print(f"{'':9} overhead ratio at p50: {ratio:.3f} (target <= 1.2); codec floor (decode + encode only): {codec['p50'] / bare['p50']:.3f}")
+        for run in range(1, args.repeat + 1):
+            for name, hops in (("pingpong", 1), ("relay3", 3)):
+                r = measure(bus, hops, args.rounds, args.payload)
+                rt, bare, codec = (percentiles_us(r[kind]) for kind in VARIANTS)
+                ratio = rt["p50"] / bare["p50"]
+                results[name].append({"runtime_us": rt, "bare_us": bare, "codec_us": codec, "ratio_p50": ratio, "codec_ratio_p50": codec["p50"] / bare["p50"]})
+                print(f"run {run} {name:9} {'':8} {'p50':>9} {'p99':>9} {'p99.9':>9}   (µs, {int(rt['n'])} messages each)")
+                for kind, p in (("runtime", rt), ("bare", bare), ("codec", codec)):
+                    print(f"{'':15} {kind:8} {p['p50']:9.1f} {p['p99']:9.1f} {p['p99.9']:9.1f}")
+                print(f"{'':15} overhead ratio at p50: {ratio:.3f} (target <= 1.2); codec floor (decode + encode only): {codec['p50'] / bare['p50']:.3f}", flush=True)
     finally:
         holder.close()
-    for name, r in results.items():
-        print(bench_line(f"bus_{name}_p50_ratio", "<=1.2", r["ratio_p50"], "ratio", r["ratio_p50"]))
-        print(bench_line(f"bus_{name}_p99_us", "-", r["runtime_us"]["p99"], "us"))
-        print(bench_line(f"bus_{name}_codec_floor_p50_ratio", "-", r["codec_ratio_p50"], "ratio", r["codec_ratio_p50"]))
-    print(json.dumps({k: {"ratio_p50": v["ratio_p50"]} for k, v in results.items()}))
+    medians = {}
+    for name, runs in results.items():
+        ratios = [r["ratio_p50"] for r in runs]
+        m = {k: float(np.median([r[k] for r in runs])) for k in ("ratio_p50", "codec_ratio_p50")}
+        m["p99_us"] = float(np.median([r["runtime_us"]["p99"] for r in runs]))
+        medians[name] = m
+        print(f"{name}: p50 ratio per run {', '.join(f'{x:.3f}' for x in ratios)}; median {m['ratio_p50']:.3f} (target <= 1.2; met in {sum(x <= 1.2 for x in ratios)} of {len(ratios)}); codec floor median {m['codec_ratio_p50']:.3f}")
+    for name, m in medians.items():
+        print(bench_line(f"bus_{name}_p50_ratio", "<=1.2", m["ratio_p50"], "ratio", m["ratio_p50"]))
+        print(bench_line(f"bus_{name}_p99_us", "-", m["p99_us"], "us"))
+        print(bench_line(f"bus_{name}_codec_floor_p50_ratio", "-", m["codec_ratio_p50"], "ratio", m["codec_ratio_p50"]))
+    print(json.dumps({"runs": results, "medians": medians}))
     return 0
 
 

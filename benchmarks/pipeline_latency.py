@@ -15,10 +15,12 @@ this process puts a payload as large as an inference result with its
 origin time, two bare relay processes (``bus_latency.py``'s) forward it,
 and this process receives it: also 3 hops.
 
-Prints p50/p99/p99.9 in µs and the pipeline/bare ratio at p50 and p99.
+Prints p50/p99/p99.9 in µs and the pipeline/bare ratio at p50 and p99 for
+each of ``--repeat`` whole runs (the ratio of one run moves by ±0.1 with
+what else this shared host runs, so one run proves little), then their medians.
 Targets: p99 <= 2 ms, overhead ratio <= 1.5 (at p50).
 
-    python benchmarks/pipeline_latency.py [--events 10000] [--rate 250] [--policy filter]
+    python benchmarks/pipeline_latency.py [--events 10000] [--rate 250] [--policy filter] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -98,13 +100,8 @@ class BareSink:
         self._thread.join(5.0)
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--events", type=int, default=10_000, help="measured events per variant, after a 500-event warm-up (default 10000)")
-    ap.add_argument("--rate", type=float, default=250.0, help="readings per second, Hz (default 250)")
-    ap.add_argument("--policy", default="filter", help="assistance in force: filter or corrective use the inference (default filter)")
-    args = ap.parse_args()
-
+def measure(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray]:
+    """One run: start the pipeline, feed ``args.events`` readings and as many bare probes; (pipeline, bare) latencies in ns."""
     work = Path(tempfile.mkdtemp(prefix="teleassist-bench-"))
     dev = work / "dev"
     dev.mkdir()
@@ -164,19 +161,38 @@ def main() -> int:
         os.close(device)
     pairs = np.fromfile(log, dtype=np.int64).reshape(-1, 2)
     pipeline = (pairs[:, 1] - pairs[:, 0])[WARMUP:]
-    bare = np.asarray(sink.latencies[WARMUP:], dtype=np.int64)
     if pipeline.size < args.events * 0.99:
         print(f"warning: only {pipeline.size} of {args.events} pipeline events were applied", file=sys.stderr)
-    p, b = percentiles_us(pipeline), percentiles_us(bare)
-    r50, r99 = p["p50"] / b["p50"], p["p99"] / b["p99"]
+    return pipeline, np.asarray(sink.latencies[WARMUP:], dtype=np.int64)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--events", type=int, default=10_000, help="measured events per variant, after a 500-event warm-up (default 10000)")
+    ap.add_argument("--rate", type=float, default=250.0, help="readings per second, Hz (default 250)")
+    ap.add_argument("--policy", default="filter", help="assistance in force: filter or corrective use the inference (default filter)")
+    ap.add_argument("--repeat", type=int, default=3, help="whole runs, each against its own bare chain; the figures are their medians (default 3)")
+    args = ap.parse_args()
+
     print(f"raw sample -> applied command, {args.rate:g} Hz, policy {args.policy}, 3 hops   p50      p99      p99.9   (µs)")
-    print(f"  pipeline ({int(p['n'])} events)                                {p['p50']:8.1f} {p['p99']:8.1f} {p['p99.9']:8.1f}")
-    print(f"  bare zenoh relay chain ({int(b['n'])} events)                  {b['p50']:8.1f} {b['p99']:8.1f} {b['p99.9']:8.1f}")
-    print(f"  overhead ratio: {r50:.3f} at p50 (target <= 1.5), {r99:.3f} at p99; pipeline p99 {p['p99'] / 1000:.3f} ms (target <= 2 ms)")
-    print(bench_line("pipeline_latency_p50_us", "-", p["p50"], "us", r50))
-    print(bench_line("pipeline_latency_p99_us", "<=2000", p["p99"], "us", r99))
+    runs = []
+    for run in range(1, args.repeat + 1):
+        pipeline, bare = measure(args)
+        p, b = percentiles_us(pipeline), percentiles_us(bare)
+        runs.append({"pipeline_us": p, "bare_us": b, "ratio_p50": p["p50"] / b["p50"], "ratio_p99": p["p99"] / b["p99"]})
+        print(f"  run {run}: pipeline ({int(p['n'])} events)                         {p['p50']:8.1f} {p['p99']:8.1f} {p['p99.9']:8.1f}")
+        print(f"  run {run}: bare zenoh relay chain ({int(b['n'])} events)           {b['p50']:8.1f} {b['p99']:8.1f} {b['p99.9']:8.1f}")
+        print(f"  run {run}: overhead ratio {runs[-1]['ratio_p50']:.3f} at p50, {runs[-1]['ratio_p99']:.3f} at p99; pipeline p99 {p['p99'] / 1000:.3f} ms", flush=True)
+    r50 = float(np.median([r["ratio_p50"] for r in runs]))
+    r99 = float(np.median([r["ratio_p99"] for r in runs]))
+    p50 = float(np.median([r["pipeline_us"]["p50"] for r in runs]))
+    p99 = float(np.median([r["pipeline_us"]["p99"] for r in runs]))
+    met = sum(r["ratio_p50"] <= 1.5 for r in runs)
+    print(f"  median of {len(runs)} runs: overhead ratio {r50:.3f} at p50 (target <= 1.5; met in {met} of {len(runs)} runs), {r99:.3f} at p99; pipeline p99 {p99 / 1000:.3f} ms (target <= 2 ms)")
+    print(bench_line("pipeline_latency_p50_us", "-", p50, "us", r50))
+    print(bench_line("pipeline_latency_p99_us", "<=2000", p99, "us", r99))
     print(bench_line("pipeline_overhead_ratio_p50", "<=1.5", r50, "ratio", r50))
-    print(json.dumps({"pipeline_us": p, "bare_us": b, "ratio_p50": r50, "ratio_p99": r99}))
+    print(json.dumps({"runs": runs, "median_ratio_p50": r50, "median_ratio_p99": r99}))
     return 0
 
 
