@@ -457,11 +457,14 @@ class Node:
         from the readers. On stop the subscriptions are undeclared, what their
         channels still hold is delivered, and then ``run`` returns.
         """
-        lock = self._lock
+        acquire, release = self._lock.acquire, self._lock.release
 
         def deliver(event: Event) -> None:
-            with lock:
+            acquire()  # not ``with``: its special-method calls cost ~1,000 instructions per event
+            try:
                 handle(event)
+            finally:
+                release()
 
         self._start_readers(deliver)
         try:
@@ -565,11 +568,14 @@ class Node:
         if sub.decoder is None:
             return lambda key_expr, payload, recv_ns: Received(key_expr, payload, recv_ns, _UNCHECKED)
         decode, session, max_age_ns, drop_stale = sub.decoder.decode, sub.session, sub.max_age_ns, sub.drop_stale
-        observe = sub.tracker.observe
+        tracker = sub.tracker
+        observe = tracker.observe
         known = self._key_counters
         counters, reject, metrics = self._counters, self._reject, self.metrics
+        last_key, last_source, last_track = "", "", None  # the previous message's publisher: almost every message is its next one
 
         def accept(key_expr: str, payload: bytes, recv_ns: int) -> Received | None:
+            nonlocal last_key, last_source, last_track
             c = known.get(key_expr) or counters(key_expr, sub)
             if len(payload) > MAX_PAYLOAD:
                 return reject(c.label, "oversized", f"rejected {len(payload)}-byte payload on {key_expr}: over {MAX_PAYLOAD} bytes")
@@ -583,7 +589,13 @@ class Node:
                 return reject(c.label, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
             if max_age_ns and recv_ns - msg.t_ns > max_age_ns:
                 return reject(c.label, "too_old", f"dropped message seq={msg.seq} from {msg.source} on {key_expr}: published {(recv_ns - msg.t_ns) / 1e9:.3f} s ago")
-            obs = observe(key_expr, msg.source, msg.boot_ns, msg.seq)
+            source, seq = msg.source, msg.seq
+            if last_track is not None and seq == last_track.last_seq + 1 and msg.boot_ns == last_track.boot_ns and source == last_source and key_expr == last_key:
+                last_track.last_seq = seq  # in order: the tracker's verdict, without its call and its (key, source) lookup
+                obs = IN_ORDER
+            else:
+                obs = observe(key_expr, source, msg.boot_ns, seq)
+                last_key, last_source, last_track = key_expr, source, tracker.track(key_expr, source)
             if obs is not IN_ORDER and obs is not FIRST:
                 verdict = obs.verdict
                 if verdict is Verdict.GAP:

@@ -47,7 +47,9 @@ _STALE = Observation(Verdict.STALE)
 
 
 @dataclass(slots=True)
-class _Track:
+class Track:
+    """What is known of one publisher incarnation on one key."""
+
     boot_ns: int
     last_seq: int
 
@@ -58,13 +60,13 @@ class SequenceTracker:
     __slots__ = ("_tracks",)
 
     def __init__(self) -> None:
-        self._tracks: dict[tuple[str, str], _Track] = {}
+        self._tracks: dict[tuple[str, str], Track] = {}
 
     def observe(self, key_expr: str, source: str, boot_ns: int, seq: int) -> Observation:
         track = self._tracks.get((key_expr, source))
         # a newer incarnation, or one that starts at seq 0 after the wall clock stepped back
         if track is None or boot_ns > track.boot_ns or (boot_ns != track.boot_ns and seq == 0):
-            self._tracks[(key_expr, source)] = _Track(boot_ns, seq)
+            self._tracks[(key_expr, source)] = Track(boot_ns, seq)
             # a first message with seq > 0 means we joined late: that is not a loss we caused
             return FIRST
         if boot_ns < track.boot_ns:
@@ -78,6 +80,15 @@ class SequenceTracker:
             return Observation(Verdict.GAP, missing=seq - expected)
         return _DUPLICATE if seq == track.last_seq else _OUT_OF_ORDER
 
+    def track(self, key_expr: str, source: str) -> Track | None:
+        """The state :meth:`observe` keeps for one publisher (None before its first message).
+
+        For a reader's in-order fast path: while ``boot_ns`` is the track's and
+        ``seq`` is ``last_seq + 1``, the verdict is IN_ORDER and the reader may
+        set ``last_seq`` itself (observe replaces a track only for a new incarnation).
+        """
+        return self._tracks.get((key_expr, source))
+
     def snapshot(self) -> list[tuple[str, str, int, int]]:
         """``(key_expr, source, boot_ns, last_seq)`` per tracked publisher: what a restarted
         recorder needs to see the messages it missed while down as a gap, not as a new start."""
@@ -85,4 +96,4 @@ class SequenceTracker:
 
     def restore(self, tracks: list[tuple[str, str, int, int]]) -> None:
         """Continue from a :meth:`snapshot`."""
-        self._tracks = {(k, src): _Track(boot_ns, last_seq) for k, src, boot_ns, last_seq in tracks}
+        self._tracks = {(k, src): Track(boot_ns, last_seq) for k, src, boot_ns, last_seq in tracks}
