@@ -190,7 +190,7 @@ def child(stage: str, n: int, run: bool) -> None:
 
 
 def instructions(stage: str, n: int, *, run: bool) -> int:
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}  # idle BLAS threads would add their spinning to the count
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}  # no idle BLAS threads spinning into the count; the same dict probes every run
     cmd = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable, __file__, "--child", stage, "--events", str(n)] + ([] if run else ["--build-only"])
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
     m = _COLLECTED.search(out.stderr)
