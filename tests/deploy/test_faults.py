@@ -111,6 +111,11 @@ def test_faults_stop_the_robot_restart_the_service_and_lose_nothing(session: tup
     assert all(ms <= WATCHDOG_MS for ms in stops_ms.values()), f"stop after the command path broke, ms: {stops_ms}"
 
 
+LINK_UP_NS = 10_000_000_000
+"""How long after its restart the logger may take to be linked to every publisher: 5.8 s was seen once on a 2-core
+host that also ran valgrind beside CI (usually well under a second). The session runs on long after it."""
+
+
 def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]) -> None:
     parts = list(layout.parts(s.lake))
     assert parts and not (s.lake / layout.QUARANTINE_DIR).exists()
@@ -133,8 +138,8 @@ def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]
             if recv_ns > down:
                 k = (i, key_expr, source, boot_ns)
                 first_after[k] = min(first_after.get(k, (seq, recv_ns)), (seq, recv_ns))
-    late = {k: (recv_ns - logger_down[k[0]][1]) / 1e9 for k, (_, recv_ns) in first_after.items() if recv_ns > logger_down[k[0]][1] + 5_000_000_000}
-    assert not late, f"after a restart the logger's first message of these keys came more than 5 s after it was back: {late}"
+    late = {k: (recv_ns - logger_down[k[0]][1]) / 1e9 for k, (_, recv_ns) in first_after.items() if recv_ns > logger_down[k[0]][1] + LINK_UP_NS}
+    assert not late, f"after a restart the logger's first message of these keys came more than {LINK_UP_NS / 1e9:g} s after it was back: {late}"
 
     def could_receive(h) -> bool:  # type: ignore[no-untyped-def]
         # What sat in the logger's input channel at the kill (delivered by zenoh, not yet taken by the logger)
@@ -147,8 +152,8 @@ def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]
             return True
         i, back = after[-1]  # the latest restart before it
         first = first_after.get((i, h.key_expr, h.source, h.boot_ns))
-        # a publisher of which nothing landed after the restart must still be recorded 5 s after it
-        return h.seq >= first[0] if first is not None else h.recv_ns > back + 5_000_000_000
+        # a publisher of which nothing landed after the restart must still be recorded once the links are up
+        return h.seq >= first[0] if first is not None else h.recv_ns > back + LINK_UP_NS
 
     # nor its own last heartbeat, sent after it stopped recording
     farewell = {(K.key(s.session, Stream.HEARTBEAT, "logger"), "logger", b.boot_ns, b.seq) for _, b in rec.beats if b.instance == "logger" and b.state == "stopping"}
