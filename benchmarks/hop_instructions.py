@@ -37,6 +37,11 @@ T0 = 1_700_000_000_000_000_000
 _COLLECTED = re.compile(r"Collected : ([\d,]+)")
 
 
+def _when_run(work: Callable[[], None]) -> Callable[[bool], None]:
+    """A stage whose build-only run needs nothing beyond its inputs (only the policy's does: the measured actions first)."""
+    return lambda run: work() if run else None
+
+
 def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
     from bus_latency import codec_probe
 
@@ -58,31 +63,24 @@ def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
     no_put = NoPut()
     pub = Publisher(node, Stream.PROBE, K.key("bench", Stream.PROBE, "hop2"), no_put)  # type: ignore[arg-type]
     payload = b"x" * 128
-    def run_accept(run: bool) -> None:
-        if not run:
-            return
+
+    def run_accept() -> None:
         for p in msgs:
             accept(key, p, 5)
 
-    def run_decode(run: bool) -> None:
-        if not run:
-            return
+    def run_decode() -> None:
         for p in msgs:
             decode(p)
 
-    def run_publish(run: bool) -> None:
-        if not run:
-            return
+    def run_publish() -> None:
         for _ in range(n):
             pub.publish(LatencyProbe(hop=1, payload=payload), origin_ns=5)
 
-    def run_codec(run: bool) -> None:
-        if not run:
-            return
+    def run_codec() -> None:
         for i in range(n):
             no_put.put(codec_probe(payload, i, 5, 1))
 
-    return run_accept, run_decode, run_publish, run_codec
+    return _when_run(run_accept), _when_run(run_decode), _when_run(run_publish), _when_run(run_codec)
 
 
 def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
@@ -116,31 +114,30 @@ def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
         core, js = AdapterCore(snp, cfg, "sip_and_puff"), JsDecoder("js0", axes=[0.0], buttons=[0, 1])
         reader = snp.device_reader(instance="sip_and_puff", config=cfg)
         data = [JS_EVENT.pack(4 * i + 1, -(3000 + 300 * (i % 2)), JS_EVENT_AXIS, 0) for i in range(n)]  # a soft puff, two levels
-        def run_adapter(run: bool) -> None:
-            if not run:
-                return
+
+        def run_adapter() -> None:
             for i, d in enumerate(data):
                 for s in js.feed(d, t_ns=T0 + i * 4_000_000):
                     core.step(reader(s))
 
-        return run_adapter
+        return _when_run(run_adapter)
     if stage == "inference":
         inference = InferenceCore(forms=["known_goal"], beta=1.0, participant="p")
         inference.set_model(model)
         inference.on_state(RobotState(trial_id="t1", x=22.5, y=5.0, theta=0.0, mode="x", optimal_action="move_p", session="bench"))
         ms = wire(Stream.MEASURED, [measured(i) for i in range(n)])
-        def run_inference(run: bool) -> None:
-            if not run:
-                return
+
+        def run_inference() -> None:
             for m in ms:
                 inference.on_measured(m, m.seq)
 
-        return run_inference
+        return _when_run(run_inference)
     if stage == "policy":
         policy = PolicyCore(policy="filter", epsilon=0.9, mapping=parts.mapping_of(snp, cfg))
         tables = InferenceTables.from_model(model)
         ms = [measured(i) for i in range(n)]
         results = wire(Stream.INFERENCE, [tables.known_goal("x", "move_p", m.action).to_message(interface=m.interface, event_id=m.event_id, measured_seq=m.seq, origin_ns=m.origin_ns) for m in ms])
+
         def run_policy(run: bool) -> None:
             for m, r in zip(ms, results):
                 policy.on_measured(m, seq=m.seq, boot_ns=1, now_ns=T0)  # first, in both runs: not on the way to the robot (the command waits for its inference)
@@ -157,13 +154,12 @@ def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
         sim.start()
         sim.step(now_ns=T0)
         commands = wire(Stream.COMMAND, [RobotCommand(interface="sip_and_puff", event_id=1, action="Soft Puff", magnitude=0.2, origin_ns=T0 + i, session="bench", source="policy") for i in range(n)])
-        def run_simulator(run: bool) -> None:
-            if not run:
-                return
+
+        def run_simulator() -> None:
             for c in commands:
                 sim.apply(c, t_ns=T0)
 
-        return run_simulator
+        return _when_run(run_simulator)
     raise ValueError(stage)
 
 

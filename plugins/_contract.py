@@ -201,15 +201,16 @@ def accepting(fn: Callable[..., Any], *names: str) -> Callable[..., Any]:
     accepted = _accepted(getattr(fn, "__func__", fn))
     if accepted is None or accepted.issuperset(names):
         return fn
-    return lambda *args, **kwargs: fn(*args, **{k: v for k, v in kwargs.items() if k in accepted})
+    return lambda *args, **kwargs: fn(*args, **_declared(kwargs, accepted))
 
 
 def bind_accepting(fn: Callable[..., Any], **kwargs: Any) -> Callable[..., Any]:
     """``fn`` with those of ``kwargs`` it declares bound: :func:`call_accepting` resolved once, for a per-sample call."""
-    accepted = _accepted(getattr(fn, "__func__", fn))
-    if accepted is not None:
-        kwargs = {k: v for k, v in kwargs.items() if k in accepted}
-    return functools.partial(fn, **kwargs)
+    return functools.partial(fn, **_declared(kwargs, _accepted(getattr(fn, "__func__", fn))))
+
+
+def _declared(kwargs: dict[str, Any], accepted: frozenset[str] | None) -> dict[str, Any]:
+    return kwargs if accepted is None else {k: v for k, v in kwargs.items() if k in accepted}
 
 
 @functools.lru_cache(maxsize=1024)
