@@ -1,9 +1,11 @@
-"""The model store: versions kept, identical saves deduplicated, the current pointer, references and bad keys."""
+"""The model store: versions kept, saves identical but for their time deduplicated, the current pointer, references and bad keys."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
+import msgspec
 import pytest
 from model_strategies import one_hot_model
 
@@ -25,6 +27,18 @@ def test_versions_are_kept_and_never_overwritten(tmp_path: Path) -> None:
     loaded = store.load("P01", "sip_and_puff")
     assert loaded.ref == "P01/sip_and_puff/2" and loaded.metadata.method == "synthetic:paper"
     assert first.path.read_bytes() == one_hot_model("P01").to_json()
+
+
+def test_a_model_that_differs_only_in_when_it_was_made_is_not_a_new_version(tmp_path: Path) -> None:
+    """Re-fitting or re-importing the same data a second later keeps the version; any other metadata change is new."""
+    store = ModelStore(tmp_path)
+    model = one_hot_model("P01")
+    at = lambda when, **more: replace(model, metadata=msgspec.structs.replace(model.metadata, fitted_at=when, **more))  # noqa: E731
+    first, _ = store.save(at("2026-12-13T23:59:59+00:00"))
+    same, new = store.save(at("2026-12-14T00:00:00+00:00"))
+    assert not new and same == first
+    changed, new = store.save(at("2026-12-14T00:00:00+00:00", notes="re-fitted after a break"))
+    assert new and changed.version == 2
 
 
 def test_the_current_version_can_be_chosen_and_a_failed_fit_kept_aside(tmp_path: Path) -> None:

@@ -293,7 +293,7 @@ def test_imported_calibration_and_models_round_trip(pack_lake: Path) -> None:
         study = read_study_model(PACK / "models" / f"{subject}.json")
         assert np.array_equal(model.p_ui_given_a, study.p_ui_given_a) and np.array_equal(model.p_um_given_ui, study.p_um_given_ui)
         assert hashlib.sha256(announcement.model_json.encode()).hexdigest() == announcement.digest
-        assert "imported_at" not in model.metadata.source and model.metadata.source["file"] == f"models/{subject}.json"
+        assert model.metadata.fitted_at == "" and model.metadata.source["file"] == f"models/{subject}.json"
 
 
 @needs_pack

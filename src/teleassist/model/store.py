@@ -8,8 +8,9 @@ Layout::
 
 A saved model is never overwritten: each save takes the next version number
 (created exclusively, so two writers cannot collide) and, by default, becomes
-current. Saving a model whose file is byte-identical to the current version
-returns that version instead of adding a copy. ``current`` lets a lab keep
+current. Saving a model that differs from the current version only in when it
+was made (``fitted_at``) returns that version instead of adding a copy, so
+re-importing or re-fitting the same data is a no-op. ``current`` lets a lab keep
 using an earlier version, for instance when a new fit failed the proficiency
 check. Store ids are ``participant/interface/version``.
 
@@ -30,6 +31,8 @@ import re
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+
+import msgspec
 
 from teleassist.lake.layout import fsync_path, write_atomic
 from teleassist.model.errors import StoreError
@@ -125,11 +128,11 @@ class ModelStore:
                         yield p.name, i.name
 
     def save(self, model: UserModel, *, make_current: bool = True) -> tuple[StoredModel, bool]:
-        """Store ``model`` as a new version; returns it and whether it was new (False: identical to the current one)."""
+        """Store ``model`` as a new version; returns it and whether it was new (False: the current one but for its time)."""
         folder = self._folder(model.participant, model.interface)
         data = model.to_json()
         latest = self._in_use(model.participant, model.interface)
-        if latest is not None and latest.path.read_bytes() == data:
+        if latest is not None and _alike(latest.path.read_bytes(), data):
             return latest, False
         folder.mkdir(parents=True, exist_ok=True)
         versions = self.versions(model.participant, model.interface)
@@ -210,3 +213,17 @@ class ModelStore:
             except ValueError:
                 raise StoreError(f"model reference {ref!r}: version {parts[2]!r} is not a number") from None
         return self.find(participant, iface, version)
+
+
+def _alike(stored: bytes, new: bytes) -> bool:
+    """Whether two model files differ at most in ``fitted_at``, compared as JSON so no interface plugin is needed to read them."""
+    if stored == new:
+        return True
+    try:
+        a, b = msgspec.json.decode(stored), msgspec.json.decode(new)
+    except msgspec.DecodeError:
+        return False
+    for doc in (a, b):
+        if isinstance(doc, dict) and isinstance(doc.get("metadata"), dict):
+            doc["metadata"].pop("fitted_at", None)
+    return a == b

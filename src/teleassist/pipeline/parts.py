@@ -7,6 +7,7 @@ identical data.
 
 from __future__ import annotations
 
+import hashlib
 import time
 from pathlib import Path
 from typing import Any
@@ -71,11 +72,12 @@ def synthetic_user_model(cfg: SyntheticUserConfig, plugin: LoadedInterface, conf
 
 
 def store_user_model(model: UserModel, store: Path) -> tuple[UserModel, UserModelAnnouncement]:
-    """Save (a no-op when identical to the current version) and the announcement that says so."""
+    """Save (a no-op when it is the current version but for its time) and announce the version's file as stored."""
     stored, _ = ModelStore(store).save(model)
     ref = model.with_ref(stored.ref)
+    data = stored.path.read_bytes()
     ann = UserModelAnnouncement(
-        participant=model.participant, interface=model.interface, version=str(stored.version), digest=model.digest, model_json=model.to_json().decode()
+        participant=model.participant, interface=model.interface, version=str(stored.version), digest=hashlib.sha256(data).hexdigest(), model_json=data.decode()
     )
     return ref, ann
 

@@ -447,10 +447,10 @@ def _study_model(path: Path, subject: str, src: Path) -> Any:
     from teleassist.studies.argallab2020.models import read_any_model
 
     model = read_any_model(path, participant=subject)
-    source = {k: v for k, v in model.metadata.source.items() if k != "imported_at"}
+    source = dict(model.metadata.source)
     if "file" in source:
         source["file"] = str(path.relative_to(src)) if path.is_relative_to(src) else path.name
-    return replace(model, metadata=msgspec.structs.replace(model.metadata, source=source)).with_ref(f"{subject}/{INTERFACE}/{MODEL_VERSION}")
+    return replace(model, metadata=msgspec.structs.replace(model.metadata, fitted_at="", source=source)).with_ref(f"{subject}/{INTERFACE}/{MODEL_VERSION}")
 
 
 def _existing(lake: Path, session: str) -> list[Path]:
