@@ -238,12 +238,10 @@ def measured(
     t_ns: int = 0,
 ) -> MeasuredAction:
     """A measured action that descends from ``sample`` (its origin time is carried over); the bus runtime fills the rest of the header."""
-    origin = t_ns
-    if sample is not None:
-        origin = _int_or_zero(getattr(sample, "origin_ns", 0)) or _int_or_zero(getattr(sample, "t_ns", 0)) or t_ns
+    origin = (sample_time(sample) if sample is not None else 0) or t_ns
+    magnitude = 0.0 if magnitude < 0.0 else 1.0 if magnitude > 1.0 else magnitude  # not min/max: two calls, for every sample
     return MeasuredAction(
-        interface=instance, action=action, label=label, event_id=event_id,
-        magnitude=min(max(magnitude, 0.0), 1.0), end=end, saturated=saturated, origin_ns=origin,
+        interface=instance, action=action, label=label, event_id=event_id, magnitude=magnitude, end=end, saturated=saturated, origin_ns=origin,
     )
 
 

@@ -135,9 +135,8 @@ class Adapter(Service[AdapterConfig]):
     def _emit(self, samples: list[RawSample], *, frame: int = 0) -> int:
         n = 0
         for sample in samples:
-            origin = sample_time(sample) or time.time_ns()
             n += self._publish(self.core.step(sample, frame=frame))  # the measured actions first: they are on the way to the robot
-            self.raw.publish(sample, origin_ns=origin)
+            self.raw.publish(sample, origin_ns=sample_time(sample) or time.time_ns())
             self.samples_total.inc()
         return n
 

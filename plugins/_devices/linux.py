@@ -77,21 +77,28 @@ class JsDecoder:
 
     def feed(self, data: bytes, *, t_ns: int) -> list[DeviceState]:
         """Apply whole events from ``data`` (a partial trailing event is kept for the next call)."""
-        data = self._pending + data
+        if self._pending:
+            data = self._pending + data
         whole = len(data) - len(data) % JS_EVENT.size
         self._pending = data[whole:]
         out: list[DeviceState] = []
+        axes, buttons = self.axes, self.buttons
         last_ms: int | None = None
-        for ms, value, kind, number in JS_EVENT.iter_unpack(data[:whole]):
-            if kind & ~JS_EVENT_INIT & 0xFF not in (JS_EVENT_AXIS, JS_EVENT_BUTTON):
+        for ms, value, kind, number in JS_EVENT.iter_unpack(data if whole == len(data) else data[:whole]):
+            kind &= ~JS_EVENT_INIT
+            if kind != JS_EVENT_AXIS and kind != JS_EVENT_BUTTON:
                 continue
             if last_ms is not None and ms != last_ms:
                 out.append(self.snapshot(t_ns))
             last_ms = ms
-            if kind & JS_EVENT_AXIS:
-                _grow(self.axes, number, 0.0)[number] = max(-1.0, min(1.0, value / _AXIS_MAX))
+            if kind == JS_EVENT_AXIS:
+                if number >= len(axes):
+                    _grow(axes, number, 0.0)
+                axes[number] = max(-1.0, min(1.0, value / _AXIS_MAX))
             else:
-                _grow(self.buttons, number, 0)[number] = 1 if value else 0
+                if number >= len(buttons):
+                    _grow(buttons, number, 0)
+                buttons[number] = 1 if value else 0
         if last_ms is not None:
             out.append(self.snapshot(t_ns))
         return out
@@ -100,10 +107,9 @@ class JsDecoder:
         return DeviceState(device=self.device, t_ns=t_ns, axes=tuple(self.axes), buttons=tuple(self.buttons))
 
 
-def _grow(values: list, index: int, fill: object) -> list:
-    if index >= len(values):
-        values.extend([fill] * (index + 1 - len(values)))
-    return values
+def _grow(values: list, index: int, fill: object) -> None:
+    """Extend ``values`` with ``fill`` up to ``index`` (a device reports its axes and buttons as they first move)."""
+    values.extend([fill] * (index + 1 - len(values)))
 
 
 @dataclass

@@ -60,7 +60,7 @@ class SipAndPuff(InterfacePlugin):
         """
         if not state.connected or not state.axes:
             return SipPuffSample(interface=instance, device=state.device, pressure=0.0, buttons=[0, 0], t_ns=state.t_ns, origin_ns=state.t_ns)
-        buttons = list(state.buttons[:2]) + [0] * (2 - len(state.buttons[:2]))
+        buttons = [*state.buttons, 0, 0][:2]  # puff and sip sides; one the device lacks reads as released
         return SipPuffSample(interface=instance, device=state.device, pressure=max(-1.0, min(1.0, -state.axes[0])) + 0.0, buttons=buttons, t_ns=state.t_ns, origin_ns=state.t_ns)
 
     def keyboard(self, *, config: SipPuffConfig, instance: str) -> SipPuffKeyboard:

@@ -34,19 +34,26 @@ _COMMAND = {f"{k} {s}": f"{k} {s}" for k in ("Soft", "Hard") for s in ("Sip", "P
 _BUTTON_VALUES = frozenset({0, 1})
 
 
+_NAMES = {side: (f"Soft {side}", f"Soft-Hard {side} Deadband", f"Hard {side}") for side in ("Sip", "Puff")}
+"""Per side: the soft, soft-hard deadband and hard band names (built once: a band is named for every sample)."""
+
+
 def band(v: float, sip: Thresholds, puff: Thresholds) -> str:
     """The study's band name of normalised pressure ``v`` (sip > 0)."""
     if v == 0.0:
         return ZERO
-    side, t = ("Sip", sip) if v > 0 else ("Puff", puff)
-    a = abs(v)
-    if a < t.deadband:
+    if v > 0:
+        t, (soft, between, hard) = sip, _NAMES["Sip"]
+    else:
+        t, (soft, between, hard) = puff, _NAMES["Puff"]
+        v = -v
+    if v < t.deadband:
         return ZERO
-    if a <= t.soft:
-        return f"Soft {side}"
-    if a <= t.hard:
-        return f"Soft-Hard {side} Deadband"
-    return f"Hard {side}"
+    if v <= t.soft:
+        return soft
+    if v <= t.hard:
+        return between
+    return hard
 
 
 class SipPuffDiscretiser:
@@ -59,6 +66,7 @@ class SipPuffDiscretiser:
         self.ramp_down_ns = int(config.ramp_down_ms * _MS)
         self.end_idle_ns = int(config.end_idle_ms * _MS)
         self._timed = bool(self.ramp_up_ns or self.ramp_down_ns or self.end_idle_ns)
+        self._sip_on, self._puff_on, self._lock = config.sip_enabled, config.puff_enabled, config.lock_after_switch
         self.rejected = 0
         self.event_id = 0
         self._in_blow = False
@@ -145,9 +153,9 @@ class SipPuffDiscretiser:
                 self._soft_emitted = True
         else:
             self._soft_since = None
-        if action and not (self.config.sip_enabled if v > 0 else self.config.puff_enabled):
+        if action and not (self._sip_on if v > 0 else self._puff_on):
             action = ""
-        if self._switched and self.config.lock_after_switch:
+        if self._switched and self._lock:
             action = ""
         if hard and action:
             self._switched = True
@@ -168,7 +176,7 @@ class SipPuffDiscretiser:
             return []
         self._soft_emitted = True
         v = self._last.pressure
-        if not (self.config.sip_enabled if v > 0 else self.config.puff_enabled):
+        if not (self._sip_on if v > 0 else self._puff_on):
             return []
         label = band(v, self.sip, self.puff)
         return [measured(
@@ -193,7 +201,7 @@ class SipPuffDiscretiser:
     def _ramp_deadline(self) -> int | None:
         """A pending soft command that only a tick can release (a window is holding it)."""
         ready = self._soft_ready_at()
-        if ready is None or ready == self._soft_since or (self._switched and self.config.lock_after_switch):
+        if ready is None or ready == self._soft_since or (self._switched and self._lock):
             return None
         return ready
 

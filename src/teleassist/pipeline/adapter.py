@@ -29,7 +29,10 @@ class AdapterCore:
 
     def step(self, sample: RawSample, *, frame: int = 0) -> list[MeasuredAction]:
         """The measured actions of one raw sample, after the ticks that fell due in the silence before it."""
-        return self._stamp(fire_due(self.discretiser, sample_time(sample)) + self.discretiser.step(sample), frame)
+        d = self.discretiser
+        if d.deadline() is None:  # the common case, asked first: nothing is due, so no sample time and no tick list
+            return self._stamp(d.step(sample), frame)
+        return self._stamp(fire_due(d, sample_time(sample)) + d.step(sample), frame)
 
     def due(self, now_ns: int, *, frame: int = 0) -> list[MeasuredAction]:
         """Measured actions that time alone releases up to ``now_ns`` (a ramp window ran out while the device was silent)."""
