@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import signal
 import socket
+import subprocess
+import sys
+import time
 
 import numpy as np
 
@@ -22,3 +26,21 @@ def bench_line(name: str, target: str, measured: float, unit: str, ratio: float 
     """The machine-readable line `make bench` collects into its summary table."""
     r = "-" if ratio is None else f"{ratio:.3f}"
     return f"BENCH name={name} target={target.replace(' ', '_')} measured={measured:.6g} unit={unit} ratio={r}"
+
+
+def stop_processes(procs: list[subprocess.Popen], timeout_s: float = 5.0) -> None:
+    """SIGTERM each, wait; one that outlives ``timeout_s`` is reported on stderr and killed, so a hang at exit is seen but costs no figures.
+
+    Before the kill it gets SIGUSR1, on which the relays dump every thread's stack (faulthandler) to the shared stderr.
+    """
+    for p in procs:
+        p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            p.send_signal(signal.SIGUSR1)
+            time.sleep(0.5)
+            print(f"warning: {' '.join(map(str, p.args[-6:]))} did not exit within {timeout_s:g} s of SIGTERM; killed", file=sys.stderr)
+            p.kill()
+            p.wait()

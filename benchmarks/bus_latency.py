@@ -36,7 +36,7 @@ import numpy as np
 import zenoh
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import bench_line, free_port, percentiles_us  # noqa: E402
+from _common import bench_line, free_port, percentiles_us, stop_processes  # noqa: E402
 
 from teleassist.bus import BusConfig, Node, Received  # noqa: E402
 from teleassist.schemas import LatencyProbe, Stream, decoder, encode  # noqa: E402
@@ -221,10 +221,7 @@ def measure(bus: BusConfig, hops: int, rounds: int, payload_size: int, block: in
     finally:
         for end in ends.values():
             end.close()
-        for r in relays:
-            r.terminate()
-        for r in relays:
-            r.wait(5)
+        stop_processes(relays)
 
 
 def main() -> int:
@@ -239,9 +236,11 @@ def main() -> int:
     args = ap.parse_args()
     if args.relay:
         import ctypes
+        import faulthandler
         import signal
 
         ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG: never outlive the driver
+        faulthandler.register(signal.SIGUSR1, all_threads=True)  # stop_processes asks a relay that hangs at exit where it is
         bus = BusConfig(rendezvous=args.rendezvous)
         RELAYS[args.relay](bus, args.hop_in, args.hop_out)
         return 0

@@ -41,7 +41,7 @@ import numpy as np
 import zenoh
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import bench_line, free_port, percentiles_us  # noqa: E402
+from _common import bench_line, free_port, percentiles_us, stop_processes  # noqa: E402
 from bus_latency import bare_key, spawn_relay  # noqa: E402
 
 from teleassist.bus import BusConfig, Node, wait_until  # noqa: E402
@@ -154,10 +154,8 @@ def measure(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray]:
         zs.close()
     finally:
         up.send_signal(signal.SIGINT)
-        up.wait(30)
-        for r in relays:
-            r.terminate()
-            r.wait(5)
+        up.wait(30)  # the supervisor stops its services itself; not exiting is a failure of teleassist, not of this script
+        stop_processes(relays)
         os.close(device)
     pairs = np.fromfile(log, dtype=np.int64).reshape(-1, 2)
     pipeline = (pairs[:, 1] - pairs[:, 0])[WARMUP:]

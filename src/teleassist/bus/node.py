@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import logging
 import queue
-import signal
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -41,6 +40,7 @@ from prometheus_client import CollectorRegistry
 from teleassist.bus.config import BusConfig
 from teleassist.bus.metrics import BusMetrics
 from teleassist.bus.sequence import FIRST, IN_ORDER, Observation, SequenceTracker, Verdict
+from teleassist.bus.signals import on_stop_signals
 from teleassist.schemas import STREAM_TYPES, Header, Stream, decoder, encode
 from teleassist.schemas import keys as K
 
@@ -324,14 +324,13 @@ class Node:
         return self._stop.is_set()
 
     def request_stop(self) -> None:
-        """Ask ``run``/``events`` to end (safe from signal handlers and other threads)."""
+        """Ask ``run``/``events`` to end, from any thread (a signal handler goes through :func:`~teleassist.bus.signals.on_stop_signals`)."""
         self._stop.set()
 
     def install_signal_handlers(self) -> None:
-        """SIGINT and SIGTERM end the loop cleanly (main thread only)."""
+        """SIGINT and SIGTERM end the loop cleanly (main thread only; :mod:`teleassist.bus.signals` says why from a thread)."""
         if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                signal.signal(sig, lambda *_: self.request_stop())
+            on_stop_signals(self.request_stop)
 
     def close(self) -> None:
         """Undeclare everything, then close the session. Idempotent; an unclosed session hangs at exit."""

@@ -21,9 +21,9 @@ def _add(parser: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import signal
     import threading
 
+    from teleassist.bus.signals import on_stop_signals
     from teleassist.errors import UsageError
     from teleassist.runtime import logs
     from teleassist.runtime.router import router_config, run_router
@@ -39,8 +39,7 @@ def _run(args: argparse.Namespace) -> int:
     conf = router_config(args.config, listen=args.listen)
     log = logs.configure(args.instance, args.log_level)
     stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    on_stop_signals(stop.set)
     return run_router(conf, session=args.session, instance=args.instance, metrics_host=args.metrics_host, metrics_port=args.metrics_port, stop=stop, log=log)
 
 

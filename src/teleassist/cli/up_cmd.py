@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import signal
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -73,6 +72,7 @@ def supervisor(args: argparse.Namespace, deployment: DeploymentConfig, node: Nod
 
 def _run(args: argparse.Namespace) -> int:
     from teleassist.bus import Node
+    from teleassist.bus.signals import on_stop_signals
     from teleassist.runtime.config import load_deployment
 
     deployment = load_deployment(args.config, overrides=deployment_overrides(args))
@@ -81,8 +81,7 @@ def _run(args: argparse.Namespace) -> int:
         return profiles.run_compose(args, deployment, specs, log_dir_of(args, deployment))
     with Node(service="supervisor", session=deployment.session, bus=deployment.bus) as node:
         sup = supervisor(args, deployment, node)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda *_: sup.request_stop())
+        on_stop_signals(sup.request_stop)
         code = sup.run(args.duration)
         sup.say("all services stopped\n" + sup.summary())
     return code

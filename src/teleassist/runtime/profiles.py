@@ -18,7 +18,6 @@ subscriptions and liveliness tokens on its own.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -106,6 +105,7 @@ class _ClientProbe:
 def run_compose(args: argparse.Namespace, deployment: DeploymentConfig, specs: Sequence[ChildSpec], log_dir: Path) -> int:
     """``teleassist up --profile compose``: router, then the services as clients, supervised until stop."""
     from teleassist.bus import DEFAULT_ENDPOINT
+    from teleassist.bus.signals import on_stop_signals
     from teleassist.errors import UsageError
     from teleassist.runtime.supervisor import Supervisor
 
@@ -116,8 +116,7 @@ def run_compose(args: argparse.Namespace, deployment: DeploymentConfig, specs: S
     children = [router_spec(deployment.session, config=args.router_config, listen=listen), *compose_specs(specs, bus)]
     probe = _ClientProbe(bus, deployment.session)
     sup = Supervisor(children, log_dir=log_dir, is_alive=probe)
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: sup.request_stop())
+    on_stop_signals(sup.request_stop)
     sup.say(f"session {deployment.session}: router on {listen}, then {len(specs)} services in client mode; logs in {log_dir}")
     try:
         code = sup.run(args.duration)
