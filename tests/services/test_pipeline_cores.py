@@ -234,6 +234,28 @@ def test_an_inference_that_answers_another_measurement_is_not_taken() -> None:
     assert c.action == "" and d.reason == "no inference within 50 ms: no command (safety)"
 
 
+def test_each_result_is_judged_on_what_it_says_though_verdicts_are_cached() -> None:
+    """A result like a judged one but for its labels or posterior gets its own verdict, never the cached one."""
+    core = policy("filter")
+
+    def decide(seq: int, **change: object) -> tuple[object, RobotCommand]:
+        m = measured("Soft Puff", seq=seq)
+        core.on_measured(m, seq=seq, boot_ns=1, now_ns=0)
+        [(d, c)] = core.on_inference(msgspec.structs.replace(result(m), **change), now_ns=0)
+        return d, c
+
+    good = result(measured("Soft Puff"))
+    d, c = decide(0)
+    assert (d.outcome, c.action) == ("passed", "Soft Puff")  # type: ignore[attr-defined]
+    d, c = decide(1, labels=list(reversed(good.labels)))  # all else as the judged one: a verdict keyed without labels would pass it
+    assert c.action == "" and d.reason == "nothing could be inferred from this measured action: no command (safety)"  # type: ignore[attr-defined]
+    sure = [0.97 if label == "Hard Puff" else 0.01 for label in good.labels]
+    d, c = decide(2, inferred="Hard Puff", posterior=sure, entropy=0.1)
+    assert (d.outcome, c.action) == ("filtered", "")  # type: ignore[attr-defined]
+    d, c = decide(3)
+    assert (d.outcome, c.action) == ("passed", "Soft Puff")  # type: ignore[attr-defined]
+
+
 def test_in_lockstep_the_condition_is_the_trials_own_whichever_message_comes_first() -> None:
     core = policy("none")
     m = measured("Soft Puff", seq=0, frame=7)

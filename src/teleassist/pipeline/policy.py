@@ -31,9 +31,8 @@ recorded.
 
 from __future__ import annotations
 
-import functools
 from collections import OrderedDict, deque
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 from teleassist.errors import PluginError
@@ -44,6 +43,7 @@ from teleassist.pipeline.freshness import MAX_INPUT_AGE_S, max_age_ns, too_old
 from teleassist.plugins.assistance import load_policy
 from teleassist.schemas import AssistanceControl, AssistanceDecision, InferenceResult, MeasuredAction, RobotCommand, RobotState
 
+
 class Output:
     """A command and the decision behind it (None for a measured action without a command), for the service to publish.
 
@@ -52,23 +52,31 @@ class Output:
     so building it (~15 µs on a service's cold path) is not on the way to the robot.
     """
 
-    __slots__ = ("_build", "_decision", "command")
+    __slots__ = ("_decision", "_measured", "_verdict", "command")
 
-    def __init__(self, command: RobotCommand, decision: AssistanceDecision | None = None, build: Callable[[], AssistanceDecision] | None = None) -> None:
-        self.command, self._decision, self._build = command, decision, build
+    def __init__(
+        self, command: RobotCommand, decision: AssistanceDecision | None = None, *, verdict: Decision | None = None, measured: MeasuredAction | None = None
+    ) -> None:
+        """``verdict`` (with the ``measured`` action it answers) is the decision still to be built."""
+        self.command, self._decision, self._verdict, self._measured = command, decision, verdict, measured
 
     @property
     def decision(self) -> AssistanceDecision | None:
-        if self._build is not None:
-            self._decision, self._build = self._build(), None
+        if self._verdict is not None:
+            m = self._measured
+            assert m is not None
+            self._decision, self._verdict = self._verdict.to_message(interface=m.interface, event_id=m.event_id, origin_ns=m.origin_ns), None
         return self._decision
 
     def __iter__(self) -> Iterator[AssistanceDecision | RobotCommand | None]:
         return iter((self.decision, self.command))
 
+
 KEPT = 4096
 """Bound on the inference results, frames and trial settings remembered."""
 _NS = 1_000_000_000
+_UNSEEN = object()
+"""Not in the verdict cache (whose values include None)."""
 
 
 @dataclass
@@ -90,11 +98,14 @@ class PolicyCore:
     ) -> None:  # fmt: skip
         self.mapping, self.form, self.safety = mapping, form, safety
         self.measured_labels = measured_labels or mapping.interface.actions
+        self._labels = list(mapping.interface.actions)
+        """The labels a result must list (as decoded: a list), in the mapping's order."""
         self.inference_timeout_ns = round(inference_timeout_s * _NS)
         self.lockstep_timeout_ns = round(lockstep_timeout_s * _NS)
         self.max_age_ns = max_age_ns(max_input_age_s)
         self.control = AssistanceControl(policy=policy, epsilon=epsilon)
         self._deciders: dict[tuple[str, float], Decider | str] = {}
+        self._last: tuple[AssistanceControl | None, Decider | str] = (None, "")
         self._by_trial: OrderedDict[str, AssistanceControl] = OrderedDict()
         self._trial_of_frame: OrderedDict[int, str] = OrderedDict()
         self._queue: deque[_Pending] = deque()
@@ -155,7 +166,9 @@ class PolicyCore:
 
     # --- deciding -----------------------------------------------------------------
     def decider_for(self, control: AssistanceControl) -> Decider | str:
-        """The decider of a setting, or why there is none (an uninstalled policy): cached per (policy, ε)."""
+        """The decider of a setting, or why there is none (an uninstalled policy): cached per (policy, ε), and the last one asked for by identity."""
+        if control is self._last[0]:
+            return self._last[1]
         key = (control.policy, control.epsilon)
         hit = self._deciders.get(key)
         if hit is None:
@@ -166,6 +179,7 @@ class PolicyCore:
                     raise
                 hit = str(exc)
             self._deciders[key] = hit
+        self._last = (control, hit)
         return hit
 
     def _try(self, p: _Pending, now_ns: int) -> Output | None:
@@ -210,17 +224,23 @@ class PolicyCore:
         return self._out(m, judged if self.safety.max_per_event is None else decider.cap(judged, m.event_id))
 
     def _judge(self, decider: Decider, r: InferenceResult) -> Decision | None:
-        """The policy's verdict on a result (None: the result describes no inference); cached, since results repeat (a finite table per model)."""
-        key = (id(decider), r.form, r.mode, r.measured, r.inferred, r.entropy, r.evidence, r.optimal_action, tuple(r.posterior), tuple(r.labels), r.model)
-        if key in self._judged:
-            return self._judged[key]
+        """The policy's verdict on a result (None: the result describes no inference); cached, since results repeat (a finite table per model).
+
+        Labels other than the mapping's, in its order, describe no inference: checked first, so the key need not hold them.
+        """
+        if r.labels != self._labels:
+            return None
+        key = (id(decider), r.form, r.mode, r.measured, r.inferred, r.entropy, r.evidence, r.optimal_action, tuple(r.posterior), r.model)
+        hit = self._judged.get(key, _UNSEEN)
+        if hit is not _UNSEEN:
+            return hit  # type: ignore[return-value]
         inference = _inference(r, self.mapping)
         judged = None if inference is None else decider.judge(inference)
         _remember(self._judged, key, judged)
         return judged
 
     def _out(self, m: MeasuredAction, decision: Decision) -> Output:
-        return Output(_command(m, decision.output, decision.outcome), build=functools.partial(decision.to_message, interface=m.interface, event_id=m.event_id, origin_ns=m.origin_ns))
+        return Output(_command(m, decision.output, decision.outcome), verdict=decision, measured=m)
 
     def _no_command(self, p: _Pending, reason: str, key: str, decider: Decider | None = None) -> Output:
         """Safety first: no command, with the reason in the decision."""
