@@ -36,7 +36,7 @@ from teleassist.plugins._devices.linux import EvdevBackend, EvdevDecoder, JsDeco
 from teleassist.plugins._devices.sdl import SdlBackend
 from teleassist.plugins._keyboard import HeldKeys, KeyboardEmulation, KeyEvent
 from teleassist.plugins._paradigms import PARADIGMS, STOP, Drive, Momentary, MotionParadigm, Proportional, SelfStopLatch, TimedLatch, paradigm
-from teleassist.plugins._player import Argallab2020Calibration, Played, RawSource, fire_due, play
+from teleassist.plugins._player import Argallab2020Calibration, Played, RawSource, fire_due, play, step_after_due
 from teleassist.plugins._registry import (
     ALLOW_ENV,
     ASSISTANCE_GROUP,
@@ -121,6 +121,7 @@ __all__ = [
     "play",
     "sample_time",
     "standard_recipe",
+    "step_after_due",
     "unknown_task",
     "validate_interface",
 ]

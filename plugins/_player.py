@@ -61,11 +61,21 @@ def fire_due(discretiser: Discretiser, t_ns: int) -> list[MeasuredAction]:
     return fired
 
 
+def step_after_due(discretiser: Discretiser, sample: RawSample) -> list[MeasuredAction]:
+    """One sample's measured actions, after the ticks that fell due in the silence before it.
+
+    The deadline is asked first: for most samples nothing is due (and with no window configured, never),
+    so they cost neither a sample time nor a tick list; the adapter calls this for every reading.
+    """
+    if discretiser.deadline() is None:
+        return discretiser.step(sample)
+    return fire_due(discretiser, sample_time(sample)) + discretiser.step(sample)
+
+
 def play(samples: Iterable[RawSample], discretiser: Discretiser) -> Iterator[Played]:
     """Feed ``samples`` in order; before each one, deliver the ticks that would have fired during the silence before it."""
     for sample in samples:
-        ticked = fire_due(discretiser, sample_time(sample))
-        yield Played(sample, ticked + discretiser.step(sample))
+        yield Played(sample, step_after_due(discretiser, sample))
 
 
 @dataclass(frozen=True)

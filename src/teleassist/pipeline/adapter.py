@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from teleassist.plugins import LoadedInterface, MeasuredAction, RawSample, fire_due, sample_time
+from teleassist.plugins import LoadedInterface, MeasuredAction, RawSample, fire_due, step_after_due
 
 
 class AdapterCore:
@@ -29,10 +29,7 @@ class AdapterCore:
 
     def step(self, sample: RawSample, *, frame: int = 0) -> list[MeasuredAction]:
         """The measured actions of one raw sample, after the ticks that fell due in the silence before it."""
-        d = self.discretiser
-        if d.deadline() is None:  # the common case, asked first: nothing is due, so no sample time and no tick list
-            return self._stamp(d.step(sample), frame)
-        return self._stamp(fire_due(d, sample_time(sample)) + d.step(sample), frame)
+        return self._stamp(step_after_due(self.discretiser, sample), frame)
 
     def due(self, now_ns: int, *, frame: int = 0) -> list[MeasuredAction]:
         """Measured actions that time alone releases up to ``now_ns`` (a ramp window ran out while the device was silent)."""

@@ -266,9 +266,9 @@ def _command(m: MeasuredAction, action: str, outcome: str) -> RobotCommand:
 
 
 def _inference(r: InferenceResult, mapping: ControlMapping) -> Inference | None:
-    """The inference a result message describes, or None when it describes none (or names labels outside the mapping)."""
+    """The inference a result message describes, or None when it describes none (its labels were checked by the caller)."""
     labels = mapping.interface.actions
-    if not r.inferred or r.inferred not in labels or tuple(r.labels) != labels or r.mode not in mapping.task.modes:
+    if not r.inferred or r.inferred not in labels or r.mode not in mapping.task.modes:
         return None
     return Inference(
         form=r.form, mode=r.mode, measured=r.measured, inferred=r.inferred, entropy=r.entropy, labels=labels,
