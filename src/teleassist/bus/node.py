@@ -40,7 +40,7 @@ from prometheus_client import CollectorRegistry
 from teleassist.bus.config import BusConfig
 from teleassist.bus.metrics import BusMetrics
 from teleassist.bus.sequence import FIRST, IN_ORDER, Observation, SequenceTracker, Verdict
-from teleassist.bus.signals import on_stop_signals
+from teleassist.bus import signals
 from teleassist.schemas import STREAM_TYPES, Header, Stream, decoder, encode
 from teleassist.schemas import keys as K
 
@@ -330,7 +330,7 @@ class Node:
     def install_signal_handlers(self) -> None:
         """SIGINT and SIGTERM end the loop cleanly (main thread only; :mod:`teleassist.bus.signals` says why from a thread)."""
         if threading.current_thread() is threading.main_thread():
-            on_stop_signals(self.request_stop)
+            signals.on_stop_signals(self.request_stop)
 
     def close(self) -> None:
         """Undeclare everything, then close the session. Idempotent; an unclosed session hangs at exit."""
@@ -467,7 +467,7 @@ class Node:
 
         self._start_readers(deliver)
         try:
-            while not self._stop.wait(tick_s):
+            while not signals.wait(self._stop, tick_s):  # in slices without ticks: an unbounded wait can sleep through SIGTERM
                 deliver(Tick(time.time_ns()))
         finally:
             self._stop_readers()

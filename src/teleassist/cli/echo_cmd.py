@@ -24,6 +24,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> int:
     import msgspec
 
+    from teleassist.bus import signals
     from teleassist.errors import UsageError
     from teleassist.schemas import Stream, decoder
     from teleassist.schemas import keys as K
@@ -63,7 +64,7 @@ def _run(args: argparse.Namespace) -> int:
 
         reader = threading.Thread(target=read, name="echo-reader", daemon=True)
         reader.start()
-        done.wait(args.duration)
+        signals.wait(done, args.duration)  # a Ctrl-C is seen within 0.1 s whichever thread the kernel gave it to
         sub.close()
         reader.join(2.0)
     return 0

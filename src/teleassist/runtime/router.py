@@ -28,6 +28,7 @@ from typing import Any
 import zenoh
 from prometheus_client import CollectorRegistry, Counter, Gauge, start_http_server
 
+from teleassist.bus import signals
 from teleassist.bus.config import DEFAULT_ENDPOINT
 from teleassist.errors import ConfigError
 from teleassist.schemas import keys as K
@@ -128,7 +129,7 @@ def run_router(
             server, _ = start_http_server(metrics_port, addr=metrics_host, registry=registry)
             log.info("metrics endpoint up", extra={"fields": {"url": f"http://{metrics_host}:{server.server_port}/metrics"}})
         log.info("router up", extra={"fields": {"zid": str(zs.zid()), "listen": ",".join(listen_endpoints(conf)), "session": session}})
-        stop.wait()
+        signals.wait(stop)  # never one unbounded wait: it could sleep through SIGTERM (teleassist.bus.signals)
         log.info("stopping")
         transports.close()
         token.undeclare()
