@@ -9,8 +9,9 @@ is what this counts, exactly: each stage runs N messages in a child under
 running the stage over them, and the difference over N is its instructions
 per message.
 
-Stages: the runtime's checks of one received message (decode, session, age,
-sequence, counters, the event) and the decode alone; a publish (header stamp,
+Stages: the runtime's receive of one message (decode, session, age,
+sequence, counters, the event handed to the handler under the node's lock)
+and the decode alone; a publish (header stamp,
 encode; the put is a no-op) and the codec floor's build-and-encode; and the
 pipeline's cores per event: the adapter (js bytes -> raw sample -> measured
 action), the inference (known goal), the policy (the inference that decides a
@@ -52,9 +53,25 @@ def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
 
     node = Node(service="relay", session="bench")  # never opened: the checks and the stamp need no session
     key = K.key("bench", Stream.PROBE, "hop1")
-    accept = node._acceptor(_Subscription(key, Stream.PROBE, decoder(Stream.PROBE), True, "bench"))
+    receive = node._receiver(_Subscription(key, Stream.PROBE, decoder(Stream.PROBE), True, "bench"), lambda event: None)
     decode = decoder(Stream.PROBE).decode
-    msgs = [encode(LatencyProbe(payload=b"x" * 128, session="bench", source="src", boot_ns=1, seq=i, t_ns=1, origin_ns=1)) for i in range(n)]
+
+    class Payload:  # what a Zenoh sample carries: bytes on request
+        __slots__ = ("_b",)
+
+        def __init__(self, b: bytes) -> None:
+            self._b = b
+
+        def to_bytes(self) -> bytes:
+            return self._b
+
+    class Sample:
+        __slots__ = ("key_expr", "payload")
+
+        def __init__(self, b: bytes) -> None:
+            self.key_expr, self.payload = key, Payload(b)
+
+    samples = [Sample(encode(LatencyProbe(payload=b"x" * 128, session="bench", source="src", boot_ns=1, seq=i, t_ns=1, origin_ns=1))) for i in range(n)]
 
     class NoPut:
         def put(self, payload: bytes) -> None:
@@ -64,13 +81,12 @@ def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
     pub = Publisher(node, Stream.PROBE, K.key("bench", Stream.PROBE, "hop2"), no_put)  # type: ignore[arg-type]
     payload = b"x" * 128
 
-    def run_accept() -> None:
-        for p in msgs:
-            accept(key, p, 5)
+    def run_receive() -> None:
+        receive(samples)
 
     def run_decode() -> None:
-        for p in msgs:
-            decode(p)
+        for s in samples:
+            decode(s.payload.to_bytes())
 
     def run_publish() -> None:
         for _ in range(n):
@@ -80,7 +96,7 @@ def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
         for i in range(n):
             no_put.put(codec_probe(payload, i, 5, 1))
 
-    return _when_run(run_accept), _when_run(run_decode), _when_run(run_publish), _when_run(run_codec)
+    return _when_run(run_receive), _when_run(run_decode), _when_run(run_publish), _when_run(run_codec)
 
 
 def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
@@ -164,8 +180,8 @@ def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
 
 
 STAGES = {
-    "bus_accept": "runtime checks of a received message (incl. decode)",
-    "bus_decode": "msgspec decode alone",
+    "bus_receive": "runtime receive: the checks (incl. decode), counters, the event handed over under the node's lock",
+    "bus_decode": "msgspec decode alone (of the sample's bytes, as the codec floor)",
     "bus_publish": "runtime publish (stamp + encode; no-op put)",
     "codec_build_encode": "codec floor: build + encode (no-op put)",
     "adapter": "adapter core: js bytes -> measured action",
@@ -178,8 +194,8 @@ STAGES = {
 def child(stage: str, n: int, run: bool) -> None:
     """Build the inputs of ``n`` messages, then (``run``) run the stage over them: the parent counts the difference."""
     if stage.startswith(("bus_", "codec_")):
-        accept, decode, publish, codec = _bus_inputs(n)
-        work = {"bus_accept": accept, "bus_decode": decode, "bus_publish": publish, "codec_build_encode": codec}[stage]
+        receive, decode, publish, codec = _bus_inputs(n)
+        work = {"bus_receive": receive, "bus_decode": decode, "bus_publish": publish, "codec_build_encode": codec}[stage]
     else:
         work = _pipeline_inputs(stage, n)
     work(run)
@@ -217,9 +233,9 @@ def main() -> int:
         print(f"{stage:20} {counts[stage]:22,.0f}   {what}", flush=True)
     for stage, n in counts.items():
         print(bench_line(f"hop_instructions_{stage}", "-", n, "instructions"))
-    if {"bus_accept", "bus_decode", "bus_publish", "codec_build_encode"} <= set(counts):
-        extra = counts["bus_accept"] - counts["bus_decode"] + counts["bus_publish"] - counts["codec_build_encode"]
-        print(f"a runtime hop costs {extra:,.0f} instructions more than the codec floor's (checks beyond decode, publish beyond build + encode)")
+    if {"bus_receive", "bus_decode", "bus_publish", "codec_build_encode"} <= set(counts):
+        extra = counts["bus_receive"] - counts["bus_decode"] + counts["bus_publish"] - counts["codec_build_encode"]
+        print(f"a runtime hop costs {extra:,.0f} instructions more than the codec floor's (receive beyond decode, publish beyond build + encode)")
         print(bench_line("hop_instructions_runtime_over_codec", "-", extra, "instructions"))
     return 0
 

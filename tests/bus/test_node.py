@@ -9,6 +9,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from typing import NamedTuple
 
 import msgspec
 import pytest
@@ -215,22 +216,41 @@ def test_sequence_tracker_accepts_a_restart_after_the_clock_stepped_back() -> No
     assert t.observe("k", "s", 3, 7).verdict is Verdict.STALE
 
 
+class _Payload:
+    """What a Zenoh sample's payload gives the reader: its bytes."""
+
+    def __init__(self, data: bytes) -> None:
+        self._data = data
+
+    def to_bytes(self) -> bytes:
+        return self._data
+
+
+class _Sample(NamedTuple):
+    key_expr: str
+    payload: _Payload
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.tuples(st.sampled_from(["a", "b"]), st.sampled_from([5, 10]), st.integers(0, 6), st.sampled_from(["one", "two"])), max_size=40))
 def test_the_readers_in_order_shortcut_gives_the_trackers_verdicts(msgs: list[tuple[str, int, int, str]]) -> None:
-    """A subscription's checks take in-order messages without calling the tracker; every verdict must still be the tracker's."""
+    """A subscription's reader takes in-order messages without calling the tracker; every verdict must still be the tracker's."""
     from teleassist.bus import SequenceTracker
     from teleassist.bus.node import _Subscription
     from teleassist.schemas import LatencyProbe, decoder
 
-    node = Node(service="check", session="s1")  # never opened: the checks need no session
+    node = Node(service="check", session="s1")  # never opened: the reader's checks need no session
     sub = _Subscription(K.pattern("s1", Stream.PROBE), Stream.PROBE, decoder(Stream.PROBE), True, "s1")
-    accept, reference = node._acceptor(sub), SequenceTracker()
+    reference, samples, want = SequenceTracker(), [], []
     for source, boot, seq, name in msgs:
         key = K.key("s1", Stream.PROBE, name)
-        ev = accept(key, encode(LatencyProbe(session="s1", source=source, boot_ns=boot, seq=seq, t_ns=1)), 2)
-        want = reference.observe(key, source, boot, seq).verdict
-        assert (ev.observation.verdict if ev is not None else None) == (want if want.accepted else None)
+        samples.append(_Sample(key, _Payload(encode(LatencyProbe(session="s1", source=source, boot_ns=boot, seq=seq, t_ns=1)))))
+        verdict = reference.observe(key, source, boot, seq).verdict
+        if verdict.accepted:  # the others are dropped: no event
+            want.append((key, source, boot, seq, verdict))
+    got: list[Received] = []
+    node._receiver(sub, got.append)(samples)  # one reader loop over all of them, as over a subscription's channel
+    assert [(e.key_expr, e.msg.source, e.msg.boot_ns, e.msg.seq, e.observation.verdict) for e in got] == want
 
 
 def test_overlapping_subscriptions_track_sequences_independently(node_pair: tuple[Node, Node]) -> None:

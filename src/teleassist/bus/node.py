@@ -29,7 +29,7 @@ import logging
 import queue
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
@@ -456,16 +456,9 @@ class Node:
         from the readers. On stop the subscriptions are undeclared, what their
         channels still hold is delivered, and then ``run`` returns.
         """
-        acquire, release = self._lock.acquire, self._lock.release
-
-        def deliver(event: Event) -> None:
-            acquire()  # not ``with``: its special-method calls cost ~1,000 instructions per event
-            try:
-                handle(event)
-            finally:
-                release()
-
-        self._start_readers(deliver)
+        self._start_readers(handle)
+        deliver = self._deliver
+        assert deliver is not None
         try:
             while not signals.wait(self._stop, tick_s):  # in slices without ticks: an unbounded wait can sleep through SIGTERM
                 deliver(Tick(time.time_ns()))
@@ -500,10 +493,20 @@ class Node:
         deliver(event)
         return True
 
-    def _start_readers(self, deliver: Callable[[Event], None]) -> None:
+    def _start_readers(self, handle: Callable[[Event], None]) -> None:
+        """One thread per subscription and queryable; each hands its events to ``handle`` under the node's lock."""
+        acquire, release = self._lock.acquire, self._lock.release
+
+        def deliver(event: Event) -> None:
+            acquire()  # not ``with``: its special-method calls cost ~1,000 instructions per event
+            try:
+                handle(event)
+            finally:
+                release()
+
         self._deliver = deliver
         for sub in self._subs:
-            t = threading.Thread(target=self._read, args=(sub,), name=f"sub:{sub.key_expr}", daemon=True)
+            t = threading.Thread(target=self._receiver(sub, handle), args=(sub.handle.handler,), name=f"sub:{sub.key_expr}", daemon=True)
             self._readers.append(t)
         for q in self._queryables:
             self._readers.append(threading.Thread(target=self._read_queries, args=(q,), name=f"query:{q.key_expr}", daemon=True))
@@ -521,20 +524,6 @@ class Node:
         for t in self._readers:
             t.join(2.0)
         self._readers.clear()
-
-    def _read(self, sub: _Subscription) -> None:
-        deliver = self._deliver
-        assert deliver is not None
-        accept = self._acceptor(sub)
-        fixed = None if "*" in sub.key_expr else sub.key_expr  # a concrete key: every sample has it, no str() per message
-        now = time.time_ns
-        for sample in sub.handle.handler:
-            try:
-                event = accept(fixed or str(sample.key_expr), sample.payload.to_bytes(), now())
-                if event is not None:
-                    deliver(event)
-            except Exception:  # a failing handler must not end the subscription
-                self.log.exception("delivery of a message on %s failed", sub.key_expr)
 
     def _read_queries(self, queryable: Any) -> None:
         for query in queryable.handler:
@@ -555,61 +544,98 @@ class Node:
         self._key_counters[key_expr] = c
         return c
 
-    def _acceptor(self, sub: _Subscription) -> Callable[[str, bytes, int], Received | None]:
-        """The checks of one subscription, as a function of (key_expr, payload, recv_ns): the event, or None (counted, logged).
+    def _receiver(self, sub: _Subscription, handle: Callable[[Event], None]) -> Callable[[Iterable[Any]], None]:
+        """The reader loop of one subscription over its Zenoh samples: check each, hand the event to ``handle`` under the node's lock.
 
-        Built once per subscription, with everything a message touches bound
-        as a local. A service wakes for each message after other processes
-        ran, and then every Python step costs about ten times its warm price:
-        these checks took ~19 µs after a 4 ms idle and ~1.8 µs back to back
-        (on the 2-core development VM), so each lookup saved shortens every hop.
+        A message that fails a check is counted and logged (see :meth:`_reject`)
+        and never handed over. One loop holds everything a message touches in
+        its own locals, with no call per message but the decode and the
+        handler: a service wakes for each message after other processes ran,
+        and then every Python step costs about ten times its warm price (these
+        checks took ~19 µs after a 4 ms idle and ~1.8 µs back to back on the
+        2-core development VM), so each step saved shortens every hop.
         """
+        acquire, release, log = self._lock.acquire, self._lock.release, self.log
+        fixed = None if "*" in sub.key_expr else sub.key_expr  # a concrete key: every sample has it, no str() per message
+        now = time.time_ns
         if sub.decoder is None:
-            return lambda key_expr, payload, recv_ns: Received(key_expr, payload, recv_ns, _UNCHECKED)
+
+            def receive_bytes(samples: Iterable[Any]) -> None:
+                for sample in samples:
+                    try:
+                        event = Received(fixed or str(sample.key_expr), sample.payload.to_bytes(), now(), _UNCHECKED)
+                        acquire()
+                        try:
+                            handle(event)
+                        finally:
+                            release()
+                    except Exception:  # a failing handler must not end the subscription
+                        log.exception("delivery of a message on %s failed", sub.key_expr)
+
+            return receive_bytes
         decode, session, max_age_ns, drop_stale = sub.decoder.decode, sub.session, sub.max_age_ns, sub.drop_stale
         tracker = sub.tracker
         observe = tracker.observe
         known = self._key_counters
         counters, reject, metrics = self._counters, self._reject, self.metrics
-        last_key, last_source, last_track = "", "", None  # the previous message's publisher: almost every message is its next one
 
-        def accept(key_expr: str, payload: bytes, recv_ns: int) -> Received | None:
-            nonlocal last_key, last_source, last_track
-            c = known.get(key_expr) or counters(key_expr, sub)
-            if len(payload) > MAX_PAYLOAD:
-                return reject(c.label, "oversized", f"rejected {len(payload)}-byte payload on {key_expr}: over {MAX_PAYLOAD} bytes")
-            try:
-                msg = decode(payload)
-            except msgspec.ValidationError as exc:
-                return reject(c.label, "invalid", f"rejected message on {key_expr}: {exc}")
-            except msgspec.DecodeError as exc:
-                return reject(c.label, "undecodable", f"rejected message on {key_expr}: {exc}")
-            if msg.session != session:
-                return reject(c.label, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
-            if max_age_ns and recv_ns - msg.t_ns > max_age_ns:
-                return reject(c.label, "too_old", f"dropped message seq={msg.seq} from {msg.source} on {key_expr}: published {(recv_ns - msg.t_ns) / 1e9:.3f} s ago")
-            source, seq = msg.source, msg.seq
-            if last_track is not None and seq == last_track.last_seq + 1 and msg.boot_ns == last_track.boot_ns and source == last_source and key_expr == last_key:
-                last_track.last_seq = seq  # in order: the tracker's verdict, without its call and its (key, source) lookup
-                obs = IN_ORDER
-            else:
-                obs = observe(key_expr, source, msg.boot_ns, seq)
-                last_key, last_source, last_track = key_expr, source, tracker.track(key_expr, source)
-            if obs is not IN_ORDER and obs is not FIRST:
-                verdict = obs.verdict
-                if verdict is Verdict.GAP:
-                    metrics.gaps.labels(c.label).inc(obs.missing)
-                elif not verdict.accepted:
-                    metrics.rejected.labels(c.label, verdict.value).inc()
-                    if drop_stale:
-                        self._warn.warning(c.label + verdict.value, f"dropped {verdict.value} message seq={msg.seq} from {msg.source} on {key_expr}")
-                        return None
-            c.received.value += 1
-            if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
-                c.latency.observe((recv_ns - msg.origin_ns) * 1e-9)
-            return Received(key_expr, msg, recv_ns, obs)
+        def receive(samples: Iterable[Any]) -> None:
+            last_key, last_source, last_track = "", "", None  # the previous message's publisher: almost every message is its next one
+            c_key, c = None, None
+            for sample in samples:
+                try:
+                    key_expr = fixed or str(sample.key_expr)
+                    payload = sample.payload.to_bytes()
+                    recv_ns = now()
+                    if key_expr is not c_key:
+                        c = known.get(key_expr) or counters(key_expr, sub)
+                        c_key = key_expr
+                    if len(payload) > MAX_PAYLOAD:
+                        reject(c.label, "oversized", f"rejected {len(payload)}-byte payload on {key_expr}: over {MAX_PAYLOAD} bytes")
+                        continue
+                    try:
+                        msg = decode(payload)
+                    except msgspec.ValidationError as exc:
+                        reject(c.label, "invalid", f"rejected message on {key_expr}: {exc}")
+                        continue
+                    except msgspec.DecodeError as exc:
+                        reject(c.label, "undecodable", f"rejected message on {key_expr}: {exc}")
+                        continue
+                    if msg.session != session:
+                        reject(c.label, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
+                        continue
+                    if max_age_ns and recv_ns - msg.t_ns > max_age_ns:
+                        reject(c.label, "too_old", f"dropped message seq={msg.seq} from {msg.source} on {key_expr}: published {(recv_ns - msg.t_ns) / 1e9:.3f} s ago")
+                        continue
+                    source, seq = msg.source, msg.seq
+                    if last_track is not None and seq == last_track.last_seq + 1 and msg.boot_ns == last_track.boot_ns and source == last_source and key_expr == last_key:
+                        last_track.last_seq = seq  # in order: the tracker's verdict, without its call and its (key, source) lookup
+                        obs = IN_ORDER
+                    else:
+                        obs = observe(key_expr, source, msg.boot_ns, seq)
+                        last_key, last_source, last_track = key_expr, source, tracker.track(key_expr, source)
+                        if obs is not FIRST and obs is not IN_ORDER:
+                            verdict = obs.verdict
+                            if verdict is Verdict.GAP:
+                                metrics.gaps.labels(c.label).inc(obs.missing)
+                            elif not verdict.accepted:
+                                metrics.rejected.labels(c.label, verdict.value).inc()
+                                if drop_stale:
+                                    self._warn.warning(c.label + verdict.value, f"dropped {verdict.value} message seq={seq} from {source} on {key_expr}")
+                                    continue
+                    c.received.value += 1
+                    if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
+                        c.latency.observe((recv_ns - msg.origin_ns) * 1e-9)
+                    event = Received(key_expr, msg, recv_ns, obs)
+                    acquire()
+                    try:
+                        handle(event)
+                    finally:
+                        release()
+                except Exception:  # a failing check or handler must not end the subscription
+                    log.exception("delivery of a message on %s failed", sub.key_expr)
 
-        return accept
+        return receive
 
     def _reject(self, label: str, reason: str, message: str) -> None:
         self.metrics.decode_errors.labels(label, reason).inc()
