@@ -14,7 +14,9 @@ any typed Python relay must do — msgspec decode of the probe, a new probe,
 encode, put — without the runtime's checks, metrics and dispatch. Its ratio
 to bare shows how much of the overhead is the Python message work itself.
 
-Blocks of the variants alternate so that machine noise hits all alike.
+Blocks of the variants alternate so that machine noise hits all alike,
+and their order turns each round, so that no variant always comes first or
+always follows the same one.
 Prints p50/p99/p99.9 in µs and the runtime/bare ratio at p50 (target <= 1.2)
 for each of ``--repeat`` whole runs (one run's ratio moves by ±0.06 with what
 else this shared host runs), then their medians.
@@ -214,9 +216,11 @@ def measure(bus: BusConfig, hops: int, rounds: int, payload_size: int, block: in
         for kind in VARIANTS:
             ends[kind].block(sent[kind], 200)  # warm-up
         out: dict[str, list[int]] = {kind: [] for kind in VARIANTS}
+        turn = 0
         while len(out["runtime"]) < rounds:
-            for kind in VARIANTS:
+            for kind in VARIANTS[turn:] + VARIANTS[:turn]:  # each variant takes each place in the round in turn
                 out[kind] += ends[kind].block(sent[kind], block)
+            turn = (turn + 1) % len(VARIANTS)
         return out
     finally:
         for end in ends.values():
