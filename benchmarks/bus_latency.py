@@ -21,7 +21,7 @@ Prints p50/p99/p99.9 in µs and the runtime/bare ratio at p50 (target <= 1.2)
 for each of ``--repeat`` whole runs (one run's ratio moves by ±0.06 with what
 else this shared host runs), then their medians.
 
-    python benchmarks/bus_latency.py [--rounds 4000] [--payload 128] [--repeat 3]
+    python benchmarks/bus_latency.py [--rounds 4000] [--payload 128] [--repeat 5]
 """
 
 from __future__ import annotations
@@ -232,7 +232,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rounds", type=int, default=4000, help="measured messages per variant and set-up (default 4000)")
     ap.add_argument("--payload", type=int, default=128, help="probe payload bytes (default 128)")
-    ap.add_argument("--repeat", type=int, default=3, help="whole runs of both set-ups; the figures are their medians (default 3)")
+    ap.add_argument("--repeat", type=int, default=5, help="whole runs of both set-ups; the figures are their medians (default 5: one run's ratio moves by ±0.06)")
     ap.add_argument("--relay", choices=VARIANTS, help=argparse.SUPPRESS)
     ap.add_argument("--rendezvous", help=argparse.SUPPRESS)
     ap.add_argument("--hop-in", type=int, help=argparse.SUPPRESS)
