@@ -15,8 +15,8 @@ encode, put — without the runtime's checks, metrics and dispatch. Its ratio
 to bare shows how much of the overhead is the Python message work itself.
 
 Blocks of the variants alternate so that machine noise hits all alike,
-and their order turns each round, so that no variant always comes first or
-always follows the same one.
+and their order turns each round, so that each variant comes first, second
+and last in turn.
 Prints p50/p99/p99.9 in µs and the runtime/bare ratio at p50 (target <= 1.2)
 for each of ``--repeat`` whole runs (one run's ratio moves by ±0.06 with what
 else this shared host runs), then their medians.

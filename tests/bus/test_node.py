@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import logging
 import math
 import signal
 import subprocess
@@ -231,6 +232,17 @@ class _Sample(NamedTuple):
     payload: _Payload
 
 
+class _Collect(logging.Handler):
+    """Keeps the records of ERROR and above."""
+
+    def __init__(self, into: list[logging.LogRecord]) -> None:
+        super().__init__(logging.ERROR)
+        self.into = into
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.into.append(record)
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.tuples(st.sampled_from(["a", "b"]), st.sampled_from([5, 10]), st.integers(0, 6), st.sampled_from(["one", "two"])), max_size=40))
 def test_the_readers_in_order_shortcut_gives_the_trackers_verdicts(msgs: list[tuple[str, int, int, str]]) -> None:
@@ -239,7 +251,10 @@ def test_the_readers_in_order_shortcut_gives_the_trackers_verdicts(msgs: list[tu
     from teleassist.bus.node import _Subscription
     from teleassist.schemas import LatencyProbe, decoder
 
-    node = Node(service="check", session="s1")  # never opened: the reader's checks need no session
+    errors: list[logging.LogRecord] = []
+    log = logging.getLogger("test.reader")
+    log.addHandler(handler := _Collect(errors))
+    node = Node(service="check", session="s1", log=log)  # never opened: the reader's checks need no session
     sub = _Subscription(K.pattern("s1", Stream.PROBE), Stream.PROBE, decoder(Stream.PROBE), True, "s1")
     reference, samples, want = SequenceTracker(), [], []
     for source, boot, seq, name in msgs:
@@ -249,8 +264,12 @@ def test_the_readers_in_order_shortcut_gives_the_trackers_verdicts(msgs: list[tu
         if verdict.accepted:  # the others are dropped: no event
             want.append((key, source, boot, seq, verdict))
     got: list[Received] = []
-    node._receiver(sub, got.append)(samples)  # one reader loop over all of them, as over a subscription's channel
+    try:
+        node._receiver(sub, got.append)(samples)  # one reader loop over all of them, as over a subscription's channel
+    finally:
+        log.removeHandler(handler)
     assert [(e.key_expr, e.msg.source, e.msg.boot_ns, e.msg.seq, e.observation.verdict) for e in got] == want
+    assert not errors, errors[0].getMessage()  # the loop logs what raised and carries on: a drop must not be an error
 
 
 def test_overlapping_subscriptions_track_sequences_independently(node_pair: tuple[Node, Node]) -> None:
@@ -300,3 +319,13 @@ def test_node_api_misuse_fails_loudly(node_pair: tuple[Node, Node]) -> None:
     next(iter(b.events(tick_s=0.01)))
     with pytest.raises(RuntimeError, match="subscribe\\(\\) before run"):
         b.subscribe(Stream.STATE)
+
+
+def test_a_node_runs_once(node_pair: tuple[Node, Node]) -> None:
+    """The subscriptions are undeclared when ``run`` ends: a second run says so instead of reading nothing."""
+    a, _ = node_pair
+    a.subscribe(Stream.PROBE)
+    a.request_stop()
+    a.run(lambda event: None)  # the stop was asked already: starts, drains, ends
+    with pytest.raises(RuntimeError, match="runs once"):
+        a.run(lambda event: None)

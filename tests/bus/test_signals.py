@@ -24,7 +24,8 @@ CHILD = textwrap.dedent(
     """
 )
 
-# The kernel may give a process's SIGTERM to any thread; here another thread takes it on purpose.
+# The kernel may give a process's SIGTERM to any thread; here another thread takes it on purpose
+# (after the code before it installed the handlers).
 SIGNAL_ON_ANOTHER_THREAD = textwrap.dedent(
     """
     import signal, threading, time
@@ -39,14 +40,17 @@ SIGNAL_ON_ANOTHER_THREAD = textwrap.dedent(
     """
 )
 
-WAIT = SIGNAL_ON_ANOTHER_THREAD + textwrap.dedent(
-    """
-    from teleassist.bus import signals
-    stop = threading.Event()
-    signals.on_stop_signals(stop.set)
-    assert signals.wait(stop)
-    print(f"{time.monotonic() - t0:.3f}")
-    """
+WAIT = (
+    textwrap.dedent(
+        """
+        import threading
+        from teleassist.bus import signals
+        stop = threading.Event()
+        signals.on_stop_signals(stop.set)
+        """
+    )
+    + SIGNAL_ON_ANOTHER_THREAD
+    + "assert signals.wait(stop)\nprint(f'{time.monotonic() - t0:.3f}')\n"
 )
 
 RUN = textwrap.dedent(

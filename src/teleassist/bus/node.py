@@ -37,10 +37,10 @@ import msgspec
 import zenoh
 from prometheus_client import CollectorRegistry
 
+from teleassist.bus import signals
 from teleassist.bus.config import BusConfig
 from teleassist.bus.metrics import BusMetrics
 from teleassist.bus.sequence import FIRST, IN_ORDER, Observation, SequenceTracker, Verdict
-from teleassist.bus import signals
 from teleassist.schemas import STREAM_TYPES, Header, Stream, decoder, encode
 from teleassist.schemas import keys as K
 
@@ -505,6 +505,8 @@ class Node:
                 release()
 
         self._deliver = deliver
+        if any(sub.handle is None for sub in self._subs):
+            raise RuntimeError("a node runs once: its subscriptions were undeclared when the last run()/events() ended")
         for sub in self._subs:
             t = threading.Thread(target=self._receiver(sub, handle), args=(sub.handle.handler,), name=f"sub:{sub.key_expr}", daemon=True)
             self._readers.append(t)
@@ -547,13 +549,15 @@ class Node:
     def _receiver(self, sub: _Subscription, handle: Callable[[Event], None]) -> Callable[[Iterable[Any]], None]:
         """The reader loop of one subscription over its Zenoh samples: check each, hand the event to ``handle`` under the node's lock.
 
-        A message that fails a check is counted and logged (see :meth:`_reject`)
-        and never handed over. One loop holds everything a message touches in
-        its own locals, with no call per message but the decode and the
-        handler: a service wakes for each message after other processes ran,
-        and then every Python step costs about ten times its warm price (these
-        checks took ~19 µs after a 4 ms idle and ~1.8 µs back to back on the
-        2-core development VM), so each step saved shortens every hop.
+        A message that does not decode, names another session or is too old is
+        counted and logged (:meth:`_reject`) and never handed over; a duplicate,
+        out-of-order or stale one is counted, and dropped with a warning when
+        ``drop_stale``. One loop holds everything a message touches in its own
+        locals, and an in-order message calls no Python function of ours but the
+        handler: a service wakes for each message after other processes ran, and
+        then every Python step costs about ten times its warm price (these checks
+        took ~19 µs after a 4 ms idle and ~1.8 µs back to back on the 2-core
+        development VM), so each step saved shortens every hop.
         """
         acquire, release, log = self._lock.acquire, self._lock.release, self.log
         fixed = None if "*" in sub.key_expr else sub.key_expr  # a concrete key: every sample has it, no str() per message
@@ -587,7 +591,7 @@ class Node:
                     key_expr = fixed or str(sample.key_expr)
                     payload = sample.payload.to_bytes()
                     recv_ns = now()
-                    if key_expr is not c_key:
+                    if key_expr != c_key:  # the same key as the last message (always, on a concrete one): no lookup
                         c = known.get(key_expr) or counters(key_expr, sub)
                         c_key = key_expr
                     if len(payload) > MAX_PAYLOAD:
