@@ -495,6 +495,8 @@ class Node:
 
     def _start_readers(self, handle: Callable[[Event], None]) -> None:
         """One thread per subscription and queryable; each hands its events to ``handle`` under the node's lock."""
+        if any(sub.handle is None for sub in self._subs):
+            raise RuntimeError("a node runs once: its subscriptions were undeclared when the last run()/events() ended")
         acquire, release = self._lock.acquire, self._lock.release
 
         def deliver(event: Event) -> None:
@@ -505,8 +507,6 @@ class Node:
                 release()
 
         self._deliver = deliver
-        if any(sub.handle is None for sub in self._subs):
-            raise RuntimeError("a node runs once: its subscriptions were undeclared when the last run()/events() ended")
         for sub in self._subs:
             t = threading.Thread(target=self._receiver(sub, handle), args=(sub.handle.handler,), name=f"sub:{sub.key_expr}", daemon=True)
             self._readers.append(t)
