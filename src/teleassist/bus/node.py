@@ -456,9 +456,7 @@ class Node:
         from the readers. On stop the subscriptions are undeclared, what their
         channels still hold is delivered, and then ``run`` returns.
         """
-        self._start_readers(handle)
-        deliver = self._deliver
-        assert deliver is not None
+        deliver = self._start_readers(handle)
         try:
             while not signals.wait(self._stop, tick_s):  # in slices without ticks: an unbounded wait can sleep through SIGTERM
                 deliver(Tick(time.time_ns()))
@@ -493,8 +491,11 @@ class Node:
         deliver(event)
         return True
 
-    def _start_readers(self, handle: Callable[[Event], None]) -> None:
-        """One thread per subscription and queryable; each hands its events to ``handle`` under the node's lock."""
+    def _start_readers(self, handle: Callable[[Event], None]) -> Callable[[Event], None]:
+        """One thread per subscription and queryable; each hands its events to ``handle`` under the node's lock.
+
+        Returns that locked hand-over, for the events of the caller's own thread (ticks; ``inject`` uses it too).
+        """
         if any(sub.handle is None for sub in self._subs):
             raise RuntimeError("a node runs once: its subscriptions were undeclared when the last run()/events() ended")
         acquire, release = self._lock.acquire, self._lock.release
@@ -514,6 +515,7 @@ class Node:
             self._readers.append(threading.Thread(target=self._read_queries, args=(q,), name=f"query:{q.key_expr}", daemon=True))
         for t in self._readers:
             t.start()
+        return deliver
 
     def _stop_readers(self) -> None:
         for sub in self._subs:
