@@ -10,6 +10,8 @@ import subprocess
 import sys
 import textwrap
 import time
+import weakref
+from collections.abc import Iterator
 from typing import NamedTuple
 
 import msgspec
@@ -270,6 +272,47 @@ def test_the_readers_in_order_shortcut_gives_the_trackers_verdicts(msgs: list[tu
         log.removeHandler(handler)
     assert [(e.key_expr, e.msg.source, e.msg.boot_ns, e.msg.seq, e.observation.verdict) for e in got] == want
     assert not errors, errors[0].getMessage()  # the loop logs what raised and carries on: a drop must not be an error
+
+
+class _Watched:
+    """A decoded message (or sample) a weak reference can watch: msgspec Structs take none."""
+
+    def __init__(self, **fields: object) -> None:
+        self.__dict__.update(fields)
+
+
+@pytest.mark.parametrize("checked", [True, False], ids=["decoded", "bytes"])
+def test_the_reader_frees_a_handled_message_before_it_waits_for_the_next(checked: bool) -> None:
+    """Freed only by the next sample's assignment, a message's objects would be released after the wake, on that sample's path."""
+    from teleassist.bus.node import _Subscription
+
+    watched: list[weakref.ref[_Watched]] = []
+    alive_while_waiting: list[bool] = []
+
+    class Decoder:  # "session:seq" -> a message with that header
+        def decode(self, data: bytes) -> _Watched:
+            session, seq = data.decode().split(":")
+            msg = _Watched(session=session, source="src", boot_ns=1, seq=int(seq), t_ns=1, origin_ns=0)
+            watched.append(weakref.ref(msg))
+            return msg
+
+    key = K.key("s1", Stream.PROBE, "x")
+
+    def samples() -> Iterator[_Watched]:  # the channel: asked for the next sample only when the reader waits for it
+        for payload in (b"s1:0", b"other:1", b"s1:2"):  # the second names another session: rejected, and freed all the same
+            sample = _Watched(key_expr=key, payload=_Payload(payload))
+            watched.append(weakref.ref(sample))
+            yield sample
+            del sample
+            alive_while_waiting.append(any(ref() is not None for ref in watched))
+
+    handled: list[object] = []  # what the handler read, never the event itself
+    node = Node(service="check", session="s1")  # never opened: the reader's checks need no session
+    sub = _Subscription(key, Stream.PROBE, Decoder() if checked else None, True, "s1")
+    node._receiver(sub, lambda event: handled.append(event.msg.seq if checked else event.msg))(samples())
+    assert handled == ([0, 2] if checked else [b"s1:0", b"other:1", b"s1:2"])
+    assert len(watched) == (6 if checked else 3)  # the samples, and the messages decoded from them
+    assert alive_while_waiting == [False, False, False]  # at each wait, nothing is left of the messages before it
 
 
 def test_overlapping_subscriptions_track_sequences_independently(node_pair: tuple[Node, Node]) -> None:

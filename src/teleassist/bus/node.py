@@ -559,7 +559,10 @@ class Node:
         handler: a service wakes for each message after other processes ran, and
         then every Python step costs about ten times its warm price (these checks
         took ~19 µs after a 4 ms idle and ~1.8 µs back to back on the 2-core
-        development VM), so each step saved shortens every hop.
+        development VM), so each step saved shortens every hop. For the same
+        reason a message's objects (sample, payload, message, event) are freed
+        as soon as it is handled: left to the loop's next assignment, their
+        release would run after the next wake, on the next message's path.
         """
         acquire, release, log = self._lock.acquire, self._lock.release, self.log
         fixed = None if "*" in sub.key_expr else sub.key_expr  # a concrete key: every sample has it, no str() per message
@@ -577,6 +580,8 @@ class Node:
                             release()
                     except Exception:  # a failing handler must not end the subscription
                         log.exception("delivery of a message on %s failed", sub.key_expr)
+                    finally:
+                        sample = event = None  # freed before the wait, not after the next wake
 
             return receive_bytes
         decode, session, max_age_ns, drop_stale = sub.decoder.decode, sub.session, sub.max_age_ns, sub.drop_stale
@@ -640,6 +645,8 @@ class Node:
                         release()
                 except Exception:  # a failing check or handler must not end the subscription
                     log.exception("delivery of a message on %s failed", sub.key_expr)
+                finally:
+                    sample = payload = msg = event = None  # freed before the wait, not after the next wake
 
         return receive
 
