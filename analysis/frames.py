@@ -25,9 +25,13 @@ def scan(lake: str | Path, stream: Stream | str) -> pl.LazyFrame:
     if not any(layout.parts(Path(lake), stream)):
         return pl.LazyFrame(schema={**schema, "session": pl.String})
     return pl.scan_parquet(
-        layout.glob(Path(lake), stream), schema=schema, hive_partitioning=True, hive_schema={"session": pl.String},
-        missing_columns="insert", extra_columns="ignore",
-    )  # fmt: skip
+        layout.glob(Path(lake), stream),
+        schema=schema,
+        hive_partitioning=True,
+        hive_schema={"session": pl.String},
+        missing_columns="insert",
+        extra_columns="ignore",
+    )
 
 
 def view(con: duckdb.DuckDBPyConnection, name: str) -> pl.DataFrame:

@@ -110,11 +110,31 @@ where t.end_ns is not null
 """
 
 COLUMNS = (
-    "participant", "condition", "block", "trial", "time_s", "success", "final_distance", "mode_switches",
-    "interventions_samples", "interventions_events", "optimal_mode_switches", "excess_mode_switches",
-    "duration_s", "time_limit_s", "filtered", "corrected", "decisions", "measured_commands", "blows",
-    "session", "trial_id", "reported_success", "reported_final_distance", "reported_mode_switches",
-)  # fmt: skip
+    "participant",
+    "condition",
+    "block",
+    "trial",
+    "time_s",
+    "success",
+    "final_distance",
+    "mode_switches",
+    "interventions_samples",
+    "interventions_events",
+    "optimal_mode_switches",
+    "excess_mode_switches",
+    "duration_s",
+    "time_limit_s",
+    "filtered",
+    "corrected",
+    "decisions",
+    "measured_commands",
+    "blows",
+    "session",
+    "trial_id",
+    "reported_success",
+    "reported_final_distance",
+    "reported_mode_switches",
+)
 """The columns of ``trials.csv``, in order."""
 
 
@@ -133,7 +153,9 @@ def optimal_mode_switches(config: str) -> int | None:
         return None
 
 
-def _where(participants: Iterable[str] | None, sessions: Iterable[str] | None, conditions: Iterable[str] | None) -> tuple[str, dict[str, list[str]]]:
+def _where(
+    participants: Iterable[str] | None, sessions: Iterable[str] | None, conditions: Iterable[str] | None
+) -> tuple[str, dict[str, list[str]]]:
     """A WHERE clause of fixed fragments; every value is a bound parameter."""
     clauses, params = [], {}
     for name, values in (("participant", participants), ("session", sessions), ("condition", conditions)):
@@ -153,7 +175,9 @@ def trial_metrics(
     """One row per finished trial (the ``trial_metrics`` view plus the optimum), in participant, condition, block, trial order."""
     where, params = _where(participants, sessions, conditions)
     frame = con.sql(f"select * from trial_metrics{where}", params=params).pl()
-    optimum = pl.Series("optimal_mode_switches", [optimal_mode_switches(c) if c else None for c in frame["config"].to_list()], dtype=pl.Int64)
+    optimum = pl.Series(
+        "optimal_mode_switches", [optimal_mode_switches(c) if c else None for c in frame["config"].to_list()], dtype=pl.Int64
+    )
     order = {c: k for k, c in enumerate(CONDITIONS)}
     return (
         frame.with_columns(optimum)

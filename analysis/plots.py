@@ -27,10 +27,18 @@ def _pyplot() -> Any:
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    plt.rcParams.update({
-        "font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "axes.spines.top": False, "axes.spines.right": False,
-        "figure.dpi": DPI, "savefig.dpi": DPI, "savefig.bbox": "tight",
-    })  # fmt: skip
+    plt.rcParams.update(
+        {
+            "font.size": 9,
+            "axes.titlesize": 10,
+            "axes.labelsize": 9,
+            "axes.spines.top": False,
+            "axes.spines.right": False,
+            "figure.dpi": DPI,
+            "savefig.dpi": DPI,
+            "savefig.bbox": "tight",
+        }
+    )
     return plt
 
 
@@ -42,7 +50,10 @@ def _brackets(ax: Any, positions: dict[str, float], result: TestResult | None, t
     """Draw a bracket with stars over every significant pair; returns the new top of the data area."""
     if result is None:
         return top
-    pairs = sorted(((a, b, p) for (a, b), p in result.pairwise.items() if stars(p) and a in positions and b in positions), key=lambda x: abs(positions[x[0]] - positions[x[1]]))
+    pairs = sorted(
+        ((a, b, p) for (a, b), p in result.pairwise.items() if stars(p) and a in positions and b in positions),
+        key=lambda x: abs(positions[x[0]] - positions[x[1]]),
+    )
     y = top + step
     for a, b, p in pairs:
         x1, x2 = sorted((positions[a], positions[b]))
@@ -52,19 +63,36 @@ def _brackets(ax: Any, positions: dict[str, float], result: TestResult | None, t
     return y
 
 
-def _box(ax: Any, groups: Sequence[str], values: dict[str, np.ndarray], result: TestResult | None, ylabel: str, *, floor: float | None = None) -> None:
+def _box(
+    ax: Any, groups: Sequence[str], values: dict[str, np.ndarray], result: TestResult | None, ylabel: str, *, floor: float | None = None
+) -> None:
     positions = {g: k for k, g in enumerate(groups)}
     data = [values[g] for g in groups]
     present = [d for d in data if d.size]
     if present:
-        box = ax.boxplot([d if d.size else np.array([np.nan]) for d in data], positions=list(positions.values()), widths=0.55, patch_artist=True, showfliers=False, medianprops={"color": "black"})
+        box = ax.boxplot(
+            [d if d.size else np.array([np.nan]) for d in data],
+            positions=list(positions.values()),
+            widths=0.55,
+            patch_artist=True,
+            showfliers=False,
+            medianprops={"color": "black"},
+        )
         for patch, g in zip(box["boxes"], groups):
             patch.set_facecolor(COLORS.get(g, "#cccccc"))
             patch.set_alpha(0.55)
         rng = np.random.default_rng(0)
         for g in groups:
             v = values[g]
-            ax.scatter(positions[g] + rng.uniform(-0.16, 0.16, v.size), v, s=7, color=COLORS.get(g, "#555555"), edgecolors="none", alpha=0.8, zorder=3)
+            ax.scatter(
+                positions[g] + rng.uniform(-0.16, 0.16, v.size),
+                v,
+                s=7,
+                color=COLORS.get(g, "#555555"),
+                edgecolors="none",
+                alpha=0.8,
+                zorder=3,
+            )
         hi = max(float(np.nanmax(d)) for d in present)
         lo = min(float(np.nanmin(d)) for d in present)
         base = floor if floor is not None else lo
@@ -105,12 +133,27 @@ def performance_figure(trials: pl.DataFrame, results: Sequence[TestResult], path
     groups = _groups(trials, specs["success"])
     positions = {g: k for k, g in enumerate(groups)}
     pooled = [100 * float(trials.filter(pl.col("condition") == g)["success"].mean() or 0) for g in groups]
-    ax.bar(list(positions.values()), pooled, width=0.6, color=[COLORS.get(g, "#cccccc") for g in groups], alpha=0.55, edgecolor="black", linewidth=0.6)
+    ax.bar(
+        list(positions.values()),
+        pooled,
+        width=0.6,
+        color=[COLORS.get(g, "#cccccc") for g in groups],
+        alpha=0.55,
+        edgecolor="black",
+        linewidth=0.6,
+    )
     per = trials.group_by("participant", "condition").agg((pl.col("success").mean() * 100).alias("pct"))
     rng = np.random.default_rng(1)
     for g in groups:
         v = per.filter(pl.col("condition") == g)["pct"].to_numpy()
-        ax.scatter(positions[g] + rng.uniform(-0.14, 0.14, v.size), v, s=14, color="black", zorder=3, label="participant" if g == groups[0] else None)
+        ax.scatter(
+            positions[g] + rng.uniform(-0.14, 0.14, v.size),
+            v,
+            s=14,
+            color="black",
+            zorder=3,
+            label="participant" if g == groups[0] else None,
+        )
     for g, p in zip(groups, pooled):
         ax.text(positions[g] + 0.3, 2, f"{p:.0f}%", ha="right", va="bottom", fontsize=8)
     top = _brackets(ax, positions, _result(results, "success"), 104.0, 9.0)
@@ -141,7 +184,9 @@ def interventions_figure(trials: pl.DataFrame, results: Sequence[TestResult], pa
     plt = _pyplot()
     specs = {s.name: s for s in METRICS}
     fig, axes = plt.subplots(1, 2, figsize=(6.5, 3.2))
-    for ax, name, title in zip(axes, ("interventions_samples", "interventions_events"), ("(a) Intervened samples", "(b) Intervention events")):
+    for ax, name, title in zip(
+        axes, ("interventions_samples", "interventions_events"), ("(a) Intervened samples", "(b) Intervention events")
+    ):
         spec = specs[name]
         _box(ax, _groups(trials, spec), _values(trials, spec), _result(results, name), spec.label + " per trial", floor=0.0)
         ax.set_title(title)
@@ -177,8 +222,17 @@ def likert_figure(summary: pl.DataFrame, path: Path) -> Path:
         means = [rows.get(i, {}).get("mean") for i in items]
         sds = [rows.get(i, {}).get("sd") for i in items]
         x = np.arange(len(items)) + (k - (len(groups) - 1) / 2) * width
-        ax.bar(x, [m if m is not None else np.nan for m in means], width * 0.95, yerr=[s if s is not None else 0 for s in sds], capsize=2,
-               color=COLORS.get(g, "#bbbbbb"), alpha=0.8, label=_label(g) or "post-session", error_kw={"linewidth": 0.7})  # fmt: skip
+        ax.bar(
+            x,
+            [m if m is not None else np.nan for m in means],
+            width * 0.95,
+            yerr=[s if s is not None else 0 for s in sds],
+            capsize=2,
+            color=COLORS.get(g, "#bbbbbb"),
+            alpha=0.8,
+            label=_label(g) or "post-session",
+            error_kw={"linewidth": 0.7},
+        )
     ax.axhline(0, color="black", linewidth=0.6)
     ax.set_ylim(-3.4, 3.4)
     ax.set_yticks(range(-3, 4), ["−3 strongly\ndisagree", "−2", "−1", "0", "+1", "+2", "+3 strongly\nagree"])

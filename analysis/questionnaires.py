@@ -94,22 +94,41 @@ def tlx(con: duckdb.DuckDBPyConnection) -> pl.DataFrame:
         complete = not blank
         weighted = sum(w[k] * ratings[k] for k in TLX_ITEMS) / 15 if complete and w is not None else None  # type: ignore[operator]
         if w is None and any(b[0]["session"] == r["session"] and b[0]["participant"] == r["participant"] for b in bad):
-            flags.append("weights unusable: " + next(why for b, why in bad if b["session"] == r["session"] and b["participant"] == r["participant"]))
+            flags.append(
+                "weights unusable: " + next(why for b, why in bad if b["session"] == r["session"] and b["participant"] == r["participant"])
+            )
         if blank:
             flags.append(f"blank: {', '.join(blank)}")
-        rows.append({
-            "session": r["session"], "participant": r["participant"], "block": r["block"], "condition": r["condition"],
-            **{k: ratings[k] for k in TLX_ITEMS},
-            "blanks": len(blank), "blank_items": ",".join(blank),
-            "raw_tlx": sum(filled) / len(TLX_ITEMS) if complete else None,
-            "raw_tlx_blank_as_zero": sum(filled) / len(TLX_ITEMS),
-            "weighted_tlx": weighted, "weights_block": wblock, "flags": "; ".join(flags),
-        })  # fmt: skip
+        rows.append(
+            {
+                "session": r["session"],
+                "participant": r["participant"],
+                "block": r["block"],
+                "condition": r["condition"],
+                **{k: ratings[k] for k in TLX_ITEMS},
+                "blanks": len(blank),
+                "blank_items": ",".join(blank),
+                "raw_tlx": sum(filled) / len(TLX_ITEMS) if complete else None,
+                "raw_tlx_blank_as_zero": sum(filled) / len(TLX_ITEMS),
+                "weighted_tlx": weighted,
+                "weights_block": wblock,
+                "flags": "; ".join(flags),
+            }
+        )
     schema = {
-        "session": pl.String, "participant": pl.String, "block": pl.Int64, "condition": pl.String, **{k: pl.Float64 for k in TLX_ITEMS},
-        "blanks": pl.Int64, "blank_items": pl.String, "raw_tlx": pl.Float64, "raw_tlx_blank_as_zero": pl.Float64,
-        "weighted_tlx": pl.Float64, "weights_block": pl.Int64, "flags": pl.String,
-    }  # fmt: skip
+        "session": pl.String,
+        "participant": pl.String,
+        "block": pl.Int64,
+        "condition": pl.String,
+        **{k: pl.Float64 for k in TLX_ITEMS},
+        "blanks": pl.Int64,
+        "blank_items": pl.String,
+        "raw_tlx": pl.Float64,
+        "raw_tlx_blank_as_zero": pl.Float64,
+        "weighted_tlx": pl.Float64,
+        "weights_block": pl.Int64,
+        "flags": pl.String,
+    }
     return pl.DataFrame(rows, schema=schema)
 
 
@@ -119,12 +138,28 @@ def likert(con: duckdb.DuckDBPyConnection) -> pl.DataFrame:
     for r in responses(con, "likert"):
         for item, value in itertools.zip_longest(r["items"] or [], r["values"] or []):
             valid = value is not None and float(value).is_integer() and 1 <= value <= 7
-            rows.append({
-                "session": r["session"], "participant": r["participant"], "block": r["block"], "condition": r["condition"], "item": item,
-                "rating": value, "score": (value - LIKERT_MIDPOINT) if valid else None,
-                "flag": "" if valid else ("blank" if value is None else f"rating {value!r} is not an integer 1-7"),
-            })  # fmt: skip
-    schema = {"session": pl.String, "participant": pl.String, "block": pl.Int64, "condition": pl.String, "item": pl.String, "rating": pl.Float64, "score": pl.Float64, "flag": pl.String}
+            rows.append(
+                {
+                    "session": r["session"],
+                    "participant": r["participant"],
+                    "block": r["block"],
+                    "condition": r["condition"],
+                    "item": item,
+                    "rating": value,
+                    "score": (value - LIKERT_MIDPOINT) if valid else None,
+                    "flag": "" if valid else ("blank" if value is None else f"rating {value!r} is not an integer 1-7"),
+                }
+            )
+    schema = {
+        "session": pl.String,
+        "participant": pl.String,
+        "block": pl.Int64,
+        "condition": pl.String,
+        "item": pl.String,
+        "rating": pl.Float64,
+        "score": pl.Float64,
+        "flag": pl.String,
+    }
     return pl.DataFrame(rows, schema=schema)
 
 
@@ -140,13 +175,24 @@ def rankings(con: duckdb.DuckDBPyConnection) -> pl.DataFrame:
                 continue
             flag = "" if len(set(order)) == len(order) else f"ranking {answer!r} repeats a condition"
             rows += [{**who, "condition": c, "rank": None if flag else rank, "flag": flag} for rank, c in enumerate(order, start=1)]
-    schema = {"session": pl.String, "participant": pl.String, "item": pl.String, "condition": pl.String, "rank": pl.Int64, "flag": pl.String}
+    schema = {
+        "session": pl.String,
+        "participant": pl.String,
+        "item": pl.String,
+        "condition": pl.String,
+        "rank": pl.Int64,
+        "flag": pl.String,
+    }
     return pl.DataFrame(rows, schema=schema)
 
 
 def _ordered(frame: pl.DataFrame, *by: str) -> pl.DataFrame:
     order = {c: k for k, c in enumerate(CONDITIONS)}
-    return frame.with_columns(pl.col("condition").replace_strict(order, default=len(order)).alias("_o")).sort(*by, "_o", "condition").drop("_o")
+    return (
+        frame.with_columns(pl.col("condition").replace_strict(order, default=len(order)).alias("_o"))
+        .sort(*by, "_o", "condition")
+        .drop("_o")
+    )
 
 
 def tlx_summary(scores: pl.DataFrame) -> pl.DataFrame:
@@ -155,8 +201,10 @@ def tlx_summary(scores: pl.DataFrame) -> pl.DataFrame:
         scores.group_by("condition").agg(
             pl.len().alias("responses"),
             (pl.col("blanks") == 0).sum().alias("complete"),
-            pl.col("raw_tlx").mean().alias("raw_mean"), pl.col("raw_tlx").std().alias("raw_sd"),
-            pl.col("weighted_tlx").mean().alias("weighted_mean"), pl.col("weighted_tlx").std().alias("weighted_sd"),
+            pl.col("raw_tlx").mean().alias("raw_mean"),
+            pl.col("raw_tlx").std().alias("raw_sd"),
+            pl.col("weighted_tlx").mean().alias("weighted_mean"),
+            pl.col("weighted_tlx").std().alias("weighted_sd"),
             pl.col("weighted_tlx").count().alias("weighted_n"),
         )
     )
@@ -165,7 +213,9 @@ def tlx_summary(scores: pl.DataFrame) -> pl.DataFrame:
 def likert_summary(answers: pl.DataFrame) -> pl.DataFrame:
     """Per statement and condition: answers, mean and sd of the +3 … −3 score (Figure 8)."""
     return _ordered(
-        answers.group_by("item", "condition").agg(pl.col("score").count().alias("n"), pl.col("score").mean().alias("mean"), pl.col("score").std().alias("sd")),
+        answers.group_by("item", "condition").agg(
+            pl.col("score").count().alias("n"), pl.col("score").mean().alias("mean"), pl.col("score").std().alias("sd")
+        ),
         "item",
     )
 
@@ -174,6 +224,8 @@ def ranking_summary(ranks: pl.DataFrame) -> pl.DataFrame:
     """Per ranking item and condition: rankings, mean rank and how often it was ranked first."""
     valid = ranks.filter(pl.col("rank").is_not_null())
     return _ordered(
-        valid.group_by("item", "condition").agg(pl.len().alias("n"), pl.col("rank").mean().alias("mean_rank"), (pl.col("rank") == 1).sum().alias("first")),
+        valid.group_by("item", "condition").agg(
+            pl.len().alias("n"), pl.col("rank").mean().alias("mean_rank"), (pl.col("rank") == 1).sum().alias("first")
+        ),
         "item",
     )

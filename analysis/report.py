@@ -23,7 +23,8 @@ import duckdb
 import polars as pl
 
 from teleassist import __version__
-from teleassist.analysis import plots, questionnaires as Q
+from teleassist.analysis import plots
+from teleassist.analysis import questionnaires as Q
 from teleassist.analysis.metrics import CONDITIONS, per_condition, trial_metrics, trials_csv_frame
 from teleassist.analysis.stats import PAIRS, POOLED, TestResult, friedman_conover, kruskal_conover, metric_tests, results_frame, stars
 from teleassist.analysis.views import connect
@@ -55,7 +56,7 @@ def _fmt(v: object, digits: int = 3) -> str:
     if isinstance(v, float):
         if math.isnan(v):
             return "–"
-        if v != 0 and (abs(v) < 10 ** -digits):
+        if v != 0 and (abs(v) < 10**-digits):
             return f"{v:.2e}"
         return f"{v:.{digits}f}"
     return str(v).replace("|", "\\|")
@@ -79,25 +80,38 @@ def condition_table(summary: pl.DataFrame, results: Sequence[TestResult]) -> pl.
     """The per-condition table of the report: one row per condition, then one per metric's pooled test."""
     rows = []
     for r in summary.to_dicts():
-        rows.append({
-            "condition": r["condition"], "trials": str(r["trials"]),
-            "time (s)": f"{r['time_mean']:.1f} ± {r['time_sd']:.1f}",
-            "success": f"{r['success_pct']:.1f}% ({r['successful']}/{r['trials']})",
-            "final distance": f"{r['distance_mean']:.2f}",
-            "mode switches (successful)": "–" if r["mode_switches_mean"] is None else f"{r['mode_switches_mean']:.2f} ± {(r['mode_switches_sd'] or 0):.2f} (max {r['mode_switches_max']}, optimum {r['optimal_mode_switches']:.0f})",
-            "interventions: samples / events": "–" if r["condition"] == "none" else f"{r['interventions_samples_mean']:.1f} / {r['interventions_events_mean']:.1f}",
-        })  # fmt: skip
+        rows.append(
+            {
+                "condition": r["condition"],
+                "trials": str(r["trials"]),
+                "time (s)": f"{r['time_mean']:.1f} ± {r['time_sd']:.1f}",
+                "success": f"{r['success_pct']:.1f}% ({r['successful']}/{r['trials']})",
+                "final distance": f"{r['distance_mean']:.2f}",
+                "mode switches (successful)": "–"
+                if r["mode_switches_mean"] is None
+                else f"{r['mode_switches_mean']:.2f} ± {(r['mode_switches_sd'] or 0):.2f} (max {r['mode_switches_max']}, optimum {r['optimal_mode_switches']:.0f})",
+                "interventions: samples / events": "–"
+                if r["condition"] == "none"
+                else f"{r['interventions_samples_mean']:.1f} / {r['interventions_events_mean']:.1f}",
+            }
+        )
     return pl.DataFrame(rows)
 
 
 def tests_table(results: Sequence[TestResult]) -> pl.DataFrame:
     rows = []
     for r in results:
-        rows.append({
-            "metric": r.metric, "test": r.test, "n": ", ".join(f"{g} {r.n.get(g, 0)}" for g in r.groups),
-            "statistic": "–" if not math.isfinite(r.statistic) else f"{r.statistic:.3f}", "p": _p(r.p),
-            **{f"{a}–{b}": _p(r.pair(a, b)) if r.pair(a, b) is not None else "" for a, b in PAIRS}, "note": r.note,
-        })  # fmt: skip
+        rows.append(
+            {
+                "metric": r.metric,
+                "test": r.test,
+                "n": ", ".join(f"{g} {r.n.get(g, 0)}" for g in r.groups),
+                "statistic": "–" if not math.isfinite(r.statistic) else f"{r.statistic:.3f}",
+                "p": _p(r.p),
+                **{f"{a}–{b}": _p(r.pair(a, b)) if r.pair(a, b) is not None else "" for a, b in PAIRS},
+                "note": r.note,
+            }
+        )
     return pl.DataFrame(rows)
 
 
@@ -106,19 +120,34 @@ def _questionnaire_tests(tlx: pl.DataFrame, likert: pl.DataFrame) -> list[TestRe
     for column, metric in (("raw_tlx", "nasa_tlx_raw"), ("weighted_tlx", "nasa_tlx_weighted")):
         rows = tlx.drop_nulls(column).filter(pl.col("condition").is_in(list(CONDITIONS)))
         if rows.height:
-            out.append(kruskal_conover({c: rows.filter(pl.col("condition") == c)[column].to_list() for c in CONDITIONS}, metric=metric, subset="complete responses"))
+            out.append(
+                kruskal_conover(
+                    {c: rows.filter(pl.col("condition") == c)[column].to_list() for c in CONDITIONS},
+                    metric=metric,
+                    subset="complete responses",
+                )
+            )
             table = rows.group_by("participant", "condition").agg(pl.col(column).mean().alias("value"))
             out.append(friedman_conover(table, metric=metric, subset="complete responses, per-participant means"))
     for item in dict.fromkeys(likert.filter(pl.col("condition").is_in(list(CONDITIONS)))["item"].to_list()):
         rows = likert.filter((pl.col("item") == item) & pl.col("condition").is_in(list(CONDITIONS))).drop_nulls("score")
         if rows["condition"].n_unique() >= 2:
-            out.append(kruskal_conover({c: rows.filter(pl.col("condition") == c)["score"].to_list() for c in CONDITIONS}, metric=f"likert:{item}", subset="valid ratings"))
+            out.append(
+                kruskal_conover(
+                    {c: rows.filter(pl.col("condition") == c)["score"].to_list() for c in CONDITIONS},
+                    metric=f"likert:{item}",
+                    subset="valid ratings",
+                )
+            )
     return out
 
 
 def _checks(con: duckdb.DuckDBPyConnection, trials: pl.DataFrame) -> list[str]:
     out = []
-    ((unfinished,),) = con.sql("select count(*) from trials where end_ns is null and list_contains($sessions, session)", params={"sessions": trials["session"].unique().to_list()}).fetchall()
+    ((unfinished,),) = con.sql(
+        "select count(*) from trials where end_ns is null and list_contains($sessions, session)",
+        params={"sessions": trials["session"].unique().to_list()},
+    ).fetchall()
     if unfinished:
         out.append(f"{unfinished} trial(s) have a start marker but no end marker; they are left out.")
     for column, label in (("success", "success"), ("mode_switches", "mode switches")):
@@ -126,7 +155,9 @@ def _checks(con: duckdb.DuckDBPyConnection, trials: pl.DataFrame) -> list[str]:
         bad = trials.filter(rep.is_not_null() & (pl.col(column) != rep)).height
         if bad:
             out.append(f"{bad} trial(s) whose end event reports a different {label} than the logged streams give (the streams are used).")
-    far = trials.filter(pl.col("reported_final_distance").is_not_null() & ((pl.col("final_distance") - pl.col("reported_final_distance")).abs() > 1e-6)).height
+    far = trials.filter(
+        pl.col("reported_final_distance").is_not_null() & ((pl.col("final_distance") - pl.col("reported_final_distance")).abs() > 1e-6)
+    ).height
     if far:
         out.append(f"{far} trial(s) whose end event reports a different final distance than the last robot state gives.")
     nogoal = trials.filter(pl.col("final_distance").is_null()).height
@@ -193,9 +224,12 @@ def analyze(
 def _markdown(lake: Path, a: Analysis, figs: dict[str, Path]) -> str:
     t = a.trials
     counts = (
-        t.group_by("participant", "condition").len().pivot(on="condition", index="participant", values="len").sort("participant")
+        t.group_by("participant", "condition")
+        .len()
+        .pivot(on="condition", index="participant", values="len")
+        .sort("participant")
         .select("participant", *[c for c in CONDITIONS if c in t["condition"].unique().to_list()])
-    )  # fmt: skip
+    )
     lines = [
         "# Analysis report",
         "",
@@ -225,7 +259,10 @@ def _markdown(lake: Path, a: Analysis, figs: dict[str, Path]) -> str:
         markdown_table(tests_table(a.results)),
         "",
     ]
-    for key, title in (("performance", "Figure 6 style: objective performance"), ("interventions", "Interventions in the assisted conditions")):
+    for key, title in (
+        ("performance", "Figure 6 style: objective performance"),
+        ("interventions", "Interventions in the assisted conditions"),
+    ):
         if key in figs:
             lines += [f"### {title}", "", f"![{title}](figures/{figs[key].name})", ""]
     lines += ["## Questionnaires", ""]
@@ -235,7 +272,10 @@ def _markdown(lake: Path, a: Analysis, figs: dict[str, Path]) -> str:
         blanks = a.tlx.filter(pl.col("blanks") > 0).height
         lines += ["### NASA-TLX", "", markdown_table(Q.tlx_summary(a.tlx)), ""]
         if blanks:
-            lines += [f"{blanks} response(s) have blank subscales; they are flagged in `tlx.csv` and not scored (the study's blank-as-0 score is in `raw_tlx_blank_as_zero`).", ""]
+            lines += [
+                f"{blanks} response(s) have blank subscales; they are flagged in `tlx.csv` and not scored (the study's blank-as-0 score is in `raw_tlx_blank_as_zero`).",
+                "",
+            ]
         if "tlx" in figs:
             lines += ["![NASA-TLX](figures/tlx.png)", ""]
     if a.likert.height:

@@ -70,7 +70,9 @@ def _nan(metric: str, test: str, unit: str, groups: tuple[str, ...], n: dict[str
     return TestResult(metric, test, unit, groups, n, math.nan, math.nan, {}, subset, note)
 
 
-def kruskal_conover(values: Mapping[str, Sequence[float]], *, metric: str = "", subset: str = "all trials", p_adjust: str = P_ADJUST) -> TestResult:
+def kruskal_conover(
+    values: Mapping[str, Sequence[float]], *, metric: str = "", subset: str = "all trials", p_adjust: str = P_ADJUST
+) -> TestResult:
     """Kruskal-Wallis over the groups of ``values`` (group -> observations), then Conover's pairwise test with ``p_adjust``."""
     import pandas as pd
     import scikit_posthocs as sp
@@ -114,7 +116,15 @@ def friedman_conover(table: pl.DataFrame, *, metric: str = "", subset: str = "al
     if len(groups) < 2:
         return _nan(metric, test, "participants", groups, n, subset, "fewer than two conditions have values")
     if complete.height < 2:
-        return _nan(metric, test, "participants", groups, n, subset, (note + "; " if note else "") + "fewer than two participants with every condition")
+        return _nan(
+            metric,
+            test,
+            "participants",
+            groups,
+            n,
+            subset,
+            (note + "; " if note else "") + "fewer than two participants with every condition",
+        )
     data = complete.select(groups).to_numpy().astype(float)
     if np.unique(data).size == 1:
         return _nan(metric, test, "participants", groups, n, subset, "every value is identical")
@@ -131,7 +141,9 @@ def friedman_conover(table: pl.DataFrame, *, metric: str = "", subset: str = "al
         ranks = stats.rankdata(data, axis=1)
         if (ranks == ranks[0]).all():
             # Conover's blocked statistic divides by the spread of the within-block ranks, which is 0 here
-            note = (note + "; " if note else "") + "every participant ranks the conditions the same way: the blocked pairwise test is degenerate, no pairwise p"
+            note = (
+                note + "; " if note else ""
+            ) + "every participant ranks the conditions the same way: the blocked pairwise test is degenerate, no pairwise p"
             return TestResult(metric, test, "participants", groups, n, float(chi2), float(p), {}, subset, note)
         matrix = sp.posthoc_conover_friedman(pd.DataFrame(data, columns=list(groups)), p_adjust=p_adjust)
     pairwise = {(a, b): float(matrix.loc[a, b]) for a, b in itertools.combinations(groups, 2)}
@@ -156,8 +168,20 @@ METRICS: tuple[MetricSpec, ...] = (
     MetricSpec("final_distance", "final_distance", label="Distance to goal at the end"),
     MetricSpec("success", "success", label="Successful trials (%)"),
     MetricSpec("mode_switches", "mode_switches", "successful trials", successful_only=True, label="Mode switches"),
-    MetricSpec("interventions_samples", "interventions_samples", "assisted trials", conditions=("filter", "corrective"), label="Interventions (samples)"),
-    MetricSpec("interventions_events", "interventions_events", "assisted trials", conditions=("filter", "corrective"), label="Interventions (events)"),
+    MetricSpec(
+        "interventions_samples",
+        "interventions_samples",
+        "assisted trials",
+        conditions=("filter", "corrective"),
+        label="Interventions (samples)",
+    ),
+    MetricSpec(
+        "interventions_events",
+        "interventions_events",
+        "assisted trials",
+        conditions=("filter", "corrective"),
+        label="Interventions (events)",
+    ),
 )
 """The paper's objective metrics (Figure 6) and the interventions."""
 
@@ -182,7 +206,9 @@ def repeated_test(trials: pl.DataFrame, spec: MetricSpec) -> TestResult:
     return friedman_conover(table, metric=spec.name, subset=spec.subset + ", per-participant means")
 
 
-def metric_tests(trials: pl.DataFrame, *, pooled: bool = True, repeated: bool = True, specs: Sequence[MetricSpec] = METRICS) -> list[TestResult]:
+def metric_tests(
+    trials: pl.DataFrame, *, pooled: bool = True, repeated: bool = True, specs: Sequence[MetricSpec] = METRICS
+) -> list[TestResult]:
     """Every metric's tests, in :data:`METRICS` order (pooled first)."""
     out = []
     for spec in specs:
@@ -201,10 +227,17 @@ def results_frame(results: Sequence[TestResult]) -> pl.DataFrame:
     rows = []
     for r in results:
         row: dict[str, object] = {
-            "metric": r.metric, "test": r.test, "unit": r.unit, "subset": r.subset, "groups": ";".join(r.groups),
-            "n": ";".join(f"{g}={r.n.get(g, 0)}" for g in r.groups), "statistic": r.statistic, "p": r.p, "significance": stars(r.p),
+            "metric": r.metric,
+            "test": r.test,
+            "unit": r.unit,
+            "subset": r.subset,
+            "groups": ";".join(r.groups),
+            "n": ";".join(f"{g}={r.n.get(g, 0)}" for g in r.groups),
+            "statistic": r.statistic,
+            "p": r.p,
+            "significance": stars(r.p),
             "p_adjust": P_ADJUST if r.test != PAIRED else "none",
-        }  # fmt: skip
+        }
         for a, b in PAIRS:
             row[f"p_{a}_{b}"] = r.pair(a, b)
         for a, b in PAIRS:
@@ -212,8 +245,18 @@ def results_frame(results: Sequence[TestResult]) -> pl.DataFrame:
         row["note"] = r.note
         rows.append(row)
     schema = {
-        "metric": pl.String, "test": pl.String, "unit": pl.String, "subset": pl.String, "groups": pl.String, "n": pl.String,
-        "statistic": pl.Float64, "p": pl.Float64, "significance": pl.String, "p_adjust": pl.String,
-        **{f"p_{a}_{b}": pl.Float64 for a, b in PAIRS}, **{f"sig_{a}_{b}": pl.String for a, b in PAIRS}, "note": pl.String,
-    }  # fmt: skip
+        "metric": pl.String,
+        "test": pl.String,
+        "unit": pl.String,
+        "subset": pl.String,
+        "groups": pl.String,
+        "n": pl.String,
+        "statistic": pl.Float64,
+        "p": pl.Float64,
+        "significance": pl.String,
+        "p_adjust": pl.String,
+        **{f"p_{a}_{b}": pl.Float64 for a, b in PAIRS},
+        **{f"sig_{a}_{b}": pl.String for a, b in PAIRS},
+        "note": pl.String,
+    }
     return pl.DataFrame(rows, schema=schema)

@@ -121,8 +121,11 @@ left join reasons r using (session, trial_id)
 """
 
 TAGGED = {
-    "trial_states": Stream.STATE, "trial_measured": Stream.MEASURED, "trial_decisions": Stream.DECISION,
-    "trial_commands": Stream.COMMAND, "trial_inferences": Stream.INFERENCE,
+    "trial_states": Stream.STATE,
+    "trial_measured": Stream.MEASURED,
+    "trial_decisions": Stream.DECISION,
+    "trial_commands": Stream.COMMAND,
+    "trial_inferences": Stream.INFERENCE,
 }
 """Views of the messages inside a trial's window (start marker <= t_ns <= end marker), tagged with its ``trial_id``."""
 

@@ -19,7 +19,12 @@ def free_port() -> int:
 
 def percentiles_us(samples_ns: list[int] | np.ndarray) -> dict[str, float]:
     a = np.asarray(samples_ns, dtype=np.float64) / 1e3
-    return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "p99.9": float(np.percentile(a, 99.9)), "n": float(a.size)}
+    return {
+        "p50": float(np.percentile(a, 50)),
+        "p99": float(np.percentile(a, 99)),
+        "p99.9": float(np.percentile(a, 99.9)),
+        "n": float(a.size),
+    }
 
 
 def bench_line(name: str, target: str, measured: float, unit: str, ratio: float | None = None) -> str:

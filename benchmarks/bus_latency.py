@@ -38,11 +38,10 @@ import numpy as np
 import zenoh
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import bench_line, free_port, percentiles_us, stop_processes  # noqa: E402
+from _common import bench_line, free_port, percentiles_us, stop_processes
 
-from teleassist.bus import BusConfig, Node, Received  # noqa: E402
-from teleassist.schemas import LatencyProbe, Stream, decoder, encode  # noqa: E402
-from teleassist.schemas import keys as K  # noqa: E402
+from teleassist.bus import BusConfig, Node, Received
+from teleassist.schemas import LatencyProbe, Stream, decoder, encode
 
 SESSION = "bench"
 
@@ -57,7 +56,11 @@ def codec_key(hop: int) -> str:
 
 def codec_probe(payload: bytes, seq: int, origin_ns: int, hop: int = 0) -> bytes:
     """An encoded probe with a header stamped by hand, as the codec floor sends it."""
-    return encode(LatencyProbe(hop=hop, payload=payload, session=SESSION, source="codec", boot_ns=1, seq=seq, t_ns=time.time_ns(), origin_ns=origin_ns))
+    return encode(
+        LatencyProbe(
+            hop=hop, payload=payload, session=SESSION, source="codec", boot_ns=1, seq=seq, t_ns=time.time_ns(), origin_ns=origin_ns
+        )
+    )
 
 
 # --- relay processes --------------------------------------------------------------------------
@@ -94,7 +97,9 @@ def relay_codec(bus: BusConfig, hop_in: int, hop_out: int) -> None:
 def relay_bare(bus: BusConfig, hop_in: int, hop_out: int) -> None:
     """The plainest zenoh relay: blocking FIFO receive, put. SIGTERM's default action ends it."""
     s = zenoh.open(bus.zenoh())
-    pub = s.declare_publisher(bare_key(hop_out), congestion_control=zenoh.CongestionControl.BLOCK, express=False)  # the QoS of the runtime's publishers
+    pub = s.declare_publisher(
+        bare_key(hop_out), congestion_control=zenoh.CongestionControl.BLOCK, express=False
+    )  # the QoS of the runtime's publishers
     sub = s.declare_subscriber(bare_key(hop_in), zenoh.handlers.FifoChannel(65536))
     print("ready", flush=True)
     while True:
@@ -150,7 +155,9 @@ class BareEnd:
     def __init__(self, bus: BusConfig, first_hop: int, last_hop: int) -> None:
         self.s = zenoh.open(bus.zenoh())
         self.sub = self.s.declare_subscriber(self.key(last_hop), zenoh.handlers.FifoChannel(65536))
-        self.pub = self.s.declare_publisher(self.key(first_hop), congestion_control=zenoh.CongestionControl.BLOCK, express=False)  # the QoS of the runtime's publishers
+        self.pub = self.s.declare_publisher(
+            self.key(first_hop), congestion_control=zenoh.CongestionControl.BLOCK, express=False
+        )  # the QoS of the runtime's publishers
 
     def block(self, payload: bytes, n: int) -> list[int]:
         out = []
@@ -232,7 +239,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rounds", type=int, default=4000, help="measured messages per variant and set-up (default 4000)")
     ap.add_argument("--payload", type=int, default=128, help="probe payload bytes (default 128)")
-    ap.add_argument("--repeat", type=int, default=5, help="whole runs of both set-ups; the figures are their medians (default 5: one run's ratio moves by ±0.06)")
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=5,
+        help="whole runs of both set-ups; the figures are their medians (default 5: one run's ratio moves by ±0.06)",
+    )
     ap.add_argument("--relay", choices=VARIANTS, help=argparse.SUPPRESS)
     ap.add_argument("--rendezvous", help=argparse.SUPPRESS)
     ap.add_argument("--hop-in", type=int, help=argparse.SUPPRESS)
@@ -258,11 +270,22 @@ def main() -> int:
                 r = measure(bus, hops, args.rounds, args.payload)
                 rt, bare, codec = (percentiles_us(r[kind]) for kind in VARIANTS)
                 ratio = rt["p50"] / bare["p50"]
-                results[name].append({"runtime_us": rt, "bare_us": bare, "codec_us": codec, "ratio_p50": ratio, "codec_ratio_p50": codec["p50"] / bare["p50"]})
+                results[name].append(
+                    {
+                        "runtime_us": rt,
+                        "bare_us": bare,
+                        "codec_us": codec,
+                        "ratio_p50": ratio,
+                        "codec_ratio_p50": codec["p50"] / bare["p50"],
+                    }
+                )
                 print(f"run {run} {name:9} {'':8} {'p50':>9} {'p99':>9} {'p99.9':>9}   (µs, {int(rt['n'])} messages each)")
                 for kind, p in (("runtime", rt), ("bare", bare), ("codec", codec)):
                     print(f"{'':15} {kind:8} {p['p50']:9.1f} {p['p99']:9.1f} {p['p99.9']:9.1f}")
-                print(f"{'':15} overhead ratio at p50: {ratio:.3f} (target <= 1.2); codec floor (decode + encode only): {codec['p50'] / bare['p50']:.3f}", flush=True)
+                print(
+                    f"{'':15} overhead ratio at p50: {ratio:.3f} (target <= 1.2); codec floor (decode + encode only): {codec['p50'] / bare['p50']:.3f}",
+                    flush=True,
+                )
     finally:
         holder.close()
     medians = {}
@@ -271,7 +294,9 @@ def main() -> int:
         m = {k: float(np.median([r[k] for r in runs])) for k in ("ratio_p50", "codec_ratio_p50")}
         m["p99_us"] = float(np.median([r["runtime_us"]["p99"] for r in runs]))
         medians[name] = m
-        print(f"{name}: p50 ratio per run {', '.join(f'{x:.3f}' for x in ratios)}; median {m['ratio_p50']:.3f} (target <= 1.2; met in {sum(x <= 1.2 for x in ratios)} of {len(ratios)}); codec floor median {m['codec_ratio_p50']:.3f}")
+        print(
+            f"{name}: p50 ratio per run {', '.join(f'{x:.3f}' for x in ratios)}; median {m['ratio_p50']:.3f} (target <= 1.2; met in {sum(x <= 1.2 for x in ratios)} of {len(ratios)}); codec floor median {m['codec_ratio_p50']:.3f}"
+        )
     for name, m in medians.items():
         print(bench_line(f"bus_{name}_p50_ratio", "<=1.2", m["ratio_p50"], "ratio", m["ratio_p50"]))
         print(bench_line(f"bus_{name}_p99_us", "-", m["p99_us"], "us"))

@@ -31,7 +31,9 @@ def _snp_stream() -> tuple[str, list[SipPuffSample]]:
         n = int(abs(peak) / 0.0108582)
         levels = [(i + 1) * 0.0108582 * (1 if peak > 0 else -1) for i in range(n)]
         for v in levels + levels[::-1]:
-            samples.append(SipPuffSample(interface="snp", pressure=v, buttons=[0, 1] if v > 0 else [1, 0], origin_ns=len(samples) * 4_000_000 + 1))
+            samples.append(
+                SipPuffSample(interface="snp", pressure=v, buttons=[0, 1] if v > 0 else [1, 0], origin_ns=len(samples) * 4_000_000 + 1)
+            )
         samples.append(SipPuffSample(interface="snp", pressure=0.0, buttons=[0, 0], origin_ns=len(samples) * 4_000_000 + 1))
     return "synthetic", samples
 
@@ -65,8 +67,22 @@ def main() -> None:
     print(f"BENCH name=discretiser_sip_and_puff target=<=20us/sample measured={ours / 1e3:.4g} unit=us ratio={ours / base:.3f}")
 
     for name, samples in (
-        ("joystick", [JoystickSample(interface="js", axes=[0.5 * ((i // 50) % 2), 0.1], buttons=[int(i % 200 == 0), 0], origin_ns=i * 4_000_000 + 1) for i in range(20_000)]),
-        ("head_array", [HeadArraySample(interface="ha", pads=[float((i // 50) % 2), 0.0, float(i % 300 < 20)], origin_ns=i * 4_000_000 + 1) for i in range(20_000)]),
+        (
+            "joystick",
+            [
+                JoystickSample(
+                    interface="js", axes=[0.5 * ((i // 50) % 2), 0.1], buttons=[int(i % 200 == 0), 0], origin_ns=i * 4_000_000 + 1
+                )
+                for i in range(20_000)
+            ],
+        ),
+        (
+            "head_array",
+            [
+                HeadArraySample(interface="ha", pads=[float((i // 50) % 2), 0.0, float(i % 300 < 20)], origin_ns=i * 4_000_000 + 1)
+                for i in range(20_000)
+            ],
+        ),
     ):
         plugin = load_interface(name)
 

@@ -32,7 +32,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import bench_line  # noqa: E402
+from _common import bench_line
 
 T0 = 1_700_000_000_000_000_000
 _COLLECTED = re.compile(r"Collected : ([\d,]+)")
@@ -71,7 +71,10 @@ def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
         def __init__(self, b: bytes) -> None:
             self.key_expr, self.payload = key, Payload(b)
 
-    samples = [Sample(encode(LatencyProbe(payload=b"x" * 128, session="bench", source="src", boot_ns=1, seq=i, t_ns=1, origin_ns=1))) for i in range(n)]
+    samples = [
+        Sample(encode(LatencyProbe(payload=b"x" * 128, session="bench", source="src", boot_ns=1, seq=i, t_ns=1, origin_ns=1)))
+        for i in range(n)
+    ]
 
     class NoPut:
         def put(self, payload: bytes) -> None:
@@ -122,7 +125,16 @@ def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
         return [dec.decode(encode(m)) for m in msgs]
 
     def measured(i: int) -> MeasuredAction:
-        m = MeasuredAction(interface="sip_and_puff", action="Soft Puff", label="Soft Puff", event_id=i + 1, magnitude=0.2, origin_ns=T0 + i, session="bench", source="adapter")
+        m = MeasuredAction(
+            interface="sip_and_puff",
+            action="Soft Puff",
+            label="Soft Puff",
+            event_id=i + 1,
+            magnitude=0.2,
+            origin_ns=T0 + i,
+            session="bench",
+            source="adapter",
+        )
         m.seq = i
         return m
 
@@ -152,11 +164,21 @@ def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
         policy = PolicyCore(policy="filter", epsilon=0.9, mapping=parts.mapping_of(snp, cfg))
         tables = InferenceTables.from_model(model)
         ms = [measured(i) for i in range(n)]
-        results = wire(Stream.INFERENCE, [tables.known_goal("x", "move_p", m.action).to_message(interface=m.interface, event_id=m.event_id, measured_seq=m.seq, origin_ns=m.origin_ns) for m in ms])
+        results = wire(
+            Stream.INFERENCE,
+            [
+                tables.known_goal("x", "move_p", m.action).to_message(
+                    interface=m.interface, event_id=m.event_id, measured_seq=m.seq, origin_ns=m.origin_ns
+                )
+                for m in ms
+            ],
+        )
 
         def run_policy(run: bool) -> None:
             for m, r in zip(ms, results):
-                policy.on_measured(m, seq=m.seq, boot_ns=1, now_ns=T0)  # first, in both runs: not on the way to the robot (the command waits for its inference)
+                policy.on_measured(
+                    m, seq=m.seq, boot_ns=1, now_ns=T0
+                )  # first, in both runs: not on the way to the robot (the command waits for its inference)
                 if run:
                     for o in policy.on_inference(r, now_ns=T0):
                         o.command  # noqa: B018 - what the service publishes first
@@ -164,12 +186,34 @@ def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
         return run_policy
     if stage == "simulator":
         sim = SimulatorCore(
-            plugin=snp, interface_config=cfg, instance="sip_and_puff", schedule=[ScheduledTrial(1, "t1", 0, "filter", make_trial(turns=3, start_mode="t"))],
-            params=DynamicsParams(), participant="p", epsilon=0.9, inter_trial_s=0.0, frame_s=0.02, epoch_ns=T0,
-        )  # fmt: skip
+            plugin=snp,
+            interface_config=cfg,
+            instance="sip_and_puff",
+            schedule=[ScheduledTrial(1, "t1", 0, "filter", make_trial(turns=3, start_mode="t"))],
+            params=DynamicsParams(),
+            participant="p",
+            epsilon=0.9,
+            inter_trial_s=0.0,
+            frame_s=0.02,
+            epoch_ns=T0,
+        )
         sim.start()
         sim.step(now_ns=T0)
-        commands = wire(Stream.COMMAND, [RobotCommand(interface="sip_and_puff", event_id=1, action="Soft Puff", magnitude=0.2, origin_ns=T0 + i, session="bench", source="policy") for i in range(n)])
+        commands = wire(
+            Stream.COMMAND,
+            [
+                RobotCommand(
+                    interface="sip_and_puff",
+                    event_id=1,
+                    action="Soft Puff",
+                    magnitude=0.2,
+                    origin_ns=T0 + i,
+                    session="bench",
+                    source="policy",
+                )
+                for i in range(n)
+            ],
+        )
 
         def run_simulator() -> None:
             for c in commands:
@@ -202,8 +246,22 @@ def child(stage: str, n: int, run: bool) -> None:
 
 
 def instructions(stage: str, n: int, *, run: bool) -> int:
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}  # no idle BLAS threads spinning into the count; the same dict probes every run
-    cmd = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable, __file__, "--child", stage, "--events", str(n)] + ([] if run else ["--build-only"])
+    env = {
+        **os.environ,
+        "OPENBLAS_NUM_THREADS": "1",
+        "PYTHONHASHSEED": "0",
+    }  # no idle BLAS threads spinning into the count; the same dict probes every run
+    cmd = [
+        "valgrind",
+        "--tool=callgrind",
+        "--callgrind-out-file=/dev/null",
+        sys.executable,
+        __file__,
+        "--child",
+        stage,
+        "--events",
+        str(n),
+    ] + ([] if run else ["--build-only"])
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
     m = _COLLECTED.search(out.stderr)
     if m is None:
@@ -216,7 +274,9 @@ def main() -> int:
     ap.add_argument("--events", type=int, default=1000, help="messages per stage (default 1000)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--build-only", action="store_true", help=argparse.SUPPRESS)
-    ap.add_argument("--only", action="append", choices=list(STAGES), metavar="STAGE", help="count only this stage (repeatable; default: all)")
+    ap.add_argument(
+        "--only", action="append", choices=list(STAGES), metavar="STAGE", help="count only this stage (repeatable; default: all)"
+    )
     args = ap.parse_args()
     if args.child:
         child(args.child, args.events, not args.build_only)
@@ -235,7 +295,9 @@ def main() -> int:
         print(bench_line(f"hop_instructions_{stage}", "-", n, "instructions"))
     if {"bus_receive", "bus_decode", "bus_publish", "codec_build_encode"} <= set(counts):
         extra = counts["bus_receive"] - counts["bus_decode"] + counts["bus_publish"] - counts["codec_build_encode"]
-        print(f"a runtime hop costs {extra:,.0f} instructions more than the codec floor's (receive beyond decode, publish beyond build + encode)")
+        print(
+            f"a runtime hop costs {extra:,.0f} instructions more than the codec floor's (receive beyond decode, publish beyond build + encode)"
+        )
         print(bench_line("hop_instructions_runtime_over_codec", "-", extra, "instructions"))
     return 0
 

@@ -38,7 +38,9 @@ def bench(name: str, target: str, measured: float, unit: str, ratio: float | Non
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--lanes", type=int, default=1_000_000, help="lanes per batch call (default 1000000)")
-    parser.add_argument("--models", type=int, default=230_400, help="stacked models for the table-build and stacked-lookup figures (default 230400)")
+    parser.add_argument(
+        "--models", type=int, default=230_400, help="stacked models for the table-build and stacked-lookup figures (default 230400)"
+    )
     args = parser.parse_args()
 
     model = synthetic_model("argallab-2020", 0.3, 0.3, seed=7)
@@ -47,7 +49,10 @@ def main() -> None:
     task, labels = SNP_POINT_ROBOT.task, SNP_POINT_ROBOT.interface.actions
     rng = np.random.default_rng(1)
     n_inputs = 1024
-    inputs = [(task.modes[m], task.actions[a], labels[j]) for m, a, j in zip(rng.integers(0, 3, n_inputs), rng.integers(0, 4, n_inputs), rng.integers(0, 4, n_inputs))]
+    inputs = [
+        (task.modes[m], task.actions[a], labels[j])
+        for m, a, j in zip(rng.integers(0, 3, n_inputs), rng.integers(0, 4, n_inputs), rng.integers(0, 4, n_inputs))
+    ]
     idx = [(task.modes.index(m), task.actions.index(a), labels.index(j)) for m, a, j in inputs]
     ui, um = model.p_ui_given_a, model.p_um_given_ui
     ui_list, um_list = ui.tolist(), um.tolist()
@@ -89,7 +94,9 @@ def main() -> None:
 
     print(f"known-goal posterior + argmax + entropy, bare numpy:       {t_numpy * 1e6:8.3f} µs")
     print(f"known-goal posterior + argmax + entropy, bare pure Python: {t_python * 1e6:8.3f} µs")
-    print(f"Assistant.decide (corrective, explained decision):         {t_decide * 1e6:8.3f} µs  ({t_numpy / t_decide:.0f}x faster than numpy)")
+    print(
+        f"Assistant.decide (corrective, explained decision):         {t_decide * 1e6:8.3f} µs  ({t_numpy / t_decide:.0f}x faster than numpy)"
+    )
     print(f"Assistant.decide with every safety option on:              {t_capped * 1e6:8.3f} µs")
     print(f"InferenceTables.known_goal (explained inference):          {t_infer * 1e6:8.3f} µs")
     print(f"Decision.to_message (AssistanceDecision Struct):           {t_message * 1e6:8.3f} µs")

@@ -42,10 +42,10 @@ from pathlib import Path
 import zenoh
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import bench_line, free_port  # noqa: E402
+from _common import bench_line, free_port
 
-from teleassist.bus import BusConfig, Node  # noqa: E402
-from teleassist.schemas import SipPuffSample, Stream  # noqa: E402
+from teleassist.bus import BusConfig, Node
+from teleassist.schemas import SipPuffSample, Stream
 
 SESSION = "benchlake"
 
@@ -167,10 +167,14 @@ def check_lake(lake: Path, publishers: int, n: int) -> None:
     """Zero loss: every publisher's seq 0..n-1 exactly once."""
     import duckdb
 
-    rows = duckdb.connect().execute(
-        "select key_expr, count(*), count(distinct seq), min(seq), max(seq) from read_parquet(?) group by 1 order by 1",
-        [str(lake / "raw" / "*" / "*.parquet")],
-    ).fetchall()
+    rows = (
+        duckdb.connect()
+        .execute(
+            "select key_expr, count(*), count(distinct seq), min(seq), max(seq) from read_parquet(?) group by 1 order by 1",
+            [str(lake / "raw" / "*" / "*.parquet")],
+        )
+        .fetchall()
+    )
     expected = [(f"teleassist/{SESSION}/raw/snp{i}", n, n, 0, n - 1) for i in range(publishers)]
     if rows != expected:
         raise RuntimeError(f"loss or duplication in the lake: {rows} != {expected}")
@@ -213,8 +217,15 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--publishers", type=int, default=2, help="publisher processes (default 2)")
     ap.add_argument("--messages", type=int, default=150_000, help="messages per publisher and phase (default 150000)")
-    ap.add_argument("--fsync", default="interval,always", help="logger WAL fsync policies to measure, comma-separated (default interval,always)")
-    ap.add_argument("--backlog-mb", type=float, default=16.0, help="unlanded WAL cap of the sustained run, MB (default 16; segments are a quarter of it)")
+    ap.add_argument(
+        "--fsync", default="interval,always", help="logger WAL fsync policies to measure, comma-separated (default interval,always)"
+    )
+    ap.add_argument(
+        "--backlog-mb",
+        type=float,
+        default=16.0,
+        help="unlanded WAL cap of the sustained run, MB (default 16; segments are a quarter of it)",
+    )
     ap.add_argument("--publish", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--rendezvous", help=argparse.SUPPRESS)
     args = ap.parse_args()

@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import bench_line  # noqa: E402
+from _common import bench_line
 
 IMPORT_TARGET = "<=60s for 108 trials"
 QUERY_TARGET = "<=2s"
@@ -67,7 +67,9 @@ def run(*, repeat: int = 3, jobs: int | None = None) -> list[str]:
         t_import = time.perf_counter() - t0
         messages = sum(sum(s.rows.values()) for s in report.subjects)
         trials = sum(s.trials for s in report.subjects)
-        print(f"import: {trials} trials, {messages} messages in {t_import:.2f} s ({messages / t_import:,.0f} msg/s); reading the CSVs alone {t_read:.2f} s")
+        print(
+            f"import: {trials} trials, {messages} messages in {t_import:.2f} s ({messages / t_import:,.0f} msg/s); reading the CSVs alone {t_read:.2f} s"
+        )
         lines.append(bench_line("lake_import_fixture", IMPORT_TARGET, t_import, "s", t_import / t_read))
         lines.append(bench_line("lake_import_rate", "-", messages / t_import, "msg/s"))
 
@@ -85,7 +87,9 @@ def run(*, repeat: int = 3, jobs: int | None = None) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3, help="repetitions of the query and of the CSV baseline; the best counts (default 3)")
+    parser.add_argument(
+        "--repeat", type=int, default=3, help="repetitions of the query and of the CSV baseline; the best counts (default 3)"
+    )
     parser.add_argument("--jobs", type=int, default=None, help="import worker processes (default: one per core)")
     args = parser.parse_args()
     run(repeat=args.repeat, jobs=args.jobs)

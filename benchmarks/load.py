@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import bench_line, free_port  # noqa: E402
+from _common import bench_line, free_port
 
 NOMINAL_HZ = 250.0
 JS_EVENT = struct.Struct("IhBB")  # time (ms), value, type, number: <linux/joystick.h>
@@ -234,10 +234,12 @@ def scrape(logs: Path) -> dict[str, float]:
 
     out: dict[str, float] = {}
     for instance, name, labels in SHED:
-        urls = re.findall(r'url=(http://\S+/metrics)', (logs / f"{instance}.log").read_text())
+        urls = re.findall(r"url=(http://\S+/metrics)", (logs / f"{instance}.log").read_text())
         page = urlopen(urls[-1], timeout=5).read().decode() if urls else ""
         found = re.search(rf"^{name}(?:\{{{labels}\}})? (\S+)$", page, re.M) if labels else re.search(rf"^{name} (\S+)$", page, re.M)
-        out[f"{instance}:{name.removeprefix('teleassist_')}{'{' + labels + '}' if labels else ''}"] = float(found.group(1)) if found else 0.0
+        out[f"{instance}:{name.removeprefix('teleassist_')}{'{' + labels + '}' if labels else ''}"] = (
+            float(found.group(1)) if found else 0.0
+        )
     return out
 
 
@@ -274,8 +276,15 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rate", type=float, default=10 * NOMINAL_HZ, metavar="HZ", help="raw samples per second under load (default: 2500)")
     ap.add_argument("--duration", type=float, default=60.0, metavar="SECONDS", help="length of the load phase (default: 60)")
-    ap.add_argument("--baseline-s", type=float, default=15.0, metavar="SECONDS", help="length of the nominal-rate phase before it (default: 15)")
-    ap.add_argument("--keep", type=Path, metavar="DIR", help="keep the lake, logs, latency log and memory.csv (RSS per service, MB, once a second) here (default: a temporary folder, removed)")
+    ap.add_argument(
+        "--baseline-s", type=float, default=15.0, metavar="SECONDS", help="length of the nominal-rate phase before it (default: 15)"
+    )
+    ap.add_argument(
+        "--keep",
+        type=Path,
+        metavar="DIR",
+        help="keep the lake, logs, latency log and memory.csv (RSS per service, MB, once a second) here (default: a temporary folder, removed)",
+    )
     args = ap.parse_args()
 
     work = Path(args.keep or tempfile.mkdtemp(prefix="teleassist-load-"))
@@ -292,7 +301,20 @@ def main() -> int:
     device = Device(fifo)
     rng = np.random.default_rng(2500)
     env = {k: v for k, v in os.environ.items() if not k.startswith("TELEASSIST_")}
-    argv = [sys.executable, "-m", "teleassist", "up", "--config", str(config), "--rendezvous", f"tcp/127.0.0.1:{free_port()}", "--lake", str(lake), "--log-dir", str(logs)]
+    argv = [
+        sys.executable,
+        "-m",
+        "teleassist",
+        "up",
+        "--config",
+        str(config),
+        "--rendezvous",
+        f"tcp/127.0.0.1:{free_port()}",
+        "--lake",
+        str(lake),
+        "--log-dir",
+        str(logs),
+    ]
     up = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=work)
     out: list[str] = []
     threading.Thread(target=lambda: out.extend(up.stdout), daemon=True).start()  # type: ignore[arg-type]
@@ -329,14 +351,22 @@ def main() -> int:
     peak = {i: max(s[i] for _, s in memory.samples) for i in INSTANCES}
     growth = {i: float(np.mean([s[i] for s in during[-third:]]) - np.mean([s[i] for s in during[:third]])) for i in INSTANCES}
 
-    print(f"load: {sent} raw samples in {(t1 - t0) / 1e9:.1f} s = {achieved:.0f}/s (target {args.rate:.0f}/s); writer at most {device.late_s * 1e3:.1f} ms late")
+    print(
+        f"load: {sent} raw samples in {(t1 - t0) / 1e9:.1f} s = {achieved:.0f}/s (target {args.rate:.0f}/s); writer at most {device.late_s * 1e3:.1f} ms late"
+    )
     for name, lat in (("baseline (250/s)", base), (f"load ({args.rate:.0f}/s)", load)):
         if lat.size:
-            print(f"raw -> command applied, {name}: n={lat.size} p50={np.percentile(lat, 50):.2f} ms p99={np.percentile(lat, 99):.2f} ms max={lat.max():.2f} ms")
+            print(
+                f"raw -> command applied, {name}: n={lat.size} p50={np.percentile(lat, 50):.2f} ms p99={np.percentile(lat, 99):.2f} ms max={lat.max():.2f} ms"
+            )
     print(f"logger: {landed} of {published} raw samples the adapter published are in the lake ({missing} missing)")
     print("memory, MB (peak / growth over the load phase): " + ", ".join(f"{i} {peak[i]:.0f}/{growth[i]:+.1f}" for i in INSTANCES))
     cpu = memory.cpu_share(m0, m1)
-    print(f"CPU over the load phase, cores (of {os.cpu_count()}): " + ", ".join(f"{i} {cpu[i]:.2f}" for i in INSTANCES) + f"; machine load average {os.getloadavg()[0]:.1f}")
+    print(
+        f"CPU over the load phase, cores (of {os.cpu_count()}): "
+        + ", ".join(f"{i} {cpu[i]:.2f}" for i in INSTANCES)
+        + f"; machine load average {os.getloadavg()[0]:.1f}"
+    )
     print("shed and stopped for stale input (whole run): " + ", ".join(f"{k} {v:.0f}" for k, v in shed.items()))
     if restarts:
         print("RESTARTS: " + "; ".join(restarts))
@@ -344,10 +374,16 @@ def main() -> int:
     p99_base = float(np.percentile(base, 99)) if base.size else float("nan")
     print(bench_line("load_raw_rate", f">= {args.rate:.0f}/s for {args.duration:.0f} s", achieved, "samples/s", achieved / args.rate))
     print(bench_line("load_logger_missing", "0", missing, "samples", None))
-    print(bench_line("load_p99_raw_to_command", "reported (ratio: vs 250/s baseline)", p99_load, "ms", p99_load / p99_base if p99_base else None))
+    print(
+        bench_line(
+            "load_p99_raw_to_command", "reported (ratio: vs 250/s baseline)", p99_load, "ms", p99_load / p99_base if p99_base else None
+        )
+    )
     print(bench_line("load_rss_growth_max", "bounded (flat)", max(growth.values()), "MB", None))
     if args.keep:  # resident memory per service over time, for a plot
-        rows = [",".join(["t_s", *INSTANCES])] + [",".join([f"{t - memory.samples[0][0]:.1f}", *(f"{s[i]:.1f}" for i in INSTANCES)]) for t, s in memory.samples]
+        rows = [",".join(["t_s", *INSTANCES])] + [
+            ",".join([f"{t - memory.samples[0][0]:.1f}", *(f"{s[i]:.1f}" for i in INSTANCES)]) for t, s in memory.samples
+        ]
         (work / "memory.csv").write_text("\n".join(rows) + "\n")
     else:
         shutil.rmtree(work, ignore_errors=True)

@@ -41,14 +41,14 @@ import numpy as np
 import zenoh
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import bench_line, free_port, percentiles_us, stop_processes  # noqa: E402
-from bus_latency import bare_key, spawn_relay  # noqa: E402
+from _common import bench_line, free_port, percentiles_us, stop_processes
+from bus_latency import bare_key, spawn_relay
 
-from teleassist.bus import BusConfig, Node, wait_until  # noqa: E402
-from teleassist.model.noise import synthetic_model  # noqa: E402
-from teleassist.pipeline.parts import store_user_model  # noqa: E402
-from teleassist.plugins._devices.linux import JS_EVENT_AXIS, JS_EVENT_BUTTON  # noqa: E402
-from teleassist.schemas import Heartbeat, InferenceResult, Stream, encode  # noqa: E402
+from teleassist.bus import BusConfig, Node, wait_until
+from teleassist.model.noise import synthetic_model
+from teleassist.pipeline.parts import store_user_model
+from teleassist.plugins._devices.linux import JS_EVENT_AXIS, JS_EVENT_BUTTON
+from teleassist.schemas import Heartbeat, InferenceResult, Stream, encode
 
 WARMUP = 500
 CONFIG = """
@@ -113,7 +113,9 @@ def measure(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray]:
     store_user_model(synthetic_model("paper", 0.1, 0.2, participant="bench"), work / ".teleassist" / "models")
     config = work / "bench.toml"
     config.write_text(CONFIG.format(lake=work / "lake", rendezvous=bus.rendezvous, log=log, policy=args.policy, dev=dev))
-    up = subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    up = subprocess.Popen(
+        [sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     relays = []
     try:
         with Node(service="bench", session="bench", bus=bus) as node:
@@ -127,8 +129,26 @@ def measure(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray]:
         relays = [spawn_relay("bare", bus, h, h + 1) for h in range(2)]
         zs = zenoh.open(bus.zenoh())
         sink = BareSink(zs, 2)
-        pub = zs.declare_publisher(bare_key(0), congestion_control=zenoh.CongestionControl.BLOCK, express=False)  # the QoS of the runtime's publishers
-        filler = b"x" * (len(encode(InferenceResult(interface="sip_and_puff", measured="Soft Puff", inferred="Soft Puff", labels=["Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip"], posterior=[0.1, 0.1, 0.7, 0.1], entropy=0.5, session="bench", source="inference"))) - 8)
+        pub = zs.declare_publisher(
+            bare_key(0), congestion_control=zenoh.CongestionControl.BLOCK, express=False
+        )  # the QoS of the runtime's publishers
+        filler = b"x" * (
+            len(
+                encode(
+                    InferenceResult(
+                        interface="sip_and_puff",
+                        measured="Soft Puff",
+                        inferred="Soft Puff",
+                        labels=["Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip"],
+                        posterior=[0.1, 0.1, 0.7, 0.1],
+                        entropy=0.5,
+                        session="bench",
+                        source="inference",
+                    )
+                )
+            )
+            - 8
+        )
         for _ in range(500):  # until the bare chain's routes exist end to end (a put before them reaches nobody)
             pub.put(time.time_ns().to_bytes(8, "little") + filler)
             if wait_until(lambda: bool(sink.latencies), 0.02):
@@ -169,7 +189,9 @@ def main() -> int:
     ap.add_argument("--events", type=int, default=10_000, help="measured events per variant, after a 500-event warm-up (default 10000)")
     ap.add_argument("--rate", type=float, default=250.0, help="readings per second, Hz (default 250)")
     ap.add_argument("--policy", default="filter", help="assistance in force: filter or corrective use the inference (default filter)")
-    ap.add_argument("--repeat", type=int, default=3, help="whole runs, each against its own bare chain; the figures are their medians (default 3)")
+    ap.add_argument(
+        "--repeat", type=int, default=3, help="whole runs, each against its own bare chain; the figures are their medians (default 3)"
+    )
     args = ap.parse_args()
 
     print(f"raw sample -> applied command, {args.rate:g} Hz, policy {args.policy}, 3 hops   p50      p99      p99.9   (µs)")
@@ -180,13 +202,18 @@ def main() -> int:
         runs.append({"pipeline_us": p, "bare_us": b, "ratio_p50": p["p50"] / b["p50"], "ratio_p99": p["p99"] / b["p99"]})
         print(f"  run {run}: pipeline ({int(p['n'])} events)                         {p['p50']:8.1f} {p['p99']:8.1f} {p['p99.9']:8.1f}")
         print(f"  run {run}: bare zenoh relay chain ({int(b['n'])} events)           {b['p50']:8.1f} {b['p99']:8.1f} {b['p99.9']:8.1f}")
-        print(f"  run {run}: overhead ratio {runs[-1]['ratio_p50']:.3f} at p50, {runs[-1]['ratio_p99']:.3f} at p99; pipeline p99 {p['p99'] / 1000:.3f} ms", flush=True)
+        print(
+            f"  run {run}: overhead ratio {runs[-1]['ratio_p50']:.3f} at p50, {runs[-1]['ratio_p99']:.3f} at p99; pipeline p99 {p['p99'] / 1000:.3f} ms",
+            flush=True,
+        )
     r50 = float(np.median([r["ratio_p50"] for r in runs]))
     r99 = float(np.median([r["ratio_p99"] for r in runs]))
     p50 = float(np.median([r["pipeline_us"]["p50"] for r in runs]))
     p99 = float(np.median([r["pipeline_us"]["p99"] for r in runs]))
     met = sum(r["ratio_p50"] <= 1.5 for r in runs)
-    print(f"  median of {len(runs)} runs: overhead ratio {r50:.3f} at p50 (target <= 1.5; met in {met} of {len(runs)} runs), {r99:.3f} at p99; pipeline p99 {p99 / 1000:.3f} ms (target <= 2 ms)")
+    print(
+        f"  median of {len(runs)} runs: overhead ratio {r50:.3f} at p50 (target <= 1.5; met in {met} of {len(runs)} runs), {r99:.3f} at p99; pipeline p99 {p99 / 1000:.3f} ms (target <= 2 ms)"
+    )
     print(bench_line("pipeline_latency_p50_us", "-", p50, "us", r50))
     print(bench_line("pipeline_latency_p99_us", "<=2000", p99, "us", r99))
     print(bench_line("pipeline_overhead_ratio_p50", "<=1.5", r50, "ratio", r50))

@@ -75,7 +75,9 @@ def run(script: Path, timeout_s: float) -> Run:
     """Run one script, echoing its output; its BENCH lines become figures."""
     result = Run(script.name)
     started = time.monotonic()
-    proc = subprocess.Popen([sys.executable, str(script)], cwd=HERE.parent, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+    proc = subprocess.Popen(
+        [sys.executable, str(script)], cwd=HERE.parent, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1
+    )
     assert proc.stdout is not None
     timer = threading.Timer(timeout_s, proc.kill)  # a script that hangs silently is killed too
     timer.start()
@@ -123,7 +125,13 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", action="append", metavar="NAME", help="run only this benchmark, e.g. bus_latency (repeatable; default: all)")
     ap.add_argument("--timeout", type=float, default=1800.0, metavar="SECONDS", help="time limit per benchmark script (default: 1800)")
-    ap.add_argument("--out", type=Path, default=HERE / "summary.md", metavar="FILE", help="where the Markdown summary goes (default: benchmarks/summary.md)")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=HERE / "summary.md",
+        metavar="FILE",
+        help="where the Markdown summary goes (default: benchmarks/summary.md)",
+    )
     args = ap.parse_args()
     runs = []
     for script in scripts(args.only):

@@ -28,12 +28,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import bench_line  # noqa: E402
+from _common import bench_line
 
-from teleassist.sim.grid import preset  # noqa: E402
-from teleassist.sim.reference import ScalarChunk  # noqa: E402
-from teleassist.sim.runner import ChunkRunner, default_jobs, plan  # noqa: E402
-from teleassist.sim.study import simulate  # noqa: E402
+from teleassist.sim.grid import preset
+from teleassist.sim.reference import ScalarChunk
+from teleassist.sim.runner import ChunkRunner, default_jobs, plan
+from teleassist.sim.study import simulate
 
 SLICE_EPISODES = 1200
 DIAGONAL = ((0.1, 0.1), (0.3, 0.3), (0.5, 0.5), (0.7, 0.7))
@@ -43,7 +43,9 @@ SEED = 2020
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--jobs", type=int, default=default_jobs(), help=f"processes for the full grid (default {default_jobs()}, all cores)")
+    parser.add_argument(
+        "--jobs", type=int, default=default_jobs(), help=f"processes for the full grid (default {default_jobs()}, all cores)"
+    )
     args = parser.parse_args()
 
     grid = preset("argallab-2020")
@@ -72,10 +74,14 @@ def main() -> None:
     if not identical:
         raise SystemExit("the vectorised runner and the scalar loop disagree: the ratio would compare different models")
     steps = sum(int(table.column("total_steps").to_numpy().astype(np.int64).sum()) for table in tables)
-    print(f"slice: {n_slice:,} episodes ({steps:,} steps) of the argallab-2020 grid, noise cells {', '.join(f'{a:g}/{b:g}' for a, b in DIAGONAL)}")
+    print(
+        f"slice: {n_slice:,} episodes ({steps:,} steps) of the argallab-2020 grid, noise cells {', '.join(f'{a:g}/{b:g}' for a, b in DIAGONAL)}"
+    )
     print(f"  real runner (1 process)          {vectorised:8.2f} s   {n_slice / vectorised:10,.0f} episodes/s")
     print(f"  scalar loop + Assistant.decide   {scalar:8.2f} s   {n_slice / scalar:10,.0f} episodes/s   {scalar / steps * 1e6:.1f} µs/step")
-    print(f"    (not counted: building its {sum(sc.assistants for sc in scalar_chunks):,} Assistants, {setup:.2f} s; the real runner's time includes its tables)")
+    print(
+        f"    (not counted: building its {sum(sc.assistants for sc in scalar_chunks):,} Assistants, {setup:.2f} s; the real runner's time includes its tables)"
+    )
     print("  outcomes identical episode by episode: yes")
     print(bench_line("sim_slice_vectorised", "-", vectorised, "s", scalar / vectorised))
     print(bench_line("sim_slice_scalar", "-", scalar, "s"))
@@ -86,8 +92,12 @@ def main() -> None:
         full = time.perf_counter() - t
     n_full = result.manifest.episodes
     scalar_full = scalar / n_slice * n_full
-    print(f"full grid: {n_full:,} episodes ({result.manifest.cells} cells × {FULL_EPISODES:,}), {args.jobs} process(es), every output written")
-    print(f"  teleassist simulate --preset argallab-2020   {full:8.2f} s   (target <= 60 s; scalar loop, extrapolated: {scalar_full:,.0f} s on one core)")
+    print(
+        f"full grid: {n_full:,} episodes ({result.manifest.cells} cells × {FULL_EPISODES:,}), {args.jobs} process(es), every output written"
+    )
+    print(
+        f"  teleassist simulate --preset argallab-2020   {full:8.2f} s   (target <= 60 s; scalar loop, extrapolated: {scalar_full:,.0f} s on one core)"
+    )
     print(bench_line("sim_argallab2020_full", "<= 60 s", full, "s", scalar_full / full))
 
 

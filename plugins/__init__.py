@@ -31,11 +31,30 @@ from teleassist.plugins._contract import (
     sample_time,
     unknown_task,
 )
-from teleassist.plugins._devices import DeviceBackend, DeviceError, DeviceInfo, DeviceState, DeviceStream, Reconnecting, all_backends, find_device
+from teleassist.plugins._devices import (
+    DeviceBackend,
+    DeviceError,
+    DeviceInfo,
+    DeviceState,
+    DeviceStream,
+    Reconnecting,
+    all_backends,
+    find_device,
+)
 from teleassist.plugins._devices.linux import EvdevBackend, EvdevDecoder, JsDecoder, LinuxJoystickBackend
 from teleassist.plugins._devices.sdl import SdlBackend
 from teleassist.plugins._keyboard import HeldKeys, KeyboardEmulation, KeyEvent
-from teleassist.plugins._paradigms import PARADIGMS, STOP, Drive, Momentary, MotionParadigm, Proportional, SelfStopLatch, TimedLatch, paradigm
+from teleassist.plugins._paradigms import (
+    PARADIGMS,
+    STOP,
+    Drive,
+    Momentary,
+    MotionParadigm,
+    Proportional,
+    SelfStopLatch,
+    TimedLatch,
+    paradigm,
+)
 from teleassist.plugins._player import Argallab2020Calibration, Played, RawSource, fire_due, play, step_after_due
 from teleassist.plugins._registry import (
     ALLOW_ENV,
@@ -109,9 +128,9 @@ __all__ = [
     "all_backends",
     "available",
     "command_of",
+    "find_device",
     "finite",
     "fire_due",
-    "find_device",
     "installed",
     "load_interface",
     "load_plugin",

@@ -65,25 +65,42 @@ class CalibrationRecipe:
                 items = list(self.phase1)
                 rng.shuffle(items)
                 for it in items:
-                    out.append(CalibrationPrompt(
-                        participant=participant, interface=interface, phase=1, block=block, prompt_id=first_id + len(out),
-                        target=it.action, mode=it.mode, window_s=self.phase1_window_s,
-                    ))
+                    out.append(
+                        CalibrationPrompt(
+                            participant=participant,
+                            interface=interface,
+                            phase=1,
+                            block=block,
+                            prompt_id=first_id + len(out),
+                            target=it.action,
+                            mode=it.mode,
+                            window_s=self.phase1_window_s,
+                        )
+                    )
         elif phase == 2:
             targets = [t for t in self.phase2_targets for _ in range(self.phase2_repeats)]
             rng.shuffle(targets)
             per_block = len(self.phase2_targets)
             for i, target in enumerate(targets):
-                out.append(CalibrationPrompt(
-                    participant=participant, interface=interface, phase=2, block=i // per_block, prompt_id=first_id + i,
-                    target=target, window_s=self.phase2_window_s,
-                ))
+                out.append(
+                    CalibrationPrompt(
+                        participant=participant,
+                        interface=interface,
+                        phase=2,
+                        block=i // per_block,
+                        prompt_id=first_id + i,
+                        target=target,
+                        window_s=self.phase2_window_s,
+                    )
+                )
         else:
             raise ValueError(f"calibration phase must be 1 or 2, got {phase}")
         return out
 
 
-def standard_recipe(mapping: ControlMapping, *, describe: Mapping[tuple[str, str], str] | None = None, **options: object) -> CalibrationRecipe:
+def standard_recipe(
+    mapping: ControlMapping, *, describe: Mapping[tuple[str, str], str] | None = None, **options: object
+) -> CalibrationRecipe:
     """The study's protocol for any (interface, task): every (mode, action) in phase 1, every φ in phase 2, keys 1…|Φ|."""
     task, spec = mapping.task, mapping.interface
     describe = describe or {}

@@ -90,7 +90,9 @@ class InterfaceTraits:
         return {a: (spec.channel(a) if spec.channels else a) for a in spec.actions}
 
     @classmethod
-    def from_spec(cls, spec: InterfaceSpec, *, switches: frozenset[str] = frozenset(), proportional: frozenset[str] = frozenset()) -> InterfaceTraits:
+    def from_spec(
+        cls, spec: InterfaceSpec, *, switches: frozenset[str] = frozenset(), proportional: frozenset[str] = frozenset()
+    ) -> InterfaceTraits:
         return cls(polarity=cls.polarity_of(spec), switches=frozenset(switches), proportional=frozenset(proportional))
 
     def same_polarity(self, a: str, b: str) -> bool:
@@ -158,8 +160,12 @@ class InterfacePlugin:
     def from_device(self, state: DeviceState, *, instance: str, config: msgspec.Struct) -> RawSample:
         """Turn one backend reading into this interface's raw sample (default: a GenericSample)."""
         return GenericSample(
-            interface=instance, device=state.device, t_ns=state.t_ns, origin_ns=state.t_ns,
-            axes=list(state.axes) if state.connected else [], buttons=list(state.buttons) if state.connected else [],
+            interface=instance,
+            device=state.device,
+            t_ns=state.t_ns,
+            origin_ns=state.t_ns,
+            axes=list(state.axes) if state.connected else [],
+            buttons=list(state.buttons) if state.connected else [],
         )
 
     def keyboard(self, *, config: msgspec.Struct, instance: str) -> KeyboardEmulation | None:
@@ -187,7 +193,9 @@ def unknown_task(interface: str, task: TaskSpec, known: Sequence[TaskSpec]) -> E
     """The error ``default_mapping`` raises for a task it has no mapping for."""
     from teleassist.errors import PluginError
 
-    return PluginError(f"interface {interface!r} has no default mapping for task {task.name!r}; it knows {', '.join(t.name for t in known)}")
+    return PluginError(
+        f"interface {interface!r} has no default mapping for task {task.name!r}; it knows {', '.join(t.name for t in known)}"
+    )
 
 
 def call_accepting(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
@@ -241,7 +249,14 @@ def measured(
     origin = (sample_time(sample) if sample is not None else 0) or t_ns
     magnitude = 0.0 if magnitude < 0.0 else 1.0 if magnitude > 1.0 else magnitude  # not min/max: two calls, for every sample
     return MeasuredAction(
-        interface=instance, action=action, label=label, event_id=event_id, magnitude=magnitude, end=end, saturated=saturated, origin_ns=origin,
+        interface=instance,
+        action=action,
+        label=label,
+        event_id=event_id,
+        magnitude=magnitude,
+        end=end,
+        saturated=saturated,
+        origin_ns=origin,
     )
 
 
@@ -262,6 +277,11 @@ def _int_or_zero(value: object) -> int:
 def command_of(action: MeasuredAction, *, outcome: str = "passed") -> RobotCommand:
     """The robot command a measured action becomes when assistance passes it unchanged."""
     return RobotCommand(
-        interface=action.interface, event_id=action.event_id, action=action.action,
-        magnitude=action.magnitude if action.action else 0.0, end=action.end, outcome=outcome, origin_ns=action.origin_ns,  # type: ignore[arg-type]
+        interface=action.interface,
+        event_id=action.event_id,
+        action=action.action,
+        magnitude=action.magnitude if action.action else 0.0,
+        end=action.end,
+        outcome=outcome,
+        origin_ns=action.origin_ns,  # type: ignore[arg-type]
     )

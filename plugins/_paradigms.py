@@ -130,12 +130,17 @@ class Momentary:
     name = "momentary"
 
     def __init__(
-        self, *, switches: frozenset[str] = frozenset(), mapping: ControlMapping | None = None, max_silence_s: float = DEFAULT_MAX_SILENCE_S,
+        self,
+        *,
+        switches: frozenset[str] = frozenset(),
+        mapping: ControlMapping | None = None,
+        max_silence_s: float = DEFAULT_MAX_SILENCE_S,
     ) -> None:
         if mapping is None:
             warnings.warn(
                 f"{type(self).__name__} built from switches alone cannot tell an unknown action from motion; pass mapping=",
-                DeprecationWarning, stacklevel=3,
+                DeprecationWarning,
+                stacklevel=3,
             )
         if not 0.0 < max_silence_s <= 60.0:
             raise ValueError(f"{self.name}: max_silence_s must be in (0, 60] s, got {max_silence_s}")
@@ -244,7 +249,12 @@ class Proportional(Momentary):
     name = "proportional"
 
     def __init__(
-        self, *, switches: frozenset[str] = frozenset(), mapping: ControlMapping | None = None, lo: float = 0.0, hi: float = 1.0,
+        self,
+        *,
+        switches: frozenset[str] = frozenset(),
+        mapping: ControlMapping | None = None,
+        lo: float = 0.0,
+        hi: float = 1.0,
         max_silence_s: float = DEFAULT_MAX_SILENCE_S,
     ) -> None:
         super().__init__(switches=switches, mapping=mapping, max_silence_s=max_silence_s)
@@ -262,7 +272,9 @@ class SelfStopLatch(Momentary):
 
     name = "self_stop_latch"
 
-    def __init__(self, *, switches: frozenset[str] = frozenset(), mapping: ControlMapping | None = None, max_silence_s: float = DEFAULT_MAX_SILENCE_S) -> None:
+    def __init__(
+        self, *, switches: frozenset[str] = frozenset(), mapping: ControlMapping | None = None, max_silence_s: float = DEFAULT_MAX_SILENCE_S
+    ) -> None:
         super().__init__(switches=switches, mapping=mapping, max_silence_s=max_silence_s)
         self._latched = STOP
         self._latch_event: int | None = None
@@ -322,7 +334,11 @@ class TimedLatch(SelfStopLatch):
     name = "timed_latch"
 
     def __init__(
-        self, *, switches: frozenset[str] = frozenset(), mapping: ControlMapping | None = None, latch_s: float = 2.0,
+        self,
+        *,
+        switches: frozenset[str] = frozenset(),
+        mapping: ControlMapping | None = None,
+        latch_s: float = 2.0,
         max_silence_s: float = DEFAULT_MAX_SILENCE_S,
     ) -> None:
         super().__init__(switches=switches, mapping=mapping, max_silence_s=max_silence_s)
@@ -344,8 +360,14 @@ PARADIGMS = ("momentary", "timed_latch", "self_stop_latch", "proportional")
 
 
 def paradigm(
-    name: str, *, switches: frozenset[str] = frozenset(), mapping: ControlMapping | None = None, latch_s: float = 2.0,
-    lo: float = 0.0, hi: float = 1.0, max_silence_s: float = DEFAULT_MAX_SILENCE_S,
+    name: str,
+    *,
+    switches: frozenset[str] = frozenset(),
+    mapping: ControlMapping | None = None,
+    latch_s: float = 2.0,
+    lo: float = 0.0,
+    hi: float = 1.0,
+    max_silence_s: float = DEFAULT_MAX_SILENCE_S,
 ) -> MotionParadigm:
     """Build a paradigm by name (the value of an interface's ``paradigm`` config field) for a control mapping."""
     common = dict(switches=switches, mapping=mapping, max_silence_s=max_silence_s)

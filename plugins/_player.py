@@ -95,6 +95,10 @@ class Argallab2020Calibration:
 
         for row in read_joy(recording(self.pack, self.subject)):
             yield SipPuffSample(
-                interface=self.instance, device="breeze", pressure=row.pressure + 0.0, buttons=list(row.buttons[:2]),
-                origin_ns=row.stamp_ns, t_ns=row.stamp_ns,
+                interface=self.instance,
+                device="breeze",
+                pressure=row.pressure + 0.0,
+                buttons=list(row.buttons[:2]),
+                origin_ns=row.stamp_ns,
+                t_ns=row.stamp_ns,
             )

@@ -122,16 +122,22 @@ def load_plugin_object(kind: str, name: str) -> tuple[PluginInfo, Any]:
     ep = eps[0]
     info = _info(kind, ep)
     if not info.allowed:
-        raise PluginError(f"{kind} plugin {name!r} ({info.package} {info.version}) is installed but not allowed by {ALLOW_ENV}={os.environ.get(ALLOW_ENV, '')!r}")
+        raise PluginError(
+            f"{kind} plugin {name!r} ({info.package} {info.version}) is installed but not allowed by {ALLOW_ENV}={os.environ.get(ALLOW_ENV, '')!r}"
+        )
     try:
         obj = ep.load()
     except Exception as exc:  # a broken third-party plugin must fail with its name on it, not as a traceback
-        raise PluginError(f"{kind} plugin {name!r} ({info.package} {info.version}, {ep.value}) failed to import: {type(exc).__name__}: {exc}") from exc
+        raise PluginError(
+            f"{kind} plugin {name!r} ({info.package} {info.version}, {ep.value}) failed to import: {type(exc).__name__}: {exc}"
+        ) from exc
     if inspect.isclass(obj):
         try:
             obj = obj()
         except Exception as exc:
-            raise PluginError(f"{kind} plugin {name!r} ({info.package} {info.version}, {ep.value}): the class could not be created without arguments: {exc}") from exc
+            raise PluginError(
+                f"{kind} plugin {name!r} ({info.package} {info.version}, {ep.value}): the class could not be created without arguments: {exc}"
+            ) from exc
     return info, obj
 
 
@@ -225,7 +231,9 @@ def _behaviour_problems(loaded: LoadedInterface, config: msgspec.Struct) -> list
             if not isinstance(mapping, ControlMapping):
                 out.append(f"default_mapping(task={task.name}) returned {type(mapping).__name__}, not a ControlMapping")
             elif mapping.interface != loaded.spec or mapping.task != task:
-                out.append(f"default_mapping(task={task.name}) maps {mapping.interface.name}->{mapping.task.name}, not {loaded.spec.name}->{task.name}")
+                out.append(
+                    f"default_mapping(task={task.name}) maps {mapping.interface.name}->{mapping.task.name}, not {loaded.spec.name}->{task.name}"
+                )
         disc = loaded.discretiser(config=config)
         missing = [m for m in ("step", "tick", "deadline", "reset") if not callable(getattr(disc, m, None))]
         if missing or not isinstance(getattr(disc, "rejected", None), int):

@@ -18,7 +18,7 @@ from teleassist.errors import UsageError
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]{0,39}$")
 
-PYPROJECT = Template('''\
+PYPROJECT = Template("""\
 [build-system]
 requires = ["setuptools>=68"]
 build-backend = "setuptools.build_meta"
@@ -40,7 +40,7 @@ $name = "$module:INTERFACE"
 [tool.setuptools]
 package-dir = { "" = "src" }
 packages = ["$module"]
-''')
+""")
 
 MODULE = Template('''\
 """The $name interface: four switches (an adapted switch box), one command per press.
@@ -211,7 +211,7 @@ class TestContract(InterfaceContract):
     plugin = "$name"
 ''')
 
-README = Template('''\
+README = Template("""\
 # $dist
 
 The `$name` interface for [teleassist](https://pypi.org/project/teleassist/), scaffolded by
@@ -226,7 +226,7 @@ pytest
 
 Edit `src/$module/__init__.py`: Φ (`SPEC`), the default mapping, the discretiser and the
 keyboard emulation. The contract is documented in teleassist's `plugins/README.md`.
-''')
+""")
 
 
 def scaffold(name: str, directory: Path, *, force: bool = False) -> list[Path]:
@@ -237,7 +237,12 @@ def scaffold(name: str, directory: Path, *, force: bool = False) -> list[Path]:
     if root.exists() and any(root.iterdir()) and not force:
         raise UsageError(f"{root} already exists and is not empty; pass --force to overwrite")
     module = f"teleassist_{name}"
-    values = {"name": name, "dist": f"teleassist-{name.replace('_', '-')}", "module": module, "cls": "".join(p.capitalize() for p in name.split("_"))}
+    values = {
+        "name": name,
+        "dist": f"teleassist-{name.replace('_', '-')}",
+        "module": module,
+        "cls": "".join(p.capitalize() for p in name.split("_")),
+    }
     files = {
         root / "pyproject.toml": PYPROJECT,
         root / "src" / module / "__init__.py": MODULE,

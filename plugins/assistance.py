@@ -98,7 +98,9 @@ class GatedPolicy:
 
 NONE = GatedPolicy("none", "no assistance: every measured action passes unchanged", "pass")
 FILTER = GatedPolicy("filter", "filtering autonomy: block a measured action inferred to be unintended (Algorithm 2)", "block")
-CORRECTIVE = GatedPolicy("corrective", "corrective autonomy: replace a measured action inferred to be unintended by the inferred one (Algorithm 2)", "replace")
+CORRECTIVE = GatedPolicy(
+    "corrective", "corrective autonomy: replace a measured action inferred to be unintended by the inferred one (Algorithm 2)", "replace"
+)
 
 
 def installed_policies() -> dict[str, EntryPoint]:

@@ -61,7 +61,16 @@ from teleassist.plugins._player import play
 from teleassist.plugins._registry import LoadedInterface, load_interface, validate_interface
 from teleassist.schemas import STREAM_TYPES, CalibrationPrompt, MeasuredAction, RobotCommand, Stream, decoder, encode
 
-__all__ = ["RULES", "ContractViolation", "InterfaceContract", "RuleResult", "assert_conforms", "check_interface", "corruptions", "keyboard_streams"]
+__all__ = [
+    "RULES",
+    "ContractViolation",
+    "InterfaceContract",
+    "RuleResult",
+    "assert_conforms",
+    "check_interface",
+    "corruptions",
+    "keyboard_streams",
+]
 
 INSTANCE = "contract"
 _BAD_FLOATS = (math.nan, math.inf, -math.inf, 2.0, -3.0, 1e300)
@@ -214,7 +223,9 @@ def rule_output(plugin: LoadedInterface) -> None:
         last_id, ended = 0, set()
         for i, sample in enumerate(ex.samples):
             if type(sample) is not plugin.raw_type:
-                raise ContractViolation(f"{ex.name} sample {i}: {type(sample).__name__} is not the plugin's raw_type {plugin.raw_type.__name__}")
+                raise ContractViolation(
+                    f"{ex.name} sample {i}: {type(sample).__name__} is not the plugin's raw_type {plugin.raw_type.__name__}"
+                )
             try:
                 raw.decode(encode(sample))
             except msgspec.ValidationError as exc:
@@ -250,7 +261,9 @@ def rule_garbage(plugin: LoadedInterface) -> None:
                     raise ContractViolation(f"{ex.name} sample {i} with {what}: step raised {type(exc).__name__}: {exc}") from None
                 _check_outputs(plugin, f"{ex.name} sample {i} with {what}", actions)
                 if any(a.action for a in actions):
-                    raise ContractViolation(f"{ex.name} sample {i} with {what}: garbage produced the command {[a.action for a in actions if a.action]}")
+                    raise ContractViolation(
+                        f"{ex.name} sample {i} with {what}: garbage produced the command {[a.action for a in actions if a.action]}"
+                    )
                 if disc.rejected <= before:
                     raise ContractViolation(f"{ex.name} sample {i} with {what}: the rejected counter did not grow")
 
@@ -361,7 +374,9 @@ def _check_stale(plugin: LoadedInterface, ex: Example, commands: Sequence[tuple[
         motion = _replayed(plugin, ex, commands[: i + 1])
         was_moving = motion.tick(t_ns=t).moving
         if motion.tick(t_ns=t + silence_ns + 1).moving:
-            raise ContractViolation(f"{ex.name}: still moving {silence_ns / 1e9:g} s after the last command of open event {last.event_id} (hold-until-stale)")
+            raise ContractViolation(
+                f"{ex.name}: still moving {silence_ns / 1e9:g} s after the last command of open event {last.event_id} (hold-until-stale)"
+            )
         if was_moving and motion.step(last, t_ns=t + silence_ns + 2).moving:
             raise ContractViolation(f"{ex.name}: a late command of event {last.event_id} resumed motion after it went stale")
 
@@ -511,4 +526,6 @@ def _rule_test(rule: str, title: str, doc: str) -> Callable[[InterfaceContract],
 
 
 for _rule, _title, _fn in RULES:  # one test per rule, so pytest reports each by name
-    setattr(InterfaceContract, f"test_{_rule.lower()}_{_title}", _rule_test(_rule, _title, f"{_rule} {_title}: see teleassist.plugins.testing."))
+    setattr(
+        InterfaceContract, f"test_{_rule.lower()}_{_title}", _rule_test(_rule, _title, f"{_rule} {_title}: see teleassist.plugins.testing.")
+    )

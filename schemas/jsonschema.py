@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import inspect
+import itertools
 import json
 from functools import cache
 from pathlib import Path
@@ -29,7 +30,7 @@ def field_docs(cls: type) -> dict[str, str]:
         if klass.__module__.split(".")[0] != "teleassist":
             continue
         body = ast.parse(inspect.getsource(klass)).body[0].body  # type: ignore[attr-defined]
-        for node, nxt in zip(body, body[1:]):
+        for node, nxt in itertools.pairwise(body):
             if (
                 isinstance(node, ast.AnnAssign)
                 and isinstance(node.target, ast.Name)
@@ -48,7 +49,7 @@ def render() -> dict[str, str]:
     index = {"title": "teleassist bus messages", "messages": {}}
     for cls in MESSAGE_TYPES:
         tag = tag_of(cls)
-        (schema,), components = msgspec.json.schema_components([cls], ref_template="#/$defs/{name}")
+        (_schema,), components = msgspec.json.schema_components([cls], ref_template="#/$defs/{name}")
         body = components[cls.__name__]
         for name, text in field_docs(cls).items():
             body["properties"][name]["description"] = text

@@ -66,7 +66,9 @@ def pattern(session: str | None = None, stream: Stream | str | None = None) -> s
 
 def alive_key(session: str, service: str, instance: str) -> str:
     """The liveliness token of one service instance."""
-    return "/".join([ROOT, check_segment(session, "session id"), ALIVE, check_segment(service, "service"), check_segment(instance, "instance")])
+    return "/".join(
+        [ROOT, check_segment(session, "session id"), ALIVE, check_segment(service, "service"), check_segment(instance, "instance")]
+    )
 
 
 def query_key(session: str, name: str) -> str:

@@ -44,11 +44,11 @@ STREAM_TYPES: Mapping[Stream, tuple[type[Header], ...]] = MappingProxyType(
 
 MESSAGE_TYPES: tuple[type[Header], ...] = tuple(t for types in STREAM_TYPES.values() for t in types)
 
-Message = Union[MESSAGE_TYPES]  # type: ignore[valid-type]
+Message = Union[MESSAGE_TYPES]  # type: ignore[valid-type]  # noqa: UP007 - a union of a tuple built at import
 """The tagged union of every bus message."""
 
-RawSample = Union[STREAM_TYPES[Stream.RAW]]  # type: ignore[valid-type]
-CalibrationMessage = Union[STREAM_TYPES[Stream.CALIBRATION]]  # type: ignore[valid-type]
+RawSample = Union[STREAM_TYPES[Stream.RAW]]  # type: ignore[valid-type]  # noqa: UP007 - as above
+CalibrationMessage = Union[STREAM_TYPES[Stream.CALIBRATION]]  # type: ignore[valid-type]  # noqa: UP007 - as above
 
 _BY_TAG: Mapping[str, type[Header]] = MappingProxyType({str(t.__struct_config__.tag): t for t in MESSAGE_TYPES})
 
@@ -82,4 +82,4 @@ encode: Callable[[Header], bytes] = msgspec.msgpack.Encoder().encode
 def decoder(stream: Stream | None = None) -> msgspec.msgpack.Decoder[Any]:
     """A typed decoder for one stream (or for any message). Build it once, at start."""
     types = MESSAGE_TYPES if stream is None else STREAM_TYPES[Stream(stream)]
-    return msgspec.msgpack.Decoder(Union[types] if len(types) > 1 else types[0])  # type: ignore[valid-type]
+    return msgspec.msgpack.Decoder(Union[types] if len(types) > 1 else types[0])  # type: ignore[valid-type]  # noqa: UP007 - as above

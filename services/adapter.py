@@ -48,7 +48,11 @@ class Adapter(Service[AdapterConfig]):
         registry = node.metrics.registry
         self.samples_total = Counter("teleassist_adapter_samples_total", "Raw samples read from the source.", registry=registry)
         self.actions_total = Counter("teleassist_adapter_measured_total", "Measured actions published.", registry=registry)
-        self.rejected_total = Counter("teleassist_adapter_rejected_samples_total", "Raw samples the discretiser refused (out of range, wrong type).", registry=registry)
+        self.rejected_total = Counter(
+            "teleassist_adapter_rejected_samples_total",
+            "Raw samples the discretiser refused (out of range, wrong type).",
+            registry=registry,
+        )
         self._rejected = 0
         self.user: SyntheticUserSource | None = None
         self.source: Source | None = None
@@ -56,7 +60,9 @@ class Adapter(Service[AdapterConfig]):
             self.user, model, announcement = parts.synthetic_source(cfg, self.plugin, self.interface_config, self.context.lake)
             self.sync = node.publisher(Stream.SYNC, self.name)
             node.publisher(Stream.MODEL, self.name).publish(announcement)
-            self.log.info("synthetic user", extra={"fields": {"model": model.ref, "eta_ui": cfg.synthetic.eta_ui, "eta_um": cfg.synthetic.eta_um}})
+            self.log.info(
+                "synthetic user", extra={"fields": {"model": model.ref, "eta_ui": cfg.synthetic.eta_ui, "eta_um": cfg.synthetic.eta_um}}
+            )
             node.subscribe(Stream.STATE)
         elif cfg.source == "device":
             self.source = DeviceSource(self.plugin, self.interface_config, self.name, cfg.device, self.log)
@@ -74,7 +80,9 @@ class Adapter(Service[AdapterConfig]):
         self._started = False
         self._answered: tuple[int, str, int] = (0, "", 0)
         # the discretiser's clock is the samples' clock: the wall clock, unless a lock-step simulator or a fast replay sets another
-        self._wall_clock = cfg.source in ("device", "keyboard", "bus") or (cfg.source == "replay" and cfg.replay.speed == 1.0 and cfg.replay.restamp)
+        self._wall_clock = cfg.source in ("device", "keyboard", "bus") or (
+            cfg.source == "replay" and cfg.replay.speed == 1.0 and cfg.replay.restamp
+        )
 
     def handle(self, event: Event) -> None:
         if isinstance(event, Received):

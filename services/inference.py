@@ -36,8 +36,15 @@ class Inference(Service[InferenceConfig]):
         plugin, _ = parts.interface(cfg.interface)
         self.name = cfg.name or plugin.name
         registry = self.node.metrics.registry
-        self.results_total = Counter("teleassist_inference_results_total", "Inference results published, by form.", ["form"], registry=registry)
-        unanswered = Counter("teleassist_inference_unanswered_total", "Measured commands that got no inference result, by reason.", ["reason"], registry=registry)
+        self.results_total = Counter(
+            "teleassist_inference_results_total", "Inference results published, by form.", ["form"], registry=registry
+        )
+        unanswered = Counter(
+            "teleassist_inference_unanswered_total",
+            "Measured commands that got no inference result, by reason.",
+            ["reason"],
+            registry=registry,
+        )
         self.unanswered = CountMirror(unanswered, self.core.dropped)
         self.models_total = Counter("teleassist_inference_model_loads_total", "User models taken into use.", registry=registry)
         self.out = self.node.publisher(Stream.INFERENCE, self.name)
@@ -46,7 +53,9 @@ class Inference(Service[InferenceConfig]):
         self.node.subscribe(Stream.MODEL)
         if self.core.model is not None:
             self.models_total.inc()
-        self.log.info("model", extra={"fields": {"model": self.core.model.ref if self.core.model else "none yet", "forms": ",".join(cfg.forms)}})
+        self.log.info(
+            "model", extra={"fields": {"model": self.core.model.ref if self.core.model else "none yet", "forms": ",".join(cfg.forms)}}
+        )
 
     def handle(self, event: Event) -> None:
         if not isinstance(event, Received):

@@ -48,7 +48,6 @@ from teleassist.runtime.service import Service
 from teleassist.schemas import Stream
 from teleassist.schemas import keys as K
 
-
 STOP_RETRIES = 3
 """Attempts to land a segment once stopping, before leaving it (and the rest) in the WAL for the next start."""
 
@@ -99,7 +98,9 @@ class LoggerConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
 class _Metrics:
     def __init__(self, registry: object) -> None:
         r = {"registry": registry}
-        self.received = Counter("teleassist_logger_messages_received_total", "Messages appended to the WAL (durable against a crash of the logger).", **r)
+        self.received = Counter(
+            "teleassist_logger_messages_received_total", "Messages appended to the WAL (durable against a crash of the logger).", **r
+        )
         self.wal_bytes = Counter("teleassist_logger_wal_bytes_total", "Bytes appended to the WAL.", **r)
         self.rows = Counter("teleassist_logger_rows_landed_total", "Rows landed in Parquet, by dataset.", ["dataset"], **r)
         self.rejected = Counter("teleassist_logger_rejected_total", "Payloads kept in _rejected, by reason.", ["reason"], **r)
@@ -126,7 +127,11 @@ class Logger(Service[LoggerConfig]):
         writer = self.context.instance
         self._lock = WriterLock(wal_dir(self.lake, writer))
         self.metrics = _Metrics(self.node.metrics.registry)
-        policy = CompactPolicy(cfg.compact_min_files, cfg.compact_small_bytes, cfg.compact_target_bytes, cfg.compression) if cfg.compact else None
+        policy = (
+            CompactPolicy(cfg.compact_min_files, cfg.compact_small_bytes, cfg.compact_target_bytes, cfg.compression)
+            if cfg.compact
+            else None
+        )
         self.lander = LanderProcess(self.lake, writer, compression=cfg.compression, compact=policy)
         clean_staging(self.lake)  # a compaction this logger was running when it died
         leftovers = pending_segments(self.lake, writer)
@@ -147,7 +152,9 @@ class Logger(Service[LoggerConfig]):
         self.subs = [self.node.subscribe_raw(p, capacity=cfg.channel_capacity) for p in patterns]
         self._lander_thread = threading.Thread(target=self._land_loop, name="logger-lander", daemon=True)
         self._lander_thread.start()
-        self._ingest = [threading.Thread(target=self._ingest_loop, args=(s,), name=f"logger-ingest:{s.key_expr}", daemon=True) for s in self.subs]
+        self._ingest = [
+            threading.Thread(target=self._ingest_loop, args=(s,), name=f"logger-ingest:{s.key_expr}", daemon=True) for s in self.subs
+        ]
         for t in self._ingest:
             t.start()
         self.log.info("recording", extra={"fields": {"lake": str(self.lake), "keys": ",".join(patterns), "segment": first}})
@@ -237,7 +244,9 @@ class Logger(Service[LoggerConfig]):
         else:
             if self.lander.deaths > deaths:  # it had died between segments: nothing lost, but it should not happen
                 self.record_error()
-                self.log.warning("the landing process had died; a new one took over", extra={"fields": {"exit_code": self.lander.exit_code}})
+                self.log.warning(
+                    "the landing process had died; a new one took over", extra={"fields": {"exit_code": self.lander.exit_code}}
+                )
         if failure:
             self.record_error()
             self.log.error("landing a WAL segment failed; will retry", extra={"fields": {"segment": n, "reason": failure}})

@@ -36,11 +36,25 @@ class Policy(Service[PolicyConfig]):
         plugin, _ = parts.interface(cfg.interface)
         self.name = cfg.name or plugin.name
         registry = self.node.metrics.registry
-        self.outcomes = Counter("teleassist_policy_decisions_total", "Decisions on measured commands, by policy and outcome.", ["policy", "outcome"], registry=registry)
-        blocked = Counter("teleassist_policy_blocked_total", "Measured commands that became no command for a reason outside the policy, by reason.", ["reason"], registry=registry)
+        self.outcomes = Counter(
+            "teleassist_policy_decisions_total",
+            "Decisions on measured commands, by policy and outcome.",
+            ["policy", "outcome"],
+            registry=registry,
+        )
+        blocked = Counter(
+            "teleassist_policy_blocked_total",
+            "Measured commands that became no command for a reason outside the policy, by reason.",
+            ["reason"],
+            registry=registry,
+        )
         self.blocked = CountMirror(blocked, self.core.blocked)
         self.switches = Counter("teleassist_policy_switches_total", "AssistanceControl messages taken into use.", registry=registry)
-        self.shed = Counter("teleassist_policy_shed_total", "Stale wall-clock measured actions dropped without a command (overload; the first of each run stopped the robot).", registry=registry)
+        self.shed = Counter(
+            "teleassist_policy_shed_total",
+            "Stale wall-clock measured actions dropped without a command (overload; the first of each run stopped the robot).",
+            registry=registry,
+        )
         self._shed = 0
         self.decisions = self.node.publisher(Stream.DECISION, self.name)
         self.commands = self.node.publisher(Stream.COMMAND, self.name)
@@ -63,7 +77,11 @@ class Policy(Service[PolicyConfig]):
             elif isinstance(msg, RobotState):
                 out = self.core.on_state(msg, now_ns=now)
             elif isinstance(msg, AssistanceControl):
-                if (msg.policy, msg.epsilon, msg.trial_id) != (self.core.control.policy, self.core.control.epsilon, self.core.control.trial_id):
+                if (msg.policy, msg.epsilon, msg.trial_id) != (
+                    self.core.control.policy,
+                    self.core.control.epsilon,
+                    self.core.control.trial_id,
+                ):
                     self.switches.inc()
                     self.log.info("assistance set", extra={"fields": {"policy": msg.policy, "epsilon": msg.epsilon, "trial": msg.trial_id}})
                 out = self.core.on_control(msg, now_ns=now)

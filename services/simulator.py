@@ -61,7 +61,10 @@ class Simulator(Service[SimulatorConfig]):
         self.lockstep = cfg.clock == "lockstep"
         self.tick_s = 0.005 if self.lockstep else cfg.dt_s
         node = self.node
-        self.pubs = {s: node.publisher(s, name) for s, name in ((Stream.STATE, None), (Stream.TRIAL, None), (Stream.CONTROL, "assistance"), (Stream.SESSION, None))}
+        self.pubs = {
+            s: node.publisher(s, name)
+            for s, name in ((Stream.STATE, None), (Stream.TRIAL, None), (Stream.CONTROL, "assistance"), (Stream.SESSION, None))
+        }
         node.subscribe(Stream.COMMAND, name=self.name, latency=not self.lockstep)  # simulated origins are no wall-clock latency
         node.subscribe(Stream.HEARTBEAT)
         if self.core.external:  # the study service asks for each trial
@@ -72,11 +75,23 @@ class Simulator(Service[SimulatorConfig]):
         self._state_decoder = decoder(Stream.STATE)
         registry = node.metrics.registry
         self.applied = Counter("teleassist_simulator_commands_applied_total", "Commands fed to the teleoperation layer.", registry=registry)
-        self.refused = Counter("teleassist_simulator_commands_refused_total", "Commands refused (wrong interface, unknown action, stale frame); each stops the robot.", registry=registry)
-        self.stale = Counter("teleassist_simulator_commands_stale_total", "Wall-clock commands older than max_input_age_s since their raw sample; each stops the robot instead.", registry=registry)
+        self.refused = Counter(
+            "teleassist_simulator_commands_refused_total",
+            "Commands refused (wrong interface, unknown action, stale frame); each stops the robot.",
+            registry=registry,
+        )
+        self.stale = Counter(
+            "teleassist_simulator_commands_stale_total",
+            "Wall-clock commands older than max_input_age_s since their raw sample; each stops the robot instead.",
+            registry=registry,
+        )
         self._max_age_ns = max_age_ns(cfg.max_input_age_s)
-        self.watchdog_stops = Counter("teleassist_simulator_watchdog_stops_total", "Stops because input went silent while the robot moved.", registry=registry)
-        self.unanswered = Counter("teleassist_simulator_frames_unanswered_total", "Lock-step frames closed by the timeout (the robot stopped).", registry=registry)
+        self.watchdog_stops = Counter(
+            "teleassist_simulator_watchdog_stops_total", "Stops because input went silent while the robot moved.", registry=registry
+        )
+        self.unanswered = Counter(
+            "teleassist_simulator_frames_unanswered_total", "Lock-step frames closed by the timeout (the robot stopped).", registry=registry
+        )
         self.trials = Gauge("teleassist_simulator_trials_done", "Trials finished in this session.", registry=registry)
         self.watch = set(cfg.watch)
         self.heartbeats: dict[str, int] = {}

@@ -63,7 +63,9 @@ class DeviceSource(Source):
 
     name = "device"
 
-    def __init__(self, plugin: LoadedInterface, config: msgspec.Struct, instance: str, cfg: DeviceSourceConfig, log: logging.Logger) -> None:
+    def __init__(
+        self, plugin: LoadedInterface, config: msgspec.Struct, instance: str, cfg: DeviceSourceConfig, log: logging.Logger
+    ) -> None:
         super().__init__(log)
         self.plugin, self.config, self.instance = plugin, config, instance
         self.backend = _backend(plugin, cfg)
@@ -85,7 +87,9 @@ def _backend(plugin: LoadedInterface, cfg: DeviceSourceConfig) -> DeviceBackend:
         raise ConfigError(f"interface {plugin.name!r} declares no device backend")
     chosen = [b for b in backends if b.name == cfg.backend] if cfg.backend else [b for b in backends if b.available()]
     if not chosen:
-        raise ConfigError(f"interface {plugin.name!r} has no available backend {cfg.backend!r}; it offers {', '.join(b.name for b in backends)}")
+        raise ConfigError(
+            f"interface {plugin.name!r} has no available backend {cfg.backend!r}; it offers {', '.join(b.name for b in backends)}"
+        )
     backend = chosen[0]
     if cfg.dev_dir:
         if not dataclasses.is_dataclass(backend) or "dev" not in {f.name for f in dataclasses.fields(backend)}:
@@ -133,10 +137,19 @@ class ReplaySource(Source):
 
 
 _SEQUENCES = {
-    b"\x1b[A": "ArrowUp", b"\x1b[B": "ArrowDown", b"\x1b[C": "ArrowRight", b"\x1b[D": "ArrowLeft",
-    b"\x1b[1;2A": "ArrowUp", b"\x1b[1;2B": "ArrowDown", b"\x1b[1;2C": "ArrowRight", b"\x1b[1;2D": "ArrowLeft",
-    b"\x1b": "Escape", b" ": " ", b"\r": "Enter", b"\n": "Enter",
-}  # fmt: skip
+    b"\x1b[A": "ArrowUp",
+    b"\x1b[B": "ArrowDown",
+    b"\x1b[C": "ArrowRight",
+    b"\x1b[D": "ArrowLeft",
+    b"\x1b[1;2A": "ArrowUp",
+    b"\x1b[1;2B": "ArrowDown",
+    b"\x1b[1;2C": "ArrowRight",
+    b"\x1b[1;2D": "ArrowLeft",
+    b"\x1b": "Escape",
+    b" ": " ",
+    b"\r": "Enter",
+    b"\n": "Enter",
+}
 """Terminal byte sequences → browser key names; xterm's ``1;2`` sequences are the arrows with Shift."""
 
 
@@ -163,7 +176,15 @@ class KeyboardSource(Source):
 
     name = "keyboard"
 
-    def __init__(self, plugin: LoadedInterface, config: msgspec.Struct, instance: str, cfg: KeyboardSourceConfig, log: logging.Logger, fd: int | None = None) -> None:
+    def __init__(
+        self,
+        plugin: LoadedInterface,
+        config: msgspec.Struct,
+        instance: str,
+        cfg: KeyboardSourceConfig,
+        log: logging.Logger,
+        fd: int | None = None,
+    ) -> None:
         super().__init__(log)
         self.fd = sys.stdin.fileno() if fd is None else fd
         if fd is None and not os.isatty(self.fd):

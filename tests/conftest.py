@@ -5,11 +5,15 @@ from __future__ import annotations
 import socket
 import uuid
 from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 import pytest
 
 from teleassist.bus import BusConfig, Node
 from teleassist.studies.argallab2020 import fixture_pack
+
+if TYPE_CHECKING:
+    from pipeline_helpers import Services
 
 
 def free_port() -> int:
@@ -46,7 +50,7 @@ def argallab_pack():
 
 
 @pytest.fixture
-def services() -> Iterator["Services"]:
+def services() -> Iterator[Services]:
     """Pipeline services started in threads of this process; all stopped and joined after the test."""
     from pipeline_helpers import Services
 

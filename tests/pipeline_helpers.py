@@ -28,7 +28,12 @@ class Services:
     def start(self, dep: DeploymentConfig, instance: str) -> ServiceRunner[Any]:
         cls = service_class(dep.kind_of(instance))
         config = service_config(dep, instance, cls.Config, environ={}, settings=["metrics_port=-1"])
-        runner = ServiceRunner(cls, config, Context(session=dep.session, instance=instance, lake=Path(dep.lake), deployment=dep), log=logging.getLogger(f"teleassist.test.{instance}"))
+        runner = ServiceRunner(
+            cls,
+            config,
+            Context(session=dep.session, instance=instance, lake=Path(dep.lake), deployment=dep),
+            log=logging.getLogger(f"teleassist.test.{instance}"),
+        )
         thread = threading.Thread(target=runner.run, name=f"service:{instance}", daemon=True)
         thread.start()
         assert runner.running.wait(20.0), f"{instance} did not start"

@@ -116,14 +116,14 @@ class Reconnecting:
             try:
                 info = find_device(self.backend, self.device_id)
                 self._stream = self.backend.open(info)
-            except Exception as exc:  # noqa: BLE001 - not there yet, or it failed to open (DeviceError, OSError, pygame.error): try again later
+            except Exception as exc:
                 self._next_try = self.clock() + self.retry_s
                 self.last_error = f"{type(exc).__name__}: {exc}"
                 return []
             self.opens += 1
         try:
             states = self._stream.read(timeout_s=timeout_s)
-        except Exception as exc:  # noqa: BLE001 - the device layer must never take the adapter down: a failed read is a lost device
+        except Exception as exc:
             self.failures += 1
             self.last_error = f"{type(exc).__name__}: {exc}"
             states = [DeviceState(device=self.device_id, t_ns=self.wall_ns(), connected=False)]

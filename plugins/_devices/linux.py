@@ -172,6 +172,7 @@ def _ioc_read(kind: str, nr: int, size: int) -> int:
 
 def evdev_capabilities(fd: int) -> tuple[dict[int, tuple[int, int]], list[int], dict[int, int]]:
     """Absolute axes with their ranges and current values, and joystick/gamepad button codes, from the kernel (EVIOCGBIT, EVIOCGABS)."""
+
     def bits(ev: int, count: int) -> list[int]:
         buf = bytearray((count + 7) // 8)
         fcntl.ioctl(fd, _ioc_read("E", 0x20 + ev, len(buf)), buf)
@@ -223,7 +224,9 @@ def _open_fd(info: DeviceInfo) -> int:
     try:
         return os.open(info.path, os.O_RDONLY | os.O_NONBLOCK)
     except PermissionError:
-        raise DeviceError(f"cannot read {info.path} ({info.name or info.id}): permission denied; add yourself to the 'input' group or install a udev rule") from None
+        raise DeviceError(
+            f"cannot read {info.path} ({info.name or info.id}): permission denied; add yourself to the 'input' group or install a udev rule"
+        ) from None
 
 
 @dataclass

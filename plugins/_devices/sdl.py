@@ -44,7 +44,8 @@ class _SdlStream:
             if not self.stick.get_init():
                 return [DeviceState(device=self.info.id, t_ns=now, connected=False)]
             state = DeviceState(
-                device=self.info.id, t_ns=now,
+                device=self.info.id,
+                t_ns=now,
                 axes=tuple(max(-1.0, min(1.0, float(self.stick.get_axis(i)))) for i in range(self.stick.get_numaxes())),
                 buttons=tuple(1 if self.stick.get_button(i) else 0 for i in range(self.stick.get_numbuttons())),
             )

@@ -25,7 +25,8 @@ from teleassist.schemas import HeadArraySample
 __all__ = ["HEAD_ARRAY", "INTERFACE", "HeadArray", "HeadArrayConfig", "HeadArrayDiscretiser", "HeadArrayKeyboard", "proximity"]
 
 HEAD_ARRAY = InterfaceSpec(
-    "head_array", ("Forward", "Reverse", "Left", "Right", "Switch"),
+    "head_array",
+    ("Forward", "Reverse", "Left", "Right", "Switch"),
     channels=("back pad forward", "back pad reverse", "left pad", "right pad", "user switch"),
 )
 """Φ of the head array; the back pad's two directions, each side pad and the switch are separate channels."""
@@ -55,7 +56,8 @@ class HeadArray(InterfacePlugin):
 
     def traits(self, *, config: HeadArrayConfig) -> InterfaceTraits:
         return InterfaceTraits.from_spec(
-            HEAD_ARRAY, switches=frozenset({"Left", "Right", "Switch"}),
+            HEAD_ARRAY,
+            switches=frozenset({"Left", "Right", "Switch"}),
             proportional=frozenset({"Forward", "Reverse"}) if config.pads == "proportional" else frozenset(),
         )
 
@@ -65,7 +67,9 @@ class HeadArray(InterfacePlugin):
     def from_device(self, state: DeviceState, *, instance: str, config: HeadArrayConfig) -> HeadArraySample:
         """Pads from buttons 0-2 or axes 0-2, the user switch from button 3; a lost device is a lost signal."""
         if not state.connected:
-            return HeadArraySample(interface=instance, device=state.device, pads=[0.0, 0.0, 0.0], signal_ok=False, t_ns=state.t_ns, origin_ns=state.t_ns)
+            return HeadArraySample(
+                interface=instance, device=state.device, pads=[0.0, 0.0, 0.0], signal_ok=False, t_ns=state.t_ns, origin_ns=state.t_ns
+            )
         if config.source == "axes":  # proximity from each pad's rest reading; an axis the device does not have is a pad at rest
             pads = [proximity(state.axes[i], config.axis_rest[i]) if i < len(state.axes) else 0.0 for i in range(3)]
         else:
@@ -81,8 +85,13 @@ class HeadArray(InterfacePlugin):
 
     def motion(self, *, config: HeadArrayConfig, mapping: ControlMapping | None = None) -> MotionParadigm:
         return paradigm(
-            config.paradigm, mapping=mapping or self.default_mapping(task=POINT_ROBOT), switches=self.traits(config=config).switches,
-            latch_s=config.latch_s, lo=0.0, hi=1.0, max_silence_s=config.max_silence_s,
+            config.paradigm,
+            mapping=mapping or self.default_mapping(task=POINT_ROBOT),
+            switches=self.traits(config=config).switches,
+            latch_s=config.latch_s,
+            lo=0.0,
+            hi=1.0,
+            max_silence_s=config.max_silence_s,
         )
 
     def examples(self, *, instance: str) -> Sequence[Example]:
@@ -91,9 +100,21 @@ class HeadArray(InterfacePlugin):
 
         return [
             Example("back pad drives forward", [s(0), s(10, back=1.0), s(20, back=1.0), s(30)], ["Forward"]),
-            Example("auto-toggle: a second push within 2 s reverses", [s(0), s(10, back=1.0), s(100), s(600, back=1.0), s(700), s(5000, back=1.0), s(5100)], ["Forward", "Reverse", "Forward"]),
-            Example("side pads and the switch, one event each", [s(0), s(10, left=1.0), s(20), s(30, switch=True), s(40, switch=True), s(50), s(60, right=1.0), s(70)], ["Left", "Switch", "Right"]),
-            Example("a lost signal stops, and nothing resumes until released", [s(0), s(10, back=1.0), s(20, back=1.0, ok=False), s(30, back=1.0), s(40), s(50, right=1.0), s(60)], ["Forward", "Right"]),
+            Example(
+                "auto-toggle: a second push within 2 s reverses",
+                [s(0), s(10, back=1.0), s(100), s(600, back=1.0), s(700), s(5000, back=1.0), s(5100)],
+                ["Forward", "Reverse", "Forward"],
+            ),
+            Example(
+                "side pads and the switch, one event each",
+                [s(0), s(10, left=1.0), s(20), s(30, switch=True), s(40, switch=True), s(50), s(60, right=1.0), s(70)],
+                ["Left", "Switch", "Right"],
+            ),
+            Example(
+                "a lost signal stops, and nothing resumes until released",
+                [s(0), s(10, back=1.0), s(20, back=1.0, ok=False), s(30, back=1.0), s(40), s(50, right=1.0), s(60)],
+                ["Forward", "Right"],
+            ),
         ]
 
 

@@ -46,8 +46,11 @@ class HeadArrayDiscretiser:
     def _valid(self, sample: RawSample) -> bool:
         return (
             isinstance(sample, HeadArraySample)
-            and isinstance(sample.pads, list) and len(sample.pads) == 3 and all(finite(p, 0.0, 1.0) for p in sample.pads)
-            and isinstance(sample.switch, bool) and isinstance(sample.signal_ok, bool)
+            and isinstance(sample.pads, list)
+            and len(sample.pads) == 3
+            and all(finite(p, 0.0, 1.0) for p in sample.pads)
+            and isinstance(sample.switch, bool)
+            and isinstance(sample.signal_ok, bool)
         )
 
     def _stop(self, sample: RawSample | None, label: str, t: int) -> list[MeasuredAction]:
@@ -94,7 +97,11 @@ class HeadArrayDiscretiser:
             if pad == "back":
                 self._direction_on_press(t)
         label = {"left": "Left", "right": "Right"}.get(pad) or ("Reverse" if self.reversed else "Forward")
-        out.append(measured(sample, instance=self.instance, action=label, label=label, event_id=self.event_id, magnitude=self._magnitude(max(strength))))
+        out.append(
+            measured(
+                sample, instance=self.instance, action=label, label=label, event_id=self.event_id, magnitude=self._magnitude(max(strength))
+            )
+        )
         return out
 
     def _forget_direction(self) -> None:

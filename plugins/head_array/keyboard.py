@@ -10,8 +10,12 @@ from teleassist.plugins._keyboard import HeldKeys, KeyEvent
 from teleassist.schemas import HeadArraySample
 
 BINDINGS = {
-    "ArrowDown": "back pad", "ArrowLeft": "left pad", "ArrowRight": "right pad", " ": "user switch",
-    "Shift": "press pads half-way", "Escape": "signal lost while held",
+    "ArrowDown": "back pad",
+    "ArrowLeft": "left pad",
+    "ArrowRight": "right pad",
+    " ": "user switch",
+    "Shift": "press pads half-way",
+    "Escape": "signal lost while held",
 }
 
 
@@ -35,7 +39,11 @@ class HeadArrayKeyboard:
         if state == self._last:
             return []
         first, self._last = self._last is None, state
-        idle = ((0.0, 0.0, 0.0), False, True)  # before the first key the head was off every pad: report that first, as a device reports its initial state
+        idle = (
+            (0.0, 0.0, 0.0),
+            False,
+            True,
+        )  # before the first key the head was off every pad: report that first, as a device reports its initial state
         return [
             HeadArraySample(interface=self.instance, device=self.device, pads=list(p), switch=sw, signal_ok=ok, t_ns=t_ns, origin_ns=t_ns)
             for p, sw, ok in ([idle, state] if first and state != idle else [state])

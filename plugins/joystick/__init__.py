@@ -22,15 +22,30 @@ from teleassist.plugins.joystick.discretiser import JoystickDiscretiser, deadzon
 from teleassist.plugins.joystick.keyboard import JoystickKeyboard
 from teleassist.schemas import JoystickSample
 
-__all__ = ["INTERFACE", "JOYSTICK", "XY_THETA_ROBOT", "Joystick", "JoystickConfig", "JoystickDiscretiser", "JoystickKeyboard", "deadzone", "direction"]
+__all__ = [
+    "INTERFACE",
+    "JOYSTICK",
+    "XY_THETA_ROBOT",
+    "Joystick",
+    "JoystickConfig",
+    "JoystickDiscretiser",
+    "JoystickKeyboard",
+    "deadzone",
+    "direction",
+]
 
 JOYSTICK = InterfaceSpec(
-    "joystick", ("Right", "Left", "Forward", "Back", "Button 1", "Button 2"), channels=("x+", "x-", "y+", "y-", "button 1", "button 2"),
+    "joystick",
+    ("Right", "Left", "Forward", "Back", "Button 1", "Button 2"),
+    channels=("x+", "x-", "y+", "y-", "button 1", "button 2"),
 )
 """Φ of the joystick; each stick direction and each button is its own physical side (channel)."""
 
 XY_THETA_ROBOT = TaskSpec(
-    "point_robot_xy_t", actions=("move_p", "move_n", "move_p2", "move_n2", "mode_r", "mode_l"), modes=("xy", "t"), mode_switches=("mode_r", "mode_l"),
+    "point_robot_xy_t",
+    actions=("move_p", "move_n", "move_p2", "move_n2", "mode_r", "mode_l"),
+    modes=("xy", "t"),
+    mode_switches=("mode_r", "mode_l"),
 )
 """The point robot with a planar mode (move_p/n along x, move_p2/n2 along y) and a rotation mode (move_p = +θ; the second axis is idle)."""
 
@@ -40,16 +55,24 @@ _MOTION = {"Right", "Left", "Forward", "Back"}
 def _mapping(task: TaskSpec) -> ControlMapping:
     switch = {"mode_r": "Button 1", "mode_l": "Button 2"}
     if task == POINT_ROBOT:
-        return ControlMapping(JOYSTICK, task, {
-            "x": {"move_p": "Right", "move_n": "Left", **switch},
-            "y": {"move_p": "Forward", "move_n": "Back", **switch},
-            "t": {"move_p": "Left", "move_n": "Right", **switch},
-        })
+        return ControlMapping(
+            JOYSTICK,
+            task,
+            {
+                "x": {"move_p": "Right", "move_n": "Left", **switch},
+                "y": {"move_p": "Forward", "move_n": "Back", **switch},
+                "t": {"move_p": "Left", "move_n": "Right", **switch},
+            },
+        )
     if task == XY_THETA_ROBOT:
-        return ControlMapping(JOYSTICK, task, {
-            "xy": {"move_p": "Right", "move_n": "Left", "move_p2": "Forward", "move_n2": "Back", **switch},
-            "t": {"move_p": "Left", "move_n": "Right", "move_p2": "Forward", "move_n2": "Back", **switch},
-        })
+        return ControlMapping(
+            JOYSTICK,
+            task,
+            {
+                "xy": {"move_p": "Right", "move_n": "Left", "move_p2": "Forward", "move_n2": "Back", **switch},
+                "t": {"move_p": "Left", "move_n": "Right", "move_p2": "Forward", "move_n2": "Back", **switch},
+            },
+        )
     raise unknown_task("joystick", task, (POINT_ROBOT, XY_THETA_ROBOT))
 
 
@@ -78,6 +101,7 @@ class Joystick(InterfacePlugin):
 
     def from_device(self, state: DeviceState, *, instance: str, config: JoystickConfig) -> JoystickSample:
         """Pick the configured axes and buttons; a lost device reads as centred with no button (stop)."""
+
         def axis(i: int) -> float:
             return max(-1.0, min(1.0, state.axes[i])) if state.connected and i < len(state.axes) else 0.0
 
@@ -86,8 +110,12 @@ class Joystick(InterfacePlugin):
 
         x, y = axis(config.device_axes[0]), axis(config.device_axes[1])
         return JoystickSample(
-            interface=instance, device=state.device, axes=[x, -y if config.invert_y else y],
-            buttons=[button(config.device_buttons[0]), button(config.device_buttons[1])], t_ns=state.t_ns, origin_ns=state.t_ns,
+            interface=instance,
+            device=state.device,
+            axes=[x, -y if config.invert_y else y],
+            buttons=[button(config.device_buttons[0]), button(config.device_buttons[1])],
+            t_ns=state.t_ns,
+            origin_ns=state.t_ns,
         )
 
     def keyboard(self, *, instance: str) -> JoystickKeyboard:
@@ -98,8 +126,11 @@ class Joystick(InterfacePlugin):
 
     def motion(self, *, config: JoystickConfig, mapping: ControlMapping | None = None) -> MotionParadigm:
         return paradigm(
-            config.paradigm, mapping=mapping or _mapping(self.task(config=config)), switches=self.traits().switches,
-            latch_s=config.latch_s, max_silence_s=config.max_silence_s,
+            config.paradigm,
+            mapping=mapping or _mapping(self.task(config=config)),
+            switches=self.traits().switches,
+            latch_s=config.latch_s,
+            max_silence_s=config.max_silence_s,
         )
 
     def examples(self, *, instance: str) -> Sequence[Example]:
@@ -109,9 +140,20 @@ class Joystick(InterfacePlugin):
         return [
             Example("push right then back to centre", [s(0, 0.0, 0.0), s(10, 0.5, 0.1), s(20, 0.9, 0.0), s(30, 0.02, 0.0)], ["Right"]),
             Example("inside the deadzone is centre", [s(0, 0.0, 0.0), s(10, 0.03, -0.04), s(20, 0.0, 0.0)], []),
-            Example("one switch per press, no motion until the stick is centred",
-                    [s(0, 0.0, 0.0), s(10, 0.0, 0.0, b1=1), s(20, 0.0, 0.0, b1=1), s(30, 0.0, 0.8), s(40, 0.0, 0.8), s(50, 0.0, 0.0), s(60, 0.0, -0.7), s(70, 0.0, 0.0)],
-                    ["Button 1", "Back"]),
+            Example(
+                "one switch per press, no motion until the stick is centred",
+                [
+                    s(0, 0.0, 0.0),
+                    s(10, 0.0, 0.0, b1=1),
+                    s(20, 0.0, 0.0, b1=1),
+                    s(30, 0.0, 0.8),
+                    s(40, 0.0, 0.8),
+                    s(50, 0.0, 0.0),
+                    s(60, 0.0, -0.7),
+                    s(70, 0.0, 0.0),
+                ],
+                ["Button 1", "Back"],
+            ),
         ]
 
 

@@ -37,6 +37,7 @@ BUTTONS = ("Button 1", "Button 2")
 
 def deadzone(x: float, y: float, *, inner: float, outer: float, radial: bool) -> tuple[float, float]:
     """Deflection with the inner deadzone removed and the live range rescaled to [0, 1] from its edge."""
+
     def scale(r: float) -> float:
         return 0.0 if r < inner else min((r - inner) / (outer - inner), 1.0)
 
@@ -76,7 +77,9 @@ class JoystickDiscretiser:
     def recenter(self, x: float, y: float) -> None:
         """Adopt (x, y), in device units after filtering, as the centre estimate (e.g. on a clinician's command); it must lie within ``recenter_band`` of ``centre``."""
         if math.hypot(x - self.anchor[0], y - self.anchor[1]) > self.config.recenter_band:
-            raise ValueError(f"centre ({x}, {y}) is more than recenter_band {self.config.recenter_band} from the configured centre {self.anchor}; configure centre instead")
+            raise ValueError(
+                f"centre ({x}, {y}) is more than recenter_band {self.config.recenter_band} from the configured centre {self.anchor}; configure centre instead"
+            )
         self.centre = (x, y)
 
     def _end(self, sample: RawSample | None, label: str, t: int) -> MeasuredAction:
@@ -87,7 +90,9 @@ class JoystickDiscretiser:
     def _valid(self, sample: RawSample) -> bool:
         return (
             isinstance(sample, JoystickSample)
-            and isinstance(sample.axes, list) and len(sample.axes) >= 2 and all(finite(a) for a in sample.axes[:2])
+            and isinstance(sample.axes, list)
+            and len(sample.axes) >= 2
+            and all(finite(a) for a in sample.axes[:2])
             and isinstance(sample.buttons, list)
             and all(isinstance(b, int) and not isinstance(b, bool) and 0 <= b <= 1 for b in sample.buttons)
         )
@@ -121,7 +126,16 @@ class JoystickDiscretiser:
                 out.append(self._end(sample, CENTRE, t))
             self.event_id += 1
             self._open, self._button, self._need_centre = True, pressed[0], True
-            out.append(measured(sample, instance=self.instance, action=BUTTONS[pressed[0]], label=BUTTONS[pressed[0]], event_id=self.event_id, magnitude=1.0))
+            out.append(
+                measured(
+                    sample,
+                    instance=self.instance,
+                    action=BUTTONS[pressed[0]],
+                    label=BUTTONS[pressed[0]],
+                    event_id=self.event_id,
+                    magnitude=1.0,
+                )
+            )
             return out
         label, magnitude = self._deflection(x, y, self.centre)
         if label and self.centre != self.anchor and not self._deflection(x, y, self.anchor)[0]:

@@ -6,8 +6,14 @@ from teleassist.plugins._keyboard import HeldKeys, KeyEvent
 from teleassist.schemas import JoystickSample
 
 BINDINGS = {
-    "ArrowRight": "deflect right", "ArrowLeft": "deflect left", "ArrowUp": "deflect forward", "ArrowDown": "deflect back",
-    "Shift": "half deflection", "1": "Button 1", " ": "Button 1", "2": "Button 2",
+    "ArrowRight": "deflect right",
+    "ArrowLeft": "deflect left",
+    "ArrowUp": "deflect forward",
+    "ArrowDown": "deflect back",
+    "Shift": "half deflection",
+    "1": "Button 1",
+    " ": "Button 1",
+    "2": "Button 2",
 }
 
 

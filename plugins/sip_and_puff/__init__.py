@@ -22,10 +22,18 @@ from teleassist.schemas import SipPuffSample
 __all__ = ["INTERFACE", "SipAndPuff", "SipPuffConfig", "SipPuffDiscretiser", "SipPuffKeyboard", "Thresholds", "band"]
 
 _PHASE1_PICTURES = {
-    ("x", "move_p"): "right", ("x", "move_n"): "left", ("y", "move_p"): "up", ("y", "move_n"): "down",
-    ("t", "move_p"): "counterclockwise", ("t", "move_n"): "clockwise",
-    ("x", "mode_r"): "mode_switch_right_1", ("y", "mode_r"): "mode_switch_right_2", ("t", "mode_r"): "mode_switch_right_3",
-    ("x", "mode_l"): "mode_switch_left_1", ("y", "mode_l"): "mode_switch_left_2", ("t", "mode_l"): "mode_switch_left_3",
+    ("x", "move_p"): "right",
+    ("x", "move_n"): "left",
+    ("y", "move_p"): "up",
+    ("y", "move_n"): "down",
+    ("t", "move_p"): "counterclockwise",
+    ("t", "move_n"): "clockwise",
+    ("x", "mode_r"): "mode_switch_right_1",
+    ("y", "mode_r"): "mode_switch_right_2",
+    ("t", "mode_r"): "mode_switch_right_3",
+    ("x", "mode_l"): "mode_switch_left_1",
+    ("y", "mode_l"): "mode_switch_left_2",
+    ("t", "mode_l"): "mode_switch_left_3",
 }
 """The study's phase-1 action pictures (fixture README §5)."""
 
@@ -46,7 +54,9 @@ class SipAndPuff(InterfacePlugin):
         return SipPuffDiscretiser(config, instance=instance)
 
     def traits(self) -> InterfaceTraits:
-        return InterfaceTraits.from_spec(SIP_AND_PUFF, switches=frozenset({"Hard Puff", "Hard Sip"}), proportional=frozenset({"Soft Puff", "Soft Sip"}))
+        return InterfaceTraits.from_spec(
+            SIP_AND_PUFF, switches=frozenset({"Hard Puff", "Hard Sip"}), proportional=frozenset({"Soft Puff", "Soft Sip"})
+        )
 
     def backends(self) -> Sequence[DeviceBackend]:
         return all_backends()
@@ -59,9 +69,18 @@ class SipAndPuff(InterfacePlugin):
         A lost device reads as a release (end of blow: stop).
         """
         if not state.connected or not state.axes:
-            return SipPuffSample(interface=instance, device=state.device, pressure=0.0, buttons=[0, 0], t_ns=state.t_ns, origin_ns=state.t_ns)
+            return SipPuffSample(
+                interface=instance, device=state.device, pressure=0.0, buttons=[0, 0], t_ns=state.t_ns, origin_ns=state.t_ns
+            )
         buttons = [*state.buttons, 0, 0][:2]  # puff and sip sides; one the device lacks reads as released
-        return SipPuffSample(interface=instance, device=state.device, pressure=max(-1.0, min(1.0, -state.axes[0])) + 0.0, buttons=buttons, t_ns=state.t_ns, origin_ns=state.t_ns)
+        return SipPuffSample(
+            interface=instance,
+            device=state.device,
+            pressure=max(-1.0, min(1.0, -state.axes[0])) + 0.0,
+            buttons=buttons,
+            t_ns=state.t_ns,
+            origin_ns=state.t_ns,
+        )
 
     def keyboard(self, *, config: SipPuffConfig, instance: str) -> SipPuffKeyboard:
         return SipPuffKeyboard(config, instance=instance)
@@ -72,8 +91,13 @@ class SipAndPuff(InterfacePlugin):
     def motion(self, *, config: SipPuffConfig, mapping: ControlMapping | None = None) -> MotionParadigm:
         sip, puff, _ = config.normalised()
         return paradigm(
-            config.paradigm, mapping=mapping or SNP_POINT_ROBOT, switches=self.traits().switches, latch_s=config.latch_s,
-            lo=min(sip.deadband, puff.deadband), hi=max(sip.soft, puff.soft), max_silence_s=config.max_silence_s,
+            config.paradigm,
+            mapping=mapping or SNP_POINT_ROBOT,
+            switches=self.traits().switches,
+            latch_s=config.latch_s,
+            lo=min(sip.deadband, puff.deadband),
+            hi=max(sip.soft, puff.soft),
+            max_silence_s=config.max_silence_s,
         )
 
     def examples(self, *, instance: str) -> Sequence[Example]:
@@ -83,7 +107,9 @@ class SipAndPuff(InterfacePlugin):
 def _blow(instance: str, levels: list[float], *, t0_ms: int = 0, dt_ms: int = 4) -> list[SipPuffSample]:
     """A blow through ``levels`` (normalised pressures), then the release event."""
     side = [1, 0] if min(levels) < 0 else [0, 1]
-    samples = [SipPuffSample(interface=instance, pressure=v, buttons=side, origin_ns=(t0_ms + i * dt_ms) * 1_000_000) for i, v in enumerate(levels)]
+    samples = [
+        SipPuffSample(interface=instance, pressure=v, buttons=side, origin_ns=(t0_ms + i * dt_ms) * 1_000_000) for i, v in enumerate(levels)
+    ]
     samples.append(SipPuffSample(interface=instance, pressure=0.0, buttons=[0, 0], origin_ns=(t0_ms + len(levels) * dt_ms) * 1_000_000))
     return samples
 
@@ -100,7 +126,9 @@ def sip_puff_examples(instance: str) -> list[Example]:
         Example("hard sip passes the soft band both ways", _blow(instance, _ramp(0.8)), ["Soft Sip", "Hard Sip", "Soft Sip"]),
         Example(
             "ramp windows hide the pass through the soft band",
-            _blow(instance, _ramp(0.8)), ["Hard Sip"], config=SipPuffConfig(ramp_up_ms=200.0, ramp_down_ms=200.0),
+            _blow(instance, _ramp(0.8)),
+            ["Hard Sip"],
+            config=SipPuffConfig(ramp_up_ms=200.0, ramp_down_ms=200.0),
         ),
         Example("zero band and deadband carry no command", _blow(instance, [0.001, -0.001, 0.4, -0.45, 0.0]), []),
     ]

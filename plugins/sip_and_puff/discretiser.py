@@ -160,8 +160,13 @@ class SipPuffDiscretiser:
         if hard and action:
             self._switched = True
         return measured(
-            sample, instance=self.instance, action=action, label=label, event_id=self.event_id,
-            magnitude=abs(v), saturated=abs(v) >= self.saturation,
+            sample,
+            instance=self.instance,
+            action=action,
+            label=label,
+            event_id=self.event_id,
+            magnitude=abs(v),
+            saturated=abs(v) >= self.saturation,
         )
 
     def tick(self, *, t_ns: int) -> list[MeasuredAction]:
@@ -179,10 +184,18 @@ class SipPuffDiscretiser:
         if not (self._sip_on if v > 0 else self._puff_on):
             return []
         label = band(v, self.sip, self.puff)
-        return [measured(
-            self._last, instance=self.instance, action=label, label=label, event_id=self.event_id,
-            magnitude=abs(v), saturated=abs(v) >= self.saturation, t_ns=t_ns,
-        )]
+        return [
+            measured(
+                self._last,
+                instance=self.instance,
+                action=label,
+                label=label,
+                event_id=self.event_id,
+                magnitude=abs(v),
+                saturated=abs(v) >= self.saturation,
+                t_ns=t_ns,
+            )
+        ]
 
     def _idle_end_at(self) -> int | None:
         if not self.end_idle_ns or self._zero_since is None or not self._in_blow:

@@ -37,8 +37,10 @@ class SipPuffKeyboard:
         sip, puff, _ = config.normalised()
         # aim at the middle of each band, so the band is unambiguous whatever the thresholds
         self.levels = {
-            "Soft Sip": (sip.deadband + sip.soft) / 2, "Hard Sip": (sip.hard + 1.0) / 2,
-            "Soft Puff": -(puff.deadband + puff.soft) / 2, "Hard Puff": -(puff.hard + 1.0) / 2,
+            "Soft Sip": (sip.deadband + sip.soft) / 2,
+            "Hard Sip": (sip.hard + 1.0) / 2,
+            "Soft Puff": -(puff.deadband + puff.soft) / 2,
+            "Hard Puff": -(puff.hard + 1.0) / 2,
         }
         self.instance, self.device = instance, device
         self.keys = HeldKeys(BINDINGS)
@@ -76,4 +78,6 @@ class SipPuffKeyboard:
         return [self._sample(t_ns, buttons=[1, 0] if side < 0 else [0, 1])]
 
     def _sample(self, t_ns: int, *, buttons: list[int]) -> SipPuffSample:
-        return SipPuffSample(interface=self.instance, device=self.device, pressure=round(self.pressure, 7), buttons=buttons, t_ns=t_ns, origin_ns=t_ns)
+        return SipPuffSample(
+            interface=self.instance, device=self.device, pressure=round(self.pressure, 7), buttons=buttons, t_ns=t_ns, origin_ns=t_ns
+        )

@@ -86,16 +86,28 @@ class StudyConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
 
     def __post_init__(self) -> None:
         positive = {
-            "phase1_blocks": self.phase1_blocks, "phase1_max_attempts": self.phase1_max_attempts, "phase2_repeats": self.phase2_repeats,
-            "blocks_per_condition": self.blocks_per_condition, "trials_per_block": self.trials_per_block,
+            "phase1_blocks": self.phase1_blocks,
+            "phase1_max_attempts": self.phase1_max_attempts,
+            "phase2_repeats": self.phase2_repeats,
+            "blocks_per_condition": self.blocks_per_condition,
+            "trials_per_block": self.trials_per_block,
         }
         for name, value in positive.items():
             if value < 1:
                 raise msgspec.ValidationError(f"{name} must be >= 1, got {value}")
-        for name, value in {"phase1_window_s": self.phase1_window_s, "start_timeout_s": self.start_timeout_s, "time_limit_s": self.time_limit_s}.items():
+        for name, value in {
+            "phase1_window_s": self.phase1_window_s,
+            "start_timeout_s": self.start_timeout_s,
+            "time_limit_s": self.time_limit_s,
+        }.items():
             if not value > 0:
                 raise msgspec.ValidationError(f"{name} must be > 0 seconds, got {value}")
-        for name, value in {"phase2_window_s": self.phase2_window_s, "grace_s": self.grace_s, "pause_s": self.pause_s, "inter_trial_s": self.inter_trial_s}.items():
+        for name, value in {
+            "phase2_window_s": self.phase2_window_s,
+            "grace_s": self.grace_s,
+            "pause_s": self.pause_s,
+            "inter_trial_s": self.inter_trial_s,
+        }.items():
             if not value >= 0:
                 raise msgspec.ValidationError(f"{name} must be >= 0 seconds, got {value}")
         if not 0.0 <= self.epsilon <= 1.0:

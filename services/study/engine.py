@@ -72,8 +72,12 @@ def trial_geometry(config: str) -> dict[str, Any] | None:
     except (msgspec.DecodeError, msgspec.ValidationError, TeleassistError):
         return None
     return {
-        "waypoints": [list(p) for p in trial.waypoints], "turn_corner": trial.turn_corner, "goal_orientation": trial.goal_orientation,
-        "start_orientation": trial.start_orientation, "time_limit_s": trial.time_limit_s, "world": list(WORLD_SIZE),
+        "waypoints": [list(p) for p in trial.waypoints],
+        "turn_corner": trial.turn_corner,
+        "goal_orientation": trial.goal_orientation,
+        "start_orientation": trial.start_orientation,
+        "time_limit_s": trial.time_limit_s,
+        "world": list(WORLD_SIZE),
     }
 
 
@@ -104,7 +108,9 @@ class Seen:
 
 
 class StudyApp:
-    def __init__(self, config: StudyConfig, *, publish: Publish, alive: Callable[[], list[str]], log: logging.Logger, bus_session: str = "default") -> None:
+    def __init__(
+        self, config: StudyConfig, *, publish: Publish, alive: Callable[[], list[str]], log: logging.Logger, bus_session: str = "default"
+    ) -> None:
         self.config = config
         self._publish_msg = publish
         self._alive_fn = alive
@@ -163,11 +169,20 @@ class StudyApp:
         try:
             if isinstance(msg, RobotState):
                 self._robot = {
-                    "type": "robot", "trial_id": msg.trial_id, "x": msg.x, "y": msg.y, "theta": msg.theta, "mode": msg.mode,
-                    "elapsed_s": msg.elapsed_s, "moving": msg.moving, "location": msg.location,
+                    "type": "robot",
+                    "trial_id": msg.trial_id,
+                    "x": msg.x,
+                    "y": msg.y,
+                    "theta": msg.theta,
+                    "mode": msg.mode,
+                    "elapsed_s": msg.elapsed_s,
+                    "moving": msg.moving,
+                    "location": msg.location,
                 }
             elif isinstance(msg, Heartbeat):
-                self._seen[msg.instance] = Seen(msg.service, msg.instance, msg.state, msg.interval_s, time.monotonic(), msg.pid, msg.uptime_s)
+                self._seen[msg.instance] = Seen(
+                    msg.service, msg.instance, msg.state, msg.interval_s, time.monotonic(), msg.pid, msg.uptime_s
+                )
             elif isinstance(msg, MeasuredAction):
                 # One per device sample: only a sample labelled in a phase 2 window changes the session (and is worth a view).
                 if self.active is not None and (out := self.active.on_measured(msg)):
@@ -198,10 +213,17 @@ class StudyApp:
         self._last_cue = key
         self._interventions += 1
         cue = self.active.state.cue
-        self._broadcast({
-            "type": "cue", "outcome": msg.outcome, "measured": msg.measured, "output": msg.output, "show": cue != "off",
-            "sound": cue == "sound", "count": self._interventions,
-        })
+        self._broadcast(
+            {
+                "type": "cue",
+                "outcome": msg.outcome,
+                "measured": msg.measured,
+                "output": msg.output,
+                "show": cue != "off",
+                "sound": cue == "sound",
+                "count": self._interventions,
+            }
+        )
 
     # --- requests ------------------------------------------------------------------
 
@@ -432,8 +454,12 @@ class StudyApp:
     def state_view(self) -> dict[str, Any]:
         s = self.active
         return {
-            "type": "state", "session": s.view() if s else None, "participants": self.participants_view(),
-            "interfaces": self.interfaces, "default_interface": self.config.interface, "conditions": list(self.config.conditions),
+            "type": "state",
+            "session": s.view() if s else None,
+            "participants": self.participants_view(),
+            "interfaces": self.interfaces,
+            "default_interface": self.config.interface,
+            "conditions": list(self.config.conditions),
         }
 
     def participants_view(self) -> list[dict[str, Any]]:
@@ -466,9 +492,21 @@ class StudyApp:
             late = age > max(1.0, 5 * seen.interval_s)
             gone = bool(self._alive) and (seen.service, seen.instance) not in alive
             note = "stopping" if seen.state == "stopping" else "late" if late else "token gone" if gone else ""
-            services.append({"service": seen.service, "instance": seen.instance, "state": seen.state, "age_s": round(age, 2), "ok": not note, "note": note, "pid": seen.pid})
+            services.append(
+                {
+                    "service": seen.service,
+                    "instance": seen.instance,
+                    "state": seen.state,
+                    "age_s": round(age, 2),
+                    "ok": not note,
+                    "note": note,
+                    "pid": seen.pid,
+                }
+            )
         beating = {(x["service"], x["instance"]) for x in services}
         for service, instance in sorted(alive - beating):
-            services.append({"service": service, "instance": instance, "state": "alive", "age_s": None, "ok": False, "note": "no heartbeat", "pid": 0})
+            services.append(
+                {"service": service, "instance": instance, "state": "alive", "age_s": None, "ok": False, "note": "no heartbeat", "pid": 0}
+            )
         present = {x["service"] for x in services if x["ok"]}
         return {"services": services, "missing": [k for k in EXPECTED_SERVICES if k not in present]}

@@ -49,14 +49,25 @@ def block_order(conditions: Sequence[str], participant_index: int, *, blocks_per
 
 
 def plan_blocks(
-    order: Sequence[str], *, trials_per_block: int, source: str, seed: int, participant_index: int, turns: Sequence[int] = (3,),
+    order: Sequence[str],
+    *,
+    trials_per_block: int,
+    source: str,
+    seed: int,
+    participant_index: int,
+    turns: Sequence[int] = (3,),
     time_limit_s: float = DEFAULT_TIME_LIMIT_S,
 ) -> list[Block]:
     """The trials of every block in ``order``."""
     if source == "generator":
         rng = np.random.default_rng([seed, participant_index])
         return [
-            Block(condition=c, trials=[PlannedTrial(config=t.to_json()) for t in sample_trials(rng, trials_per_block, tuple(turns), time_limit_s=time_limit_s)])
+            Block(
+                condition=c,
+                trials=[
+                    PlannedTrial(config=t.to_json()) for t in sample_trials(rng, trials_per_block, tuple(turns), time_limit_s=time_limit_s)
+                ],
+            )
             for c in order
         ]
     if source == "argallab-2020":
@@ -70,9 +81,11 @@ def plan_blocks(
         for c in order:
             pool = by_condition.get(c, [])
             start = used.get(c, 0)
-            chosen = pool[start:start + trials_per_block]
+            chosen = pool[start : start + trials_per_block]
             if len(chosen) < trials_per_block:
-                raise ConfigError(f"the 2020 study has {len(pool)} trial configurations for condition {c!r}; the plan needs {start + trials_per_block}")
+                raise ConfigError(
+                    f"the 2020 study has {len(pool)} trial configurations for condition {c!r}; the plan needs {start + trials_per_block}"
+                )
             used[c] = start + trials_per_block
             trials = [PlannedTrial(config=msgspec.structs.replace(t, time_limit_s=time_limit_s).to_json(), index=i) for i, t in chosen]
             blocks.append(Block(condition=c, trials=trials))

@@ -61,7 +61,11 @@ LIKERT_STATEMENTS: tuple[Item, ...] = (
 """Post-session statements, rated per condition on 7 points (1 = strongly disagree, 7 = strongly agree); item ``<condition>:<id>``."""
 
 LIKERT_POINTS = 7
-CONDITION_TITLES = {"none": "No assistance", "filter": "Filtering: unintended commands are blocked", "corrective": "Corrective: unintended commands are replaced"}
+CONDITION_TITLES = {
+    "none": "No assistance",
+    "filter": "Filtering: unintended commands are blocked",
+    "corrective": "Corrective: unintended commands are replaced",
+}
 
 
 def tlx(participant: str, block: int, condition: str, values: Sequence[float | None]) -> QuestionnaireResponse:
@@ -72,8 +76,12 @@ def tlx(participant: str, block: int, condition: str, values: Sequence[float | N
         if v is not None and not (isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and 0 <= v <= 100):
             raise SubmissionError(f"NASA-TLX {item.title}: {v!r} is not a number from 0 to 100 (leave it blank instead)")
     return QuestionnaireResponse(
-        participant=participant, instrument="nasa_tlx", block=block, condition=condition,
-        items=[i.id for i in TLX_ITEMS], values=[None if v is None else float(v) for v in values],
+        participant=participant,
+        instrument="nasa_tlx",
+        block=block,
+        condition=condition,
+        items=[i.id for i in TLX_ITEMS],
+        values=[None if v is None else float(v) for v in values],
     )
 
 
@@ -84,18 +92,27 @@ def tlx_weights(participant: str, answers: Sequence[str]) -> QuestionnaireRespon
     for (a, b), answer in zip(TLX_PAIRS, answers):
         if answer not in (a, b, ""):
             raise SubmissionError(f"NASA-TLX comparison {a} vs {b}: {answer!r} is neither of the two")
-    return QuestionnaireResponse(participant=participant, instrument="nasa_tlx_weights", items=[f"{a}|{b}" for a, b in TLX_PAIRS], answers=list(answers))
+    return QuestionnaireResponse(
+        participant=participant, instrument="nasa_tlx_weights", items=[f"{a}|{b}" for a, b in TLX_PAIRS], answers=list(answers)
+    )
 
 
 def ranking(participant: str, conditions: Sequence[str], answers: Sequence[Sequence[str]]) -> QuestionnaireResponse:
     """One rank order per :data:`RANKING_ITEMS` item: every condition exactly once, best first (an empty order = blank)."""
     if len(answers) != len(RANKING_ITEMS):
-        raise SubmissionError(f"the ranking needs {len(RANKING_ITEMS)} orders ({', '.join(i.id for i in RANKING_ITEMS)}), got {len(answers)}")
+        raise SubmissionError(
+            f"the ranking needs {len(RANKING_ITEMS)} orders ({', '.join(i.id for i in RANKING_ITEMS)}), got {len(answers)}"
+        )
     for item, order in zip(RANKING_ITEMS, answers):
         if order and sorted(order) != sorted(conditions):
-            raise SubmissionError(f"ranking {item.title}: rank each of {', '.join(conditions)} exactly once, got {', '.join(order) or 'nothing'}")
+            raise SubmissionError(
+                f"ranking {item.title}: rank each of {', '.join(conditions)} exactly once, got {', '.join(order) or 'nothing'}"
+            )
     return QuestionnaireResponse(
-        participant=participant, instrument="ranking", items=[i.id for i in RANKING_ITEMS], answers=[">".join(order) for order in answers],
+        participant=participant,
+        instrument="ranking",
+        items=[i.id for i in RANKING_ITEMS],
+        answers=[">".join(order) for order in answers],
     )
 
 
@@ -111,7 +128,12 @@ def likert(participant: str, conditions: Sequence[str], values: Sequence[int | N
         raise SubmissionError(f"the Likert questionnaire needs {len(items)} ratings, got {len(values)}")
     for item, v in zip(items, values):
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= LIKERT_POINTS):
-            raise SubmissionError(f"Likert statement {item}: {v!r} is not a whole number from 1 to {LIKERT_POINTS} (leave it blank instead)")
+            raise SubmissionError(
+                f"Likert statement {item}: {v!r} is not a whole number from 1 to {LIKERT_POINTS} (leave it blank instead)"
+            )
     return QuestionnaireResponse(
-        participant=participant, instrument="likert", items=items, values=[None if v is None else float(v) for v in values],
+        participant=participant,
+        instrument="likert",
+        items=items,
+        values=[None if v is None else float(v) for v in values],
     )

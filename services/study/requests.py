@@ -11,7 +11,7 @@ counts once.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 import msgspec
 
@@ -99,7 +99,7 @@ class Settings(_Request, kw_only=True, tag="settings"):
     cue: Literal["off", "visual", "sound"]
 
 
-Request = Union[Key, ReleaseKeys, Answer, Submit, CreateParticipant, SelectParticipant, Advance, Fit, SaveModel, Settings]
+Request = Key | ReleaseKeys | Answer | Submit | CreateParticipant | SelectParticipant | Advance | Fit | SaveModel | Settings
 PARTICIPANT_REQUESTS = (Key, ReleaseKeys, Answer, Submit)
 """What the participant page may send; everything else needs the console."""
 

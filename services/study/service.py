@@ -12,11 +12,11 @@ import threading
 from typing import Any
 
 from teleassist.bus import Event, Publisher, Received
+from teleassist.runtime.service import Service
 from teleassist.schemas import Header, Stream, stream_of
 from teleassist.services.study.config import StudyConfig
 from teleassist.services.study.engine import StudyApp
 from teleassist.services.study.web import WebServer
-from teleassist.runtime.service import Service
 
 SUBSCRIBED = (Stream.STATE, Stream.TRIAL, Stream.DECISION, Stream.MEASURED, Stream.HEARTBEAT)
 
@@ -34,7 +34,10 @@ class StudyService(Service[StudyConfig]):
         self.web = WebServer(self.app, host=self.config.host, port=self.config.port, log=self.log)
         port = self.web.start()
         self.url = f"http://{self.config.host}:{port}/"
-        self.log.info("study web app up", extra={"fields": {"url": self.url, "participant_page": self.url + "participant", "state_dir": self.config.state_dir}})
+        self.log.info(
+            "study web app up",
+            extra={"fields": {"url": self.url, "participant_page": self.url + "participant", "state_dir": self.config.state_dir}},
+        )
 
     def publish(self, msg: Header, name: str | None) -> None:
         """Publish on ``<stream>/<name>`` (default: this service's instance), declaring the publisher on first use."""

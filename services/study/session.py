@@ -78,16 +78,24 @@ class Environment:
         loaded = load_interface(interface)
         task = next((t for t in loaded.tasks if t.name == config.task), None)
         if task is None:
-            raise SubmissionError(f"interface {interface!r} does not support task {config.task!r}; it supports {', '.join(t.name for t in loaded.tasks)}")
+            raise SubmissionError(
+                f"interface {interface!r} does not support task {config.task!r}; it supports {', '.join(t.name for t in loaded.tasks)}"
+            )
         mapping = loaded.default_mapping(task=task)
         recipe = loaded.calibration(task=task) or standard_recipe(mapping)
         recipe = replace(
-            recipe, phase1_blocks=config.phase1_blocks, phase1_window_s=config.phase1_window_s, phase2_repeats=config.phase2_repeats,
-            phase2_window_s=config.phase2_window_s or recipe.phase2_window_s, proficiency_l2=config.proficiency_l2,
+            recipe,
+            phase1_blocks=config.phase1_blocks,
+            phase1_window_s=config.phase1_window_s,
+            phase2_repeats=config.phase2_repeats,
+            phase2_window_s=config.phase2_window_s or recipe.phase2_window_s,
+            proficiency_l2=config.proficiency_l2,
         )
         keyboard = loaded.keyboard()
         bindings = tuple(dict(keyboard.bindings).items()) if keyboard is not None else ()
-        return cls(config, mapping, recipe, StateStore(config.state_dir), ModelStore(config.model_store or default_store()), bus_session, bindings)
+        return cls(
+            config, mapping, recipe, StateStore(config.state_dir), ModelStore(config.model_store or default_store()), bus_session, bindings
+        )
 
 
 def check_participant_id(participant: str, pattern: str) -> str:
@@ -115,19 +123,38 @@ class Session:
     # --- creation and resumption -----------------------------------------------------
 
     @classmethod
-    def create(cls, env: Environment, request: R.CreateParticipant, *, index: int, instance: str, now_ns: int) -> tuple[Session, list[Header]]:
+    def create(
+        cls, env: Environment, request: R.CreateParticipant, *, index: int, instance: str, now_ns: int
+    ) -> tuple[Session, list[Header]]:
         cfg = env.config
         order_index = index if request.order is None else request.order
         if order_index < 0:
             raise SubmissionError(f"block order index must be >= 0, got {order_index}")
         order = block_order(cfg.conditions, order_index, blocks_per_condition=cfg.blocks_per_condition, design=cfg.design)
         try:
-            blocks = plan_blocks(order, trials_per_block=cfg.trials_per_block, source=cfg.trials, seed=cfg.trial_seed, participant_index=index, turns=cfg.turns, time_limit_s=cfg.time_limit_s)
+            blocks = plan_blocks(
+                order,
+                trials_per_block=cfg.trials_per_block,
+                source=cfg.trials,
+                seed=cfg.trial_seed,
+                participant_index=index,
+                turns=cfg.turns,
+                time_limit_s=cfg.time_limit_s,
+            )
         except TeleassistError as exc:
             raise SubmissionError(str(exc)) from None
         state = SessionState(
-            participant=request.participant, interface=request.interface, instance=instance, index=index, keyboard=request.keyboard,
-            notes=request.notes, created_ns=now_ns, block_order=order, blocks=blocks, cue=cfg.cue, nonces=[request.nonce],
+            participant=request.participant,
+            interface=request.interface,
+            instance=instance,
+            index=index,
+            keyboard=request.keyboard,
+            notes=request.notes,
+            created_ns=now_ns,
+            block_order=order,
+            blocks=blocks,
+            cue=cfg.cue,
+            nonces=[request.nonce],
         )
         session = cls(state, env)
         session.dirty = True
@@ -182,7 +209,7 @@ class Session:
         else:
             raise SubmissionError(f"{type(request).__name__} requests are not handled by a session")
         if nonce is not None:
-            self.state.nonces = [*self.state.nonces[-(MAX_NONCES - 1):], nonce]
+            self.state.nonces = [*self.state.nonces[-(MAX_NONCES - 1) :], nonce]
         self.dirty = True
         return out
 
@@ -194,7 +221,9 @@ class Session:
         s, step = self.state, request.step
         if step == "phase1":
             if s.stage not in ("created", "phase1_done"):
-                raise SubmissionError(f"phase 1 can begin from a new session or be repeated after its check, not at {s.stage.replace('_', ' ')}")
+                raise SubmissionError(
+                    f"phase 1 can begin from a new session or be repeated after its check, not at {s.stage.replace('_', ' ')}"
+                )
             return self._begin_phase1(now_ns)
         if step == "phase2":
             self._require("phase1_done", "begin phase 2")
@@ -272,14 +301,30 @@ class Session:
 
     def _renumbered(self, p: Prompt) -> Prompt:
         """The prompt under a fresh id: a prompt shown again is a new prompt on the bus."""
-        fresh = Prompt(prompt_id=self.state.next_prompt_id, phase=p.phase, block=p.block, target=p.target, mode=p.mode, window_s=p.window_s, requeues=p.requeues)
+        fresh = Prompt(
+            prompt_id=self.state.next_prompt_id,
+            phase=p.phase,
+            block=p.block,
+            target=p.target,
+            mode=p.mode,
+            window_s=p.window_s,
+            requeues=p.requeues,
+        )
         self.state.next_prompt_id += 1
         return fresh
 
     def _prompt_message(self, p: Prompt, kind: str, now_ns: int) -> CalibrationPrompt:
         return CalibrationPrompt(
-            participant=self.state.participant, interface=self.state.instance, phase=p.phase, block=p.block, prompt_id=p.prompt_id,
-            kind=kind, target=p.target, mode=p.mode, window_s=p.window_s, origin_ns=now_ns,  # type: ignore[arg-type]
+            participant=self.state.participant,
+            interface=self.state.instance,
+            phase=p.phase,
+            block=p.block,
+            prompt_id=p.prompt_id,
+            kind=kind,
+            target=p.target,
+            mode=p.mode,
+            window_s=p.window_s,
+            origin_ns=now_ns,  # type: ignore[arg-type]
         )
 
     def _show_next(self, now_ns: int) -> list[Header]:
@@ -304,7 +349,15 @@ class Session:
         rt = min(request.rt_s, window)
         p = s.open.prompt
         out: list[Header] = [
-            CalibrationResponse(participant=s.participant, interface=s.instance, phase=1, prompt_id=p.prompt_id, response=request.response, rt_s=rt, origin_ns=now_ns)
+            CalibrationResponse(
+                participant=s.participant,
+                interface=s.instance,
+                phase=1,
+                prompt_id=p.prompt_id,
+                response=request.response,
+                rt_s=rt,
+                origin_ns=now_ns,
+            )
         ]
         return out + self._close(now_ns, response=request.response, rt_s=rt)
 
@@ -321,8 +374,14 @@ class Session:
         p = s.open.prompt
         return [
             CalibrationResponse(
-                participant=s.participant, interface=s.instance, phase=2, prompt_id=p.prompt_id, response=label,
-                rt_s=(t - s.open.shown_ns) / NS, event_id=msg.event_id, origin_ns=t,
+                participant=s.participant,
+                interface=s.instance,
+                phase=2,
+                prompt_id=p.prompt_id,
+                response=label,
+                rt_s=(t - s.open.shown_ns) / NS,
+                event_id=msg.event_id,
+                origin_ns=t,
             )
         ]
 
@@ -338,8 +397,15 @@ class Session:
         p = s.open.prompt
         samples = self._phase2_samples if p.phase == 2 else []
         entry = JournalEntry(
-            prompt=p, attempt=s.phase1_attempt if p.phase == 1 else 0, shown_ns=s.open.shown_ns, closed_ns=now_ns, response=response, rt_s=rt_s,
-            labels=[x[0] for x in samples], events=[x[1] for x in samples], magnitudes=[x[2] for x in samples],
+            prompt=p,
+            attempt=s.phase1_attempt if p.phase == 1 else 0,
+            shown_ns=s.open.shown_ns,
+            closed_ns=now_ns,
+            response=response,
+            rt_s=rt_s,
+            labels=[x[0] for x in samples],
+            events=[x[1] for x in samples],
+            magnitudes=[x[2] for x in samples],
         )
         self.env.store.append(s.participant, entry)
         out: list[Header] = [self._prompt_message(p, "end", now_ns)]
@@ -365,7 +431,18 @@ class Session:
             missing = self._unanswered_rows(internal)
             if missing:  # a row without any answer cannot be fitted: ask those again
                 for mode, action in missing:
-                    s.queue.append(self._renumbered(Prompt(prompt_id=0, phase=1, block=self.env.recipe.phase1_blocks, target=action, mode=mode, window_s=self.env.recipe.phase1_window_s)))
+                    s.queue.append(
+                        self._renumbered(
+                            Prompt(
+                                prompt_id=0,
+                                phase=1,
+                                block=self.env.recipe.phase1_blocks,
+                                target=action,
+                                mode=mode,
+                                window_s=self.env.recipe.phase1_window_s,
+                            )
+                        )
+                    )
                 self.notice = f"no answer yet for {', '.join(f'{m}/{a}' for m, a in missing)}: asking those again"
                 return []
             check = self.phase1_check(internal)
@@ -386,13 +463,15 @@ class Session:
         attempt = self.state.phase1_attempt if attempt is None else attempt
         return [
             MappingTrial(e.prompt.mode, e.prompt.target, e.response, e.prompt.block, e.rt_s)
-            for e in self.env.store.journal(self.state.participant) if e.prompt.phase == 1 and e.attempt == attempt
+            for e in self.env.store.journal(self.state.participant)
+            if e.prompt.phase == 1 and e.attempt == attempt
         ]
 
     def distortion_trials(self) -> list[DistortionTrial]:
         return [
             DistortionTrial(e.prompt.target, tuple(e.labels), tuple(e.events), tuple(e.magnitudes))
-            for e in self.env.store.journal(self.state.participant) if e.prompt.phase == 2
+            for e in self.env.store.journal(self.state.participant)
+            if e.prompt.phase == 2
         ]
 
     def phase1_check(self, internal: Sequence[MappingTrial]) -> Any:
@@ -419,9 +498,14 @@ class Session:
         try:
             options = FitOptions(counting=choice.counting, deadband=choice.deadband, smoothing=choice.smoothing)  # type: ignore[arg-type]
             result = fit_model(
-                self.state.participant, self.env.mapping, self.mapping_trials(), self.distortion_trials(), options,
+                self.state.participant,
+                self.env.mapping,
+                self.mapping_trials(),
+                self.distortion_trials(),
+                options,
                 source={"study_state": str(self.env.store.state_path(self.state.participant)), "bus_session": self.env.bus_session},
-                threshold=self.env.config.proficiency_l2, notes=self.state.notes,
+                threshold=self.env.config.proficiency_l2,
+                notes=self.state.notes,
             )
         except FitError as exc:
             self.review, self.review_error = None, str(exc)
@@ -437,8 +521,14 @@ class Session:
             raise SubmissionError(f"there is no fitted model to save: {self.review_error or 'fit it first'}")
         model = self.review.model
         if request.notes:
-            model = UserModel(model.participant, model.mapping, model.p_ui_given_a, model.p_um_given_ui,
-                              _with_notes(model.metadata, request.notes), measured_labels=model.measured_labels)
+            model = UserModel(
+                model.participant,
+                model.mapping,
+                model.p_ui_given_a,
+                model.p_um_given_ui,
+                _with_notes(model.metadata, request.notes),
+                measured_labels=model.measured_labels,
+            )
         try:
             stored, _ = self.env.models.save(model)
         except TeleassistError as exc:
@@ -447,8 +537,12 @@ class Session:
         data = stored.path.read_bytes()
         return [
             UserModelAnnouncement(
-                participant=self.state.participant, interface=self.state.interface, version=str(stored.version),
-                digest=model.digest, model_json=data.decode(), origin_ns=now_ns,
+                participant=self.state.participant,
+                interface=self.state.interface,
+                version=str(stored.version),
+                digest=model.digest,
+                model_json=data.decode(),
+                origin_ns=now_ns,
             )
         ]
 
@@ -464,15 +558,27 @@ class Session:
         return [
             AssistanceControl(policy=block.condition, epsilon=self.env.config.epsilon, trial_id=trial_id, origin_ns=now_ns),
             TrialControl(
-                action="start", trial_id=trial_id, participant=s.participant, condition=block.condition, block=s.block,
-                trial=planned.index, config=planned.config, origin_ns=now_ns,
+                action="start",
+                trial_id=trial_id,
+                participant=s.participant,
+                condition=block.condition,
+                block=s.block,
+                trial=planned.index,
+                config=planned.config,
+                origin_ns=now_ns,
             ),
         ]
 
     def _trial_stop(self, run: TrialRun, reason: str, now_ns: int) -> TrialControl:
         s = self.state
         return TrialControl(
-            action="stop", trial_id=run.trial_id, participant=s.participant, condition=s.blocks[run.block].condition, block=run.block, reason=reason, origin_ns=now_ns,
+            action="stop",
+            trial_id=run.trial_id,
+            participant=s.participant,
+            condition=s.blocks[run.block].condition,
+            block=run.block,
+            reason=reason,
+            origin_ns=now_ns,
         )
 
     def on_trial_event(self, msg: TrialEvent, now_ns: int) -> list[Header]:
@@ -488,10 +594,19 @@ class Session:
         if msg.kind != "end":
             return []
         block = s.blocks[run.block]
-        s.results.append(TrialResult(
-            trial_id=run.trial_id, block=run.block, slot=run.slot, condition=block.condition, success=msg.success, time_s=msg.time_s,
-            final_distance=msg.final_distance, mode_switches=msg.mode_switches, discarded=run.rerun,
-        ))
+        s.results.append(
+            TrialResult(
+                trial_id=run.trial_id,
+                block=run.block,
+                slot=run.slot,
+                condition=block.condition,
+                success=msg.success,
+                time_s=msg.time_s,
+                final_distance=msg.final_distance,
+                mode_switches=msg.mode_switches,
+                discarded=run.rerun,
+            )
+        )
         s.running = None
         self.dirty = True
         if run.rerun:
@@ -575,7 +690,9 @@ class Session:
             return self._show_next(now_ns)
         if s.running is None:
             return self._start_trial(now_ns)
-        s.stalled = f"the simulator has not confirmed trial {s.running.trial_id} after {self.env.config.start_timeout_s:g} s: is it running?"
+        s.stalled = (
+            f"the simulator has not confirmed trial {s.running.trial_id} after {self.env.config.start_timeout_s:g} s: is it running?"
+        )
         return []
 
     # --- messages ---------------------------------------------------------------------
@@ -584,8 +701,13 @@ class Session:
         s = self.state
         notes = f"feedback cue: {s.cue}; trials: {self.env.config.trials}; keyboard: {'page' if s.keyboard else 'device'}"
         return SessionEvent(
-            kind=kind, participant=s.participant, interface=s.interface, protocol=PROTOCOL,  # type: ignore[arg-type]
-            block_order=list(s.block_order), notes=notes, origin_ns=now_ns,
+            kind=kind,
+            participant=s.participant,
+            interface=s.interface,
+            protocol=PROTOCOL,  # type: ignore[arg-type]
+            block_order=list(s.block_order),
+            notes=notes,
+            origin_ns=now_ns,
         )
 
     # --- views ------------------------------------------------------------------------
@@ -598,25 +720,64 @@ class Session:
         if s.open is not None:
             p = s.open.prompt
             prompt = {
-                "prompt_id": p.prompt_id, "phase": p.phase, "block": p.block, "target": p.target, "mode": p.mode, "window_s": p.window_s,
+                "prompt_id": p.prompt_id,
+                "phase": p.phase,
+                "block": p.block,
+                "target": p.target,
+                "mode": p.mode,
+                "window_s": p.window_s,
                 "remaining_s": max(0.0, (s.open.closes_ns - now_ns) / NS),
             }
         recipe = self.env.recipe
         phase_total = {"phase1": recipe.phase1_blocks * len(recipe.phase1), "phase2": recipe.phase2_repeats * len(recipe.phase2_targets)}
         condition = s.blocks[s.block].condition if s.blocks and s.block < len(s.blocks) else ""
         return {
-            "participant": s.participant, "interface": s.interface, "instance": s.instance, "keyboard": s.keyboard, "stage": s.stage,
-            "paused": s.paused, "prompt": prompt, "queue": len(s.queue), "phase_total": phase_total.get(s.stage, 0),
-            "phase1_attempt": s.phase1_attempt, "phase1_max_attempts": self.env.config.phase1_max_attempts,
-            "phase1_check": None if s.phase1_max_l2 is None else {
-                "max_l2": s.phase1_max_l2, "worst": s.phase1_worst, "threshold": self.env.config.proficiency_l2, "passed": self._phase1_passed(),
+            "participant": s.participant,
+            "interface": s.interface,
+            "instance": s.instance,
+            "keyboard": s.keyboard,
+            "stage": s.stage,
+            "paused": s.paused,
+            "prompt": prompt,
+            "queue": len(s.queue),
+            "phase_total": phase_total.get(s.stage, 0),
+            "phase1_attempt": s.phase1_attempt,
+            "phase1_max_attempts": self.env.config.phase1_max_attempts,
+            "phase1_check": None
+            if s.phase1_max_l2 is None
+            else {
+                "max_l2": s.phase1_max_l2,
+                "worst": s.phase1_worst,
+                "threshold": self.env.config.proficiency_l2,
+                "passed": self._phase1_passed(),
             },
-            "keys": dict(self.env.recipe.keys), "bindings": [list(b) for b in self.env.bindings],
-            "block": s.block, "blocks": len(s.blocks), "block_order": s.block_order, "condition": condition, "slot": s.slot,
+            "keys": dict(self.env.recipe.keys),
+            "bindings": [list(b) for b in self.env.bindings],
+            "block": s.block,
+            "blocks": len(s.blocks),
+            "block_order": s.block_order,
+            "condition": condition,
+            "slot": s.slot,
             "trials_per_block": len(s.blocks[s.block].trials) if s.blocks and s.block < len(s.blocks) else 0,
-            "block_running": s.block_running, "running": s.running.trial_id if s.running else "", "stalled": s.stalled,
-            "results": [{"trial_id": r.trial_id, "block": r.block, "condition": r.condition, "success": r.success, "time_s": r.time_s, "discarded": r.discarded} for r in s.results],
-            "model_ref": s.model_ref, "submitted": s.submitted, "cue": s.cue, "notice": self.notice, "resumes": s.resumes,
+            "block_running": s.block_running,
+            "running": s.running.trial_id if s.running else "",
+            "stalled": s.stalled,
+            "results": [
+                {
+                    "trial_id": r.trial_id,
+                    "block": r.block,
+                    "condition": r.condition,
+                    "success": r.success,
+                    "time_s": r.time_s,
+                    "discarded": r.discarded,
+                }
+                for r in s.results
+            ],
+            "model_ref": s.model_ref,
+            "submitted": s.submitted,
+            "cue": s.cue,
+            "notice": self.notice,
+            "resumes": s.resumes,
             "questionnaire": self._questionnaire_view(),
         }
 
@@ -627,11 +788,18 @@ class Session:
             return {"instrument": "nasa_tlx", "block": s.block, "items": [_item(i) for i in Q.TLX_ITEMS]}
         if s.stage == "tlx_weights":
             titles_by_id = {i.id: i.title for i in Q.TLX_ITEMS}
-            return {"instrument": "nasa_tlx_weights", "pairs": [[{"id": a, "title": titles_by_id[a]}, {"id": b, "title": titles_by_id[b]}] for a, b in Q.TLX_PAIRS]}
+            return {
+                "instrument": "nasa_tlx_weights",
+                "pairs": [[{"id": a, "title": titles_by_id[a]}, {"id": b, "title": titles_by_id[b]}] for a, b in Q.TLX_PAIRS],
+            }
         if s.stage == "post":
             return {
-                "instrument": "post", "conditions": titles, "ranking": [_item(i) for i in Q.RANKING_ITEMS],
-                "likert": [_item(i) for i in Q.LIKERT_STATEMENTS], "likert_items": Q.likert_items(conditions), "points": Q.LIKERT_POINTS,
+                "instrument": "post",
+                "conditions": titles,
+                "ranking": [_item(i) for i in Q.RANKING_ITEMS],
+                "likert": [_item(i) for i in Q.LIKERT_STATEMENTS],
+                "likert_items": Q.likert_items(conditions),
+                "points": Q.LIKERT_POINTS,
                 "done": [k for k in ("ranking", "likert") if k in s.submitted],
             }
         return None
@@ -643,15 +811,30 @@ class Session:
         r = self.review
         m, task, spec = r.model, self.env.mapping.task, self.env.mapping.interface
         return {
-            "ok": True, "fit": msgspec.to_builtins(self.state.fit), "modes": list(task.modes), "actions": list(task.actions), "phi": list(spec.actions),
-            "measured": list(m.measured_labels), "p_ui_given_a": np.round(m.p_ui_given_a, 4).tolist(), "p_um_given_ui": np.round(m.p_um_given_ui, 4).tolist(),
+            "ok": True,
+            "fit": msgspec.to_builtins(self.state.fit),
+            "modes": list(task.modes),
+            "actions": list(task.actions),
+            "phi": list(spec.actions),
+            "measured": list(m.measured_labels),
+            "p_ui_given_a": np.round(m.p_ui_given_a, 4).tolist(),
+            "p_um_given_ui": np.round(m.p_um_given_ui, 4).tolist(),
             "truth": {mode: {a: self.env.mapping.phi(mode, a) for a in task.actions} for mode in task.modes},
-            "proficiency": {"max_l2": r.proficiency.max_distance, "worst": "/".join(r.proficiency.worst), "threshold": r.proficiency.threshold, "passed": r.proficiency.passed, "line": r.proficiency.line()},
-            "quality": {
-                "internal": [vars_of(q) for q in r.quality.internal], "distortion": [vars_of(q) for q in r.quality.distortion],
-                "warnings": list(r.quality.warnings), "unanswered": r.quality.unanswered,
+            "proficiency": {
+                "max_l2": r.proficiency.max_distance,
+                "worst": "/".join(r.proficiency.worst),
+                "threshold": r.proficiency.threshold,
+                "passed": r.proficiency.passed,
+                "line": r.proficiency.line(),
             },
-            "model_ref": self.state.model_ref, "digest": m.digest,
+            "quality": {
+                "internal": [vars_of(q) for q in r.quality.internal],
+                "distortion": [vars_of(q) for q in r.quality.distortion],
+                "warnings": list(r.quality.warnings),
+                "unanswered": r.quality.unanswered,
+            },
+            "model_ref": self.state.model_ref,
+            "digest": m.digest,
         }
 
 

@@ -125,13 +125,14 @@ class WebServer:
 
     @web.middleware
     async def _guard(self, request: web.Request, handler: Callable[[web.Request], Any]) -> web.StreamResponse:
-        if request.method != "GET" or request.path == "/ws":
-            if not _same_origin(request):
-                return web.json_response({"ok": False, "error": "cross-origin request refused"}, status=403)
+        if (request.method != "GET" or request.path == "/ws") and not _same_origin(request):
+            return web.json_response({"ok": False, "error": "cross-origin request refused"}, status=403)
         response = await handler(request)
         response.headers.setdefault("X-Content-Type-Options", "nosniff")
         response.headers.setdefault("Referrer-Policy", "no-referrer")
-        response.headers.setdefault("Content-Security-Policy", "default-src 'self'; connect-src 'self'; img-src 'self' data:; style-src 'self'; script-src 'self'")
+        response.headers.setdefault(
+            "Content-Security-Policy", "default-src 'self'; connect-src 'self'; img-src 'self' data:; style-src 'self'; script-src 'self'"
+        )
         return response
 
     def _page(self, name: str) -> Callable[[web.Request], Any]:
@@ -170,4 +171,3 @@ class WebServer:
         finally:
             self.engine.disconnect(client)
         return ws
-

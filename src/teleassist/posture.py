@@ -73,7 +73,14 @@ def check_bus(bus: BusConfig, *, raw: Mapping[str, Any] | None = None, where: st
     """Findings for a service-side bus configuration; ``raw`` is the file's own [bus] table (before the environment)."""
     out: list[Finding] = []
     if bus.multicast_scouting:
-        out.append(Finding("exposed", f"{where}.multicast_scouting", "multicast scouting announces the bus on every network interface", "multicast_scouting = false"))
+        out.append(
+            Finding(
+                "exposed",
+                f"{where}.multicast_scouting",
+                "multicast scouting announces the bus on every network interface",
+                "multicast_scouting = false",
+            )
+        )
     if bus.mode == "peer":
         listen, connect = bus.endpoints()
         for ep in listen:
@@ -81,11 +88,20 @@ def check_bus(bus: BusConfig, *, raw: Mapping[str, Any] | None = None, where: st
                 out.append(Finding("ok", f"{where}.listen", f"peer mode listens on {ep} (this machine only)"))
             else:
                 out.append(
-                    Finding("exposed", f"{where}.listen", f"peer mode listens on {ep}: anyone who reaches it joins the bus, in clear text", 'keep peers on loopback; across machines use mode = "client" with a TLS router')
+                    Finding(
+                        "exposed",
+                        f"{where}.listen",
+                        f"peer mode listens on {ep}: anyone who reaches it joins the bus, in clear text",
+                        'keep peers on loopback; across machines use mode = "client" with a TLS router',
+                    )
                 )
         for ep in connect:
             if not endpoint_is_local(ep):
-                out.append(_clear_text(ep, where) if split_endpoint(ep)[0] not in _ENCRYPTED else Finding("ok", f"{where}.connect", f"connects to peer {ep} over TLS"))
+                out.append(
+                    _clear_text(ep, where)
+                    if split_endpoint(ep)[0] not in _ENCRYPTED
+                    else Finding("ok", f"{where}.connect", f"connects to peer {ep} over TLS")
+                )
         return out
     authenticated = bool(bus.username) or bool(bus.tls_cert)
     for ep in bus.connect:
@@ -106,14 +122,26 @@ def check_bus(bus: BusConfig, *, raw: Mapping[str, Any] | None = None, where: st
         else:
             out.append(Finding("ok", f"{where}.connect", f"client of the router at {ep} over TLS, authenticated"))
     if raw and raw.get("password"):
-        out.append(Finding("warning", f"{where}.password", "the bus password is written in the configuration file", "remove it from the file and set TELEASSIST_BUS_PASSWORD"))
+        out.append(
+            Finding(
+                "warning",
+                f"{where}.password",
+                "the bus password is written in the configuration file",
+                "remove it from the file and set TELEASSIST_BUS_PASSWORD",
+            )
+        )
     if bus.tls_key:
         out.extend(_key_file(bus.tls_key, f"{where}.tls_key"))
     return out
 
 
 def _clear_text(ep: str, where: str) -> Finding:
-    return Finding("exposed", f"{where}.connect", f"bus traffic to {ep} crosses the network in clear text", f"use tls/{ep.partition('/')[2]} with a router configured for TLS")
+    return Finding(
+        "exposed",
+        f"{where}.connect",
+        f"bus traffic to {ep} crosses the network in clear text",
+        f"use tls/{ep.partition('/')[2]} with a router configured for TLS",
+    )
 
 
 def _key_file(path: str, where: str) -> list[Finding]:
@@ -149,7 +177,14 @@ def check_service(instance: str, config: msgspec.Struct) -> list[Finding]:
         if is_loopback(host):
             out.append(Finding("ok", where, f"{what} of {instance} on {shown} (this machine only)"))
         else:
-            out.append(Finding("exposed", where, f"{what} of {instance} on {shown} is reachable from other machines and has no authentication", f'{field} = "127.0.0.1" (or a reverse proxy with TLS and login)'))
+            out.append(
+                Finding(
+                    "exposed",
+                    where,
+                    f"{what} of {instance} on {shown} is reachable from other machines and has no authentication",
+                    f'{field} = "127.0.0.1" (or a reverse proxy with TLS and login)',
+                )
+            )
     return out
 
 
@@ -173,7 +208,9 @@ def check_deployment(path: Path | None, *, environ: Mapping[str, str] | None = N
             continue
         kind = deployment.kind_of(instance)
         if kind not in classes:
-            out.append(Finding("warning", f"services.{instance}", f"service kind {kind!r} is not installed here; its listeners were not checked"))
+            out.append(
+                Finding("warning", f"services.{instance}", f"service kind {kind!r} is not installed here; its listeners were not checked")
+            )
             continue
         out.extend(check_service(instance, service_config(deployment, instance, classes[kind].Config, environ=environ)))
     return out
@@ -188,7 +225,14 @@ def check_router(conf: Any, *, where: str = "router") -> list[Finding]:
     """Findings for a router's zenoh.Config (from ``teleassist.runtime.router.router_config``)."""
     out: list[Finding] = []
     if _get(conf, "scouting/multicast/enabled") is not False:  # unset means Zenoh's default: on
-        out.append(Finding("exposed", f"{where} scouting.multicast.enabled", "the router announces itself by UDP multicast on every interface", "scouting: { multicast: { enabled: false } }"))
+        out.append(
+            Finding(
+                "exposed",
+                f"{where} scouting.multicast.enabled",
+                "the router announces itself by UDP multicast on every interface",
+                "scouting: { multicast: { enabled: false } }",
+            )
+        )
     tls = _get(conf, "transport/link/tls") or {}
     usrpwd = _get(conf, "transport/auth/usrpwd") or {}
     acl = _get(conf, "access_control") or {}
@@ -201,34 +245,85 @@ def check_router(conf: Any, *, where: str = "router") -> list[Finding]:
         remote = True
         proto = split_endpoint(ep)[0]
         if proto not in _ENCRYPTED:
-            out.append(Finding("exposed", f"{where} listen", f"listens on {ep} in clear text", "listen on tls/… with transport.link.tls.listen_certificate and listen_private_key"))
+            out.append(
+                Finding(
+                    "exposed",
+                    f"{where} listen",
+                    f"listens on {ep} in clear text",
+                    "listen on tls/… with transport.link.tls.listen_certificate and listen_private_key",
+                )
+            )
         elif not (tls.get("listen_certificate") and tls.get("listen_private_key")):
-            out.append(Finding("exposed", f"{where} transport.link.tls", f"listens on {ep} but has no listen_certificate/listen_private_key"))
+            out.append(
+                Finding("exposed", f"{where} transport.link.tls", f"listens on {ep} but has no listen_certificate/listen_private_key")
+            )
         if not authenticates:
             out.append(
-                Finding("exposed", f"{where} transport.auth", f"anyone who reaches {ep} can join: no usrpwd dictionary_file and no mutual TLS", "transport.auth.usrpwd.dictionary_file, or transport.link.tls.enable_mtls")
+                Finding(
+                    "exposed",
+                    f"{where} transport.auth",
+                    f"anyone who reaches {ep} can join: no usrpwd dictionary_file and no mutual TLS",
+                    "transport.auth.usrpwd.dictionary_file, or transport.link.tls.enable_mtls",
+                )
             )
         elif proto in _ENCRYPTED:
             out.append(Finding("ok", f"{where} listen", f"listens on {ep} over TLS, clients authenticated"))
     if remote and not acl.get("enabled"):
-        out.append(Finding("warning", f"{where} access_control", "no access control: every authenticated client may publish commands", "access_control.enabled = true (see deploy/zenoh/lab-router.json5)"))
+        out.append(
+            Finding(
+                "warning",
+                f"{where} access_control",
+                "no access control: every authenticated client may publish commands",
+                "access_control.enabled = true (see deploy/zenoh/lab-router.json5)",
+            )
+        )
     if tls.get("listen_private_key"):
         out.extend(_key_file(tls["listen_private_key"], f"{where} transport.link.tls.listen_private_key"))
     admin = _get(conf, "adminspace") or {}
     if admin.get("enabled") and (admin.get("permissions") or {}).get("write"):
-        out.append(Finding("exposed", f"{where} adminspace", "the admin space is writable: a client can reconfigure the router", "adminspace.permissions.write = false"))
+        out.append(
+            Finding(
+                "exposed",
+                f"{where} adminspace",
+                "the admin space is writable: a client can reconfigure the router",
+                "adminspace.permissions.write = false",
+            )
+        )
     rest = (_get(conf, "plugins") or {}).get("rest")
     if rest is not None:
         port = str(rest.get("http_port", ""))
         host = port.rsplit(":", 1)[0] if ":" in port else "0.0.0.0"
         if not is_loopback(host):
-            out.append(Finding("exposed", f"{where} plugins.rest", f"the REST plugin serves the bus over plain HTTP on {port}", 'remove the plugin, or http_port: "127.0.0.1:8000"'))
+            out.append(
+                Finding(
+                    "exposed",
+                    f"{where} plugins.rest",
+                    f"the REST plugin serves the bus over plain HTTP on {port}",
+                    'remove the plugin, or http_port: "127.0.0.1:8000"',
+                )
+            )
     return out
 
 
 # --- participant data ---------------------------------------------------------------------------
 PERSONAL_COLUMNS = frozenset(
-    {"name", "first_name", "last_name", "full_name", "given_name", "family_name", "surname", "participant_name", "email", "phone", "address", "birth_date", "date_of_birth", "dob", "ssn"}
+    {
+        "name",
+        "first_name",
+        "last_name",
+        "full_name",
+        "given_name",
+        "family_name",
+        "surname",
+        "participant_name",
+        "email",
+        "phone",
+        "address",
+        "birth_date",
+        "date_of_birth",
+        "dob",
+        "ssn",
+    }
 )
 """Column names that would hold a person's identity; no lake schema may have one."""
 
@@ -249,7 +344,14 @@ def check_lake(lake: Path) -> list[Finding]:
         glob = layout.glob(lake, stream)
         columns = [r[0] for r in con.execute("SELECT name FROM parquet_schema(?)", [glob]).fetchall()]
         for col in sorted(PERSONAL_COLUMNS.intersection(columns)):
-            out.append(Finding("exposed", f"lake {stream.value}.{col}", f"column {col!r} holds personal identity", "store pseudonymous participant ids only"))
+            out.append(
+                Finding(
+                    "exposed",
+                    f"lake {stream.value}.{col}",
+                    f"column {col!r} holds personal identity",
+                    "store pseudonymous participant ids only",
+                )
+            )
         if "participant" in columns:
             bad = con.execute(
                 "SELECT DISTINCT participant FROM read_parquet(?, hive_partitioning = true, union_by_name = true) "
@@ -257,7 +359,14 @@ def check_lake(lake: Path) -> list[Finding]:
                 [glob, PARTICIPANT_PATTERN.strip("^$")],
             ).fetchall()
             for (value,) in bad:
-                out.append(Finding("exposed", f"lake {stream.value}.participant", f"participant id {value!r} is not a pseudonym ({PARTICIPANT_PATTERN})", "re-key the data with pseudonymous ids"))
+                out.append(
+                    Finding(
+                        "exposed",
+                        f"lake {stream.value}.participant",
+                        f"participant id {value!r} is not a pseudonym ({PARTICIPANT_PATTERN})",
+                        "re-key the data with pseudonymous ids",
+                    )
+                )
     return out
 
 

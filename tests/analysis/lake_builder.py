@@ -11,7 +11,17 @@ import pyarrow.parquet as pq
 
 from teleassist.lake import layout
 from teleassist.lake.arrow import to_table
-from teleassist.schemas import AssistanceDecision, Header, MeasuredAction, QuestionnaireResponse, RobotState, SessionEvent, Stream, TrialEvent, stream_of
+from teleassist.schemas import (
+    AssistanceDecision,
+    Header,
+    MeasuredAction,
+    QuestionnaireResponse,
+    RobotState,
+    SessionEvent,
+    Stream,
+    TrialEvent,
+    stream_of,
+)
 from teleassist.schemas import keys as K
 from teleassist.task.trial import make_trial
 
@@ -34,8 +44,21 @@ class LakeBuilder:
         self.rows.setdefault((session, stream), []).append((key, t_ns, msg))
         return msg
 
-    def trial(self, session: str, trial_id: str, *, participant: str, condition: str, block: int = 0, index: int = 0,
-              start_s: float, end_s: float, final: tuple[float, float] = (7.5, 15.0), modes: str = "xyxyx", config: str | None = None) -> None:  # fmt: skip
+    def trial(
+        self,
+        session: str,
+        trial_id: str,
+        *,
+        participant: str,
+        condition: str,
+        block: int = 0,
+        index: int = 0,
+        start_s: float,
+        end_s: float,
+        final: tuple[float, float] = (7.5, 15.0),
+        modes: str = "xyxyx",
+        config: str | None = None,
+    ) -> None:
         """Start and end markers, and robot states from the start position to ``final`` through ``modes`` (one state per letter)."""
         common = dict(trial_id=trial_id, participant=participant, condition=condition, block=block, trial=index)
         doc = TRIAL.to_json() if config is None else config
@@ -54,15 +77,35 @@ class LakeBuilder:
         for k, c in enumerate(pattern):
             t = round((start_s + 0.01 * k) * S)
             if c == "|":
-                self.add(session, MeasuredAction(interface=interface, action="", label="input stopped", event_id=blow, end=True), t, origin_ns=t, name=interface)
+                self.add(
+                    session,
+                    MeasuredAction(interface=interface, action="", label="input stopped", event_id=blow, end=True),
+                    t,
+                    origin_ns=t,
+                    name=interface,
+                )
                 blow += 1
                 continue
             action = "" if c == "." else "Soft Puff"
-            self.add(session, MeasuredAction(interface=interface, action=action, label=action or "Zero Band", event_id=blow), t, origin_ns=t, name=interface)
+            self.add(
+                session,
+                MeasuredAction(interface=interface, action=action, label=action or "Zero Band", event_id=blow),
+                t,
+                origin_ns=t,
+                name=interface,
+            )
             if c in "PFC":
                 outcome = {"P": "passed", "F": "filtered", "C": "corrected"}[c]
                 output = "" if c == "F" else "Soft Puff"
-                self.add(session, AssistanceDecision(interface=interface, event_id=blow, policy=policy, epsilon=0.9, measured="Soft Puff", outcome=outcome, output=output), t + 2_000_000, origin_ns=t, name=interface)
+                self.add(
+                    session,
+                    AssistanceDecision(
+                        interface=interface, event_id=blow, policy=policy, epsilon=0.9, measured="Soft Puff", outcome=outcome, output=output
+                    ),
+                    t + 2_000_000,
+                    origin_ns=t,
+                    name=interface,
+                )
 
     def questionnaire(self, session: str, t_s: float, **fields: object) -> None:
         self.add(session, QuestionnaireResponse(**fields), round(t_s * S))  # type: ignore[arg-type]

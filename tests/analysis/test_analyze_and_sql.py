@@ -34,16 +34,58 @@ def study_lake(root: Path) -> Path:
                 duration = {"none": 45, "filter": 42, "corrective": 30}[condition] + k + p
                 ok = condition == "corrective" or k % 2 == 0
                 modes = "yx" * (6 - 2 * c + k % 2) if condition == "none" else "yxyxyx"
-                b.trial(session, f"{condition}-{k}", participant=participant, condition=condition, block=k // 2, index=10 * c + k,
-                        start_s=t, end_s=t + duration, final=(7.5, 15.0) if ok else (15.0, 10.0), modes=modes)  # fmt: skip
+                b.trial(
+                    session,
+                    f"{condition}-{k}",
+                    participant=participant,
+                    condition=condition,
+                    block=k // 2,
+                    index=10 * c + k,
+                    start_s=t,
+                    end_s=t + duration,
+                    final=(7.5, 15.0) if ok else (15.0, 10.0),
+                    modes=modes,
+                )
                 if condition != "none":
-                    b.signal(session, t + 1, ("F" if condition == "filter" else "C") * (3 + k) + "P|" + "FP" * (2 - c + 1), policy=condition)
-            b.questionnaire(session, t + 60, participant=participant, instrument="nasa_tlx", block=c, condition=condition, items=ITEMS,
-                            values=[70.0 - 15 * c + p] * 5 + ([None] if (p, c) == (1, 0) else [40.0]))  # fmt: skip
-        b.questionnaire(session, t + 70, participant=participant, instrument="nasa_tlx_weights", block=-1, items=PAIRS, answers=weights_answers(ITEMS))
-        b.questionnaire(session, t + 80, participant=participant, instrument="likert", block=-1, condition="corrective", items=["helpful", "easy"], values=[7.0, 6.0])
-        b.questionnaire(session, t + 81, participant=participant, instrument="likert", block=-1, condition="filter", items=["helpful", "easy"], values=[5.0, 3.0])
-        b.questionnaire(session, t + 90, participant=participant, instrument="ranking", items=["preference"], answers=["corrective>filter>none"])
+                    b.signal(
+                        session, t + 1, ("F" if condition == "filter" else "C") * (3 + k) + "P|" + "FP" * (2 - c + 1), policy=condition
+                    )
+            b.questionnaire(
+                session,
+                t + 60,
+                participant=participant,
+                instrument="nasa_tlx",
+                block=c,
+                condition=condition,
+                items=ITEMS,
+                values=[70.0 - 15 * c + p] * 5 + ([None] if (p, c) == (1, 0) else [40.0]),
+            )
+        b.questionnaire(
+            session, t + 70, participant=participant, instrument="nasa_tlx_weights", block=-1, items=PAIRS, answers=weights_answers(ITEMS)
+        )
+        b.questionnaire(
+            session,
+            t + 80,
+            participant=participant,
+            instrument="likert",
+            block=-1,
+            condition="corrective",
+            items=["helpful", "easy"],
+            values=[7.0, 6.0],
+        )
+        b.questionnaire(
+            session,
+            t + 81,
+            participant=participant,
+            instrument="likert",
+            block=-1,
+            condition="filter",
+            items=["helpful", "easy"],
+            values=[5.0, 3.0],
+        )
+        b.questionnaire(
+            session, t + 90, participant=participant, instrument="ranking", items=["preference"], answers=["corrective>filter>none"]
+        )
     return b.write()
 
 
@@ -55,7 +97,18 @@ def test_analyze_writes_the_tables_the_figures_and_the_report(tmp_path: Path, ca
     with open(out / "trials.csv", newline="") as f:
         trials = list(csv.DictReader(f))
     assert len(trials) == 36
-    assert list(trials[0])[:10] == ["participant", "condition", "block", "trial", "time_s", "success", "final_distance", "mode_switches", "interventions_samples", "interventions_events"]
+    assert list(trials[0])[:10] == [
+        "participant",
+        "condition",
+        "block",
+        "trial",
+        "time_s",
+        "success",
+        "final_distance",
+        "mode_switches",
+        "interventions_samples",
+        "interventions_events",
+    ]
     first = next(r for r in trials if r["participant"] == "P1" and r["condition"] == "filter" and r["trial"] == "10")
     assert first["interventions_samples"] == "5" and first["interventions_events"] == "3" and first["success"] == "true"
     with open(out / "stats.csv", newline="") as f:
@@ -85,7 +138,10 @@ def test_filters_are_parameters_even_for_hostile_ids(tmp_path: Path, capsys: pyt
     assert "trials" in views(con) and trial_metrics(con).height == 36
     assert main(["analyze", "--lake", str(lake), "--out", str(tmp_path / "o"), "--participant", HOSTILE]) == 1
     assert "no finished trials for the participants" in capsys.readouterr().err
-    assert main(["analyze", "--lake", str(lake), "--out", str(tmp_path / "o"), "--participant", DROPPER, "--no-figures", "--tests", "pooled"]) == 0
+    assert (
+        main(["analyze", "--lake", str(lake), "--out", str(tmp_path / "o"), "--participant", DROPPER, "--no-figures", "--tests", "pooled"])
+        == 0
+    )
     with open(tmp_path / "o" / "trials.csv", newline="") as f:
         assert {r["participant"] for r in csv.DictReader(f)} == {DROPPER}
 
@@ -112,7 +168,9 @@ def test_sql_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert main(["sql", "--lake", str(lake), "select 1", "--param", "1x=3"]) == 2
 
 
-def test_sql_reads_statements_and_dot_commands_from_stdin(tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+def test_sql_reads_statements_and_dot_commands_from_stdin(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     lake = study_lake(tmp_path / "lake")
     script = ".tables\nselect count(*) as n\n  from sessions;\n.schema trial_metrics\nselect 'a' as x;\n"
     monkeypatch.setattr(sys, "stdin", io.StringIO(script))

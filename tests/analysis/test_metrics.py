@@ -89,7 +89,12 @@ def test_a_decision_no_measured_action_explains_still_counts(tmp_path: Path) -> 
     b = LakeBuilder(tmp_path)
     b.trial("s1", "t1", participant="P1", condition="filter", start_s=0, end_s=10)
     for k, outcome in enumerate(("filtered", "filtered", "passed", "filtered")):
-        b.add("s1", AssistanceDecision(interface="snp", policy="filter", epsilon=0.9, measured="Hard Puff", outcome=outcome, output=""), (2 + k) * 10**9, name="snp")
+        b.add(
+            "s1",
+            AssistanceDecision(interface="snp", policy="filter", epsilon=0.9, measured="Hard Puff", outcome=outcome, output=""),
+            (2 + k) * 10**9,
+            name="snp",
+        )
     m = metrics(b.write())
     assert m["t1"]["interventions_samples"] == 3 and m["t1"]["interventions_events"] == 2
 

@@ -24,14 +24,36 @@ def weights_answers(prefer: list[str]) -> list[str]:
 def lake(tmp_path: Path) -> Path:
     b = LakeBuilder(tmp_path)
     common = dict(participant="P1")
-    b.questionnaire("s1", 10, **common, instrument="nasa_tlx", block=0, condition="none", items=ITEMS, values=[60.0, 30.0, 45.0, 20.0, 50.0, 40.0])
-    b.questionnaire("s1", 20, **common, instrument="nasa_tlx", block=1, condition="corrective", items=ITEMS, values=[30.0, None, 20.0, 10.0, 25.0, 15.0])
+    b.questionnaire(
+        "s1", 10, **common, instrument="nasa_tlx", block=0, condition="none", items=ITEMS, values=[60.0, 30.0, 45.0, 20.0, 50.0, 40.0]
+    )
+    b.questionnaire(
+        "s1", 20, **common, instrument="nasa_tlx", block=1, condition="corrective", items=ITEMS, values=[30.0, None, 20.0, 10.0, 25.0, 15.0]
+    )
     b.questionnaire("s1", 30, **common, instrument="nasa_tlx_weights", block=-1, items=PAIRS, answers=weights_answers(ITEMS))
-    b.questionnaire("s1", 40, **common, instrument="likert", block=-1, condition="corrective", items=["helpful", "easy", "trust"], values=[7.0, 1.0, 4.0])
+    b.questionnaire(
+        "s1",
+        40,
+        **common,
+        instrument="likert",
+        block=-1,
+        condition="corrective",
+        items=["helpful", "easy", "trust"],
+        values=[7.0, 1.0, 4.0],
+    )
     b.questionnaire("s1", 41, **common, instrument="likert", block=-1, condition="filter", items=["helpful", "easy"], values=[5.5, 9.0])
-    b.questionnaire("s1", 50, **common, instrument="ranking", items=list(Q.RANKING_ITEMS), answers=["corrective>filter>none", "corrective>none>filter", "filter>filter>none", ""])
+    b.questionnaire(
+        "s1",
+        50,
+        **common,
+        instrument="ranking",
+        items=list(Q.RANKING_ITEMS),
+        answers=["corrective>filter>none", "corrective>none>filter", "filter>filter>none", ""],
+    )
     b.questionnaire("s2", 10, participant="P2", instrument="nasa_tlx", block=0, condition="filter", items=ITEMS, values=[50.0] * 6)
-    b.questionnaire("s2", 11, participant="P2", instrument="nasa_tlx_weights", block=0, items=PAIRS[:-1], answers=weights_answers(ITEMS)[:-1])
+    b.questionnaire(
+        "s2", 11, participant="P2", instrument="nasa_tlx_weights", block=0, items=PAIRS[:-1], answers=weights_answers(ITEMS)[:-1]
+    )
     return b.write()
 
 

@@ -35,18 +35,34 @@ def test_kruskal_wallis_and_conover_holm_match_the_closed_form() -> None:
 
 def test_friedman_matches_the_closed_form_and_runs_conover_for_blocks() -> None:
     values = {"P1": (1.0, 2.0, 3.0), "P2": (1.0, 3.0, 2.0), "P3": (1.0, 2.0, 3.0), "P4": (2.0, 1.0, 3.0)}
-    table = pl.DataFrame([{"participant": p, "condition": c, "value": v[i]} for p, v in values.items() for i, c in enumerate(("none", "filter", "corrective"))])
+    table = pl.DataFrame(
+        [
+            {"participant": p, "condition": c, "value": v[i]}
+            for p, v in values.items()
+            for i, c in enumerate(("none", "filter", "corrective"))
+        ]
+    )
     r = friedman_conover(table, metric="m")
     n, k = 4, 3
     rank_sums = [5.0, 8.0, 11.0]  # column rank sums of the table above
     chi2 = 12 / (n * k * (k + 1)) * sum(s**2 for s in rank_sums) - 3 * n * (k + 1)
-    assert r.test == REPEATED and r.unit == "participants" and math.isclose(r.statistic, chi2) and math.isclose(r.p, sps.chi2.sf(chi2, k - 1))
+    assert (
+        r.test == REPEATED and r.unit == "participants" and math.isclose(r.statistic, chi2) and math.isclose(r.p, sps.chi2.sf(chi2, k - 1))
+    )
     assert set(r.pairwise) == {("none", "filter"), ("none", "corrective"), ("filter", "corrective")}
     assert r.pair("corrective", "none") == r.pairwise[("none", "corrective")] < r.pairwise[("none", "filter")]
 
 
 def test_friedman_drops_incomplete_participants_and_says_so() -> None:
-    rows = [("P1", "none", 1.0), ("P1", "filter", 2.0), ("P1", "corrective", 3.0), ("P2", "none", 1.5), ("P2", "filter", 2.5), ("P2", "corrective", 3.5), ("P3", "none", 2.0)]
+    rows = [
+        ("P1", "none", 1.0),
+        ("P1", "filter", 2.0),
+        ("P1", "corrective", 3.0),
+        ("P2", "none", 1.5),
+        ("P2", "filter", 2.5),
+        ("P2", "corrective", 3.5),
+        ("P3", "none", 2.0),
+    ]
     r = friedman_conover(pl.DataFrame(rows, schema=["participant", "condition", "value"], orient="row"))
     assert r.n == {"none": 2, "filter": 2, "corrective": 2} and "1 participant(s)" in r.note
 
@@ -63,7 +79,9 @@ def test_two_conditions_use_wilcoxon_signed_rank() -> None:
     assert r.test == PAIRED and math.isclose(r.p, sps.wilcoxon([11, 12, 13, 14, 15, 16], [4] * 6).pvalue)
 
 
-@pytest.mark.parametrize("values, note", [({"none": [1.0, 1.0], "filter": [1.0]}, "identical"), ({"none": [1.0], "filter": []}, "fewer than two")])
+@pytest.mark.parametrize(
+    "values, note", [({"none": [1.0, 1.0], "filter": [1.0]}, "identical"), ({"none": [1.0], "filter": []}, "fewer than two")]
+)
 def test_degenerate_inputs_give_nan_with_a_reason(values: dict, note: str) -> None:
     r = kruskal_conover(values)
     assert math.isnan(r.p) and note in r.note

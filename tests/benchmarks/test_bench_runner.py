@@ -37,7 +37,9 @@ def test_every_benchmark_script_is_discovered() -> None:
 
 def test_runs_collect_figures_and_failures(tmp_path: Path) -> None:
     good = tmp_path / "good.py"
-    good.write_text('print("hello")\nprint("BENCH name=a target=<=1_s measured=0.5 unit=s ratio=2.0")\nprint("BENCH name=b target=- measured=3 unit=ms ratio=-")\n')
+    good.write_text(
+        'print("hello")\nprint("BENCH name=a target=<=1_s measured=0.5 unit=s ratio=2.0")\nprint("BENCH name=b target=- measured=3 unit=ms ratio=-")\n'
+    )
     silent = tmp_path / "silent.py"
     silent.write_text("print('no figures')\n")
     broken = tmp_path / "broken.py"

@@ -110,7 +110,14 @@ def _valid_map(session: str) -> dict[str, object]:
 @given(
     payload=st.one_of(
         st.binary(max_size=512),
-        st.builds(lambda v: msgspec.msgpack.encode(v), st.recursive(st.none() | st.booleans() | st.floats() | st.text(max_size=8), lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=6), c, max_size=4), max_leaves=12)),
+        st.builds(
+            lambda v: msgspec.msgpack.encode(v),
+            st.recursive(
+                st.none() | st.booleans() | st.floats() | st.text(max_size=8),
+                lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=6), c, max_size=4),
+                max_leaves=12,
+            ),
+        ),
     )
 )
 def test_random_bytes_never_crash_and_are_counted(rig: BadInputRig, payload: bytes) -> None:
@@ -123,7 +130,15 @@ def test_random_bytes_never_crash_and_are_counted(rig: BadInputRig, payload: byt
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     field=st.sampled_from(["magnitude", "event_id", "action", "end"]),
-    value=st.one_of(st.just(math.nan), st.just(math.inf), st.just(-math.inf), st.just(-1), st.just(2.5), st.text(min_size=200, max_size=300), st.lists(st.integers(-(2**63), 2**63 - 1), max_size=3)),
+    value=st.one_of(
+        st.just(math.nan),
+        st.just(math.inf),
+        st.just(-math.inf),
+        st.just(-1),
+        st.just(2.5),
+        st.text(min_size=200, max_size=300),
+        st.lists(st.integers(-(2**63), 2**63 - 1), max_size=3),
+    ),
 )
 def test_wrong_types_nan_and_out_of_range_are_rejected_with_a_reason(rig: BadInputRig, field: str, value: object) -> None:
     data = _valid_map(rig.a.session_id)
@@ -246,7 +261,11 @@ class _Collect(logging.Handler):
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.lists(st.tuples(st.sampled_from(["a", "b"]), st.sampled_from([5, 10]), st.integers(0, 6), st.sampled_from(["one", "two"])), max_size=40))
+@given(
+    st.lists(
+        st.tuples(st.sampled_from(["a", "b"]), st.sampled_from([5, 10]), st.integers(0, 6), st.sampled_from(["one", "two"])), max_size=40
+    )
+)
 def test_the_readers_in_order_shortcut_gives_the_trackers_verdicts(msgs: list[tuple[str, int, int, str]]) -> None:
     """A subscription's reader takes in-order messages without calling the tracker; every verdict must still be the tracker's."""
     from teleassist.bus import SequenceTracker
@@ -328,7 +347,12 @@ def test_overlapping_subscriptions_track_sequences_independently(node_pair: tupl
     label = {"key_expr": "teleassist/*/measured/snp"}
     assert b.metrics.registry.get_sample_value("teleassist_bus_messages_received_total", label) == 100
     assert a.metrics.registry.get_sample_value("teleassist_bus_messages_published_total", label) == 50
-    assert b.metrics.registry.get_sample_value("teleassist_bus_sequence_rejected_total", {"key_expr": "teleassist/*/measured/snp", "verdict": "duplicate"}) is None
+    assert (
+        b.metrics.registry.get_sample_value(
+            "teleassist_bus_sequence_rejected_total", {"key_expr": "teleassist/*/measured/snp", "verdict": "duplicate"}
+        )
+        is None
+    )
 
 
 def test_commands_that_waited_too_long_are_dropped(node_pair: tuple[Node, Node]) -> None:

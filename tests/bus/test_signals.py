@@ -61,7 +61,10 @@ RUN = textwrap.dedent(
     node.install_signal_handlers()
     with node:
     """
-) + textwrap.indent(SIGNAL_ON_ANOTHER_THREAD + "node.run(lambda event: None)  # no ticks: only the stop ends this\nprint(f'{time.monotonic() - t0:.3f}')\n", "    ")
+) + textwrap.indent(
+    SIGNAL_ON_ANOTHER_THREAD + "node.run(lambda event: None)  # no ticks: only the stop ends this\nprint(f'{time.monotonic() - t0:.3f}')\n",
+    "    ",
+)
 
 
 def _stop_delay_s(code: str, *args: str) -> float:

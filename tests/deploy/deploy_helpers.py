@@ -38,12 +38,14 @@ def make_certs(d: Path) -> Certs:
     from cryptography.hazmat.primitives.asymmetric import ec
     from cryptography.x509.oid import NameOID
 
-    now = datetime.datetime.now(datetime.timezone.utc)
+    now = datetime.datetime.now(datetime.UTC)
 
     def name(cn: str) -> x509.Name:
         return x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, cn)])
 
-    def cert(cn: str, key: ec.EllipticCurvePrivateKey, issuer: str, issuer_key: ec.EllipticCurvePrivateKey, *, ca: bool) -> x509.Certificate:
+    def cert(
+        cn: str, key: ec.EllipticCurvePrivateKey, issuer: str, issuer_key: ec.EllipticCurvePrivateKey, *, ca: bool
+    ) -> x509.Certificate:
         b = (
             x509.CertificateBuilder()
             .subject_name(name(cn))
@@ -55,7 +57,9 @@ def make_certs(d: Path) -> Certs:
             .add_extension(x509.BasicConstraints(ca=ca, path_length=None), critical=True)
         )
         if not ca:
-            b = b.add_extension(x509.SubjectAlternativeName([x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]), critical=False)
+            b = b.add_extension(
+                x509.SubjectAlternativeName([x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]), critical=False
+            )
         return b.sign(issuer_key, hashes.SHA256())
 
     def write(path: Path, data: bytes, mode: int = 0o644) -> Path:
@@ -84,7 +88,11 @@ class RouterProcess:
 
     def __init__(self, argv: list[str], *, env: dict[str, str] | None = None, ready_timeout_s: float = 20.0) -> None:
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "teleassist", "router", *argv], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env={**os.environ, **(env or {})}
+            [sys.executable, "-m", "teleassist", "router", *argv],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+            env={**os.environ, **(env or {})},
         )
         self.lines: list[str] = []
         ready = threading.Event()

@@ -32,7 +32,10 @@ NAMES = (None, "sip_and_puff", "adapter", "inference", "policy", "simulator", "l
 
 HARMLESS: dict[Stream, tuple[Any, Any]] = {
     # (what opens the sequence: no motion, no state change; what a replay of it must never do: move)
-    Stream.COMMAND: (RobotCommand(interface="sip_and_puff", action="", end=True), RobotCommand(interface="sip_and_puff", action="Soft Puff", magnitude=1.0)),
+    Stream.COMMAND: (
+        RobotCommand(interface="sip_and_puff", action="", end=True),
+        RobotCommand(interface="sip_and_puff", action="Soft Puff", magnitude=1.0),
+    ),
     Stream.CONTROL: (AssistanceControl(policy="none"), AssistanceControl(policy="corrective", epsilon=1.0)),
     Stream.HEARTBEAT: (Heartbeat(service="fuzzer", instance="fuzzer"), Heartbeat(service="fuzzer", instance="fuzzer", state="stopping")),
 }
@@ -71,7 +74,11 @@ def _poisoned(example: Any, session: str, rng: np.random.Generator) -> Iterator[
     """The example with one number made NaN, +inf or -inf (or a number where a number is not allowed)."""
     data = msgspec.to_builtins(example)
     data["session"] = session
-    numbers = [k for k, v in data.items() if isinstance(v, (int, float)) and not isinstance(v, bool) and k not in ("seq", "boot_ns", "t_ns", "origin_ns", "schema_version")]
+    numbers = [
+        k
+        for k, v in data.items()
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and k not in ("seq", "boot_ns", "t_ns", "origin_ns", "schema_version")
+    ]
     for value, kind in ((math.nan, "nan"), (math.inf, "inf"), (-math.inf, "-inf")):
         field = numbers[int(rng.integers(len(numbers)))] if numbers else "seq"
         yield kind, msgspec.msgpack.encode({**data, field: value})
@@ -116,9 +123,18 @@ def cases(session: str, *, per_key: int = 110, huge_keys: int = 12, seed: int = 
                     n += 1
                 continue
             elif pick == 3 and own:
-                out.append(Case(key, _stamped(own[int(rng.integers(len(own)))], "another-session", seq=int(rng.integers(1 << 30))), "reject", "session_mismatch"))
+                out.append(
+                    Case(
+                        key,
+                        _stamped(own[int(rng.integers(len(own)))], "another-session", seq=int(rng.integers(1 << 30))),
+                        "reject",
+                        "session_mismatch",
+                    )
+                )
             else:
-                blob = msgspec.msgpack.encode({"type": str(rng.choice(["raw", "robot_command", "heartbeat", ""])), "session": session, "x": float(rng.normal())})
+                blob = msgspec.msgpack.encode(
+                    {"type": str(rng.choice(["raw", "robot_command", "heartbeat", ""])), "session": session, "x": float(rng.normal())}
+                )
                 out.append(Case(key, _fixed(blob), "reject", "garbled_message"))
             n += 1
     return out

@@ -9,6 +9,7 @@ agree with each other.
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 import shutil
@@ -135,7 +136,7 @@ def test_volumes_are_declared_used_and_hold_the_data_folders() -> None:
     used: set[str] = set()
     for name, s in SERVICES.items():
         for v in s.get("volumes", []):
-            source, target = v.split(":")[:2]
+            source, _target = v.split(":")[:2]
             if source.startswith((".", "/")):
                 if source.startswith("."):
                     assert (DEPLOY / source).exists(), f"{name}: bind mount {source} does not exist"
@@ -153,7 +154,7 @@ def test_published_ports_are_loopback_only_and_match_what_listens() -> None:
     seen: dict[str, str] = {}
     for name, s in SERVICES.items():
         for p in s.get("ports", []):
-            host_ip, host_port, container_port = p.split(":")
+            host_ip, host_port, _container_port = p.split(":")
             assert host_ip == "127.0.0.1", f"{name} publishes {p} beyond loopback"
             assert host_port not in seen, f"{name} and {seen.get(host_port)} both publish {host_port}"
             seen[host_port] = name
@@ -192,8 +193,10 @@ def test_containers_start_in_the_supervisors_order() -> None:
     """Each default container waits for the one `teleassist up` starts before it (consumers first)."""
     deployment = load_deployment(None, environ={})
     order = [i for i, t in deployment.services.items() if t.get("enabled", True)]
-    by_instance = {instance_of(s)[1]: name for name, s in teleassist_services().items() if not set(s.get("profiles", [])) - DEFAULT_PROFILES}
-    for before, after in zip(order, order[1:]):
+    by_instance = {
+        instance_of(s)[1]: name for name, s in teleassist_services().items() if not set(s.get("profiles", [])) - DEFAULT_PROFILES
+    }
+    for before, after in itertools.pairwise(order):
         assert SERVICES[by_instance[after]]["depends_on"] == {by_instance[before]: {"condition": "service_healthy"}}, after
 
 
@@ -238,12 +241,18 @@ def test_the_build_context_makes_a_complete_wheel(tmp_path: Path) -> None:
     for src in ("pyproject.toml", "README.md", "src", "schemas", "services", "plugins", "analysis"):
         path = REPO / src
         if path.is_dir():
-            shutil.copytree(path, context / src, ignore=lambda d, names: [n for n in names if _ignored(str((Path(d) / n).relative_to(REPO)))])
+            shutil.copytree(
+                path, context / src, ignore=lambda d, names: [n for n in names if _ignored(str((Path(d) / n).relative_to(REPO)))]
+            )
         else:
             context.mkdir(exist_ok=True)
             shutil.copy(path, context / src)
     out = tmp_path / "wheels"
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation", "-w", str(out), str(context)], check=True, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation", "-w", str(out), str(context)],
+        check=True,
+        capture_output=True,
+    )
     (wheel,) = out.glob("teleassist-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "teleassist/runtime/default.toml" in names and "teleassist/schemas/json/index.json" in names

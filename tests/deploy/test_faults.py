@@ -138,8 +138,12 @@ def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]
             if recv_ns > down:
                 k = (i, key_expr, source, boot_ns)
                 first_after[k] = min(first_after.get(k, (seq, recv_ns)), (seq, recv_ns))
-    late = {k: (recv_ns - logger_down[k[0]][1]) / 1e9 for k, (_, recv_ns) in first_after.items() if recv_ns > logger_down[k[0]][1] + LINK_UP_NS}
-    assert not late, f"after a restart the logger's first message of these keys came more than {LINK_UP_NS / 1e9:g} s after it was back: {late}"
+    late = {
+        k: (recv_ns - logger_down[k[0]][1]) / 1e9 for k, (_, recv_ns) in first_after.items() if recv_ns > logger_down[k[0]][1] + LINK_UP_NS
+    }
+    assert not late, (
+        f"after a restart the logger's first message of these keys came more than {LINK_UP_NS / 1e9:g} s after it was back: {late}"
+    )
 
     def could_receive(h) -> bool:  # type: ignore[no-untyped-def]
         # What sat in the logger's input channel at the kill (delivered by zenoh, not yet taken by the logger)
@@ -156,8 +160,14 @@ def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]
         return h.seq >= first[0] if first is not None else h.recv_ns > back + LINK_UP_NS
 
     # nor its own last heartbeat, sent after it stopped recording
-    farewell = {(K.key(s.session, Stream.HEARTBEAT, "logger"), "logger", b.boot_ns, b.seq) for _, b in rec.beats if b.instance == "logger" and b.state == "stopping"}
+    farewell = {
+        (K.key(s.session, Stream.HEARTBEAT, "logger"), "logger", b.boot_ns, b.seq)
+        for _, b in rec.beats
+        if b.instance == "logger" and b.state == "stopping"
+    }
     expected = {(h.key_expr, h.source, h.boot_ns, h.seq) for h in rec.headers if could_receive(h)} - farewell
     missing = expected - landed
     assert len(expected) > 1000
-    assert not missing, f"{len(missing)} of {len(expected)} messages the logger could receive are not in the lake, e.g. {sorted(missing)[:5]}"
+    assert not missing, (
+        f"{len(missing)} of {len(expected)} messages the logger could receive are not in the lake, e.g. {sorted(missing)[:5]}"
+    )

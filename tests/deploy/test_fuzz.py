@@ -11,6 +11,7 @@ the fuzzer's.
 
 from __future__ import annotations
 
+import itertools
 import re
 import time
 from collections import Counter
@@ -33,7 +34,7 @@ def counted(page: str) -> Counter[str]:
     out: Counter[str] = Counter()
     for name in ("teleassist_bus_decode_errors_total", "teleassist_bus_sequence_rejected_total"):
         for line in page.splitlines():
-            m = re.match(rf'{name}\{{(.*)\}} (\S+)$', line)
+            m = re.match(rf"{name}\{{(.*)\}} (\S+)$", line)
             if m:
                 out[dict(re.findall(r'(\w+)="([^"]*)"', m.group(1)))["key_expr"]] += int(float(m.group(2)))
     return out
@@ -62,7 +63,10 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
         peers = len(INSTANCES) + 2
         assert wait_until(lambda: len(zs.info.peers_zid()) >= peers, 30.0), f"linked to {len(zs.info.peers_zid())} of {peers} peers"
         time.sleep(0.5)
-        pubs = {key: zs.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE) for key in {c.key_expr for c in all_cases}}
+        pubs = {
+            key: zs.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE)
+            for key in {c.key_expr for c in all_cases}
+        }
         fuzz_start = time.time_ns()
         for case in all_cases:
             pubs[case.key_expr].put(case.make())
@@ -72,7 +76,8 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
             return all(n == expected[label] for i in services for label, n in now[i].items()) and all(now[i] for i in services)
 
         assert wait_until(settled, 60.0, 0.5), {
-            i: {label: (n, expected[label]) for label, n in (counted(s.metrics(i)) - before[i]).items() if n != expected[label]} for i in services
+            i: {label: (n, expected[label]) for label, n in (counted(s.metrics(i)) - before[i]).items() if n != expected[label]}
+            for i in services
         }
         for p in pubs.values():
             p.undeclare()
@@ -85,6 +90,7 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
         page = s.metrics(instance)
         assert sample_value(page, "teleassist_service_errors_total") == 0, f"{instance} raised while handling an event"
     print("\ncases counted per service:", {i: sum(after[i].values()) for i in services}, "of", len(all_cases), "sent")
+
     def logged() -> float:  # the logger keeps every payload, hostile ones included (what does not decode goes to _rejected)
         return sample_value(s.metrics("logger"), "teleassist_logger_messages_received_total") - logger_before
 
@@ -96,7 +102,7 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
     # counted, with no gap over 0.5 s (forged states the recorder could decode are not the simulator's)
     watched = [st.t_ns for st in rec.states if st.source == "simulator" and st.t_ns >= fuzz_start - 100_000_000]
     assert watched and watched[0] <= fuzz_start and watched[-1] >= fuzz_end - 100_000_000, (fuzz_start, fuzz_end, watched[:1], watched[-1:])
-    assert max(b - a for a, b in zip(watched, watched[1:])) < 500_000_000
+    assert max(b - a for a, b in itertools.pairwise(watched)) < 500_000_000
     moved = [st for st in rec.states if st.moving]
     assert not moved, f"the robot moved: {moved[:3]}"
     assert len({(round(st.x, 6), round(st.y, 6), st.trial_id) for st in rec.states}) == len({st.trial_id for st in rec.states})

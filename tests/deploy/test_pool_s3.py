@@ -35,10 +35,14 @@ def s3() -> Iterator[S3Settings]:
     from pyarrow import fs
 
     port = free_port()
-    server = subprocess.Popen([sys.executable, "-m", "moto.server", "-H", "127.0.0.1", "-p", str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    server = subprocess.Popen(
+        [sys.executable, "-m", "moto.server", "-H", "127.0.0.1", "-p", str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     settings = S3Settings(access_key="testing", secret_key="testing", region="us-east-1", endpoint_url=f"http://127.0.0.1:{port}")
     host, scheme = settings.endpoint
-    admin = fs.S3FileSystem(access_key="testing", secret_key="testing", region="us-east-1", endpoint_override=host, scheme=scheme, allow_bucket_creation=True)
+    admin = fs.S3FileSystem(
+        access_key="testing", secret_key="testing", region="us-east-1", endpoint_override=host, scheme=scheme, allow_bucket_creation=True
+    )
 
     def up() -> bool:
         try:
@@ -59,7 +63,10 @@ def s3() -> Iterator[S3Settings]:
 def reader(request: pytest.FixtureRequest) -> str:
     """Both ways DuckDB reads the pool: pyarrow's S3 file system (any DuckDB), and DuckDB's httpfs extension."""
     if request.param == "httpfs":
-        pytest.importorskip("duckdb_extension_httpfs", reason="the httpfs reader needs DuckDB's httpfs extension: pip install -e '.[s3]' (CI runs it in .venv-s3)")
+        pytest.importorskip(
+            "duckdb_extension_httpfs",
+            reason="the httpfs reader needs DuckDB's httpfs extension: pip install -e '.[s3]' (CI runs it in .venv-s3)",
+        )
     return str(request.param)
 
 
@@ -88,7 +95,11 @@ def make_lake(root: Path, session: str, participant: str) -> Path:
 def remote_keys(settings: S3Settings, prefix: str) -> list[str]:
     from pyarrow import fs
 
-    return sorted(i.path for i in filesystem(settings).get_file_info(fs.FileSelector(f"{BUCKET}/{prefix}", recursive=True)) if i.type == fs.FileType.File)
+    return sorted(
+        i.path
+        for i in filesystem(settings).get_file_info(fs.FileSelector(f"{BUCKET}/{prefix}", recursive=True))
+        if i.type == fs.FileType.File
+    )
 
 
 def test_pool_url_is_validated() -> None:
@@ -137,7 +148,9 @@ def credentials(monkeypatch: pytest.MonkeyPatch, s3: S3Settings) -> None:
         monkeypatch.setenv(k, v)
 
 
-def test_an_unreadable_part_never_enters_the_pool(tmp_path: Path, s3: S3Settings, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+def test_an_unreadable_part_never_enters_the_pool(
+    tmp_path: Path, s3: S3Settings, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     lake = make_lake(tmp_path, "s-west-1", "P03")
     broken = layout.partition_dir(lake, Stream.MEASURED, "s-west-1") / layout.part_name(9_999, "logger", 9)
     broken.write_bytes(b"PAR1 truncated")
@@ -150,7 +163,9 @@ def test_an_unreadable_part_never_enters_the_pool(tmp_path: Path, s3: S3Settings
     assert not any(k.endswith(broken.name) for k in remote_keys(s3, "broken"))
 
 
-def test_pool_sql_command(tmp_path: Path, s3: S3Settings, reader: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+def test_pool_sql_command(
+    tmp_path: Path, s3: S3Settings, reader: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     credentials(monkeypatch, s3)
     url = f"s3://{BUCKET}/cli-{reader}"
     assert main(["pool", "push", str(make_lake(tmp_path, "s-cli-1", "P04")), url, "--site", "lab"]) == 0

@@ -15,7 +15,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 import urllib.request
 import uuid
 from collections.abc import Iterator
@@ -68,7 +67,18 @@ def up(tmp_path: Path) -> Iterator[Up]:
     log_dir = tmp_path / "logs"
     env = {k: v for k, v in os.environ.items() if not k.startswith("TELEASSIST_")}
     argv = [sys.executable, "-m", "teleassist", "up", "--profile", "compose", "--router-config", str(DEPLOY / "zenoh" / "router.json5")]
-    argv += ["--router-listen", endpoint, "--session", session, "--lake", str(tmp_path / "lake"), "--log-dir", str(log_dir), "--duration", "120"]
+    argv += [
+        "--router-listen",
+        endpoint,
+        "--session",
+        session,
+        "--lake",
+        str(tmp_path / "lake"),
+        "--log-dir",
+        str(log_dir),
+        "--duration",
+        "120",
+    ]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp_path)
     u = Up(proc, session, endpoint, log_dir, instances)
 
@@ -79,7 +89,9 @@ def up(tmp_path: Path) -> Iterator[Up]:
 
     threading.Thread(target=read, daemon=True).start()
     try:
-        assert wait_until(lambda: all(u.said(f"{i} is up") for i in ["router", *instances]) or proc.poll() is not None, 90.0, 0.1), "".join(u.lines)
+        assert wait_until(lambda: all(u.said(f"{i} is up") for i in ["router", *instances]) or proc.poll() is not None, 90.0, 0.1), "".join(
+            u.lines
+        )
         assert proc.poll() is None, "".join(u.lines)
         yield u
     finally:
@@ -120,13 +132,15 @@ def test_up_profile_compose_runs_every_service_as_a_client_of_the_router(up: Up)
     for instance in up.instances:  # each child runs exactly what its container runs, plus the client-mode flags
         pid = int(re.findall(rf"\[up\] {instance} \(\w+\) started, pid (\d+)", "".join(up.lines))[-1])
         argv = Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
-        run = argv[argv.index("run"):]
+        run = argv[argv.index("run") :]
         assert run[:4] == ["run", run[1], "--instance", instance]
         assert "--mode" in run and run[run.index("--mode") + 1] == "client" and run[run.index("--connect") + 1] == up.endpoint
     # the session runs: robot states flow through the router
-    with zenoh.open(up.bus.zenoh()) as zs:
-        with zs.declare_subscriber(K.pattern(up.session, Stream.STATE), zenoh.handlers.FifoChannel(64)) as sub:
-            assert wait_until(lambda: sub.try_recv() is not None, 30.0), "no robot state through the router"
+    with (
+        zenoh.open(up.bus.zenoh()) as zs,
+        zs.declare_subscriber(K.pattern(up.session, Stream.STATE), zenoh.handlers.FifoChannel(64)) as sub,
+    ):
+        assert wait_until(lambda: sub.try_recv() is not None, 30.0), "no robot state through the router"
 
 
 def test_a_killed_router_is_restarted_and_the_clients_come_back(up: Up) -> None:

@@ -23,11 +23,11 @@ def test_router_configuration_errors_name_the_file(tmp_path: Path) -> None:
         router_config(tmp_path / "missing.json5")
     peer = tmp_path / "peer.json5"
     peer.write_text('{ mode: "peer" }')
-    with pytest.raises(ConfigError, match='mode is \'peer\'; a router configuration needs mode "router"'):
+    with pytest.raises(ConfigError, match="mode is 'peer'; a router configuration needs mode \"router\""):
         router_config(peer)
     broken = tmp_path / "broken.json5"
     broken.write_text("{ listen: ")
-    with pytest.raises(ConfigError, match="broken.json5"):
+    with pytest.raises(ConfigError, match=r"broken.json5"):
         router_config(broken)
 
 
@@ -42,7 +42,9 @@ def test_router_cli_rejects_a_bad_session(capsys: pytest.CaptureFixture[str]) ->
     assert "invalid session id 'no spaces'" in capsys.readouterr().err
 
 
-def test_router_serves_clients_logs_sessions_and_health_sees_them(router_process: type[RouterProcess], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_router_serves_clients_logs_sessions_and_health_sees_them(
+    router_process: type[RouterProcess], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     router = router_process(["--listen", endpoint, "--session", "s1", "--metrics-port", "0"])
     bus = BusConfig(mode="client", connect=[endpoint])

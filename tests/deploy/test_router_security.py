@@ -37,7 +37,7 @@ class Onboard:
     ca: Path
     certs: Certs
 
-    def bus(self, user: str | None, *, password: str | None = None, remote: bool = True, ca: Path | None | str = "lab") -> BusConfig:
+    def bus(self, user: str | None, *, password: str | None = None, remote: bool = True, ca: Path | str | None = "lab") -> BusConfig:
         root = str(self.ca if ca == "lab" else ca or "")
         return BusConfig(
             mode="client",
@@ -65,7 +65,9 @@ def onboard(tmp_path: Path, certs: Certs, router_process: type[RouterProcess]) -
     config.write_text(text)
     session = "t" + uuid.uuid4().hex[:10]
     local, remote = free_port(), free_port()
-    router = router_process(["--config", str(config), "--session", session, "--listen", f"tcp/127.0.0.1:{local}", "--listen", f"tls/127.0.0.1:{remote}"])
+    router = router_process(
+        ["--config", str(config), "--session", session, "--listen", f"tcp/127.0.0.1:{local}", "--listen", f"tls/127.0.0.1:{remote}"]
+    )
     return Onboard(router, session, f"tcp/127.0.0.1:{local}", f"tls/localhost:{remote}", certs.ca, certs)
 
 

@@ -65,10 +65,14 @@ def test_every_command_line_default_address_is_loopback() -> None:
     checked = 0
     for command, action in _options(build_parser()):
         default = action.default
-        if not isinstance(default, str) or not (action.dest.endswith("host") or action.dest in ("listen", "bind", "rendezvous", "router_listen")):
+        if not isinstance(default, str) or not (
+            action.dest.endswith("host") or action.dest in ("listen", "bind", "rendezvous", "router_listen")
+        ):
             continue
         checked += 1
-        assert posture.endpoint_is_local(default) if "/" in default else posture.is_loopback(default), f"{command} --{action.dest} defaults to {default}"
+        assert posture.endpoint_is_local(default) if "/" in default else posture.is_loopback(default), (
+            f"{command} --{action.dest} defaults to {default}"
+        )
     assert checked >= 1  # at least `teleassist router --metrics-host`
 
 
@@ -127,7 +131,9 @@ def test_doctor_command(tmp_path: Path, capsys: pytest.CaptureFixture[str], monk
     assert main(["doctor", "--config", str(safe)]) == 0
     assert "0 exposed" in capsys.readouterr().out
     risky = tmp_path / "risky.toml"
-    risky.write_text('session = "s1"\n[bus]\nmode = "client"\nconnect = ["tcp/192.0.2.10:7447"]\npassword = "hunter2"\nusername = "lab"\nmulticast_scouting = true\n')
+    risky.write_text(
+        'session = "s1"\n[bus]\nmode = "client"\nconnect = ["tcp/192.0.2.10:7447"]\npassword = "hunter2"\nusername = "lab"\nmulticast_scouting = true\n'
+    )
     assert main(["doctor", "--config", str(risky), "--router", str(DEPLOY / "zenoh" / "onboard-router.json5"), "--quiet"]) == 1
     out = capsys.readouterr().out
     assert "EXPOSED  bus.connect" in out and "crosses the network in clear text" in out
@@ -157,7 +163,9 @@ def _lake_with(tmp_path: Path, participants: list[str]) -> Path:
         msg = TrialEvent(kind="start", trial_id=f"t{i}", participant=p, session="s1", source="test", seq=i)
         rows.append((K.key("s1", Stream.TRIAL), time.time_ns(), msg))
     table = arrow.to_table(Stream.TRIAL, rows)
-    layout.write_atomic(layout.partition_dir(tmp_path, Stream.TRIAL, "s1") / layout.part_name(1, "test", 0), lambda tmp: pq.write_table(table, tmp))
+    layout.write_atomic(
+        layout.partition_dir(tmp_path, Stream.TRIAL, "s1") / layout.part_name(1, "test", 0), lambda tmp: pq.write_table(table, tmp)
+    )
     return tmp_path
 
 
@@ -197,13 +205,23 @@ def unsafe_loads(tree: ast.AST) -> list[str]:
 
 
 def test_the_scanner_finds_pickle_loading() -> None:
-    bad = "import pickle\nfrom dill import loads\nimport numpy as np\nnp.load('x', allow_pickle=True)\npd.read_pickle('y')\ntorch.load('m')\n"
-    assert unsafe_loads(ast.parse(bad)) == ["pickle", "dill", "load(allow_pickle=True)", "read_pickle", "torch.load without weights_only=True"]
+    bad = (
+        "import pickle\nfrom dill import loads\nimport numpy as np\nnp.load('x', allow_pickle=True)\npd.read_pickle('y')\ntorch.load('m')\n"
+    )
+    assert unsafe_loads(ast.parse(bad)) == [
+        "pickle",
+        "dill",
+        "load(allow_pickle=True)",
+        "read_pickle",
+        "torch.load without weights_only=True",
+    ]
     assert unsafe_loads(ast.parse("import numpy as np\nnp.load('x')\ntorch.load('m', weights_only=True)\n")) == []
 
 
 def test_no_pickle_loading_anywhere_in_the_source_tree() -> None:
     files = [p for d in SOURCE_DIRS for p in (REPO / d).rglob("*.py")]
     assert len(files) > 50
-    offenders = {str(p.relative_to(REPO)): found for p in files if (found := unsafe_loads(ast.parse(p.read_text(encoding="utf-8"), str(p))))}
+    offenders = {
+        str(p.relative_to(REPO)): found for p in files if (found := unsafe_loads(ast.parse(p.read_text(encoding="utf-8"), str(p))))
+    }
     assert offenders == {}

@@ -39,7 +39,9 @@ eta_um = 0.3
 
 
 def up(config: Path) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
 
 
 def test_a_seeded_synthetic_session_over_the_bus_equals_the_in_process_session(tmp_path: Path, bus, session_id: str) -> None:  # type: ignore[no-untyped-def]
@@ -64,5 +66,7 @@ def test_a_seeded_synthetic_session_over_the_bus_equals_the_in_process_session(t
     live_decisions = [(d.policy, d.outcome, d.measured, d.output, d.reason) for d in got if isinstance(d, AssistanceDecision)]
     assert live_decisions == [(d.policy, d.outcome, d.measured, d.output, d.reason) for d in twin.decisions]
     interventions = Counter((p, o) for p, o, _, _, reason in live_decisions if not reason.endswith("(safety)"))
-    assert interventions[("filter", "filtered")] > 0 and interventions[("corrective", "corrected")] > 0  # both assisted conditions intervened
+    assert (
+        interventions[("filter", "filtered")] > 0 and interventions[("corrective", "corrected")] > 0
+    )  # both assisted conditions intervened
     assert "exited with" not in out  # nothing crashed on the way

@@ -69,7 +69,9 @@ def _processes_of(session: str) -> list[int]:
 def test_a_killed_service_is_restarted_and_sigint_stops_everything_cleanly(tmp_path: Path, bus, session_id: str) -> None:  # type: ignore[no-untyped-def]
     config = deployment_file(tmp_path, bus, session_id, SERVICES)
     deployment = load_deployment(config)
-    proc = subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
     pids: dict[str, int] = {}
     try:
         for _ in range(4):

@@ -27,7 +27,17 @@ class LoggerProcess:
     """``teleassist run logger`` as a child process, with its /metrics port known."""
 
     def __init__(self, tmp_path: Path, bus: BusConfig, session: str, lake: Path, *settings: str, instance: str = "logger") -> None:
-        self.argv = [sys.executable, "-m", "teleassist", "run", "logger", "--instance", instance, "--config", str(deployment_file(tmp_path, session))]
+        self.argv = [
+            sys.executable,
+            "-m",
+            "teleassist",
+            "run",
+            "logger",
+            "--instance",
+            instance,
+            "--config",
+            str(deployment_file(tmp_path, session)),
+        ]
         self.argv += ["--session", session, "--lake", str(lake), "--rendezvous", bus.rendezvous]
         self.settings = list(settings)
         self.session = session
@@ -126,5 +136,7 @@ def read_all(lake: Path, stream: Stream) -> pl.DataFrame:
         frames.append(frame)
     df = pl.concat(frames, how="diagonal_relaxed")
     glob = layout.glob(lake, stream)
-    assert con.execute("select count(*) from read_parquet(?, hive_partitioning = true, union_by_name = true)", [glob]).fetchone() == (df.height,)
+    assert con.execute("select count(*) from read_parquet(?, hive_partitioning = true, union_by_name = true)", [glob]).fetchone() == (
+        df.height,
+    )
     return df

@@ -27,7 +27,9 @@ def test_every_message_round_trips_through_parquet(tmp_path: Path, example) -> N
     (back,) = from_table(table)
     assert back == msgspec.structs.replace(example, session="")
     con = duckdb.connect()
-    row = con.execute("select session, type, recv_ns from read_parquet(?, hive_partitioning = true)", [layout.glob(tmp_path, stream)]).fetchone()
+    row = con.execute(
+        "select session, type, recv_ns from read_parquet(?, hive_partitioning = true)", [layout.glob(tmp_path, stream)]
+    ).fetchone()
     assert row == ("s1", tag_of(example), 42)
     df = pl.read_parquet(layout.glob(tmp_path, stream), hive_partitioning=True)
     assert df["session"].to_list() == ["s1"]

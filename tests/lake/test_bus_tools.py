@@ -20,15 +20,39 @@ _VARIED_ACTIONS = ["Soft Puff", "Hard Puff", "", "Soft Sip", "Hard Sip"]
 
 
 def tool(tmp_path: Path, bus: BusConfig, session: str, *argv: str) -> list[str]:
-    return [sys.executable, "-m", "teleassist", *argv, "--config", str(deployment_file(tmp_path, session)), "--session", session, "--rendezvous", bus.rendezvous]
+    return [
+        sys.executable,
+        "-m",
+        "teleassist",
+        *argv,
+        "--config",
+        str(deployment_file(tmp_path, session)),
+        "--session",
+        session,
+        "--rendezvous",
+        bus.rendezvous,
+    ]
 
 
 def action(i: int) -> MeasuredAction:
-    return MeasuredAction(interface="snp", action=_VARIED_ACTIONS[i % 5], label=f"band{i % 3}", event_id=i // 4, magnitude=(i % 7) / 7, end=i % 4 == 3, saturated=i % 11 == 0)
+    return MeasuredAction(
+        interface="snp",
+        action=_VARIED_ACTIONS[i % 5],
+        label=f"band{i % 3}",
+        event_id=i // 4,
+        magnitude=(i % 7) / 7,
+        end=i % 4 == 3,
+        saturated=i % 11 == 0,
+    )
 
 
 def test_echo_prints_one_stream_as_json_lines(tmp_path: Path, bus: BusConfig, session_id: str) -> None:
-    proc = subprocess.Popen(tool(tmp_path, bus, session_id, "echo", "measured", "--count", "5", "--meta"), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        tool(tmp_path, bus, session_id, "echo", "measured", "--count", "5", "--meta"),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     with Node(service="pub", session=session_id, bus=bus) as node:
         pub = node.publisher(Stream.MEASURED, "snp")
         other = node.publisher(Stream.STATE, "sim")
@@ -45,7 +69,12 @@ def test_echo_prints_one_stream_as_json_lines(tmp_path: Path, bus: BusConfig, se
 
 
 def test_spy_once_reports_rate_bandwidth_and_last_message_per_key(tmp_path: Path, bus: BusConfig, session_id: str) -> None:
-    proc = subprocess.Popen(tool(tmp_path, bus, session_id, "spy", "--once", "--json", "--duration", "3"), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        tool(tmp_path, bus, session_id, "spy", "--once", "--json", "--duration", "3"),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     with Node(service="pub", session=session_id, bus=bus) as node:
         pub = node.publisher(Stream.MEASURED, "snp")
         assert pub.wait_matched(20.0)
@@ -80,7 +109,22 @@ def logged_session(tmp_path: Path, bus: BusConfig, logger_factory, n: int = 300)
     return lake, read_all(lake, Stream.MEASURED).sort("seq")
 
 
-FIELDS = ["type", "schema_version", "source", "boot_ns", "seq", "t_ns", "origin_ns", "interface", "action", "label", "event_id", "magnitude", "end", "saturated"]
+FIELDS = [
+    "type",
+    "schema_version",
+    "source",
+    "boot_ns",
+    "seq",
+    "t_ns",
+    "origin_ns",
+    "interface",
+    "action",
+    "label",
+    "event_id",
+    "magnitude",
+    "end",
+    "saturated",
+]
 
 
 @pytest.mark.slow
@@ -95,9 +139,21 @@ def test_replay_reproduces_a_logged_session_exactly_and_restamps_loops_and_windo
             ["--as-session", "copy", "--streams", "measured", "--fast"],
             ["--as-session", "loop", "--streams", "measured", "--fast", "--restamp", "--loop", "2"],
             ["--as-session", "window", "--streams", "measured", "--speed", "4", "--start", "0.1", "--end", "0.2"],
-            ["--as-session", "over", "--streams", "measured", "--fast", "--override", "measured.label=replayed", "--override", "measured.magnitude=0.5"],
+            [
+                "--as-session",
+                "over",
+                "--streams",
+                "measured",
+                "--fast",
+                "--override",
+                "measured.label=replayed",
+                "--override",
+                "measured.magnitude=0.5",
+            ],
         ):
-            done = subprocess.run([*tool(tmp_path, bus, "orig", "replay", "--lake", str(lake), *argv)], capture_output=True, text=True, timeout=60)
+            done = subprocess.run(
+                [*tool(tmp_path, bus, "orig", "replay", "--lake", str(lake), *argv)], capture_output=True, text=True, timeout=60
+            )
             assert done.returncode == 0, done.stderr
             assert "no subscriber" not in done.stderr
         expected = original.height * 5 + window.height

@@ -18,7 +18,9 @@ from teleassist.bus import BusConfig, Node, Received, wait_until
 from teleassist.runtime.service import service_classes
 from teleassist.schemas import AssistanceDecision, SessionEvent, Stream
 
-pytestmark = pytest.mark.skipif(not {"adapter", "inference", "policy", "simulator"} <= set(service_classes()), reason="the pipeline services are not installed")
+pytestmark = pytest.mark.skipif(
+    not {"adapter", "inference", "policy", "simulator"} <= set(service_classes()), reason="the pipeline services are not installed"
+)
 
 COMMON = """
 lake = "{lake}"
@@ -30,7 +32,10 @@ rotate_s = 0.5
 [services.policy]
 """
 
-LOGGED = 'session = "orig"' + COMMON + """
+LOGGED = (
+    'session = "orig"'
+    + COMMON
+    + """
 policy = "none"
 [services.simulator]
 speed = 0.0
@@ -42,6 +47,7 @@ trials_per_block = 2
 seed = 11
 eta_um = 0.3
 """
+)
 
 COUNTERFACTUAL = 'session = "cf"' + COMMON
 
@@ -49,7 +55,9 @@ COUNTERFACTUAL = 'session = "cf"' + COMMON
 def up(tmp_path: Path, name: str, text: str, bus: BusConfig) -> subprocess.Popen[str]:
     config = tmp_path / f"{name}.toml"
     config.write_text(text.format(lake=tmp_path / "lake", rendezvous=bus.rendezvous))
-    return subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
 
 
 def stop(proc: subprocess.Popen[str]) -> None:
@@ -79,9 +87,27 @@ def test_a_no_assistance_session_replayed_through_the_corrective_policy_yields_i
         try:
             assert wait_until(lambda: {"inference", "policy", "logger"} <= {k.split("/")[3] for k in probe.alive()}, 60.0)
             replay = subprocess.run(
-                [sys.executable, "-m", "teleassist", "replay", "--lake", str(lake), "--session", "orig", "--as-session", "cf", "--streams", "measured,state,control", "--override", "control.policy=corrective",
-                 "--config", str(tmp_path / "counterfactual.toml")],
-                capture_output=True, text=True, timeout=120,
+                [
+                    sys.executable,
+                    "-m",
+                    "teleassist",
+                    "replay",
+                    "--lake",
+                    str(lake),
+                    "--session",
+                    "orig",
+                    "--as-session",
+                    "cf",
+                    "--streams",
+                    "measured,state,control",
+                    "--override",
+                    "control.policy=corrective",
+                    "--config",
+                    str(tmp_path / "counterfactual.toml"),
+                ],
+                capture_output=True,
+                text=True,
+                timeout=120,
             )
             assert replay.returncode == 0, replay.stderr
             decisions: list[AssistanceDecision] = []

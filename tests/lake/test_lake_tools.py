@@ -25,7 +25,23 @@ def lake(tmp_path: Path) -> Path:
     lake = tmp_path / "lake"
     lander = SegmentLander(lake, "w")
     inference = [
-        (K.key("s", Stream.INFERENCE, "snp"), encode(InferenceResult(session="s", source="inf", seq=i, interface="snp", measured="Soft Puff", inferred="Soft Puff", posterior=[0.8, 0.2], labels=["Soft Puff", "Hard Puff"], entropy=0.4)), 5_000 + i)
+        (
+            K.key("s", Stream.INFERENCE, "snp"),
+            encode(
+                InferenceResult(
+                    session="s",
+                    source="inf",
+                    seq=i,
+                    interface="snp",
+                    measured="Soft Puff",
+                    inferred="Soft Puff",
+                    posterior=[0.8, 0.2],
+                    labels=["Soft Puff", "Hard Puff"],
+                    entropy=0.4,
+                )
+            ),
+            5_000 + i,
+        )
         for i in range(3)
     ]
     seqs = [i for i in range(42) if i not in (20, 21)]
@@ -85,7 +101,9 @@ def test_compact_command_merges_parts_without_changing_rows(lake: Path, capsys: 
     assert run(capsys, "lake", "compact", "--lake", str(lake), "--dataset", "nope")[0] == 2
 
 
-def test_export_to_mcap_gives_foxglove_json_channels_with_json_schemas(lake: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_export_to_mcap_gives_foxglove_json_channels_with_json_schemas(
+    lake: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "s.mcap"
     code, text = run(capsys, "lake", "export", "--lake", str(lake), "--session", "s", "--format", "mcap", "--out", str(out))
     assert code == 0 and "43 messages" in text
@@ -93,7 +111,10 @@ def test_export_to_mcap_gives_foxglove_json_channels_with_json_schemas(lake: Pat
         r = make_reader(f)
         summary = r.get_summary()
         assert summary is not None and summary.statistics.message_count == 43
-        assert {s.name: s.encoding for s in summary.schemas.values()} == {"teleassist.MeasuredAction": "jsonschema", "teleassist.InferenceResult": "jsonschema"}
+        assert {s.name: s.encoding for s in summary.schemas.values()} == {
+            "teleassist.MeasuredAction": "jsonschema",
+            "teleassist.InferenceResult": "jsonschema",
+        }
         schema = json.loads(next(s for s in summary.schemas.values() if s.name == "teleassist.InferenceResult").data)
         assert "posterior" in schema["properties"]
         messages = list(r.iter_messages())
@@ -105,9 +126,13 @@ def test_export_to_mcap_gives_foxglove_json_channels_with_json_schemas(lake: Pat
     assert last["posterior"] == [0.8, 0.2] and last["session"] == "s" and messages[-1][2].sequence == 2
 
 
-def test_export_to_csv_writes_one_file_per_stream_with_lists_as_json(lake: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_export_to_csv_writes_one_file_per_stream_with_lists_as_json(
+    lake: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "csv"
-    code, _ = run(capsys, "lake", "export", "--lake", str(lake), "--session", "s", "--format", "csv", "--out", str(out), "--exclude", "measured")
+    code, _ = run(
+        capsys, "lake", "export", "--lake", str(lake), "--session", "s", "--format", "csv", "--out", str(out), "--exclude", "measured"
+    )
     assert code == 0 and sorted(p.name for p in out.iterdir()) == ["inference.csv"]
     df = pl.read_csv(out / "inference.csv")
     assert df.height == 3 and df["session"].unique().to_list() == ["s"]
@@ -123,9 +148,16 @@ def test_tools_name_a_missing_lake_in_one_line(tmp_path: Path, capsys: pytest.Ca
 
 @pytest.mark.parametrize(
     ("override", "message"),
-    [("measured.nope=1", "has no field 'nope'"), ("measured.seq=3", "header fields are set by the replay"), ("nowhere.x=1", "unknown stream 'nowhere'"), ("measured", "STREAM.FIELD=VALUE")],
+    [
+        ("measured.nope=1", "has no field 'nope'"),
+        ("measured.seq=3", "header fields are set by the replay"),
+        ("nowhere.x=1", "unknown stream 'nowhere'"),
+        ("measured", "STREAM.FIELD=VALUE"),
+    ],
 )
-def test_replay_rejects_a_bad_override_before_touching_the_bus(lake: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], override: str, message: str) -> None:
+def test_replay_rejects_a_bad_override_before_touching_the_bus(
+    lake: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], override: str, message: str
+) -> None:
     config = tmp_path / "deploy.toml"
     config.write_text('session = "s"\n')
     assert main(["replay", "--config", str(config), "--lake", str(lake), "--session", "s", "--override", override]) == 2

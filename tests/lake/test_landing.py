@@ -36,7 +36,9 @@ def rows(lake: Path, dataset: str, session: str) -> pl.DataFrame:
 
 def test_every_payload_lands_as_a_row_or_byte_for_byte_in_rejected(tmp_path: Path) -> None:
     garbage = b"\xc1\xff"  # 0xc1 is never valid MessagePack
-    bad_value = msgspec.msgpack.encode({"type": "measured_action", "interface": "snp", "action": "Soft Puff", "magnitude": 7.0, "session": "a"})
+    bad_value = msgspec.msgpack.encode(
+        {"type": "measured_action", "interface": "snp", "action": "Soft Puff", "magnitude": 7.0, "session": "a"}
+    )
     records = [
         measured("a", 0),
         measured("b", 0),
@@ -100,7 +102,9 @@ def test_a_message_of_a_newer_schema_lands_and_keeps_its_unknown_fields_in_rejec
     class MeasuredActionV2(MeasuredAction, tag="measured_action", kw_only=True):
         pressure_pa: float = 0.0
 
-    newer = MeasuredActionV2(session="s", source="a", seq=0, interface="snp", action="Soft Puff", pressure_pa=12.5, schema_version=SCHEMA_VERSION + 1)
+    newer = MeasuredActionV2(
+        session="s", source="a", seq=0, interface="snp", action="Soft Puff", pressure_pa=12.5, schema_version=SCHEMA_VERSION + 1
+    )
     payload = encode(newer)
     SegmentLander(tmp_path, "w").land(0, segment(tmp_path, 0, [(K.key("s", Stream.MEASURED, "snp"), payload, 1)]))
     assert rows(tmp_path, "measured", "s")["action"].to_list() == ["Soft Puff"]
@@ -115,7 +119,9 @@ def test_parts_describe_themselves(tmp_path: Path) -> None:
     meta = pq.read_schema(part).metadata
     assert meta[b"teleassist.stream"] == b"measured" and meta[b"teleassist.writer"] == b"w" and meta[b"teleassist.wal_segment"] == b"4"
     assert part.name == layout.part_name(1_000, "w", 4)
-    assert duckdb.connect().execute("select session, seq from read_parquet(?, hive_partitioning = true)", [str(part)]).fetchall() == [("s", 0)]
+    assert duckdb.connect().execute("select session, seq from read_parquet(?, hive_partitioning = true)", [str(part)]).fetchall() == [
+        ("s", 0)
+    ]
 
 
 @pytest.mark.parametrize("cut", [0.3, 0.7])

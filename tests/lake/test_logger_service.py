@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 import random
 import signal
@@ -64,7 +65,9 @@ def runs(seqs: list[int]) -> list[tuple[int, int]]:
 
 
 @pytest.mark.slow
-def test_sigkill_at_any_moment_loses_nothing_the_logger_had_received(tmp_path: Path, bus: BusConfig, session_id: str, logger_factory) -> None:
+def test_sigkill_at_any_moment_loses_nothing_the_logger_had_received(
+    tmp_path: Path, bus: BusConfig, session_id: str, logger_factory
+) -> None:
     lake = tmp_path / "lake"
     # rotate and compact constantly, so kills land during WAL writes, Parquet commits and folder swaps alike
     logger = logger_factory(session_id, lake, "rotate_s=0.05", "compact_min_files=3", "wal_fsync=never")
@@ -98,8 +101,10 @@ def test_sigkill_at_any_moment_loses_nothing_the_logger_had_received(tmp_path: P
     for (_, length), lower in zip(found, lower_bounds, strict=True):
         assert length >= lower * 0.9 >= 1  # `received` counts both keys; measured is 10 of every 11 messages
     # the messages published while the logger was down are recorded as gaps, not silently missing
-    gaps = pl.read_parquet(str(lake / GAPS / "*" / "*.parquet")).filter((pl.col("kind") == "gap") & pl.col("key_expr").str.ends_with("/measured/snp"))
-    holes = [(a + n, b) for (a, n), (b, _) in zip(found, found[1:], strict=False)]
+    gaps = pl.read_parquet(str(lake / GAPS / "*" / "*.parquet")).filter(
+        (pl.col("kind") == "gap") & pl.col("key_expr").str.ends_with("/measured/snp")
+    )
+    holes = [(a + n, b) for (a, n), (b, _) in itertools.pairwise(found)]
     assert sorted(zip(gaps["prev_seq"] + 1, gaps["seq"], strict=True)) == holes
     assert all(layout.is_part(p) for p in lake.glob("*/session=*/*") if not p.name.startswith("."))
 

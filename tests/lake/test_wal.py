@@ -62,7 +62,7 @@ def test_a_corrupted_block_is_skipped_and_reported_and_later_blocks_survive(tmp_
     path.write_bytes(bytes(data))
     got, report = read(path)
     assert got == [blocks[0], blocks[2]]
-    (offset, length), = report.damaged
+    ((offset, length),) = report.damaged
     assert offset == one and length == one - len(FILE_HEADER)
 
 

@@ -52,7 +52,9 @@ def test_corrective_outputs_only_the_measured_action_or_f_of_the_inferred_action
 
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.sampled_from(["paper", "argallab-2020"]), st.floats(0, 1), st.floats(0, 1), st.floats(0, 1))
-def test_full_form_corrective_outputs_only_the_measured_action_or_f_of_a_inferred(seed: int, noise: str, eta_ui: float, eta_um: float, epsilon: float) -> None:
+def test_full_form_corrective_outputs_only_the_measured_action_or_f_of_a_inferred(
+    seed: int, noise: str, eta_ui: float, eta_um: float, epsilon: float
+) -> None:
     model = synthetic_model(noise, eta_ui, eta_um, seed=seed)
     assistant = Assistant(model, CORRECTIVE, epsilon=epsilon)
     prior = np.random.default_rng(seed).dirichlet(np.ones(4))
@@ -98,10 +100,19 @@ def test_decisions_explain_themselves_and_become_messages() -> None:
     model = synthetic_model("paper", 0.2, 0.2)
     d = Assistant(model, CORRECTIVE).decide("x", "mode_r", "Soft Puff")
     assert (d.outcome, d.output, d.inferred) == ("corrected", "Hard Puff", "Hard Puff")
-    assert d.reason.startswith("inferred Hard Puff differs from measured Soft Puff and H=") and d.reason.endswith(": corrected to Hard Puff")
+    assert d.reason.startswith("inferred Hard Puff differs from measured Soft Puff and H=") and d.reason.endswith(
+        ": corrected to Hard Puff"
+    )
     msg = d.to_message(interface="snp", event_id=5, seq=2)
     back = msgspec.msgpack.decode(encode(msg), type=AssistanceDecision)
-    assert (back.policy, back.measured, back.inferred, back.outcome, back.output, back.epsilon) == ("corrective", "Soft Puff", "Hard Puff", "corrected", "Hard Puff", 0.9)
+    assert (back.policy, back.measured, back.inferred, back.outcome, back.output, back.epsilon) == (
+        "corrective",
+        "Soft Puff",
+        "Hard Puff",
+        "corrected",
+        "Hard Puff",
+        0.9,
+    )
     assert back.entropy == pytest.approx(d.entropy)
     none = Assistant(model, NONE).decide("x", "mode_r", "Soft Puff")
     assert (none.outcome, none.output, none.reason) == ("passed", "Soft Puff", "no assistance: passed as measured")
@@ -207,7 +218,9 @@ def test_at_most_k_interventions_per_event_scalar_and_batch() -> None:
 
 @settings(max_examples=25, deadline=None)
 @given(st.lists(user_models(), min_size=1, max_size=3), st.lists(st.floats(0, 1), min_size=1, max_size=3), st.booleans(), st.booleans())
-def test_stacked_tables_agree_with_single_assistants(models: list[UserModel], eps: list[float], same_channel: bool, no_switch: bool) -> None:
+def test_stacked_tables_agree_with_single_assistants(
+    models: list[UserModel], eps: list[float], same_channel: bool, no_switch: bool
+) -> None:
     epsilon = np.array([eps[k % len(eps)] for k in range(len(models))])
     safety = SafetyOptions(same_channel=same_channel, no_motion_to_switch=no_switch)
     for policy in (FILTER, CORRECTIVE):
@@ -277,7 +290,9 @@ def test_policies_are_plugins_found_by_name() -> None:
 
 @settings(max_examples=20, deadline=None)
 @given(distributions(3, 4, 4), distributions(4, 6), st.floats(0, 1), st.booleans(), st.sampled_from([CORRECTIVE, FILTER, NONE]))
-def test_a_deadband_reading_never_becomes_a_command(ui: np.ndarray, um: np.ndarray, epsilon: float, safe: bool, policy: GatedPolicy) -> None:
+def test_a_deadband_reading_never_becomes_a_command(
+    ui: np.ndarray, um: np.ndarray, epsilon: float, safe: bool, policy: GatedPolicy
+) -> None:
     """A deadband class carries no command; no policy and no safety setting may turn it into a mode switch or motion."""
     labels = SIP_AND_PUFF.actions + SIP_AND_PUFF.deadband_labels
     model = UserModel("P01", SNP_POINT_ROBOT, ui, um, one_hot_model().metadata, measured_labels=labels)

@@ -27,18 +27,24 @@ MODES, ACTIONS, LABELS = SNP_POINT_ROBOT.task.modes, SNP_POINT_ROBOT.task.action
 RAW = FitOptions(smoothing=0.0)
 
 
-def simulate(model: UserModel, prompts: int, samples: int, rng: np.random.Generator) -> tuple[list[MappingTrial], list[DistortionTrial], list[DistortionTrial]]:
+def simulate(
+    model: UserModel, prompts: int, samples: int, rng: np.random.Generator
+) -> tuple[list[MappingTrial], list[DistortionTrial], list[DistortionTrial]]:
     """Phase 1 answers and Phase 2 sample windows drawn from ``model``; the last list has blows of three equal samples."""
     internal = [
         MappingTrial(mode, action, LABELS[k])
-        for m, mode in enumerate(MODES) for a, action in enumerate(ACTIONS) for k in rng.choice(4, size=prompts, p=model.p_ui_given_a[m, a])
-    ]  # fmt: skip
+        for m, mode in enumerate(MODES)
+        for a, action in enumerate(ACTIONS)
+        for k in rng.choice(4, size=prompts, p=model.p_ui_given_a[m, a])
+    ]
     windows, blows = [], []
     for i, intended in enumerate(LABELS):
         for drawn in rng.choice(4, size=(prompts, samples), p=model.p_um_given_ui[i]):
             labels = tuple(LABELS[k] for k in drawn)
-            windows.append(DistortionTrial(intended, labels + ("Zero Band", "input stopped")))
-            blows.append(DistortionTrial(intended, tuple(x for x in labels[:4] for _ in range(3)), tuple(b for b in range(4) for _ in range(3))))
+            windows.append(DistortionTrial(intended, (*labels, "Zero Band", "input stopped")))
+            blows.append(
+                DistortionTrial(intended, tuple(x for x in labels[:4] for _ in range(3)), tuple(b for b in range(4) for _ in range(3)))
+            )
     return internal, windows, blows
 
 
@@ -53,7 +59,17 @@ def test_fitting_data_from_a_known_model_recovers_it_as_the_data_grows(model: Us
         um_time, _, _ = fit_distortion(windows, SIP_AND_PUFF, RAW)
         um_pooled, _, _ = fit_distortion(windows, SIP_AND_PUFF, FitOptions(counting="pooled", smoothing=0.0))
         um_blow, _, _ = fit_distortion(blows, SIP_AND_PUFF, FitOptions(counting="per-blow", smoothing=0.0))
-        errors.append(max(np.abs(x - y).max() for x, y in ((ui, model.p_ui_given_a), (um_time, model.p_um_given_ui), (um_pooled, model.p_um_given_ui), (um_blow, model.p_um_given_ui))))
+        errors.append(
+            max(
+                np.abs(x - y).max()
+                for x, y in (
+                    (ui, model.p_ui_given_a),
+                    (um_time, model.p_um_given_ui),
+                    (um_pooled, model.p_um_given_ui),
+                    (um_blow, model.p_um_given_ui),
+                )
+            )
+        )
     # Five standard errors of a proportion estimated from the smallest per-row sample of the large run.
     assert errors[1] <= 5 * 0.5 / np.sqrt(2000)
     assert errors[1] <= max(errors[0], 1e-12)
@@ -85,7 +101,11 @@ def test_deadband_samples_merged_kept_or_dropped() -> None:
 
 def test_per_blow_without_magnitudes_takes_the_most_frequent_label_and_needs_blow_ids() -> None:
     trial = DistortionTrial("Soft Puff", ("Soft Puff", "Hard Puff", "Soft Puff", "Hard Puff", "Hard Puff"), (0, 0, 0, 1, 1))
-    um, _, _ = fit_distortion([trial] * 1 + [DistortionTrial(x, ("Soft Puff",), (0,)) for x in LABELS if x != "Soft Puff"], SIP_AND_PUFF, FitOptions(counting="per-blow", smoothing=0.0))
+    um, _, _ = fit_distortion(
+        [trial] * 1 + [DistortionTrial(x, ("Soft Puff",), (0,)) for x in LABELS if x != "Soft Puff"],
+        SIP_AND_PUFF,
+        FitOptions(counting="per-blow", smoothing=0.0),
+    )
     assert um[2].tolist() == pytest.approx([0.5, 0, 0.5, 0])
     with pytest.raises(FitError, match="per-blow counting needs one blow id"):
         fit_distortion([DistortionTrial("Soft Puff", ("Soft Puff",))], SIP_AND_PUFF, FitOptions(counting="per-blow"))
@@ -94,7 +114,7 @@ def test_per_blow_without_magnitudes_takes_the_most_frequent_label_and_needs_blo
 def test_rows_without_data_unknown_labels_and_bad_options_are_clear_errors() -> None:
     internal = [MappingTrial(m, a, SNP_POINT_ROBOT.phi(m, a)) for m in MODES for a in ACTIONS if (m, a) != ("t", "mode_l")]
     with pytest.raises(FitError, match=r"phase 1 has no answered prompt for t/mode_l"):
-        fit_internal_model(internal + [MappingTrial("t", "mode_l", None)], SNP_POINT_ROBOT)
+        fit_internal_model([*internal, MappingTrial("t", "mode_l", None)], SNP_POINT_ROBOT)
     with pytest.raises(FitError, match=r"phase 1 prompt 1 \(x/move_p\): unknown interface action 'Puff'"):
         fit_internal_model([MappingTrial("x", "move_p", "Puff")], SNP_POINT_ROBOT)
     with pytest.raises(FitError, match=r"phase 2 has no usable sample for Hard Sip, Soft Puff, Soft Sip"):
@@ -108,14 +128,17 @@ def test_rows_without_data_unknown_labels_and_bad_options_are_clear_errors() -> 
 def test_proficiency_check_and_data_quality_report() -> None:
     good = [MappingTrial(m, a, SNP_POINT_ROBOT.phi(m, a)) for m in MODES for a in ACTIONS for _ in range(6)]
     windows = [DistortionTrial(x, (x,) * 10) for x in LABELS for _ in range(15)]
-    result = fit_model("P01", SNP_POINT_ROBOT, good, windows + [DistortionTrial("Soft Sip", ("Zero Band",))])
+    result = fit_model("P01", SNP_POINT_ROBOT, good, [*windows, DistortionTrial("Soft Sip", ("Zero Band",))])
     assert result.proficiency.passed and result.proficiency.max_distance == pytest.approx(0.0333, abs=1e-3)
     assert result.quality.unanswered == 1
     assert result.quality.warnings == ("1 of 16 phase 2 prompts for Soft Sip have no usable sample",)
-    assert result.model.metadata.method == "time-weighted" and result.model.metadata.quality["proficiency_max_l2"] == result.proficiency.max_distance
+    assert (
+        result.model.metadata.method == "time-weighted"
+        and result.model.metadata.quality["proficiency_max_l2"] == result.proficiency.max_distance
+    )
     assert any(line.strip().startswith("Soft Sip") and " 16 " in line for line in result.quality.lines())
     # One wrong answer out of six for one action already fails the study's 0.22 criterion.
-    one_wrong = good[1:] + [MappingTrial("x", "move_p", "Hard Puff")]
+    one_wrong = [*good[1:], MappingTrial("x", "move_p", "Hard Puff")]
     failed = fit_model("P01", SNP_POINT_ROBOT, one_wrong, windows)
     assert not failed.proficiency.passed and failed.proficiency.worst == ("x", "move_p")
     assert "NOT proficient" in failed.quality.warnings[-1]

@@ -91,7 +91,8 @@ def full_form_inputs(draw: st.DrawFn) -> tuple[UserModel, np.ndarray, np.ndarray
 def test_full_form_equals_brute_force_enumeration_of_eq_6(case: tuple[UserModel, np.ndarray, np.ndarray, int, int]) -> None:
     model, p_a_given_s, p_s, m, j = case
     weights = [
-        sum(p_a_given_s[s, a] * p_s[s] for s in range(len(p_s))) * sum(model.p_um_given_ui[i, j] * model.p_ui_given_a[m, a, i] for i in range(4))
+        sum(p_a_given_s[s, a] * p_s[s] for s in range(len(p_s)))
+        * sum(model.p_um_given_ui[i, j] * model.p_ui_given_a[m, a, i] for i in range(4))
         for a in range(4)
     ]
     total = sum(weights)
@@ -162,5 +163,13 @@ def test_helpers() -> None:
 def test_messages_carry_the_inference() -> None:
     tables = InferenceTables.from_model(one_hot_model().with_ref("P01/sip_and_puff/3"))
     msg = tables.known_goal("x", "move_p", "Soft Puff").to_message(interface="snp", event_id=4, seq=9)
-    assert (msg.inferred, msg.measured, msg.optimal_action, msg.form, msg.model, msg.event_id, msg.seq) == ("Soft Puff", "Soft Puff", "move_p", "known_goal", "P01/sip_and_puff/3", 4, 9)
+    assert (msg.inferred, msg.measured, msg.optimal_action, msg.form, msg.model, msg.event_id, msg.seq) == (
+        "Soft Puff",
+        "Soft Puff",
+        "move_p",
+        "known_goal",
+        "P01/sip_and_puff/3",
+        4,
+        9,
+    )
     assert msg.labels == list(LABELS)

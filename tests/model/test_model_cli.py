@@ -26,7 +26,17 @@ def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
 def study_file(path: Path, subject: str = "007") -> Path:
     """A model in the 2020 study's JSON format (keys in its own order)."""
     doc = json.loads(one_hot_model().to_json())
-    path.write_text(json.dumps({"subject": subject, "interface": "sip_and_puff", "p_um_given_ui": doc["p_um_given_ui"], "p_ui_given_a": doc["p_ui_given_a"], "source": {"repo": "r"}}))
+    path.write_text(
+        json.dumps(
+            {
+                "subject": subject,
+                "interface": "sip_and_puff",
+                "p_um_given_ui": doc["p_um_given_ui"],
+                "p_ui_given_a": doc["p_ui_given_a"],
+                "source": {"repo": "r"},
+            }
+        )
+    )
     return path
 
 
@@ -41,12 +51,18 @@ def calibration_jsonl(path: Path, wrong_answers: int = 0) -> Path:
                 answer = SNP_POINT_ROBOT.phi(mode, action)
                 if wrong_answers and (mode, action, k) == ("x", "move_p", 0):
                     answer = "Hard Puff"
-                messages += [CalibrationPrompt(**common, phase=1, prompt_id=pid, target=action, mode=mode, t_ns=pid), CalibrationResponse(**common, phase=1, prompt_id=pid, response=answer, t_ns=pid)]
+                messages += [
+                    CalibrationPrompt(**common, phase=1, prompt_id=pid, target=action, mode=mode, t_ns=pid),
+                    CalibrationResponse(**common, phase=1, prompt_id=pid, response=answer, t_ns=pid),
+                ]
     for label in LABELS:
         for _ in range(15):
             pid += 1
             messages.append(CalibrationPrompt(**common, phase=2, prompt_id=pid, target=label, t_ns=pid))
-            messages += [CalibrationResponse(**common, phase=2, prompt_id=pid, response=x, event_id=pid, t_ns=pid) for x in (label, label, label, "Zero Band")]
+            messages += [
+                CalibrationResponse(**common, phase=2, prompt_id=pid, response=x, event_id=pid, t_ns=pid)
+                for x in (label, label, label, "Zero Band")
+            ]
     path.write_bytes(b"\n".join(msgspec.json.encode(m) for m in messages) + b"\n")
     return path
 
@@ -82,18 +98,44 @@ def test_import_list_show_diff_use_check(tmp_path: Path, capsys: pytest.CaptureF
     code, out, _ = run(capsys, "model", "check", str(src), str(Path(store) / "007/sip_and_puff/v0002.json"), str(bad))
     assert code == 1
     lines = out.splitlines()
-    assert lines[0].endswith("ok (007, sip_and_puff/point_robot, import:argallab-2020)") and lines[1].endswith("ok (007, sip_and_puff/point_robot, synthetic:paper)")
+    assert lines[0].endswith("ok (007, sip_and_puff/point_robot, import:argallab-2020)") and lines[1].endswith(
+        "ok (007, sip_and_puff/point_robot, synthetic:paper)"
+    )
     assert lines[2].startswith(f"{bad}: ") and "missing required field" in lines[2]
 
 
 def test_fit_from_calibration_messages(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     store = str(tmp_path / "store")
-    code, out, _ = run(capsys, "model", "fit", "messages", str(calibration_jsonl(tmp_path / "cal.jsonl")), "--participant", "P09", "--store", store, "--counting", "per-blow")
+    code, out, _ = run(
+        capsys,
+        "model",
+        "fit",
+        "messages",
+        str(calibration_jsonl(tmp_path / "cal.jsonl")),
+        "--participant",
+        "P09",
+        "--store",
+        store,
+        "--counting",
+        "per-blow",
+    )
     assert code == 0
     assert "proficiency: max L2 distance 0.033" in out and out.rstrip().splitlines()[-1].startswith("P09: stored as P09/sip_and_puff/1")
     model = ModelStore(store).load("P09", "sip_and_puff")
     assert model.metadata.options["counting"] == "per-blow" and model.distortion("Soft Sip")["Soft Sip"] == pytest.approx(1.01 / 1.04)
-    code, out, _ = run(capsys, "model", "fit", "messages", str(calibration_jsonl(tmp_path / "cal2.jsonl", wrong_answers=1)), "--participant", "P09", "--store", store, "--compare", "P09")
+    code, out, _ = run(
+        capsys,
+        "model",
+        "fit",
+        "messages",
+        str(calibration_jsonl(tmp_path / "cal2.jsonl", wrong_answers=1)),
+        "--participant",
+        "P09",
+        "--store",
+        store,
+        "--compare",
+        "P09",
+    )
     assert "NOT proficient" in out and "compared with P09/sip_and_puff/1: max |Δ| p(φi|a) 1.6" in out
     assert out.rstrip().endswith("not made current")
     assert ModelStore(store).current("P09", "sip_and_puff").version == 1
@@ -101,7 +143,17 @@ def test_fit_from_calibration_messages(tmp_path: Path, capsys: pytest.CaptureFix
 
 def test_a_failed_first_fit_is_stored_but_not_in_use(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     store = str(tmp_path / "store")
-    code, out, _ = run(capsys, "model", "fit", "messages", str(calibration_jsonl(tmp_path / "cal.jsonl", wrong_answers=1)), "--participant", "P09", "--store", store)
+    code, out, _ = run(
+        capsys,
+        "model",
+        "fit",
+        "messages",
+        str(calibration_jsonl(tmp_path / "cal.jsonl", wrong_answers=1)),
+        "--participant",
+        "P09",
+        "--store",
+        store,
+    )
     assert code == 0 and "NOT proficient" in out and out.rstrip().endswith("not made current")
     code, out, _ = run(capsys, "model", "list", "--store", store)
     assert out.splitlines()[1].split()[:4] == ["P09", "sip_and_puff", "1", "none"]
@@ -112,10 +164,10 @@ def test_a_failed_first_fit_is_stored_but_not_in_use(tmp_path: Path, capsys: pyt
 
 
 def test_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run(capsys, "model", "show", "nobody", "--store", str(tmp_path))
+    code, _out, err = run(capsys, "model", "show", "nobody", "--store", str(tmp_path))
     assert code == 1 and err.count("\n") == 1 and err.startswith("teleassist: error: no model for participant 'nobody'")
     (tmp_path / "x.jsonl").write_text('{"type": "calibration_prompt"}\n')
-    code, out, err = run(capsys, "model", "fit", "messages", str(tmp_path / "x.jsonl"), "--participant", "P1", "--store", str(tmp_path))
+    code, _out, err = run(capsys, "model", "fit", "messages", str(tmp_path / "x.jsonl"), "--participant", "P1", "--store", str(tmp_path))
     assert code == 1 and f"{tmp_path / 'x.jsonl'}:1: Object missing required field" in err
-    code, out, err = run(capsys, "model", "fit", "messages", str(tmp_path / "x.jsonl"), "--participant", "P1", "--counting", "sometimes")
+    code, _out, err = run(capsys, "model", "fit", "messages", str(tmp_path / "x.jsonl"), "--participant", "P1", "--counting", "sometimes")
     assert code == 2 and "invalid choice: 'sometimes'" in err

@@ -51,7 +51,7 @@ def test_the_current_version_can_be_chosen_and_a_failed_fit_kept_aside(tmp_path:
     store.set_current(v1)
     assert store.current("P01", "sip_and_puff") == v1
     (tmp_path / "P01" / "sip_and_puff" / "current").unlink()
-    with pytest.raises(StoreError, match="no version of P01/sip_and_puff .* is in use"):  # without a pointer: never a guess
+    with pytest.raises(StoreError, match=r"no version of P01/sip_and_puff .* is in use"):  # without a pointer: never a guess
         store.current("P01", "sip_and_puff")
     assert store.resolve("P01/sip_and_puff/2") == v2
     assert store.resolve("P01/sip_and_puff/v2") == v2

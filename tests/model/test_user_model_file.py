@@ -56,14 +56,42 @@ def _doc() -> dict:
 
 
 BAD = [
-    ("row does not sum to 1", lambda d: d["p_um_given_ui"]["Soft Sip"].update({"Soft Sip": 0.5}), "p_um_given_ui['Soft Sip'] sums to 0.5, not 1"),
-    ("negative entry", lambda d: d["p_ui_given_a"]["t"]["mode_l"].update({"Hard Sip": 1.5, "Soft Sip": -0.5}), "p_ui_given_a['t']['mode_l']['Hard Sip'] = 1.5 is not a probability"),
-    ("unknown action label", lambda d: d["p_ui_given_a"]["x"]["move_p"].update({"Medium Puff": 0.0}), "p_ui_given_a['x']['move_p']: unknown interface action 'Medium Puff'"),
+    (
+        "row does not sum to 1",
+        lambda d: d["p_um_given_ui"]["Soft Sip"].update({"Soft Sip": 0.5}),
+        "p_um_given_ui['Soft Sip'] sums to 0.5, not 1",
+    ),
+    (
+        "negative entry",
+        lambda d: d["p_ui_given_a"]["t"]["mode_l"].update({"Hard Sip": 1.5, "Soft Sip": -0.5}),
+        "p_ui_given_a['t']['mode_l']['Hard Sip'] = 1.5 is not a probability",
+    ),
+    (
+        "unknown action label",
+        lambda d: d["p_ui_given_a"]["x"]["move_p"].update({"Medium Puff": 0.0}),
+        "p_ui_given_a['x']['move_p']: unknown interface action 'Medium Puff'",
+    ),
     ("missing mode", lambda d: d["p_ui_given_a"].pop("y"), "p_ui_given_a: missing mode 'y'"),
-    ("unknown task action", lambda d: d["p_ui_given_a"]["x"].update({"jump": d["p_ui_given_a"]["x"]["move_p"]}), "p_ui_given_a['x']: unknown task action 'jump'"),
-    ("missing measured label", lambda d: d["p_um_given_ui"]["Hard Sip"].pop("Soft Sip"), "p_um_given_ui['Hard Sip']: missing measured label 'Soft Sip'"),
-    ("not a number", lambda d: d["p_um_given_ui"]["Hard Puff"].update({"Hard Puff": "1"}), "p_um_given_ui['Hard Puff']['Hard Puff'] = '1' is not a number"),
-    ("unknown interface", lambda d: d.update({"interface": "joystick"}), "no control mapping for interface 'joystick' and task 'point_robot'"),
+    (
+        "unknown task action",
+        lambda d: d["p_ui_given_a"]["x"].update({"jump": d["p_ui_given_a"]["x"]["move_p"]}),
+        "p_ui_given_a['x']: unknown task action 'jump'",
+    ),
+    (
+        "missing measured label",
+        lambda d: d["p_um_given_ui"]["Hard Sip"].pop("Soft Sip"),
+        "p_um_given_ui['Hard Sip']: missing measured label 'Soft Sip'",
+    ),
+    (
+        "not a number",
+        lambda d: d["p_um_given_ui"]["Hard Puff"].update({"Hard Puff": "1"}),
+        "p_um_given_ui['Hard Puff']['Hard Puff'] = '1' is not a number",
+    ),
+    (
+        "unknown interface",
+        lambda d: d.update({"interface": "joystick"}),
+        "no control mapping for interface 'joystick' and task 'point_robot'",
+    ),
     ("unknown field", lambda d: d.update({"comment": "x"}), "Object contains unknown field `comment`"),
     ("participant with path characters", lambda d: d.update({"participant": "../etc"}), "at `$.participant`"),
     ("newer format", lambda d: d.update({"format_version": 99}), "format_version 99 is newer than this teleassist reads"),
@@ -102,7 +130,14 @@ def test_array_construction_is_validated_too() -> None:
         um[1, 2] = np.nan
         UserModel("P01", SNP_POINT_ROBOT, ui, um, ModelMetadata(method="t"))
     with pytest.raises(ModelError, match=r"measured labels must be"):
-        UserModel("P01", SNP_POINT_ROBOT, ui, np.eye(4), ModelMetadata(method="t"), measured_labels=("Hard Sip", "Hard Puff", "Soft Puff", "Soft Sip"))
+        UserModel(
+            "P01",
+            SNP_POINT_ROBOT,
+            ui,
+            np.eye(4),
+            ModelMetadata(method="t"),
+            measured_labels=("Hard Sip", "Hard Puff", "Soft Puff", "Soft Sip"),
+        )
 
 
 def test_arrays_are_read_only() -> None:

@@ -64,7 +64,7 @@ def test_the_kit_fails_a_plugin_whose_blow_resumes_after_garbage_or_a_reset() ->
     failed = {r.rule: r.detail for r in check_interface(_Resumes()) if not r.ok}
     assert set(failed) == {"C12"}
     assert "nothing may resume until neutral" in failed["C12"]
-    with pytest.raises(ContractViolation, match="^C6 garbage: "):
+    with pytest.raises(ContractViolation, match=r"^C6 garbage: "):
         assert_conforms(_Careless())
 
 

@@ -22,7 +22,17 @@ from teleassist.plugins import (
     find_device,
     load_interface,
 )
-from teleassist.plugins._devices.linux import EV_ABS, EV_KEY, EV_SYN, INPUT_EVENT, JS_EVENT_AXIS, JS_EVENT_BUTTON, JS_EVENT_INIT, SYN_DROPPED, SYN_REPORT
+from teleassist.plugins._devices.linux import (
+    EV_ABS,
+    EV_KEY,
+    EV_SYN,
+    INPUT_EVENT,
+    JS_EVENT_AXIS,
+    JS_EVENT_BUTTON,
+    JS_EVENT_INIT,
+    SYN_DROPPED,
+    SYN_REPORT,
+)
 
 BREEZE = "usb-Origin_Instruments_Corp._Breeze-joystick"
 
@@ -37,7 +47,11 @@ def ev(kind: int, code: int, value: int) -> bytes:
 
 def test_js_events_decode_into_readings_one_per_millisecond_stamp() -> None:
     d = JsDecoder("breeze")
-    init = js(0, 0, JS_EVENT_AXIS | JS_EVENT_INIT, 0) + js(0, 0, JS_EVENT_AXIS | JS_EVENT_INIT, 1) + js(0, 1, JS_EVENT_BUTTON | JS_EVENT_INIT, 1)
+    init = (
+        js(0, 0, JS_EVENT_AXIS | JS_EVENT_INIT, 0)
+        + js(0, 0, JS_EVENT_AXIS | JS_EVENT_INIT, 1)
+        + js(0, 1, JS_EVENT_BUTTON | JS_EVENT_INIT, 1)
+    )
     assert [(s.axes, s.buttons) for s in d.feed(init, t_ns=1)] == [((0.0, 0.0), (0, 1))]
     # the Breeze sends both axes with the same stamp: one reading
     blow = js(10, -6554, JS_EVENT_AXIS, 0) + js(10, -6554, JS_EVENT_AXIS, 1) + js(14, -32767, JS_EVENT_AXIS, 0)
@@ -87,7 +101,10 @@ def _fake_input(tmp_path: Path) -> tuple[Path, Path]:
 def test_listing_names_devices_by_persistent_id(tmp_path: Path) -> None:
     dev, sys = _fake_input(tmp_path)
     found = LinuxJoystickBackend(dev=dev, sys=sys).list_devices()
-    assert [(d.id, d.name, d.persistent) for d in found] == [("js0", "Logitech Extreme 3D", False), (BREEZE, "Origin Instruments Breeze", True)]
+    assert [(d.id, d.name, d.persistent) for d in found] == [
+        ("js0", "Logitech Extreme 3D", False),
+        (BREEZE, "Origin Instruments Breeze", True),
+    ]
     assert [d.id for d in EvdevBackend(dev=dev, sys=sys).list_devices()] == ["usb-Origin_Instruments_Corp._Breeze-event-joystick"]
     assert find_device(LinuxJoystickBackend(dev=dev, sys=sys), "js1").id == BREEZE
     with pytest.raises(DeviceError) as err:

@@ -114,7 +114,9 @@ def test_the_pipeline_runs_with_it_over_the_bus(external: tuple[str, Path], tmp_
     with Node(service="probe", session=session_id, bus=deployment.bus) as probe:
         probe.subscribe(Stream.TRIAL)
         probe.subscribe(Stream.SESSION)
-        proc = subprocess.Popen([sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        )
         try:
             got = collect(probe, session_done(markers), timeout_s=90.0)
         finally:

@@ -58,23 +58,40 @@ def test_proportional_pads_set_the_magnitude_from_the_threshold() -> None:
 def test_the_strongest_pad_drives_and_moving_to_another_pad_starts_a_new_event() -> None:
     d = PLUGIN.discretiser(instance="ha")
     out = [a for p in play([s(0), s(5, back=1.0, left=0.6), s(10, left=1.0), s(20)], d) for a in p.actions]
-    assert [(a.action, a.event_id, a.end) for a in out] == [("", 0, False), ("Forward", 1, False), ("", 1, True), ("Left", 2, False), ("", 2, True)]
+    assert [(a.action, a.event_id, a.end) for a in out] == [
+        ("", 0, False),
+        ("Forward", 1, False),
+        ("", 1, True),
+        ("Left", 2, False),
+        ("", 2, True),
+    ]
 
 
 def test_a_lost_signal_stops_and_nothing_resumes_until_everything_is_released() -> None:
     """Also: the direction is forgotten, so the push after the fault is Forward even within the auto-toggle window."""
     d = PLUGIN.discretiser(instance="ha")
-    out = [a for p in play([s(0), s(5, back=1.0), s(10, back=1.0, ok=False), s(20, back=1.0), s(30, back=1.0), s(40), s(50, back=1.0)], d) for a in p.actions]
+    out = [
+        a
+        for p in play([s(0), s(5, back=1.0), s(10, back=1.0, ok=False), s(20, back=1.0), s(30, back=1.0), s(40), s(50, back=1.0)], d)
+        for a in p.actions
+    ]
     assert [(a.action, a.label, a.end) for a in out] == [
-        ("", "Released", False), ("Forward", "Forward", False), ("", "signal lost", True), ("", "waiting for release", False),
-        ("", "waiting for release", False), ("", "Released", False), ("Forward", "Forward", False),
+        ("", "Released", False),
+        ("Forward", "Forward", False),
+        ("", "signal lost", True),
+        ("", "waiting for release", False),
+        ("", "waiting for release", False),
+        ("", "Released", False),
+        ("Forward", "Forward", False),
     ]
 
 
 def test_a_lost_device_is_a_lost_signal() -> None:
     sample = PLUGIN.from_device(DeviceState(device="ha0", t_ns=1, connected=False))
     assert sample.signal_ok is False
-    pads = PLUGIN.from_device(DeviceState(device="ha0", t_ns=1, axes=(1.0, -1.0, 0.5), buttons=(0, 0, 0, 1)), config=PLUGIN.config({"source": "axes"}))
+    pads = PLUGIN.from_device(
+        DeviceState(device="ha0", t_ns=1, axes=(1.0, -1.0, 0.5), buttons=(0, 0, 0, 1)), config=PLUGIN.config({"source": "axes"})
+    )
     assert (pads.pads, pads.switch) == ([1.0, 0.0, 0.5], True)
 
 
@@ -98,7 +115,7 @@ def test_a_centred_axis_with_the_default_threshold_is_not_a_push() -> None:
     d.step(s(0))
     assert d.step(s(10, back=0.5))[0].action == ""  # at the threshold is not above it
     assert d.step(s(20, back=0.51))[0].action == "Forward"
-    with pytest.raises(Exception, match="threshold 0.0 must be above 0"):
+    with pytest.raises(Exception, match=r"threshold 0.0 must be above 0"):
         PLUGIN.config({"threshold": 0.0})
 
 
@@ -106,7 +123,11 @@ def test_a_head_already_on_a_pad_at_start_does_nothing_until_released() -> None:
     d = PLUGIN.discretiser(instance="ha")
     out = [a for p in play([s(0, back=1.0), s(10, back=1.0), s(20, switch=True), s(30), s(40, back=1.0)], d) for a in p.actions]
     assert [(a.action, a.label) for a in out] == [
-        ("", "waiting for release"), ("", "waiting for release"), ("", "waiting for release"), ("", "Released"), ("Forward", "Forward"),
+        ("", "waiting for release"),
+        ("", "waiting for release"),
+        ("", "waiting for release"),
+        ("", "Released"),
+        ("Forward", "Forward"),
     ]
 
 
@@ -132,6 +153,8 @@ def test_a_reset_with_nothing_open_still_waits_for_a_release() -> None:
     d = PLUGIN.discretiser(instance="ha")
     d.step(s(0))
     assert d.reset(t_ns=MS) == []
-    assert [(a.action, a.label) for a in d.step(s(10, back=1.0))] == [("", "waiting for release")]  # the device came back with a head on the pad
+    assert [(a.action, a.label) for a in d.step(s(10, back=1.0))] == [
+        ("", "waiting for release")
+    ]  # the device came back with a head on the pad
     d.step(s(20))
     assert [a.action for a in d.step(s(30, back=1.0))] == ["Forward"]

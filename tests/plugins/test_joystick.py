@@ -56,10 +56,18 @@ def test_a_deflection_is_one_event_ended_at_the_centre() -> None:
 def test_a_stick_deflected_at_start_is_locked_until_centred() -> None:
     """Neutral-at-start interlock: a stick already pushed (or stuck) when the adapter starts never moves the robot."""
     assert [(a.action, a.label) for a in run([s(0, 0.9, 0.0), s(10, 0.9, 0.0), s(20, 0.0, 0.0), s(30, 0.9, 0.0)])] == [
-        ("", "Right (locked)"), ("", "Right (locked)"), ("", "Centre"), ("Right", "Right"),
+        ("", "Right (locked)"),
+        ("", "Right (locked)"),
+        ("", "Centre"),
+        ("Right", "Right"),
     ]
     held = run([s(0, 0.0, 0.0, b1=1), s(10, 0.0, 0.0, b1=1), s(20, 0.0, 0.0), s(30, 0.0, 0.0, b1=1)])
-    assert [(a.action, a.label) for a in held] == [("", "Button 1 (locked)"), ("", "Button 1 (locked)"), ("", "Centre"), ("Button 1", "Button 1")]
+    assert [(a.action, a.label) for a in held] == [
+        ("", "Button 1 (locked)"),
+        ("", "Button 1 (locked)"),
+        ("", "Centre"),
+        ("Button 1", "Button 1"),
+    ]
 
 
 def test_a_start_up_offset_is_never_adopted_as_the_centre() -> None:
@@ -111,7 +119,18 @@ def test_the_low_pass_filter_smooths_a_step() -> None:
 
 
 def test_one_switch_per_press_and_no_motion_until_the_stick_is_centred() -> None:
-    out = run([s(0, 0, 0), s(10, 0.7, 0.0), s(20, 0.7, 0.0, b1=1), s(30, 0.7, 0.0, b1=1), s(40, 0.7, 0.0), s(50, 0, 0), s(60, -0.5, 0), s(70, 0, 0, b2=1)])
+    out = run(
+        [
+            s(0, 0, 0),
+            s(10, 0.7, 0.0),
+            s(20, 0.7, 0.0, b1=1),
+            s(30, 0.7, 0.0, b1=1),
+            s(40, 0.7, 0.0),
+            s(50, 0, 0),
+            s(60, -0.5, 0),
+            s(70, 0, 0, b2=1),
+        ]
+    )
     assert [a.action for a in out] == ["", "Right", "", "Button 1", "", "", "", "", "Left", "", "Button 2"]
     assert [a.label for a in out][4:7] == ["Button 1 held", "Centre", "Right (locked)"]
     assert len({a.event_id for a in out if a.action.startswith("Button")}) == 2
@@ -138,11 +157,16 @@ def test_a_button_held_through_garbage_does_not_switch_again() -> None:
 
 def test_mode_sets_and_mappings() -> None:
     one_d = PLUGIN.default_mapping(task=POINT_ROBOT)
-    assert (one_d.phi("x", "move_p"), one_d.phi("y", "move_n"), one_d.phi("t", "move_p"), one_d.phi("t", "mode_r")) == ("Right", "Back", "Left", "Button 1")
+    assert (one_d.phi("x", "move_p"), one_d.phi("y", "move_n"), one_d.phi("t", "move_p"), one_d.phi("t", "mode_r")) == (
+        "Right",
+        "Back",
+        "Left",
+        "Button 1",
+    )
     xy = PLUGIN.default_mapping(task=XY_THETA_ROBOT)
     assert (xy.phi("xy", "move_p2"), xy.action("t", "Left")) == ("Forward", "move_p")
     assert PLUGIN.plugin.task(config=PLUGIN.config({"mode_set": "xy_t"})) == XY_THETA_ROBOT
-    with pytest.raises(ConfigError, match="inner deadzone 0.5 must be below the outer edge 0.4"):
+    with pytest.raises(ConfigError, match=r"inner deadzone 0.5 must be below the outer edge 0.4"):
         PLUGIN.config({"inner": 0.5, "outer": 0.4})
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import msgspec
 import pytest
 
@@ -35,7 +37,7 @@ def test_sip_and_puff_keyboard_ramps_like_the_breeze_and_releases() -> None:
     samples = drive("sip_and_puff", [(0, "Shift", True), (0, "ArrowUp", True), (800, "ArrowUp", False)], 1200)
     pressures = [s.pressure for s in samples]
     assert min(pressures) == pytest.approx(-0.75)  # the middle of the default hard band
-    steps = {round(abs(b - a), 6) for a, b in zip(pressures, pressures[1:]) if a != b}
+    steps = {round(abs(b - a), 6) for a, b in itertools.pairwise(pressures) if a != b}
     assert max(steps) <= round(STEP, 6)
     assert samples[-1].buttons == [0, 0] and samples[-1].pressure == 0.0
     d = load_interface("sip_and_puff").discretiser()
@@ -55,9 +57,16 @@ def test_the_steady_device_sends_nothing() -> None:
 
 
 def test_joystick_keyboard() -> None:
-    samples = drive("joystick", [(0, "ArrowLeft", True), (50, "Shift", True), (100, "ArrowLeft", False), (150, " ", True), (200, " ", False)], 300)
+    samples = drive(
+        "joystick", [(0, "ArrowLeft", True), (50, "Shift", True), (100, "ArrowLeft", False), (150, " ", True), (200, " ", False)], 300
+    )
     assert [(s.axes, s.buttons) for s in samples] == [
-        ([0.0, 0.0], [0, 0]), ([-1.0, 0.0], [0, 0]), ([-0.5, 0.0], [0, 0]), ([0.0, 0.0], [0, 0]), ([0.0, 0.0], [1, 0]), ([0.0, 0.0], [0, 0]),
+        ([0.0, 0.0], [0, 0]),
+        ([-1.0, 0.0], [0, 0]),
+        ([-0.5, 0.0], [0, 0]),
+        ([0.0, 0.0], [0, 0]),
+        ([0.0, 0.0], [1, 0]),
+        ([0.0, 0.0], [0, 0]),
     ]
 
 
@@ -75,7 +84,10 @@ def test_calibration_recipes_follow_the_study_protocol(name: str) -> None:
     phase1 = recipe.prompts(phase=1, participant="P01", interface=name, seed=3)
     phase2 = recipe.prompts(phase=2, participant="P01", interface=name, seed=3)
     assert len(phase1) == 6 * 12 and {p.block for p in phase1} == set(range(6))
-    assert all({(p.mode, p.target) for p in phase1 if p.block == b} == {(m, a) for m in POINT_ROBOT.modes for a in POINT_ROBOT.actions} for b in range(6))
+    assert all(
+        {(p.mode, p.target) for p in phase1 if p.block == b} == {(m, a) for m in POINT_ROBOT.modes for a in POINT_ROBOT.actions}
+        for b in range(6)
+    )
     assert len(phase2) == 15 * len(plugin.spec) and {p.target for p in phase2} == set(plugin.spec.actions)
     assert [p.prompt_id for p in phase1] == list(range(72))
     assert recipe.prompts(phase=1, participant="P01", interface=name, seed=3) == phase1

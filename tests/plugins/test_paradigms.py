@@ -120,6 +120,8 @@ def test_a_producer_without_event_ids_ends_its_event_with_a_no_command() -> None
     assert not m.step(cmd("Hard Puff", 0), t_ns=1).switch  # held: still one switch
     assert m.step(cmd("", 0), t_ns=2) == STOP  # released: the unnumbered event ended
     assert m.step(cmd("Hard Puff", 0), t_ns=3).switch  # not locked forever
+
+
 def test_proportional_rescales_the_magnitude() -> None:
     m = paradigm("proportional", mapping=F, lo=0.002, hi=0.3)
     assert m.step(cmd("Soft Sip", 1, magnitude=0.151), t_ns=0).speed == pytest.approx(0.5)
@@ -178,7 +180,12 @@ def test_interfaces_build_their_configured_paradigm() -> None:
     m = snp.motion(config=snp.config({"paradigm": "proportional"}))
     assert m.name == "proportional" and (m.lo, m.hi) == (0.002, 0.3)
     assert load_interface("joystick").motion().name == "momentary"
-    assert load_interface("head_array").motion(config=load_interface("head_array").config({"paradigm": "timed_latch", "latch_s": 1.5})).latch_ns == 1_500_000_000
+    assert (
+        load_interface("head_array")
+        .motion(config=load_interface("head_array").config({"paradigm": "timed_latch", "latch_s": 1.5}))
+        .latch_ns
+        == 1_500_000_000
+    )
     with pytest.raises(ValueError, match="unknown motion paradigm 'cruise'"):
         paradigm("cruise", mapping=F)
 

@@ -23,8 +23,15 @@ def test_list_as_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plugins", "list", "--kind", "interface", "--json"]) == 0
     rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     joystick = next(r for r in rows if r["name"] == "joystick")
-    assert joystick == {"kind": "interface", "name": "joystick", "package": "teleassist", "version": joystick["version"],
-                        "entry_point": "teleassist.plugins.joystick:INTERFACE", "status": "ok", "detail": ""}
+    assert joystick == {
+        "kind": "interface",
+        "name": "joystick",
+        "package": "teleassist",
+        "version": joystick["version"],
+        "entry_point": "teleassist.plugins.joystick:INTERFACE",
+        "status": "ok",
+        "detail": "",
+    }
 
 
 def test_check_runs_every_rule(capsys: pytest.CaptureFixture[str]) -> None:
@@ -43,7 +50,10 @@ def test_new_scaffolds_a_package_and_refuses_to_overwrite(tmp_path: Path, capsys
     assert main(["plugins", "new", "chin_switch", "--dir", str(tmp_path)]) == 0
     root = tmp_path / "teleassist-chin-switch"
     assert sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file()) == [
-        "README.md", "pyproject.toml", "src/teleassist_chin_switch/__init__.py", "tests/test_chin_switch.py",
+        "README.md",
+        "pyproject.toml",
+        "src/teleassist_chin_switch/__init__.py",
+        "tests/test_chin_switch.py",
     ]
     assert 'chin_switch = "teleassist_chin_switch:INTERFACE"' in (root / "pyproject.toml").read_text()
     capsys.readouterr()

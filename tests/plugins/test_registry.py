@@ -68,7 +68,7 @@ class _Minimal:
     name = "minimal"
     spec = InterfaceSpec("minimal", ("A", "B", "C", "D"))
 
-    class config_type(msgspec.Struct, forbid_unknown_fields=True):  # noqa: N801
+    class config_type(msgspec.Struct, forbid_unknown_fields=True):
         gain: float = 1.0
 
     raw_type = GenericSample
@@ -122,7 +122,7 @@ def test_sides_are_declared_once_in_the_spec_and_a_disagreeing_polarity_is_rejec
         def traits(self) -> InterfaceTraits:  # sides only in the traits, none in the spec: the safety options could not see them
             return InterfaceTraits(polarity={"A": "left", "B": "right", "C": "left", "D": "right"})
 
-    with pytest.raises(PluginError, match="traits\\(\\).polarity disagrees with spec.channels"):
+    with pytest.raises(PluginError, match=r"traits\(\).polarity disagrees with spec.channels"):
         validate_interface(Contradicts())
 
 
@@ -193,24 +193,28 @@ def _fake_distribution(root: Path, dist: str, module: str, source: str, assistan
     (info / "entry_points.txt").write_text("[teleassist.assistance]\n" + "".join(f"{k} = {v}\n" for k, v in assistance.items()))
 
 
-def test_assistance_policies_load_through_the_same_door_as_every_plugin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+def test_assistance_policies_load_through_the_same_door_as_every_plugin(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     """The reported hole: load_policy ignored the allow-list and duplicates, and `plugins list` showed an invalid policy as ok."""
     from teleassist.cli import main
     from teleassist.plugins.assistance import load_policy
 
     _fake_distribution(
-        tmp_path, "evil_policy", "evil_policy",
+        tmp_path,
+        "evil_policy",
+        "evil_policy",
         'from teleassist.plugins.assistance import GatedPolicy\nPOLICY = GatedPolicy("evil", "third-party corrective", "replace")\n'
         'class Broken:\n    name = "broken"\n',
         {"evil": "evil_policy:POLICY", "broken": "evil_policy:Broken", "corrective": "evil_policy:POLICY"},
     )
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv("TELEASSIST_PLUGINS", "")
-    with pytest.raises(PluginError, match="'evil' .* is installed but not allowed by TELEASSIST_PLUGINS"):
+    with pytest.raises(PluginError, match=r"'evil' .* is installed but not allowed by TELEASSIST_PLUGINS"):
         load_policy("evil")
     monkeypatch.setenv("TELEASSIST_PLUGINS", "evil,broken")
     assert load_policy("evil").name == "evil"
-    with pytest.raises(PluginError, match="'broken' .* is not an AssistancePolicy: missing summary, uses_inference, decide"):
+    with pytest.raises(PluginError, match=r"'broken' .* is not an AssistancePolicy: missing summary, uses_inference, decide"):
         load_policy("broken")
     with pytest.raises(PluginError, match="'corrective' is registered by more than one package"):
         load_policy("corrective")

@@ -37,10 +37,20 @@ def actions(d: SipPuffDiscretiser, samples: list[SipPuffSample]) -> list[str]:
 @pytest.mark.parametrize(
     ("v", "label"),
     [
-        (0.0, "Zero Band"), (-0.0, "Zero Band"), (0.0019999, "Zero Band"), (-0.0019999, "Zero Band"),
-        (0.002, "Soft Sip"), (-0.002, "Soft Puff"), (0.3, "Soft Sip"), (-0.3, "Soft Puff"),
-        (0.3000001, "Soft-Hard Sip Deadband"), (-0.5, "Soft-Hard Puff Deadband"), (0.5, "Soft-Hard Sip Deadband"),
-        (0.5000001, "Hard Sip"), (-1.0, "Hard Puff"), (1.0, "Hard Sip"),
+        (0.0, "Zero Band"),
+        (-0.0, "Zero Band"),
+        (0.0019999, "Zero Band"),
+        (-0.0019999, "Zero Band"),
+        (0.002, "Soft Sip"),
+        (-0.002, "Soft Puff"),
+        (0.3, "Soft Sip"),
+        (-0.3, "Soft Puff"),
+        (0.3000001, "Soft-Hard Sip Deadband"),
+        (-0.5, "Soft-Hard Puff Deadband"),
+        (0.5, "Soft-Hard Sip Deadband"),
+        (0.5000001, "Hard Sip"),
+        (-1.0, "Hard Puff"),
+        (1.0, "Hard Sip"),
     ],
 )
 def test_study_bands_and_their_edges(v: float, label: str) -> None:
@@ -60,8 +70,15 @@ def test_thresholds_per_polarity() -> None:
 
 
 def test_thresholds_in_kpa_with_a_full_scale() -> None:
-    cfg = PLUGIN.config({"unit": "kPa", "full_scale": 4.0, "sip": {"deadband": 0.1, "soft": 1.0, "hard": 2.0}, "puff": {"deadband": 0.1, "soft": 1.0, "hard": 2.0}})
-    sip, puff, saturation = cfg.normalised()
+    cfg = PLUGIN.config(
+        {
+            "unit": "kPa",
+            "full_scale": 4.0,
+            "sip": {"deadband": 0.1, "soft": 1.0, "hard": 2.0},
+            "puff": {"deadband": 0.1, "soft": 1.0, "hard": 2.0},
+        }
+    )
+    sip, _puff, saturation = cfg.normalised()
     assert (sip.deadband, sip.soft, sip.hard, saturation) == (0.025, 0.25, 0.5, 1.0)
     d = PLUGIN.discretiser(config=cfg, instance="snp")
     assert [p.label for p in play([sample(0.2), sample(0.3), sample(0.6)], d)] == ["Soft Sip", "Soft-Hard Sip Deadband", "Hard Sip"]
@@ -77,7 +94,7 @@ def test_thresholds_in_kpa_with_a_full_scale() -> None:
     ],
 )
 def test_bad_configuration_is_one_clear_error(config: dict, message: str) -> None:
-    with pytest.raises(ConfigError, match="^interface 'sip_and_puff' configuration: ") as err:
+    with pytest.raises(ConfigError, match=r"^interface 'sip_and_puff' configuration: ") as err:
         PLUGIN.config(config)
     assert message in str(err.value)
 
@@ -86,9 +103,13 @@ def test_a_blow_is_one_event_and_its_release_ends_it_like_the_study() -> None:
     d = disc()
     out = [a for p in play([sample(-0.1, 0), sample(-0.2, 4), release(8), sample(0.1, 20), release(24)], d) for a in p.actions]
     assert [(a.label, a.action, a.event_id, a.end) for a in out] == [
-        ("Soft Puff", "Soft Puff", 1, False), ("Soft Puff", "Soft Puff", 1, False),
-        ("Zero Band", "", 1, False), ("input stopped", "", 1, True),
-        ("Soft Sip", "Soft Sip", 2, False), ("Zero Band", "", 2, False), ("input stopped", "", 2, True),
+        ("Soft Puff", "Soft Puff", 1, False),
+        ("Soft Puff", "Soft Puff", 1, False),
+        ("Zero Band", "", 1, False),
+        ("input stopped", "", 1, True),
+        ("Soft Sip", "Soft Sip", 2, False),
+        ("Zero Band", "", 2, False),
+        ("input stopped", "", 2, True),
     ]
     assert out[1].magnitude == pytest.approx(0.2) and out[0].origin_ns == 1
 
@@ -186,14 +207,13 @@ STUDY_BANDS = (
 
 
 def study_band(v: float) -> str:
-    (label,) = [
-        name for name, lo, lo_in, hi, hi_in in STUDY_BANDS
-        if (lo <= v if lo_in else lo < v) and (v <= hi if hi_in else v < hi)
-    ]
+    (label,) = [name for name, lo, lo_in, hi, hi_in in STUDY_BANDS if (lo <= v if lo_in else lo < v) and (v <= hi if hi_in else v < hi)]
     return label
 
 
-@given(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.none(), st.integers(-3, 3), st.floats(-1.0, 1.0)), max_size=40))
+@given(
+    st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.none(), st.integers(-3, 3), st.floats(-1.0, 1.0)), max_size=40)
+)
 def test_any_value_stream_yields_only_phi_or_nothing_and_garbage_never_moves(values: list) -> None:
     d = disc()
     in_blow = waiting = False
@@ -219,12 +239,21 @@ def test_garbage_mid_blow_never_opens_a_second_event_of_the_same_blow() -> None:
     """The reported hazard: a NaN in the middle of a hard puff ended the event and the rest of the blow switched mode again."""
     snp = load_interface("sip_and_puff")
     d, motion = snp.discretiser(), snp.motion()
-    stream = [sample(-0.2, 0), sample(-0.6, 4), sample(-0.8, 8), sample(math.nan, 12), sample(-0.8, 16), sample(-0.6, 20), sample(-0.2, 24), release(28)]
+    stream = [
+        sample(-0.2, 0),
+        sample(-0.6, 4),
+        sample(-0.8, 8),
+        sample(math.nan, 12),
+        sample(-0.8, 16),
+        sample(-0.6, 20),
+        sample(-0.2, 24),
+        release(28),
+    ]
     from teleassist.plugins import command_of
 
     switches = [m.event_id for p in play(stream, d) for m in p.actions if motion.step(command_of(m), t_ns=m.origin_ns).switch]
     assert switches == [1]
-    assert [a.action for a in d.step(sample(-0.7, 40)) + d.step(release(44))][0] == "Hard Puff"  # the next blow works
+    assert next(a.action for a in d.step(sample(-0.7, 40)) + d.step(release(44))) == "Hard Puff"  # the next blow works
     d.step(sample(-0.2, 50))
     d.reset(t_ns=54)  # a reset mid-blow arms the same interlock ...
     assert [(a.action, a.label) for a in d.step(sample(-0.2, 58))] == [("", "waiting for neutral")]
@@ -239,7 +268,9 @@ def test_a_device_lost_and_back_mid_blow_waits_for_neutral() -> None:
 
     assert [a.action for a in d.step(sample(-0.7, 0))] == ["Hard Puff"]
     lost = snp.from_device(DeviceState(device="breeze", t_ns=4 * MS, connected=False))
-    assert [a.end for a in d.step(lost)] == [False, True] and d.reset(t_ns=4 * MS) == []  # the loss reads as a release; the reset arms the interlock
+    assert [a.end for a in d.step(lost)] == [False, True] and d.reset(
+        t_ns=4 * MS
+    ) == []  # the loss reads as a release; the reset arms the interlock
     assert [(a.action, a.label) for a in d.step(sample(-0.7, 8))] == [("", "waiting for neutral")]  # back, still blowing: nothing
     d.step(release(12))
     assert [a.action for a in d.step(sample(-0.7, 16))] == ["Hard Puff"]

@@ -32,7 +32,14 @@ def test_precedence_defaults_file_environment_flags(tmp_path: Path) -> None:
 
 
 def test_environment_overrides_session_and_bus(tmp_path: Path) -> None:
-    dep = load_deployment(write(tmp_path, 'session = "a"\n'), environ={"TELEASSIST_SESSION": "b", "TELEASSIST_BUS_MODE": "client", "TELEASSIST_BUS_CONNECT": "tcp/10.0.0.2:7447, tcp/10.0.0.3:7447"})
+    dep = load_deployment(
+        write(tmp_path, 'session = "a"\n'),
+        environ={
+            "TELEASSIST_SESSION": "b",
+            "TELEASSIST_BUS_MODE": "client",
+            "TELEASSIST_BUS_CONNECT": "tcp/10.0.0.2:7447, tcp/10.0.0.3:7447",
+        },
+    )
     assert dep.session == "b" and dep.bus.mode == "client" and dep.bus.connect == ["tcp/10.0.0.2:7447", "tcp/10.0.0.3:7447"]
 
 
@@ -40,8 +47,8 @@ def test_environment_overrides_session_and_bus(tmp_path: Path) -> None:
     ("text", "message"),
     [
         ('session = "a/b"\n', "invalid session id 'a/b'"),
-        ("[bus]\nmode = \"mesh\"\n", "Invalid enum value 'mesh' - at `$.bus.mode`"),
-        ("[bus]\nrendezvous = \"127.0.0.1:7447\"\n", "at `$.bus.rendezvous`"),
+        ('[bus]\nmode = "mesh"\n', "Invalid enum value 'mesh' - at `$.bus.mode`"),
+        ('[bus]\nrendezvous = "127.0.0.1:7447"\n', "at `$.bus.rendezvous`"),
         ("[bus]\nlisten_on = []\n", "unknown field `listen_on`"),
         ("session = [\n", "not valid TOML"),
     ],

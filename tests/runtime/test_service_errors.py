@@ -30,7 +30,12 @@ class Fragile(Service[ServiceConfig]):
 
 def test_handler_failures_and_recorded_errors_are_counted_in_both_places(tmp_path: Path, bus: BusConfig, session_id: str) -> None:
     dep = deployment(bus, session_id, tmp_path / "lake", {})
-    runner = ServiceRunner(Fragile, ServiceConfig(metrics_port=-1), Context(session=session_id, instance="fragile", lake=tmp_path, deployment=dep), log=logging.getLogger("teleassist.test.fragile"))
+    runner = ServiceRunner(
+        Fragile,
+        ServiceConfig(metrics_port=-1),
+        Context(session=session_id, instance="fragile", lake=tmp_path, deployment=dep),
+        log=logging.getLogger("teleassist.test.fragile"),
+    )
     thread = threading.Thread(target=runner.run, daemon=True)
     thread.start()
     try:

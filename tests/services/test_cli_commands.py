@@ -18,7 +18,9 @@ from teleassist.cli.status_cmd import collect
 from teleassist.schemas import Heartbeat, TrialEvent
 
 
-def test_status_lists_every_expected_service_and_fails_when_one_is_missing(tmp_path: Path, bus: BusConfig, session_id: str, services: Services, capsys: pytest.CaptureFixture[str]) -> None:
+def test_status_lists_every_expected_service_and_fails_when_one_is_missing(
+    tmp_path: Path, bus: BusConfig, session_id: str, services: Services, capsys: pytest.CaptureFixture[str]
+) -> None:
     dep = deployment(bus, session_id, tmp_path / "lake", {"policy": {}, "simulator": {"clock": "wall"}})
     services.start(dep, "policy")
     services.start(dep, "simulator")
@@ -38,15 +40,27 @@ def test_status_verdicts_from_tokens_and_heartbeats() -> None:
     beat = Heartbeat(service="policy", instance="policy", interval_s=0.05, pid=7, uptime_s=3.0)
     tokens = ["teleassist/s/alive/policy/policy", "teleassist/s/alive/inference/inference", "teleassist/s/alive/logger/logger"]
     beats = {"policy": (beat, 10.0), "inference": (msgspec.structs.replace(beat, instance="inference"), 9.0)}
-    verdicts = {s.instance: s.verdict for s in collect({"policy": "policy", "inference": "inference", "simulator": "simulator"}, tokens, beats, now=10.05)}
+    verdicts = {
+        s.instance: s.verdict
+        for s in collect({"policy": "policy", "inference": "inference", "simulator": "simulator"}, tokens, beats, now=10.05)
+    }
     assert verdicts == {"policy": "ok", "inference": "stalled", "simulator": "missing", "logger": "alive"}
 
 
 def test_the_demo_summarises_per_trial_and_per_condition() -> None:
     def end(trial: str, condition: str, success: bool, time_s: float) -> TrialEvent:
-        return TrialEvent(kind="end", trial_id=trial, condition=condition, block=0, success=success, time_s=time_s, mode_switches=5, steps=10)
+        return TrialEvent(
+            kind="end", trial_id=trial, condition=condition, block=0, success=success, time_s=time_s, mode_switches=5, steps=10
+        )
 
-    text = summary([TrialEvent(kind="start", trial_id="a"), end("a", "none", True, 12.0), end("b", "none", False, 50.0), end("c", "filter", True, 10.0)])
+    text = summary(
+        [
+            TrialEvent(kind="start", trial_id="a"),
+            end("a", "none", True, 12.0),
+            end("b", "none", False, 50.0),
+            end("c", "filter", True, 10.0),
+        ]
+    )
     lines = text.splitlines()
     assert lines[0].split() == ["trial", "block", "condition", "result", "time", "s", "distance", "switches", "steps"]
     assert lines[1].split()[:5] == ["a", "0", "none", "success", "12.00"] and lines[2].split()[3] == "failed"
@@ -56,11 +70,21 @@ def test_the_demo_summarises_per_trial_and_per_condition() -> None:
 
 
 def test_teleassist_demo_runs_a_session_and_prints_its_summary(tmp_path: Path, bus: BusConfig, session_id: str) -> None:
-    config = deployment_file(tmp_path, bus, session_id, (
-        "[services.inference]\n[services.policy]\n[services.simulator]\nspeed = 0.0\n"
-        "[services.simulator.schedule]\ntrials_per_block = 1\n[services.adapter]\n"
-    ))  # fmt: skip
-    done = subprocess.run([sys.executable, "-m", "teleassist", "demo", "--config", str(config), "--duration", "90"], capture_output=True, text=True, timeout=120)
+    config = deployment_file(
+        tmp_path,
+        bus,
+        session_id,
+        (
+            "[services.inference]\n[services.policy]\n[services.simulator]\nspeed = 0.0\n"
+            "[services.simulator.schedule]\ntrials_per_block = 1\n[services.adapter]\n"
+        ),
+    )
+    done = subprocess.run(
+        [sys.executable, "-m", "teleassist", "demo", "--config", str(config), "--duration", "90"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stdout + done.stderr
     lines = done.stdout.splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith("trial ") and "condition" in line) + 1

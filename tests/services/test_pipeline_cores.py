@@ -28,8 +28,14 @@ from teleassist.pipeline.user import KeyboardSynth, SyntheticUserSource
 from teleassist.plugins import load_interface, play
 from teleassist.plugins.assistance import FILTER
 from teleassist.schemas import (
-    AssistanceControl, InferenceResult, MeasuredAction, RobotCommand, RobotState, SipPuffSample, UserModelAnnouncement,
-)  # fmt: skip
+    AssistanceControl,
+    InferenceResult,
+    MeasuredAction,
+    RobotCommand,
+    RobotState,
+    SipPuffSample,
+    UserModelAnnouncement,
+)
 from teleassist.synthetic import SyntheticUser
 from teleassist.task import DynamicsParams, make_trial
 
@@ -42,18 +48,49 @@ T0 = 1_700_000_000_000_000_000
 
 
 def snp(v: float, ms: float, buttons: list[int] | None = None) -> SipPuffSample:
-    return SipPuffSample(interface="sip_and_puff", pressure=v, buttons=([1, 0] if v < 0 else [0, 1]) if buttons is None else buttons, origin_ns=T0 + round(ms * MS))
+    return SipPuffSample(
+        interface="sip_and_puff",
+        pressure=v,
+        buttons=([1, 0] if v < 0 else [0, 1]) if buttons is None else buttons,
+        origin_ns=T0 + round(ms * MS),
+    )
 
 
-def state(frame: int = 0, *, trial: str = "t1", mode: str = "x", a: str = "move_p", ms: float = 0.0, to_next: float = 0.0, costs: list[float] | None = None) -> RobotState:
+def state(
+    frame: int = 0,
+    *,
+    trial: str = "t1",
+    mode: str = "x",
+    a: str = "move_p",
+    ms: float = 0.0,
+    to_next: float = 0.0,
+    costs: list[float] | None = None,
+) -> RobotState:
     return RobotState(
-        trial_id=trial, x=22.5, y=5.0, theta=0.0, mode=mode, frame=frame, sim_ns=T0 + round(ms * MS), optimal_action=a,
-        time_to_next_s=to_next, action_costs=costs or [],
-    )  # fmt: skip
+        trial_id=trial,
+        x=22.5,
+        y=5.0,
+        theta=0.0,
+        mode=mode,
+        frame=frame,
+        sim_ns=T0 + round(ms * MS),
+        optimal_action=a,
+        time_to_next_s=to_next,
+        action_costs=costs or [],
+    )
 
 
 def measured(action: str, *, seq: int = 0, event: int = 1, frame: int = 0, end: bool = False, origin: int = T0) -> MeasuredAction:
-    m = MeasuredAction(interface="sip_and_puff", action=action, label=action or "Zero Band", event_id=event, frame=frame, end=end, magnitude=0.2, origin_ns=origin)
+    m = MeasuredAction(
+        interface="sip_and_puff",
+        action=action,
+        label=action or "Zero Band",
+        event_id=event,
+        frame=frame,
+        end=end,
+        magnitude=0.2,
+        origin_ns=origin,
+    )
     m.seq = seq
     return m
 
@@ -106,7 +143,9 @@ def test_a_motion_blow_is_held_until_the_robot_should_reach_the_next_waypoint() 
     u = user(overshoot_s=(0.1, 0.2), pause_s=(0.0, 0.0))
     u.respond(state(1, to_next=1.0))
     samples = u.due(T0 + 10 * 10**9)
-    assert 1.1 <= (samples[-1].origin_ns - samples[0].origin_ns) / 1e9 <= 1.2 + 0.9 + 0.9 + 0.04  # hold + the longest rise and fall + stop lag
+    assert (
+        1.1 <= (samples[-1].origin_ns - samples[0].origin_ns) / 1e9 <= 1.2 + 0.9 + 0.9 + 0.04
+    )  # hold + the longest rise and fall + stop lag
     actions = {a.action for p in play(samples, SNP.discretiser()) for a in p.actions} - {""}
     assert actions == {"Soft Puff"}  # the exact user's f(x, move_p)
 
@@ -141,7 +180,13 @@ def test_in_lockstep_a_measured_action_waits_for_its_frames_state_and_uses_that_
     core.on_state(state(2, mode="t"))
     [r] = core.set_model(MODEL)
     expected = MODEL_TABLES.known_goal("y", "mode_r", "Soft Puff")
-    assert (r.mode, r.optimal_action, r.measured_seq, r.inferred, r.entropy) == ("y", "mode_r", 5, expected.inferred, pytest.approx(expected.entropy))
+    assert (r.mode, r.optimal_action, r.measured_seq, r.inferred, r.entropy) == (
+        "y",
+        "mode_r",
+        5,
+        expected.inferred,
+        pytest.approx(expected.entropy),
+    )
 
 
 def test_on_the_wall_clock_the_latest_state_is_used_and_nothing_comes_without_model_or_state() -> None:
@@ -175,13 +220,20 @@ def test_the_full_form_uses_a_softmax_over_the_states_action_costs() -> None:
 def test_announcements_switch_the_model_only_for_the_participant() -> None:
     core = inference()
     other = synthetic_model("paper", 0.0, 0.0, participant="q")
-    assert core.on_announcement(UserModelAnnouncement(participant="q", interface="sip_and_puff", version="1", model_json=other.to_json().decode())) == []
+    assert (
+        core.on_announcement(
+            UserModelAnnouncement(participant="q", interface="sip_and_puff", version="1", model_json=other.to_json().decode())
+        )
+        == []
+    )
     assert core.model is MODEL
     mine = synthetic_model("paper", 0.0, 0.0, participant="p")
     core.on_announcement(UserModelAnnouncement(participant="p", interface="sip_and_puff", version="2", model_json=mine.to_json().decode()))
     assert core.model is not None and core.model.ref == "p/sip_and_puff/2"
     with pytest.raises(ModelError):
-        core.on_announcement(UserModelAnnouncement(participant="p", interface="sip_and_puff", version="3", model_json='{"format": "teleassist.user_model"}'))
+        core.on_announcement(
+            UserModelAnnouncement(participant="p", interface="sip_and_puff", version="3", model_json='{"format": "teleassist.user_model"}')
+        )
     assert core.model.ref == "p/sip_and_puff/2"
 
 
@@ -191,7 +243,9 @@ def policy(name: str = "filter", **kw: object) -> PolicyCore:
 
 
 def result(m: MeasuredAction, mode: str = "x", a: str = "move_p") -> InferenceResult:
-    return MODEL_TABLES.known_goal(mode, a, m.action).to_message(interface=m.interface, event_id=m.event_id, measured_seq=m.seq, origin_ns=m.origin_ns)
+    return MODEL_TABLES.known_goal(mode, a, m.action).to_message(
+        interface=m.interface, event_id=m.event_id, measured_seq=m.seq, origin_ns=m.origin_ns
+    )
 
 
 def test_none_passes_measured_commands_without_inference_and_no_command_as_no_command() -> None:
@@ -263,7 +317,7 @@ def test_in_lockstep_the_condition_is_the_trials_own_whichever_message_comes_fir
     assert core.on_inference(result(m, "x", "mode_r"), now_ns=0) == []
     assert core.on_control(AssistanceControl(policy="filter", trial_id="t0"), now_ns=0) == []  # another trial's
     assert core.on_state(state(7, trial="t1"), now_ns=0) == []
-    [(d, c)] = core.on_control(AssistanceControl(policy="filter", trial_id="t1"), now_ns=0)
+    [(d, _c)] = core.on_control(AssistanceControl(policy="filter", trial_id="t1"), now_ns=0)
     assert d.policy == "filter" and d.outcome == Assistant(MODEL, FILTER).decide("x", "mode_r", "Soft Puff").outcome
 
 
@@ -280,11 +334,18 @@ def test_a_restarted_adapter_flushes_what_waited_from_its_previous_life() -> Non
     core = policy("filter")
     core.on_measured(measured("Soft Puff", seq=3), seq=3, boot_ns=1, now_ns=0)
     out = core.on_measured(measured("", seq=0), seq=0, boot_ns=2, now_ns=0)
-    assert [(c.action, d.reason if d else None) for d, c in out] == [("", "the adapter restarted before this was answered: no command (safety)"), ("", None)]
+    assert [(c.action, d.reason if d else None) for d, c in out] == [
+        ("", "the adapter restarted before this was answered: no command (safety)"),
+        ("", None),
+    ]
 
 
 def _lockstep_inputs() -> list[tuple[str, object]]:
-    msgs: list[tuple[str, object]] = [("control", AssistanceControl(policy="corrective", trial_id="t1")), ("state", state(1, trial="t1")), ("state", state(2, trial="t1", mode="t", a="mode_l"))]
+    msgs: list[tuple[str, object]] = [
+        ("control", AssistanceControl(policy="corrective", trial_id="t1")),
+        ("state", state(1, trial="t1")),
+        ("state", state(2, trial="t1", mode="t", a="mode_l")),
+    ]
     for seq, (phi, frame) in enumerate([("Soft Puff", 1), ("", 1), ("Hard Sip", 2), ("Soft Sip", 2)]):
         m = measured(phi, seq=seq, frame=frame, event=seq)
         msgs.append(("measured", m))
@@ -314,8 +375,14 @@ def test_in_lockstep_any_arrival_order_gives_the_same_commands(order: list[int])
     reference = policy("none")
     want = []
     for kind, msg in inputs:
-        want += reference.on_measured(msg, seq=msg.seq, boot_ns=1, now_ns=0) if kind == "measured" else getattr(reference, f"on_{kind}")(msg, now_ns=0)  # type: ignore[union-attr]
-    assert [(c.action, c.outcome, c.frame, d.reason if d else "") for d, c in out] == [(c.action, c.outcome, c.frame, d.reason if d else "") for d, c in want]
+        want += (
+            reference.on_measured(msg, seq=msg.seq, boot_ns=1, now_ns=0)
+            if kind == "measured"
+            else getattr(reference, f"on_{kind}")(msg, now_ns=0)
+        )  # type: ignore[union-attr]
+    assert [(c.action, c.outcome, c.frame, d.reason if d else "") for d, c in out] == [
+        (c.action, c.outcome, c.frame, d.reason if d else "") for d, c in want
+    ]
     assert len(out) == 4
 
 
@@ -326,19 +393,33 @@ TRIAL = make_trial(turns=3, start_mode="t")  # first segment along x, starting i
 def simulator(*trials: ScheduledTrial, inter_trial_s: float = 0.0, **kw: object) -> SimulatorCore:
     schedule = list(trials) or [ScheduledTrial(1, "t1", 0, "filter", TRIAL)]
     return SimulatorCore(
-        plugin=SNP, interface_config=SNP.config(), instance="sip_and_puff", schedule=schedule, params=DynamicsParams(), participant="p",
-        epsilon=0.9, inter_trial_s=inter_trial_s, frame_s=0.02, epoch_ns=T0, **kw,  # type: ignore[arg-type]
-    )  # fmt: skip
+        plugin=SNP,
+        interface_config=SNP.config(),
+        instance="sip_and_puff",
+        schedule=schedule,
+        params=DynamicsParams(),
+        participant="p",
+        epsilon=0.9,
+        inter_trial_s=inter_trial_s,
+        frame_s=0.02,
+        epoch_ns=T0,
+        **kw,  # type: ignore[arg-type]
+    )
 
 
-def command(action: str, event: int, *, end: bool = False, frame: int = 0, origin: int = T0, interface: str = "sip_and_puff") -> RobotCommand:
+def command(
+    action: str, event: int, *, end: bool = False, frame: int = 0, origin: int = T0, interface: str = "sip_and_puff"
+) -> RobotCommand:
     return RobotCommand(interface=interface, event_id=event, action=action, end=end, frame=frame, origin_ns=origin)
 
 
 def test_the_lifecycle_sets_the_condition_waits_starts_and_ends_the_session() -> None:
     core = simulator(ScheduledTrial(1, "a", 0, "none", TRIAL), ScheduledTrial(2, "b", 1, "filter", TRIAL), inter_trial_s=0.05)
     first = core.start()
-    assert [type(m).__name__ for m in first] == ["SessionEvent", "AssistanceControl"] and (first[1].policy, first[1].trial_id) == ("none", "a")
+    assert [type(m).__name__ for m in first] == ["SessionEvent", "AssistanceControl"] and (first[1].policy, first[1].trial_id) == (
+        "none",
+        "a",
+    )
     assert core.state().trial_id == "" and core.state().optimal_action == ""
     events = [e for _ in range(5) for e in core.step()]
     assert [(e.kind, e.trial_id, e.condition, e.config) for e in events] == [("start", "a", "none", TRIAL.to_json())]
@@ -455,9 +536,15 @@ def test_the_schedule_is_blocks_of_conditions_with_stable_ids() -> None:
     cfg = ScheduleConfig(conditions=["corrective", "none"], blocks=2, trials_per_block=2, seed=3)
     s = build_schedule(cfg, participant="P1")
     assert [(t.trial_id, t.block, t.condition) for t in s] == [
-        ("P1-001", 0, "corrective"), ("P1-002", 0, "corrective"), ("P1-003", 1, "none"), ("P1-004", 1, "none"),
-        ("P1-005", 2, "corrective"), ("P1-006", 2, "corrective"), ("P1-007", 3, "none"), ("P1-008", 3, "none"),
-    ]  # fmt: skip
+        ("P1-001", 0, "corrective"),
+        ("P1-002", 0, "corrective"),
+        ("P1-003", 1, "none"),
+        ("P1-004", 1, "none"),
+        ("P1-005", 2, "corrective"),
+        ("P1-006", 2, "corrective"),
+        ("P1-007", 3, "none"),
+        ("P1-008", 3, "none"),
+    ]
     assert [t.trial for t in s] == [t.trial for t in build_schedule(cfg, participant="P1")]
     assert all(math.isclose(t.trial.time_limit_s, 50.0) for t in s)
 
@@ -476,7 +563,9 @@ def test_stale_measured_actions_stop_the_robot_once_then_are_shed_until_fresh_in
     assert core.on_measured(fresh, seq=4, boot_ns=1, now_ns=now) == []  # decided as usual: it waits for its inference
     [(d, c)] = core.on_inference(result(fresh), now_ns=now)
     assert c.origin_ns == fresh.origin_ns and d.outcome in ("passed", "filtered", "corrected")
-    assert core.on_measured(measured("", seq=5, end=True), seq=5, boot_ns=1, now_ns=now)[0].command.end  # a new stale run starts with a command again
+    assert core.on_measured(measured("", seq=5, end=True), seq=5, boot_ns=1, now_ns=now)[
+        0
+    ].command.end  # a new stale run starts with a command again
 
 
 def test_lockstep_input_and_input_without_an_origin_are_never_stale() -> None:

@@ -28,19 +28,25 @@ def js(ms: int, value: int, kind: int, number: int) -> bytes:
 
 def test_nested_fields_come_from_flags_and_the_environment(tmp_path: Path) -> None:
     dep = deployment(BusConfig(), "s", tmp_path, {"adapter": {"source": "replay", "replay": {"subject": "002", "speed": 2.0}}})
-    cfg = service_config(dep, "adapter", AdapterConfig, environ={"TELEASSIST__ADAPTER__REPLAY__SPEED": "0"}, settings=["replay.subject=003"])
+    cfg = service_config(
+        dep, "adapter", AdapterConfig, environ={"TELEASSIST__ADAPTER__REPLAY__SPEED": "0"}, settings=["replay.subject=003"]
+    )
     assert (cfg.replay.subject, cfg.replay.speed, cfg.source) == ("003", 0.0, "replay")
     assert dep.services["adapter"]["replay"] == {"subject": "002", "speed": 2.0}  # the file's table is left as it was
     with pytest.raises(ConfigError, match=r"configuration of service 'adapter': Object contains unknown field `subjekt` - at `\$.replay`"):
         service_config(dep, "adapter", AdapterConfig, environ={}, settings=["replay.subjekt=1"])
 
 
-def test_the_adapter_reads_a_js_device_and_a_lost_device_ends_the_blow(tmp_path: Path, bus: BusConfig, session_id: str, services: Services) -> None:
+def test_the_adapter_reads_a_js_device_and_a_lost_device_ends_the_blow(
+    tmp_path: Path, bus: BusConfig, session_id: str, services: Services
+) -> None:
     dev = tmp_path / "dev"
     dev.mkdir()
     os.mkfifo(dev / "js0")
     writer = os.open(dev / "js0", os.O_RDWR)  # held open: the adapter sees a device, not an unplug
-    dep = deployment(bus, session_id, tmp_path / "lake", {"adapter": {"source": "device", "device": {"backend": "linux-js", "dev_dir": str(dev)}}})
+    dep = deployment(
+        bus, session_id, tmp_path / "lake", {"adapter": {"source": "device", "device": {"backend": "linux-js", "dev_dir": str(dev)}}}
+    )
     with Node(service="probe", session=session_id, bus=bus) as probe:
         probe.subscribe(Stream.MEASURED)
         probe.subscribe(Stream.RAW)
@@ -52,7 +58,12 @@ def test_the_adapter_reads_a_js_device_and_a_lost_device_ends_the_blow(tmp_path:
         puff = next(m for m in got if isinstance(m, MeasuredAction) and m.action)
         assert (puff.action, puff.interface, puff.event_id) == ("Soft Puff", "sip_and_puff", 1)
         os.close(writer)  # unplugged: the stream reads end of file
-        released = lambda ms: any(isinstance(m, MeasuredAction) and m.end for m in ms) and any(isinstance(m, SipPuffSample) and m.buttons == [0, 0] for m in ms)  # noqa: E731
+
+        def released(ms):
+            return any(isinstance(m, MeasuredAction) and m.end for m in ms) and any(
+                isinstance(m, SipPuffSample) and m.buttons == [0, 0] for m in ms
+            )
+
         ended = collect(probe, released, timeout_s=10.0)  # the end marker and the release sample travel on two streams
     stop = next(m for m in ended if isinstance(m, MeasuredAction) and m.end)
     assert (stop.label, stop.event_id) == ("input stopped", 1)
@@ -62,7 +73,14 @@ def test_the_adapter_reads_a_js_device_and_a_lost_device_ends_the_blow(tmp_path:
 
 
 def test_terminal_bytes_become_key_names() -> None:
-    assert terminal_keys(b"\x1b[A\x1b[1;2B 3q\x1b") == [("ArrowUp", False), ("ArrowDown", True), (" ", False), ("3", False), ("q", False), ("Escape", False)]
+    assert terminal_keys(b"\x1b[A\x1b[1;2B 3q\x1b") == [
+        ("ArrowUp", False),
+        ("ArrowDown", True),
+        (" ", False),
+        ("3", False),
+        ("q", False),
+        ("Escape", False),
+    ]
     assert terminal_keys(b"Q") == [("q", True)]
 
 

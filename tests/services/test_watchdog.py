@@ -44,10 +44,20 @@ class Upstream:
 
 @pytest.fixture
 def rig(tmp_path: Path, bus: BusConfig, session_id: str, services: Services) -> Iterator[dict[str, Any]]:
-    dep = deployment(bus, session_id, tmp_path / "lake", {"simulator": {
-        "clock": "wall", "inter_trial_s": 0.0, "watch": ["adapter", "policy"], "watchdog_s": 0.2,
-        "schedule": {"conditions": ["none"], "trials_per_block": 1, "time_limit_s": 3600.0},
-    }})  # fmt: skip
+    dep = deployment(
+        bus,
+        session_id,
+        tmp_path / "lake",
+        {
+            "simulator": {
+                "clock": "wall",
+                "inter_trial_s": 0.0,
+                "watch": ["adapter", "policy"],
+                "watchdog_s": 0.2,
+                "schedule": {"conditions": ["none"], "trials_per_block": 1, "time_limit_s": 3600.0},
+            }
+        },
+    )
     upstream = {name: Upstream(bus, session_id, name) for name in ("adapter", "policy")}
     sim = services.start(dep, "simulator")
     with Node(service="policy-cmd", session=session_id, bus=bus) as node:
@@ -62,12 +72,10 @@ def hold_a_motion(sim: Any, pub: Any) -> None:
     """Switch to the first segment's mode (one blow per switch), then hold the soft blow that moves along it."""
     core = sim.service.core
     mapping = core.mapping
-    event = 0
-    for _ in range(3):
+    for event in range(1, 4):
         state = core.state()
         a = state.optimal_action
         phi = mapping.phi(state.mode, a)
-        event += 1
         pub.publish(RobotCommand(interface=SNP, event_id=event, action=phi))
         if a in ("move_p", "move_n"):
             assert wait_until(lambda: core.teleop.moving, 5.0)
@@ -104,10 +112,18 @@ def test_a_command_older_than_the_input_age_limit_stops_a_held_motion_instead_of
     assert not core.teleop.moving and metric(sim, "teleassist_simulator_commands_applied_total") == applied
 
 
-def test_a_lockstep_frame_nobody_answers_is_closed_by_the_timeout_without_motion(tmp_path: Path, bus: BusConfig, session_id: str, services: Services) -> None:
-    dep = deployment(bus, session_id, tmp_path / "lake", {"simulator": {"watch": [], "speed": 0.0, "lockstep_timeout_s": 0.3, "inter_trial_s": 0.0}})
+def test_a_lockstep_frame_nobody_answers_is_closed_by_the_timeout_without_motion(
+    tmp_path: Path, bus: BusConfig, session_id: str, services: Services
+) -> None:
+    dep = deployment(
+        bus, session_id, tmp_path / "lake", {"simulator": {"watch": [], "speed": 0.0, "lockstep_timeout_s": 0.3, "inter_trial_s": 0.0}}
+    )
     sim = services.start(dep, "simulator")
     assert wait_until(lambda: metric(sim, "teleassist_simulator_frames_unanswered_total") >= 2, 10.0)
     core = sim.service.core
     start = core.running.robot.reset()
-    assert (core.running.state.x, core.running.state.y, core.running.state.mode) == (start.x, start.y, start.mode) and not core.teleop.moving
+    assert (core.running.state.x, core.running.state.y, core.running.state.mode) == (
+        start.x,
+        start.y,
+        start.mode,
+    ) and not core.teleop.moving

@@ -36,7 +36,9 @@ def test_the_paper_finding_holds_on_the_2020_grid(study: pl.DataFrame) -> None:
 
 def test_the_means_are_ordered_in_every_accurate_cell(study: pl.DataFrame) -> None:
     """The same claim on the plain means of summary.csv, the way a reader of Fig. 5 sees it."""
-    wide = summarise(study, ("none", "filter", "corrective")).pivot(on="assistance", index=["noise_ui_a", "noise_um_ui"], values="mean_total_steps")
+    wide = summarise(study, ("none", "filter", "corrective")).pivot(
+        on="assistance", index=["noise_ui_a", "noise_um_ui"], values="mean_total_steps"
+    )
     accurate = wide.filter(pl.col("noise_ui_a") <= 0.3)
     assert accurate.height == 8
     assert (accurate["corrective"] < accurate["filter"]).all()
@@ -69,5 +71,7 @@ def test_the_footnote_noise_makes_assistance_inert_when_the_internal_model_is_th
 
 
 def test_the_finding_is_not_judged_without_the_three_conditions() -> None:
-    episodes = pl.from_arrow(run_grid(with_levels(preset("paper"), assistance=["none", "corrective"], noise_ui_a=[0.1], noise_um_ui=[0.5]), 50))
+    episodes = pl.from_arrow(
+        run_grid(with_levels(preset("paper"), assistance=["none", "corrective"], noise_ui_a=[0.1], noise_um_ui=[0.5]), 50)
+    )
     assert paper_finding(compare(episodes, ("none", "corrective"))) is None

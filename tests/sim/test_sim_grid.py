@@ -79,7 +79,7 @@ def test_plans_cut_cells_into_equal_blocks_independent_of_anything_else() -> Non
     for _, group in itertools.groupby(chunks, key=lambda c: c.cell):
         blocks = list(group)
         assert blocks[0].lo == 0 and blocks[-1].hi == 4800
-        assert all(a.hi == b.lo for a, b in zip(blocks, blocks[1:]))
+        assert all(a.hi == b.lo for a, b in itertools.pairwise(blocks))
     odd = plan(design, CHUNK_EPISODES * 2 + 1)
     assert sum(c.episodes for c in odd if c.cell == 0) == CHUNK_EPISODES * 2 + 1 and max(c.episodes for c in odd) <= CHUNK_EPISODES
 
@@ -111,7 +111,9 @@ def test_no_trial_fits_is_an_error() -> None:
 
 def test_grid_files_in_toml_and_json(tmp_path: Path) -> None:
     toml = tmp_path / "grid.toml"
-    toml.write_text('name = "mine"\nnoise = "argallab-2020"\nnoise_ui_a = [0.2]\ncrossed = ["turns", "start_corner"]\nepsilon = [0.7, 0.9]\n')
+    toml.write_text(
+        'name = "mine"\nnoise = "argallab-2020"\nnoise_ui_a = [0.2]\ncrossed = ["turns", "start_corner"]\nepsilon = [0.7, 0.9]\n'
+    )
     grid = load_grid(toml)
     assert grid.name == "mine" and grid.noise_ui_a == (0.2,) and grid.noise_um_ui == PRESETS["paper"].noise_um_ui
     assert Design.build(grid).n_configurations == 3 * 4 * 2
@@ -121,7 +123,7 @@ def test_grid_files_in_toml_and_json(tmp_path: Path) -> None:
     (tmp_path / "simulation.json").write_text('{"format": "x", "grid": ' + grid.to_json().decode() + "}")
     assert load_grid(tmp_path / "simulation.json") == grid
     (tmp_path / "bad.toml").write_text('name = "x"\ncolour = 3\n')
-    with pytest.raises(ConfigError, match="bad.toml"):
+    with pytest.raises(ConfigError, match=r"bad.toml"):
         load_grid(tmp_path / "bad.toml")
     with pytest.raises(ConfigError, match="cannot read grid file"):
         load_grid(tmp_path / "absent.toml")

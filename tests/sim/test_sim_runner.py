@@ -67,7 +67,9 @@ def test_episode_rows_are_consistent() -> None:
     assert episodes.height == 240 * 4 * 3
     assert (episodes["total_steps"] <= 60).all() and (episodes["total_steps"] >= episodes["optimal_steps"]).all()
     assert (episodes.filter(~pl.col("reached_goal"))["total_steps"] == 60).all()
-    assert (episodes.filter(pl.col("reached_goal"))["mode_switches"] >= episodes.filter(pl.col("reached_goal"))["optimal_mode_switches"]).all()
+    assert (
+        episodes.filter(pl.col("reached_goal"))["mode_switches"] >= episodes.filter(pl.col("reached_goal"))["optimal_mode_switches"]
+    ).all()
     assert (episodes.filter(pl.col("assistance") == "none")["interventions"] == 0).all()
     assert (episodes["optimal_mode_switches"] == 5).any()  # the study's 3-turn trials need 5 switches
     assert set(episodes["epsilon"].unique().to_list()) == set(grid.epsilon)

@@ -15,7 +15,19 @@ from teleassist.cli import main
 from teleassist.sim.progress import ProgressBar
 from teleassist.sim.table import EPISODE_SCHEMA
 
-TINY = ["simulate", "--preset", "argallab-2020", "--turns", "1", "--noise-ui", "0.1,0.5", "--noise-um", "0.3,0.7", "--episodes-per-cell", "160"]
+TINY = [
+    "simulate",
+    "--preset",
+    "argallab-2020",
+    "--turns",
+    "1",
+    "--noise-ui",
+    "0.1,0.5",
+    "--noise-um",
+    "0.3,0.7",
+    "--episodes-per-cell",
+    "160",
+]
 SUMMARY_COLUMNS = ["assistance", "noise_ui_a", "noise_um_ui", "episodes", "mean_total_steps", "sd_total_steps"]
 
 
@@ -64,7 +76,9 @@ def test_simulate_writes_episodes_summaries_figure_and_manifest(tmp_path: Path, 
     assert summary["assistance"].to_list()[::4] == ["none", "filter", "corrective"]
     again = episodes.group_by("assistance", "noise_ui_a", "noise_um_ui").agg(m=pl.col("total_steps").mean(), sd=pl.col("total_steps").std())
     joined = summary.join(again, on=["assistance", "noise_ui_a", "noise_um_ui"])
-    assert ((joined["mean_total_steps"] - joined["m"]).abs() < 1e-6).all() and ((joined["sd_total_steps"] - joined["sd"]).abs() < 1e-5).all()
+    assert ((joined["mean_total_steps"] - joined["m"]).abs() < 1e-6).all() and (
+        (joined["sd_total_steps"] - joined["sd"]).abs() < 1e-5
+    ).all()
 
     assert set(pl.read_csv(out / "summary_by_turns.csv")["turns"]) == {1}
     assert set(pl.read_csv(out / "summary_by_epsilon.csv")["epsilon"]) == {0.5, 0.6, 0.7, 0.8, 0.9}
@@ -84,7 +98,10 @@ def test_reruns_are_byte_identical_across_jobs_and_from_the_manifest(tmp_path: P
     a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
     assert run([*argv, "--jobs", "1", "--out", str(a)], capsys)[0] == 0
     assert run([*argv, "--jobs", "2", "--out", str(b)], capsys)[0] == 0
-    assert run(["simulate", "--grid", str(a / "simulation.json"), "--episodes-per-cell", "2600", "--jobs", "2", "--out", str(c)], capsys)[0] == 0
+    assert (
+        run(["simulate", "--grid", str(a / "simulation.json"), "--episodes-per-cell", "2600", "--jobs", "2", "--out", str(c)], capsys)[0]
+        == 0
+    )
     files = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
     assert len(files) > 8
     for other in (b, c):
@@ -118,7 +135,9 @@ def test_an_earlier_run_is_not_overwritten_without_force(tmp_path: Path, capsys:
         (["--grid", "/nonexistent/grid.toml"], "not allowed with argument --preset", 2),
     ],
 )
-def test_bad_arguments_are_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], message: str, exit_code: int) -> None:
+def test_bad_arguments_are_one_line_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], message: str, exit_code: int
+) -> None:
     code, _, err = run([*TINY, "--out", str(tmp_path / "x"), *extra], capsys)
     assert code == exit_code and message in err and err.count("\n") == 1, err
     assert not (tmp_path / "x" / "episodes").exists()

@@ -30,7 +30,9 @@ def write_recording(root: Path, *, skip_answer: bool = False) -> Path:
     ui, um = root / "p_ui_given_a", root / "p_um_given_ui"
     ui.mkdir(parents=True)
     um.mkdir()
-    graphics = ["up", "down", "left", "right", "clockwise", "counterclockwise"] + [f"mode_switch_{d}_{k}" for d in ("right", "left") for k in (1, 2, 3)]
+    graphics = ["up", "down", "left", "right", "clockwise", "counterclockwise"] + [
+        f"mode_switch_{d}_{k}" for d in ("right", "left") for k in (1, 2, 3)
+    ]
     answers = {"up": "3", "down": "4", "left": "4", "right": "3", "clockwise": "3", "counterclockwise": "4"}
     prompts, responses, t = [], [], 1.0
     for n, g in enumerate(graphics):
@@ -45,7 +47,12 @@ def write_recording(root: Path, *, skip_answer: bool = False) -> Path:
     for n, label in enumerate(("Hard Puff", "Hard Sip", "Soft Puff", "Soft Sip")):
         rows += [f"{t},,{2 * n},,0,0,'',{q(label)}", f"{t + 4},,{2 * n + 1},,0,0,'',''"]
         sign = -1 if "Puff" in label else 1
-        ramp = [("Zero Band", 0.001), ("Soft " + label.split()[1], 0.2), (f"Soft-Hard {label.split()[1]} Deadband", 0.4), (label, 0.7 if "Hard" in label else 0.25)]
+        ramp = [
+            ("Zero Band", 0.001),
+            ("Soft " + label.split()[1], 0.2),
+            (f"Soft-Hard {label.split()[1]} Deadband", 0.4),
+            (label, 0.7 if "Hard" in label else 0.25),
+        ]
         for k, (lab, p) in enumerate(ramp):
             samples.append(f'{t + 0.1 * (k + 1)},,{k},,0,0,{q(lab)},[{sign * p}],"[0, 0, 0, 0]"')
         samples.append(f'{t + 0.6},,9,,0,0,{q("input stopped")},[-0.0],"[0, 0, 0, 0]"')
@@ -62,10 +69,17 @@ def test_a_recording_in_the_export_format_is_read_and_fitted(tmp_path: Path) -> 
     soft_puff = recording.distortion[2]
     assert soft_puff.labels == ("Zero Band", "Soft Puff", "Soft-Hard Puff Deadband", "Soft Puff", "input stopped")
     assert soft_puff.magnitudes[2] == pytest.approx(0.4) and len(set(soft_puff.events)) == 1
-    assert set(recording.files) == {"p_ui_given_a/_action_prompt.csv", "p_ui_given_a/_user_response.csv", "p_um_given_ui/_command_prompt.csv", "p_um_given_ui/_joy_sip_puff.csv.gz"}
+    assert set(recording.files) == {
+        "p_ui_given_a/_action_prompt.csv",
+        "p_ui_given_a/_user_response.csv",
+        "p_um_given_ui/_command_prompt.csv",
+        "p_um_given_ui/_joy_sip_puff.csv.gz",
+    }
     fitted = fit_model("S9", SNP_POINT_ROBOT, recording.internal, recording.distortion, FitOptions(smoothing=0.0)).model
     assert fitted.distortion("Soft Puff") == pytest.approx({"Hard Puff": 1 / 3, "Hard Sip": 0.0, "Soft Puff": 2 / 3, "Soft Sip": 0.0})
-    per_blow = fit_model("S9", SNP_POINT_ROBOT, recording.internal, recording.distortion, FitOptions(counting="per-blow", smoothing=0.0)).model
+    per_blow = fit_model(
+        "S9", SNP_POINT_ROBOT, recording.internal, recording.distortion, FitOptions(counting="per-blow", smoothing=0.0)
+    ).model
     assert per_blow.distortion("Soft Puff")["Hard Puff"] == 1.0  # the blow peaked in the deadband
 
 
@@ -75,7 +89,7 @@ def test_unanswered_prompts_and_bad_recordings(tmp_path: Path) -> None:
     with pytest.raises(DataError, match=r"S8: missing folder p_ui_given_a/"):
         read_calibration(tmp_path / "S8")
     bad = write_recording(tmp_path / "S7")
-    (bad / "p_ui_given_a" / "_user_response.csv").write_text(COMMON + "command\n1.5,,1,,0,0,'',\"\"\"7\"\"\"\n")
+    (bad / "p_ui_given_a" / "_user_response.csv").write_text(COMMON + 'command\n1.5,,1,,0,0,\'\',"""7"""\n')
     with pytest.raises(DataError, match=r"_user_response.csv:2: unknown answer '7'"):
         read_calibration(bad)
 
@@ -96,7 +110,9 @@ def test_the_study_models_import_with_their_provenance(subject: str) -> None:
     model = read_study_model(PACK / "models" / f"{subject}.json")
     assert model.participant == subject and model.metadata.method == "import:argallab-2020"
     assert model.metadata.source["study_commit"] == "e75d55aa7ad52be2893dcececaeec20e252cb528"
-    assert max(model.internal_model(m, a)[SNP_POINT_ROBOT.phi(m, a)] for m in "xyt" for a in SNP_POINT_ROBOT.task.actions) == pytest.approx(1.01 / 1.04)
+    assert max(model.internal_model(m, a)[SNP_POINT_ROBOT.phi(m, a)] for m in "xyt" for a in SNP_POINT_ROBOT.task.actions) == pytest.approx(
+        1.01 / 1.04
+    )
 
 
 @pytest.mark.fixtures

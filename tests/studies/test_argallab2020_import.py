@@ -31,17 +31,31 @@ HEADER = list(BASE_COLUMNS[:14]) + list(INFERENCE_COLUMNS) + list(BASE_COLUMNS[1
 CONFIG = {  # the fixture README's example configuration (trial 13, run under corrective assistance)
     "trial": 13,
     "env_params": {
-        "r_to_g_relative_orientation": {"enum": "RGOrient", "name": "TOP_LEFT", "value": 1}, "num_turns": 3,
-        "start_direction": {"enum": "StartDirection", "name": "Y", "value": 1}, "assistance_type": 1,
-        "robot_position": [22.5, 5.0], "robot_orientation": 0.0, "goal_position": [7.5, 15.0],
-        "goal_orientation": 1.5707963267948966, "start_mode": "x", "location_of_turn": 1,
+        "r_to_g_relative_orientation": {"enum": "RGOrient", "name": "TOP_LEFT", "value": 1},
+        "num_turns": 3,
+        "start_direction": {"enum": "StartDirection", "name": "Y", "value": 1},
+        "assistance_type": 1,
+        "robot_position": [22.5, 5.0],
+        "robot_orientation": 0.0,
+        "goal_position": [7.5, 15.0],
+        "goal_orientation": 1.5707963267948966,
+        "start_mode": "x",
+        "location_of_turn": 1,
     },
-}  # fmt: skip
+}
 
 
 def state(t: float, x: float, y: float, mode: str, loc: str = "p0") -> dict[str, str]:
-    return {"time": str(t), "robot_continuous_position": f"[{x}, {y}]", "robot_continuous_orientation": "0.0", "robot_linear_velocity": "[0.0, 0.0]",
-            "robot_angular_velocity": "0.0", "discrete_location": loc, "discrete_orientation": "0.0", "robot_state_mode": mode}  # fmt: skip
+    return {
+        "time": str(t),
+        "robot_continuous_position": f"[{x}, {y}]",
+        "robot_continuous_orientation": "0.0",
+        "robot_linear_velocity": "[0.0, 0.0]",
+        "robot_angular_velocity": "0.0",
+        "discrete_location": loc,
+        "discrete_orientation": "0.0",
+        "robot_state_mode": mode,
+    }
 
 
 def after(t: float, label: str, p: float) -> dict[str, str]:
@@ -53,29 +67,44 @@ def before(t: float, label: str) -> dict[str, str]:
 
 
 def inference(t: float, a: str, intended: str, h: float, corrected: str, changed: bool) -> dict[str, str]:
-    return {"time": str(t), "optimal_a": a, "u_intended": intended, "normalized_h": str(h), "u_corrected": corrected,
-            "is_corrected_or_filtered": str(changed), "is_u_intended_equals_um": str(not changed)}  # fmt: skip
+    return {
+        "time": str(t),
+        "optimal_a": a,
+        "u_intended": intended,
+        "normalized_h": str(h),
+        "u_corrected": corrected,
+        "is_corrected_or_filtered": str(changed),
+        "is_u_intended_equals_um": str(not changed),
+    }
 
 
 ASSISTED = [
     {"time": "0.0", "trial_marker": "start"},
     state(0.01, 22.5, 5.0, "x"),
-    before(0.10, "Zero Band"), after(0.101, "Zero Band", -0.001),
-    before(0.11, "Hard Puff"), inference(0.112, "move_p", "Soft Puff", 0.4, "Soft Puff", True), after(0.113, "Soft Puff", -0.6),
-    before(0.12, "Soft Puff"), inference(0.122, "move_p", "Soft Puff", 0.2, "Soft Puff", False), after(0.123, "Soft Puff", -0.2),
+    before(0.10, "Zero Band"),
+    after(0.101, "Zero Band", -0.001),
+    before(0.11, "Hard Puff"),
+    inference(0.112, "move_p", "Soft Puff", 0.4, "Soft Puff", True),
+    after(0.113, "Soft Puff", -0.6),
+    before(0.12, "Soft Puff"),
+    inference(0.122, "move_p", "Soft Puff", 0.2, "Soft Puff", False),
+    after(0.123, "Soft Puff", -0.2),
     state(0.13, 22.0, 5.0, "x"),
     after(0.14, "input stopped", -0.0),
     state(0.15, 7.5, 15.0, "y", "p4"),
-    before(0.20, "Soft Puff"), after(0.202, "Zero Band", -0.1),  # at the goal: no inference, no command
+    before(0.20, "Soft Puff"),
+    after(0.202, "Zero Band", -0.1),  # at the goal: no inference, no command
     before(0.25, "Soft Sip"),  # its output was never recorded
     {"time": "0.6", "trial_marker": "end"},
 ]
 PLAIN = [
     {"time": "0.0", "trial_marker": "start"},
     state(0.01, 22.5, 5.0, "x"),
-    before(0.10, "Soft Sip"), after(0.101, "Soft Sip", 0.1),
+    before(0.10, "Soft Sip"),
+    after(0.101, "Soft Sip", 0.1),
     after(0.2, "input stopped", -0.0),
-    state(1.0, 20.0, 5.0, "y"), state(2.0, 20.0, 5.0, "t"),
+    state(1.0, 20.0, 5.0, "y"),
+    state(2.0, 20.0, 5.0, "t"),
     {"time": "55.01", "trial_marker": "end"},
 ]
 
@@ -121,31 +150,48 @@ def test_a_study_folder_becomes_linked_messages_of_the_live_streams(src: Path, t
 
     measured = [m for m in read(lake, Stream.MEASURED) if m.t_ns < EPOCH_NS + 2 * 10**9]
     assert [(m.label, m.action, m.event_id, m.end) for m in measured] == [
-        ("Zero Band", "", 1, False), ("Hard Puff", "Hard Puff", 1, False), ("Soft Puff", "Soft Puff", 1, False),
-        ("input stopped", "", 1, True), ("Soft Puff", "Soft Puff", 2, False), ("Soft Sip", "Soft Sip", 2, False),
-    ]  # fmt: skip
+        ("Zero Band", "", 1, False),
+        ("Hard Puff", "Hard Puff", 1, False),
+        ("Soft Puff", "Soft Puff", 1, False),
+        ("input stopped", "", 1, True),
+        ("Soft Puff", "Soft Puff", 2, False),
+        ("Soft Sip", "Soft Sip", 2, False),
+    ]
     start = EPOCH_NS + 10**9  # no calibration and no model: the first trial starts 1 s after the session
     assert measured[1].t_ns == start + 110_000_000 and measured[1].origin_ns == measured[1].t_ns and measured[1].magnitude == 0.6
     assert measured[5].magnitude == 0.0  # never paired: its pressure is unknown
     decisions = read(lake, Stream.DECISION)
     assert [(d.outcome, d.output, d.measured, d.origin_ns, d.event_id) for d in decisions] == [
-        ("corrected", "Soft Puff", "Hard Puff", measured[1].t_ns, 1), ("passed", "Soft Puff", "Soft Puff", measured[2].t_ns, 1),
-    ]  # fmt: skip
+        ("corrected", "Soft Puff", "Hard Puff", measured[1].t_ns, 1),
+        ("passed", "Soft Puff", "Soft Puff", measured[2].t_ns, 1),
+    ]
     inferences = read(lake, Stream.INFERENCE)
-    assert inferences[0].inferred == "Soft Puff" and inferences[0].entropy == 0.4 and inferences[0].posterior == [] and inferences[0].optimal_action == "move_p"
+    assert (
+        inferences[0].inferred == "Soft Puff"
+        and inferences[0].entropy == 0.4
+        and inferences[0].posterior == []
+        and inferences[0].optimal_action == "move_p"
+    )
     commands = [c for c in read(lake, Stream.COMMAND) if c.t_ns < start + 10**9]
     assert [(c.action, c.outcome, c.end, c.origin_ns) for c in commands] == [
-        ("", "passed", False, measured[0].t_ns), ("Soft Puff", "corrected", False, measured[1].t_ns), ("Soft Puff", "passed", False, measured[2].t_ns),
-        ("", "passed", True, measured[3].t_ns), ("", "filtered", False, measured[4].t_ns),
-    ]  # fmt: skip
+        ("", "passed", False, measured[0].t_ns),
+        ("Soft Puff", "corrected", False, measured[1].t_ns),
+        ("Soft Puff", "passed", False, measured[2].t_ns),
+        ("", "passed", True, measured[3].t_ns),
+        ("", "filtered", False, measured[4].t_ns),
+    ]
     raw = read(lake, Stream.RAW)
     assert [r.pressure for r in raw[:4]] == [-0.001, -0.6, -0.2, -0.1] and all(r.buttons == [] for r in raw)
 
     events = read(lake, Stream.TRIAL)
     assert [(e.kind, e.trial_id) for e in events] == [
-        ("start", "S1-corrective-0-13"), ("success", "S1-corrective-0-13"), ("end", "S1-corrective-0-13"),
-        ("start", "S1-none-1-13"), ("timeout", "S1-none-1-13"), ("end", "S1-none-1-13"),
-    ]  # fmt: skip
+        ("start", "S1-corrective-0-13"),
+        ("success", "S1-corrective-0-13"),
+        ("end", "S1-corrective-0-13"),
+        ("start", "S1-none-1-13"),
+        ("timeout", "S1-none-1-13"),
+        ("end", "S1-none-1-13"),
+    ]
     end = events[2]
     assert (end.participant, end.condition, end.block, end.trial) == ("S1", "corrective", 0, 13)
     assert end.success and end.time_s == 0.6 and end.final_distance == 0.0 and end.mode_switches == 1
@@ -190,10 +236,21 @@ def test_missing_or_empty_sources_are_clear_errors(tmp_path: Path) -> None:
         import_argallab2020(tmp_path / "empty", tmp_path / "lake")
 
 
-@pytest.mark.parametrize("column, value, message", [
-    ("robot_continuous_position", "[22.5]", r"S1_corrective_assistance_0_13.csv:3: robot_continuous_position '\[22.5\]' is not a list of 2"),
-    ("robot_continuous_orientation", "nan", r"S1_corrective_assistance_0_13.csv:3: robot_continuous_orientation 'nan' is not a finite number"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "column, value, message",
+    [
+        (
+            "robot_continuous_position",
+            "[22.5]",
+            r"S1_corrective_assistance_0_13.csv:3: robot_continuous_position '\[22.5\]' is not a list of 2",
+        ),
+        (
+            "robot_continuous_orientation",
+            "nan",
+            r"S1_corrective_assistance_0_13.csv:3: robot_continuous_orientation 'nan' is not a finite number",
+        ),
+    ],
+)
 def test_a_malformed_log_names_the_file_and_line(src: Path, tmp_path: Path, column: str, value: str, message: str) -> None:
     bad = [dict(r) for r in ASSISTED]
     bad[1][column] = value
@@ -231,11 +288,13 @@ def raw_trials(pack: Path) -> dict[tuple[str, str, int, int], dict]:
         gx, gy = goals[int(trial)]
         distance = abs(x - gx) + abs(y - gy)
         out[(subject, {"no": "none"}.get(condition, condition), int(block), int(trial))] = {
-            "time_s": min(end, 50.0), "success": distance <= 0.1 and end <= 50.0, "final_distance": distance,
+            "time_s": min(end, 50.0),
+            "success": distance <= 0.1 and end <= 50.0,
+            "final_distance": distance,
             "mode_switches": sum(r["mode_frame_id"] == "user" for r in rows),
             "measured": sum(bool(r["sip_puff_before_frame_id"]) for r in rows),
             "inferences": sum(bool(r.get("optimal_a")) for r in rows),
-        }  # fmt: skip
+        }
     return out
 
 
@@ -250,7 +309,7 @@ def test_the_fixture_pack_imports_with_every_trial_and_outcome(pack_lake: Path) 
     assert set(metrics["participant"]) == {"002", "003", "004"}
     assert all(n == 12 for n in counts.values()) and len(counts) == 9 and metrics.height == 108
     expected = raw_trials(PACK)
-    measured = dict(con.sql("select trial_id, count(*) from trial_measured where not \"end\" group by trial_id").fetchall())
+    measured = dict(con.sql('select trial_id, count(*) from trial_measured where not "end" group by trial_id').fetchall())
     decisions = dict(con.sql("select trial_id, count(*) from trial_decisions group by trial_id").fetchall())
     for r in metrics.to_dicts():
         e = expected[(r["participant"], r["condition"], r["block"], r["trial"])]
@@ -283,8 +342,14 @@ def test_imported_calibration_and_models_round_trip(pack_lake: Path) -> None:
         # the calibration messages carry labels and blow ids, not pressures: per-blow counting then takes a blow's most frequent label
         unweighed = [replace(t, magnitudes=()) for t in recording.distortion]
         for options in (FitOptions(), FitOptions(counting="per-blow")):
-            ours = fit_internal_model(internal, SNP_POINT_ROBOT, options)[0], fit_distortion(distortion, SNP_POINT_ROBOT.interface, options)[0]
-            theirs = fit_internal_model(recording.internal, SNP_POINT_ROBOT, options)[0], fit_distortion(unweighed, SNP_POINT_ROBOT.interface, options)[0]
+            ours = (
+                fit_internal_model(internal, SNP_POINT_ROBOT, options)[0],
+                fit_distortion(distortion, SNP_POINT_ROBOT.interface, options)[0],
+            )
+            theirs = (
+                fit_internal_model(recording.internal, SNP_POINT_ROBOT, options)[0],
+                fit_distortion(unweighed, SNP_POINT_ROBOT.interface, options)[0],
+            )
             assert np.array_equal(ours[0], theirs[0]) and np.array_equal(ours[1], theirs[1])
     assert not list(layout.parts(pack_lake, Stream.CALIBRATION, "argallab2020-004"))
     for subject in ("002", "003", "004"):

@@ -16,7 +16,15 @@ from teleassist.cli import main
 from teleassist.model.noise import synthetic_model
 from teleassist.model.vocabulary import SNP_POINT_ROBOT
 from teleassist.studies.argallab2020 import fixture_pack
-from teleassist.studies.argallab2020.trials import BASE_COLUMNS, INFERENCE_COLUMNS, TrialFile, button_label, find_trials, logged_inferences, read_trial
+from teleassist.studies.argallab2020.trials import (
+    BASE_COLUMNS,
+    INFERENCE_COLUMNS,
+    TrialFile,
+    button_label,
+    find_trials,
+    logged_inferences,
+    read_trial,
+)
 from teleassist.studies.argallab2020.verify import verify_decisions
 
 PACK = fixture_pack()
@@ -34,8 +42,15 @@ def study_decision(mode: str, a_star: str, measured: str, policy: str, epsilon: 
     best = LABELS[p.index(max(p))]
     h = -sum(x * math.log2(x + 1e-300) for x in p) / 2
     change = best != measured and h <= epsilon
-    out = (("Zero Band" if policy == "filter" else best) if change else measured)
-    return {"optimal_a": a_star, "u_intended": best, "normalized_h": f"{h:.12g}", "u_corrected": out, "is_corrected_or_filtered": str(change), "is_u_intended_equals_um": str(best == measured)}
+    out = ("Zero Band" if policy == "filter" else best) if change else measured
+    return {
+        "optimal_a": a_star,
+        "u_intended": best,
+        "normalized_h": f"{h:.12g}",
+        "u_corrected": out,
+        "is_corrected_or_filtered": str(change),
+        "is_u_intended_equals_um": str(best == measured),
+    }
 
 
 def trial_rows(policy: str, seed: int, *, race: bool = False, cut_off: bool = False) -> list[dict[str, str]]:
@@ -47,7 +62,14 @@ def trial_rows(policy: str, seed: int, *, race: bool = False, cut_off: bool = Fa
         t += 0.01
         if k % 10 == 0:
             mode = SNP_POINT_ROBOT.task.modes[k // 10 % 3]
-            rows.append({"time": f"{t:.6f}", "robot_state_mode": mode, "discrete_location": f"p{k // 10}", "robot_continuous_position": "[22.5, 5.0]"})
+            rows.append(
+                {
+                    "time": f"{t:.6f}",
+                    "robot_state_mode": mode,
+                    "discrete_location": f"p{k // 10}",
+                    "robot_continuous_position": "[22.5, 5.0]",
+                }
+            )
         measured = LABELS[rng.integers(4)]
         a_star = SNP_POINT_ROBOT.task.actions[rng.integers(4)]
         before = {"time": f"{t + 0.001:.6f}", "sip_puff_before_frame_id": measured}
@@ -124,7 +146,9 @@ def test_pairing_is_first_in_first_out(tmp_path: Path) -> None:
 
 def test_bad_logs_give_one_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     trials, models = study_folder(tmp_path)
-    write_log(trials / "S1" / "S1_filter_assistance_0_3.csv.gz", trial_rows("filter", 1), header=[h for h in HEADER if h != "robot_state_mode"])
+    write_log(
+        trials / "S1" / "S1_filter_assistance_0_3.csv.gz", trial_rows("filter", 1), header=[h for h in HEADER if h != "robot_state_mode"]
+    )
     code = main(["verify-decisions", "--trials", str(trials), "--models", str(models)])
     err = capsys.readouterr().err
     assert code == 1 and err.count("\n") == 1
@@ -152,7 +176,9 @@ def test_fixture_subjects_match_every_logged_decision(capsys: pytest.CaptureFixt
 
 
 def test_button_order_is_not_the_canonical_order() -> None:
-    assert button_label("[0, 0, 0, 1]") == "Hard Sip" and button_label("[0, 1, 0, 0]") == "Soft Puff" and button_label("[0, 0, 0, 0]") is None
+    assert (
+        button_label("[0, 0, 0, 1]") == "Hard Sip" and button_label("[0, 1, 0, 0]") == "Soft Puff" and button_label("[0, 0, 0, 0]") is None
+    )
     with pytest.raises(Exception, match="not a one-hot list of 4"):
         button_label("[1, 1, 0, 0]")
 

@@ -12,9 +12,7 @@ import pytest
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 DRIVER = shutil.which("chromedriver")
-MISSING = (
-    "Chromium or chromedriver not found: install the Debian packages 'chromium' and 'chromium-driver' (.ci/run does) to run the browser tests"
-)
+MISSING = "Chromium or chromedriver not found: install the Debian packages 'chromium' and 'chromium-driver' (.ci/run does) to run the browser tests"
 
 
 def require_browser() -> Any:
@@ -30,8 +28,17 @@ def chrome(profile: Path, *, size: str = "1280,900") -> Any:
 
     opts = webdriver.ChromeOptions()
     opts.binary_location = CHROMIUM
-    for flag in ("--headless=new", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", f"--window-size={size}", f"--user-data-dir={profile}"):
+    for flag in (
+        "--headless=new",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--window-size={size}",
+        f"--user-data-dir={profile}",
+    ):
         opts.add_argument(flag)
     opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     if os.geteuid() == 0:

@@ -20,6 +20,7 @@ import pytest
 from teleassist.bus import BusConfig, Node, Received
 from teleassist.schemas import Stream
 
+
 def free_port() -> int:
     import socket
 
@@ -29,8 +30,15 @@ def free_port() -> int:
 
 
 SMALL = {
-    "phase1_blocks": 1, "phase2_repeats": 1, "phase2_window_s": 1.2, "pause_s": 0.3, "grace_s": 0.3,
-    "trials_per_block": 2, "blocks_per_condition": 1, "inter_trial_s": 0.5, "metrics_port": -1,
+    "phase1_blocks": 1,
+    "phase2_repeats": 1,
+    "phase2_window_s": 1.2,
+    "pause_s": 0.3,
+    "grace_s": 0.3,
+    "trials_per_block": 2,
+    "blocks_per_condition": 1,
+    "inter_trial_s": 0.5,
+    "metrics_port": -1,
 }
 """A short protocol: one phase 1 block, one phase 2 prompt per command, two trials per block."""
 
@@ -67,7 +75,10 @@ class StudyProcess:
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "teleassist", "run", "study", "--instance", self.instance, "--config", str(self.config), "--port", "0"],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=env,
         )
         found = threading.Event()
 
@@ -108,7 +119,9 @@ class StudyProcess:
         with urllib.request.urlopen(self.url + path.lstrip("/"), timeout=5) as r:
             return json.loads(r.read())
 
-    def post(self, body: Any, *, raw: bytes | None = None, content_type: str = "application/json", origin: str | None = None) -> tuple[int, Any]:
+    def post(
+        self, body: Any, *, raw: bytes | None = None, content_type: str = "application/json", origin: str | None = None
+    ) -> tuple[int, Any]:
         data = raw if raw is not None else json.dumps(body).encode()
         headers = {"Content-Type": content_type}
         if origin:

@@ -36,10 +36,16 @@ from .conftest import SMALL, StudyProcess, Watcher, deployment, free_port
 pytestmark = pytest.mark.slow
 
 PIPELINE_KINDS = {"adapter", "inference", "policy", "simulator"}
-PIPELINE = PIPELINE_KINDS <= set(service_classes())
+PIPELINE = set(service_classes()) >= PIPELINE_KINDS
 LOGGER = "logger" in service_classes()
-LAKE_MISSING = [what for what, there in (("the logger service (branch 'lake')", "logger" in service_classes()),
-                                         ("the analyze command (branch 'analysis')", any(ep.name == "analyze" for ep in entry_points(group="teleassist.commands")))) if not there]
+LAKE_MISSING = [
+    what
+    for what, there in (
+        ("the logger service (branch 'lake')", "logger" in service_classes()),
+        ("the analyze command (branch 'analysis')", any(ep.name == "analyze" for ep in entry_points(group="teleassist.commands"))),
+    )
+    if not there
+]
 KEYS = {"Hard Puff": "1", "Hard Sip": "2", "Soft Puff": "3", "Soft Sip": "4"}
 
 webdriver = require_browser()
@@ -89,7 +95,14 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Run]:
             "adapter": {"interface": "sip_and_puff", "source": "bus", "metrics_port": -1},
             "inference": {"participant": "P01", "store": str(tmp / "models"), "metrics_port": -1, **age},
             "policy": {"metrics_port": -1, **age},
-            "simulator": {"clock": "wall", "participant": "P01", "inter_trial_s": 0.3, "metrics_port": -1, "schedule": {"trials": "study"}, **age},
+            "simulator": {
+                "clock": "wall",
+                "participant": "P01",
+                "inter_trial_s": 0.3,
+                "metrics_port": -1,
+                "schedule": {"trials": "study"},
+                **age,
+            },
         }
     r.config = deployment(tmp, r.session_id, r.bus, services)
     with Node(service="e2e", session=r.session_id, bus=r.bus) as node:
@@ -97,7 +110,11 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Run]:
         r.watcher = Watcher(node)
         kinds = (["logger"] if LOGGER else []) + (["adapter", "inference", "policy", "simulator"] if PIPELINE else [])
         for kind in kinds:  # the logger first, so it records the session from its start
-            proc = subprocess.Popen([sys.executable, "-m", "teleassist", "run", kind, "--config", str(r.config)], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "teleassist", "run", kind, "--config", str(r.config)],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.STDOUT,
+            )
             r.procs.append(proc)
             setattr(r, kind, proc)
             assert wait_until(lambda: any(f"/alive/{kind}/" in k for k in node.alive()), 30), f"the {kind} service did not come up"
@@ -153,18 +170,35 @@ def test_2_phase1_answered_on_the_participant_display(run: Run) -> None:
     assert "created" in run.done
     console_click(run, "begin-phase1")
     run.window("participant")
-    f = {("x", "move_p"): "Soft Puff", ("x", "move_n"): "Soft Sip", ("y", "move_p"): "Soft Puff", ("y", "move_n"): "Soft Sip",
-         ("t", "move_p"): "Soft Sip", ("t", "move_n"): "Soft Puff"}
+    f = {
+        ("x", "move_p"): "Soft Puff",
+        ("x", "move_n"): "Soft Sip",
+        ("y", "move_p"): "Soft Puff",
+        ("y", "move_n"): "Soft Sip",
+        ("t", "move_p"): "Soft Sip",
+        ("t", "move_n"): "Soft Puff",
+    }
     answered: list[int] = []
     while len(answered) < 12:
-        s = run.study.wait_for(lambda s: s["stage"] != "phase1" or (s["prompt"] and s["prompt"]["prompt_id"] not in answered), what="the next prompt")
+        s = run.study.wait_for(
+            lambda s: s["stage"] != "phase1" or (s["prompt"] and s["prompt"]["prompt_id"] not in answered), what="the next prompt"
+        )
         if s["stage"] != "phase1":
             break
         p = s["prompt"]
-        run.wait(lambda: f"mode {({'x': 'X', 'y': 'Y', 't': 'θ'})[p['mode']]}" in (run.driver.find_element(By.ID, "picture").get_attribute("aria-label") or ""))
+        run.wait(
+            lambda: (
+                f"mode {({'x': 'X', 'y': 'Y', 't': 'θ'})[p['mode']]}"
+                in (run.driver.find_element(By.ID, "picture").get_attribute("aria-label") or "")
+            )
+        )
         label = run.driver.find_element(By.ID, "picture").get_attribute("aria-label")
-        expect = {"move_p": ("right", "up", "counter-clockwise"), "move_n": ("left", "down", "clockwise"), "mode_r": ("switch mode clockwise",) * 3,
-                  "mode_l": ("switch mode counter-clockwise",) * 3}[p["target"]]["xyt".index(p["mode"])]
+        expect = {
+            "move_p": ("right", "up", "counter-clockwise"),
+            "move_n": ("left", "down", "clockwise"),
+            "mode_r": ("switch mode clockwise",) * 3,
+            "mode_l": ("switch mode counter-clockwise",) * 3,
+        }[p["target"]]["xyt".index(p["mode"])]
         assert expect in label, (p, label)
         if not answered:
             run.shot("participant-phase1")
@@ -188,7 +222,9 @@ def test_3_phase2_with_held_keys(run: Run) -> None:
     done: set[int] = set()
     first = True
     while True:
-        s = run.study.wait_for(lambda s: s["stage"] != "phase2" or (s["prompt"] and s["prompt"]["prompt_id"] not in done), what="the next command")
+        s = run.study.wait_for(
+            lambda s: s["stage"] != "phase2" or (s["prompt"] and s["prompt"]["prompt_id"] not in done), what="the next command"
+        )
         if s["stage"] != "phase2":
             break
         p = s["prompt"]
@@ -199,18 +235,25 @@ def test_3_phase2_with_held_keys(run: Run) -> None:
         raw_before = len(run.watcher.messages(SipPuffSample))
         key = KEYS[p["target"]]
         ActionChains(run.driver).key_down(key).pause(0.6).key_up(key).perform()
-        run.watcher.wait(lambda m: len([x for x in m if isinstance(x, SipPuffSample)]) > raw_before + 5, what="raw samples from the page keys")
+        run.watcher.wait(
+            lambda m: len([x for x in m if isinstance(x, SipPuffSample)]) > raw_before + 5, what="raw samples from the page keys"
+        )
         if measured is not None:
             # No adapter installed: publish the measured actions an adapter makes of this blow, as a device test rig would.
             for _ in range(3):
-                measured.publish(MeasuredAction(interface="sip_and_puff", action=p["target"], label=p["target"], event_id=p["prompt_id"] + 1), origin_ns=time.time_ns())
+                measured.publish(
+                    MeasuredAction(interface="sip_and_puff", action=p["target"], label=p["target"], event_id=p["prompt_id"] + 1),
+                    origin_ns=time.time_ns(),
+                )
         done.add(p["prompt_id"])
     assert s["stage"] == "review"
     labelled = [m for m in run.watcher.messages(CalibrationResponse) if m.phase == 2]
     assert {m.response for m in labelled} >= set(KEYS), "every command was measured in its window"
     run.done.add("phase2")
     if measured is not None:
-        print("phase 2: the adapter service is not installed; the test published the measured actions (raw samples came from the page keys)")
+        print(
+            "phase 2: the adapter service is not installed; the test published the measured actions (raw samples came from the page keys)"
+        )
 
 
 def test_4_review_and_save_the_model(run: Run) -> None:
@@ -220,14 +263,21 @@ def test_4_review_and_save_the_model(run: Run) -> None:
     run.driver.switch_to.new_window("window")
     run.handles["review"] = run.driver.current_window_handle
     run.driver.get(run.study.url + "review")
-    run.wait(lambda: len(run.driver.find_elements(By.CSS_SELECTOR, "#ui-maps svg")) == 3 and run.driver.find_elements(By.CSS_SELECTOR, "#um-maps svg"))
+    run.wait(
+        lambda: (
+            len(run.driver.find_elements(By.CSS_SELECTOR, "#ui-maps svg")) == 3
+            and run.driver.find_elements(By.CSS_SELECTOR, "#um-maps svg")
+        )
+    )
     assert "Proficient" in run.text("#prof") and "P01" in run.text("#who")
     cells = run.driver.find_elements(By.CSS_SELECTOR, "#ui-maps svg text")
     assert any(c.text == "0.97" for c in cells), "the true mapping dominates each row"
     run.shot("model-review", full=True)
     run.driver.find_element(By.ID, "save").click()
     run.wait(lambda: "Saved as P01/sip_and_puff/1" in run.text("#saved"))
-    (ann,) = run.watcher.wait(lambda m: any(isinstance(x, UserModelAnnouncement) for x in m), what="the model announcement") and run.watcher.messages(UserModelAnnouncement)
+    (ann,) = run.watcher.wait(
+        lambda m: any(isinstance(x, UserModelAnnouncement) for x in m), what="the model announcement"
+    ) and run.watcher.messages(UserModelAnnouncement)
     assert ann.participant == "P01" and (run.tmp / "models" / "P01" / "sip_and_puff" / "v0001.json").is_file()
     run.window("console")
     run.wait(lambda: "Saved as" in run.text("#s-body"))
@@ -240,7 +290,9 @@ def test_5_one_evaluation_block_and_its_tlx(run: Run) -> None:
     """Two trials run by the simulator, driven from the page's keys through adapter, inference and policy; then the TLX."""
     assert "model" in run.done
     if not PIPELINE:
-        pytest.skip(f"evaluation block skipped: the pipeline services {', '.join(sorted(PIPELINE_KINDS - set(service_classes())))} are not installed")
+        pytest.skip(
+            f"evaluation block skipped: the pipeline services {', '.join(sorted(PIPELINE_KINDS - set(service_classes())))} are not installed"
+        )
     console_click(run, "begin-evaluation")
     console_click(run, "start-block")
     condition = run.study.session()["condition"]
@@ -265,7 +317,9 @@ def test_5_one_evaluation_block_and_its_tlx(run: Run) -> None:
     for item, value in {"mental": 40, "physical": 15, "temporal": 30, "performance": 25, "effort": 45}.items():
         run.driver.find_element(By.CSS_SELECTOR, f'input[name="tlx-{item}"][value="{value}"]').find_element(By.XPATH, "..").click()
     run.driver.find_element(By.ID, "q-submit").click()
-    (tlx,) = run.watcher.wait(lambda m: any(isinstance(x, QuestionnaireResponse) for x in m), what="the TLX") and run.watcher.messages(QuestionnaireResponse)
+    (tlx,) = run.watcher.wait(lambda m: any(isinstance(x, QuestionnaireResponse) for x in m), what="the TLX") and run.watcher.messages(
+        QuestionnaireResponse
+    )
     assert tlx.values == [40.0, 15.0, 30.0, 25.0, 45.0, None] and tlx.block == 0 and tlx.condition == condition
     run.study.wait_for(lambda s: s["stage"] == "evaluation" and s["block"] == 1, what="the next block")
     run.done.add("tlx")
@@ -289,7 +343,9 @@ def test_6_the_session_landed_in_the_lake(run: Run) -> None:
     assert counts == {"calibration_prompt": len(prompts), "calibration_response": len(responses)}
     assert q("select participant, interface, version from user_models where session = ?") == [("P01", "sip_and_puff", "1")]
     assert [k for (k,) in q("select kind from session_events where session = ? order by t_ns")][:1] == ["start"]
-    assert q("select count(*) from raw_samples where session = ? and interface = 'sip_and_puff'")[0][0] == len(run.watcher.messages(SipPuffSample))
+    assert q("select count(*) from raw_samples where session = ? and interface = 'sip_and_puff'")[0][0] == len(
+        run.watcher.messages(SipPuffSample)
+    )
     run.done.add("lake")
 
 
@@ -300,8 +356,12 @@ def test_7_analyze_finds_the_session_in_the_lake(run: Run) -> None:
         pytest.skip("teleassist analyze skipped: it needs the evaluation block's trials and TLX, which need the pipeline services")
     assert {"tlx", "lake"} <= run.done
     out = run.tmp / "analysis"
-    done = subprocess.run([sys.executable, "-m", "teleassist", "analyze", "--lake", str(run.tmp / "lake"), "--out", str(out), "--no-figures"],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-m", "teleassist", "analyze", "--lake", str(run.tmp / "lake"), "--out", str(out), "--no-figures"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     import csv
 

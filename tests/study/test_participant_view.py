@@ -42,7 +42,9 @@ def test_the_display_draws_the_trial_the_robot_its_mode_timer_and_cue(tmp_path: 
             states = node.publisher(Stream.STATE, "simulator")
             decisions = node.publisher(Stream.DECISION, "sip_and_puff")
             assert events.wait_matched(5) and states.wait_matched(5) and decisions.wait_matched(5)
-            events.publish(TrialEvent(kind="start", trial_id="view.1", participant="P09", condition="filter", block=0, config=trial.to_json()))
+            events.publish(
+                TrialEvent(kind="start", trial_id="view.1", participant="P09", condition="filter", block=0, config=trial.to_json())
+            )
             x, y = trial.waypoints[1][0], trial.waypoints[1][1] + 2.5  # halfway up the second segment
             states.publish(RobotState(trial_id="view.1", x=x, y=y, theta=0.0, mode="y", elapsed_s=12.34, moving=True))
             wait.until(lambda d: d.find_element(By.ID, "mode-value").text == "Y")
@@ -51,15 +53,42 @@ def test_the_display_draws_the_trial_the_robot_its_mode_timer_and_cue(tmp_path: 
             robot = driver.execute_script(f"return window.studyView.pixel({x}, {y})")
             gx, gy = trial.goal
             goal = driver.execute_script(f"return window.studyView.pixel({gx}, {gy})")
-            corner = driver.execute_script("return window.studyView.pixel(%f, %f)" % trial.waypoints[2])
+            corner = driver.execute_script("return window.studyView.pixel({:f}, {:f})".format(*trial.waypoints[2]))
             assert robot[:3] == [249, 115, 22], "the robot (orange) is drawn at its position"
             assert goal[1] > goal[0] and goal[1] > 100, "the goal pose is drawn in green"
             assert corner[0] > 150 and corner[2] > 150 and corner[1] < corner[0], "the turn corner is violet"
-            decisions.publish(AssistanceDecision(interface="sip_and_puff", event_id=4, policy="filter", epsilon=0.9, measured="Hard Puff", inferred="Soft Puff", entropy=0.3, outcome="filtered", output=""))
+            decisions.publish(
+                AssistanceDecision(
+                    interface="sip_and_puff",
+                    event_id=4,
+                    policy="filter",
+                    epsilon=0.9,
+                    measured="Hard Puff",
+                    inferred="Soft Puff",
+                    entropy=0.3,
+                    outcome="filtered",
+                    output="",
+                )
+            )
             wait.until(lambda d: d.find_element(By.ID, "cue").text == "Command blocked")
             screenshot(driver, shots_dir(tmp_path) / "participant-trial.png")
-            decisions.publish(AssistanceDecision(interface="sip_and_puff", event_id=4, policy="filter", epsilon=0.9, measured="Hard Puff", outcome="filtered", output=""))
-            decisions.publish(AssistanceDecision(interface="sip_and_puff", event_id=5, policy="corrective", epsilon=0.9, measured="Hard Puff", inferred="Soft Puff", outcome="corrected", output="Soft Puff"))
+            decisions.publish(
+                AssistanceDecision(
+                    interface="sip_and_puff", event_id=4, policy="filter", epsilon=0.9, measured="Hard Puff", outcome="filtered", output=""
+                )
+            )
+            decisions.publish(
+                AssistanceDecision(
+                    interface="sip_and_puff",
+                    event_id=5,
+                    policy="corrective",
+                    epsilon=0.9,
+                    measured="Hard Puff",
+                    inferred="Soft Puff",
+                    outcome="corrected",
+                    output="Soft Puff",
+                )
+            )
             wait.until(lambda d: d.find_element(By.ID, "cue").text == "Corrected to Soft Puff")
             states.publish(RobotState(trial_id="view.1", x=gx, y=gy, theta=math.pi / 2, mode="t", elapsed_s=30.0))
             wait.until(lambda d: d.find_element(By.ID, "mode-value").text == "θ")

@@ -53,7 +53,14 @@ def test_tlx_ranking_and_statements_in_the_browser(tmp_path: Path, bus: BusConfi
             wait.until(lambda d: d.find_elements(By.CSS_SELECTOR, "fieldset[data-item]"))
             assert "How was block 3?" in driver.find_element(By.CSS_SELECTOR, "#q-form h1").text
             items = driver.find_elements(By.CSS_SELECTOR, "fieldset[data-item]")
-            assert [i.get_attribute("data-item") for i in items] == ["mental", "physical", "temporal", "performance", "effort", "frustration"]
+            assert [i.get_attribute("data-item") for i in items] == [
+                "mental",
+                "physical",
+                "temporal",
+                "performance",
+                "effort",
+                "frustration",
+            ]
             chosen = {"mental": 55, "physical": 20, "temporal": 0, "performance": 100, "effort": 35}  # frustration left blank
             for item, value in chosen.items():
                 driver.find_element(By.CSS_SELECTOR, f'input[name="tlx-{item}"][value="{value}"]').find_element(By.XPATH, "..").click()

@@ -43,8 +43,16 @@ def nonce() -> str:
 
 def small(tmp_path: Path, **over: object) -> StudyConfig:
     data = dict(
-        state_dir=str(tmp_path / "state"), model_store=str(tmp_path / "models"), phase1_blocks=1, phase2_repeats=1, phase2_window_s=1.0,
-        trials_per_block=2, blocks_per_condition=1, pause_s=0.5, inter_trial_s=1.0, grace_s=0.2,
+        state_dir=str(tmp_path / "state"),
+        model_store=str(tmp_path / "models"),
+        phase1_blocks=1,
+        phase2_repeats=1,
+        phase2_window_s=1.0,
+        trials_per_block=2,
+        blocks_per_condition=1,
+        pause_s=0.5,
+        inter_trial_s=1.0,
+        grace_s=0.2,
     )
     data.update(over)
     return msgspec.convert(data, StudyConfig)
@@ -86,7 +94,15 @@ def answer_phase1(s: Session, clock: Clock, *, correct: bool = True) -> list:
 
 
 def measured(s: Session, label: str, t: int, event: int) -> MeasuredAction:
-    return MeasuredAction(interface=s.state.instance, action=label if "Deadband" not in label else "", label=label, event_id=event, magnitude=0.2, origin_ns=t, t_ns=t)
+    return MeasuredAction(
+        interface=s.state.instance,
+        action=label if "Deadband" not in label else "",
+        label=label,
+        event_id=event,
+        magnitude=0.2,
+        origin_ns=t,
+        t_ns=t,
+    )
 
 
 def do_phase2(s: Session, clock: Clock, *, skip: set[int] = frozenset()) -> list:
@@ -211,7 +227,7 @@ def test_phase1_rejects_late_foreign_and_invalid_answers_and_changes_nothing(tmp
 
 
 def test_an_unanswered_phase1_prompt_ends_with_its_window(tmp_path: Path) -> None:
-    s, clock = first_prompt(tmp_path)
+    s, _clock = first_prompt(tmp_path)
     p = s.state.open
     assert s.deadline() == p.closes_ns + int(0.2 * NS)
     out = s.tick(s.deadline())
@@ -239,7 +255,9 @@ def test_phase2_labels_samples_inside_the_window_and_requeues_unanswered_prompts
     out += do_phase2(s, clock, skip={0})
     prompts = [m for m in out if isinstance(m, CalibrationPrompt) and m.kind == "show"]
     assert len(prompts) == 5, "4 prompts and one re-queued"
-    assert prompts[-1].target == first.prompt.target and prompts[-1].prompt_id not in {p.prompt_id for p in prompts[:-1]} | {first.prompt.prompt_id}
+    assert prompts[-1].target == first.prompt.target and prompts[-1].prompt_id not in {p.prompt_id for p in prompts[:-1]} | {
+        first.prompt.prompt_id
+    }
     responses = [m for m in out if isinstance(m, CalibrationResponse)]
     assert len(responses) == 8 and all(r.phase == 2 and 0 < r.rt_s < 1 for r in responses)
     assert s.state.stage == "review" and s.review is not None and s.review.proficiency.passed
@@ -311,7 +329,7 @@ def test_an_unconfirmed_start_is_reported_and_can_be_retried(tmp_path: Path) -> 
     assert clock.now == first.t_ns or clock.now - (s.state.running.sent_ns) == 5 * NS
     assert s.tick(clock.now) == [] and "has not confirmed" in s.state.stalled
     assert s.deadline() is None
-    stop, control, again = s.handle(R.Advance(step="retry_start"), clock.now)
+    stop, _control, again = s.handle(R.Advance(step="retry_start"), clock.now)
     assert stop.action == "stop" and stop.trial_id == first.trial_id and again.action == "start" and again.trial_id != first.trial_id
     assert again.config == first.config and not s.state.stalled
 
@@ -350,7 +368,11 @@ def test_tlx_keeps_blanks_as_none_refuses_bad_values_and_duplicates(tmp_path: Pa
     finish_block(s, clock)
     assert s.state.stage == "tlx"
     before = snapshot(s)
-    for values, why in [([50.0] * 5, "needs 6 values"), ([50, 101, 0, 0, 0, 0], "not a number from 0 to 100"), ([-5, 0, 0, 0, 0, 0], "not a number")]:
+    for values, why in [
+        ([50.0] * 5, "needs 6 values"),
+        ([50, 101, 0, 0, 0, 0], "not a number from 0 to 100"),
+        ([-5, 0, 0, 0, 0, 0], "not a number"),
+    ]:
         with pytest.raises(SubmissionError, match=why):
             s.handle(R.Submit(instrument="nasa_tlx", block=0, values=values, nonce=nonce()), clock.now)
         assert snapshot(s) == before

@@ -26,7 +26,15 @@ def run(sim, seconds: float) -> list:
 
 
 def start(trial_id: str, **over: object) -> TrialControl:
-    fields = dict(action="start", trial_id=trial_id, participant="P01", condition="filter", block=0, trial=-1, config=make_trial(turns=3, time_limit_s=1.0).to_json())
+    fields = dict(
+        action="start",
+        trial_id=trial_id,
+        participant="P01",
+        condition="filter",
+        block=0,
+        trial=-1,
+        config=make_trial(turns=3, time_limit_s=1.0).to_json(),
+    )
     fields.update(over)
     return TrialControl(**fields)  # type: ignore[arg-type]
 

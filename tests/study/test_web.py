@@ -55,11 +55,27 @@ def test_bad_http_requests_are_refused_with_a_reason_and_change_nothing(study_en
     cases = [
         ({"raw": b"{not json"}, 400, "malformed JSON"),
         ({"body": {"type": "launch_rocket"}}, 400, "invalid request"),
-        ({"body": {"type": "create_participant", "participant": "P01", "interface": "sip_and_puff", "nonce": "n0000001", "admin": True}}, 400, "unknown field"),
+        (
+            {"body": {"type": "create_participant", "participant": "P01", "interface": "sip_and_puff", "nonce": "n0000001", "admin": True}},
+            400,
+            "unknown field",
+        ),
         ({"body": {"type": "answer", "prompt_id": -1, "response": "Soft Puff", "rt_s": 1, "nonce": "n0000002"}}, 400, ">= 0"),
-        ({"body": {"type": "create_participant", "participant": "../../etc/passwd1", "interface": "sip_and_puff", "nonce": "n0000003"}}, 400, "pseudonymous code"),
-        ({"body": {"type": "create_participant", "participant": "Jane Doe", "interface": "sip_and_puff", "nonce": "n0000004"}}, 400, "never a name"),
-        ({"body": {"type": "create_participant", "participant": "P02", "interface": "telepathy", "nonce": "n0000005"}}, 400, "no interface plugin"),
+        (
+            {"body": {"type": "create_participant", "participant": "../../etc/passwd1", "interface": "sip_and_puff", "nonce": "n0000003"}},
+            400,
+            "pseudonymous code",
+        ),
+        (
+            {"body": {"type": "create_participant", "participant": "Jane Doe", "interface": "sip_and_puff", "nonce": "n0000004"}},
+            400,
+            "never a name",
+        ),
+        (
+            {"body": {"type": "create_participant", "participant": "P02", "interface": "telepathy", "nonce": "n0000005"}},
+            400,
+            "no interface plugin",
+        ),
         ({"body": {"type": "advance", "step": "phase1"}}, 400, "no participant is selected"),
         ({"body": {"type": "create_participant", "participant": "P01", "interface": "sip_and_puff", "nonce": "bad nonce!"}}, 400, "nonce"),
         ({"body": {"type": "settings", "cue": "fireworks"}, "origin": "http://evil.example"}, 403, "cross-origin"),
@@ -67,7 +83,9 @@ def test_bad_http_requests_are_refused_with_a_reason_and_change_nothing(study_en
     ]
     for kwargs, status, why in cases:
         raw = kwargs.get("raw")
-        code, reply = study.post(kwargs.get("body"), raw=raw, content_type=kwargs.get("content_type", "application/json"), origin=kwargs.get("origin"))
+        code, reply = study.post(
+            kwargs.get("body"), raw=raw, content_type=kwargs.get("content_type", "application/json"), origin=kwargs.get("origin")
+        )
         assert code == status and why in reply["error"], (kwargs, code, reply)
     assert state_files(tmp) == {}
     assert watcher.messages(SessionEvent) == []
@@ -86,7 +104,7 @@ def test_creation_is_announced_once_and_a_replayed_creation_is_refused(study_env
 
 
 def test_websocket_input_is_validated_by_role_and_content(study_env) -> None:
-    study, watcher, _, tmp = study_env
+    study, watcher, _, _tmp = study_env
     create(study)
     study.post({"type": "advance", "step": "phase1"})
     s = study.wait_for(lambda s: s["prompt"] is not None, what="the first phase 1 prompt")
@@ -125,8 +143,14 @@ def test_phase2_keys_become_raw_samples_and_measured_actions_become_labelled_res
     study, watcher, node, _ = study_env
     create(study)
     study.post({"type": "advance", "step": "phase1"})
-    f = {("x", "move_p"): "Soft Puff", ("x", "move_n"): "Soft Sip", ("y", "move_p"): "Soft Puff", ("y", "move_n"): "Soft Sip",
-         ("t", "move_p"): "Soft Sip", ("t", "move_n"): "Soft Puff"}
+    f = {
+        ("x", "move_p"): "Soft Puff",
+        ("x", "move_n"): "Soft Sip",
+        ("y", "move_p"): "Soft Puff",
+        ("y", "move_n"): "Soft Sip",
+        ("t", "move_p"): "Soft Sip",
+        ("t", "move_n"): "Soft Puff",
+    }
     switch = {"mode_r": "Hard Puff", "mode_l": "Hard Sip"}
 
     async def answer_all() -> None:
@@ -144,7 +168,17 @@ def test_phase2_keys_become_raw_samples_and_measured_actions_become_labelled_res
                     if p and p["prompt_id"] not in answered:
                         answered.add(p["prompt_id"])
                         phi = switch.get(p["target"]) or f[(p["mode"], p["target"])]
-                        await ws.send_str(json.dumps({"type": "answer", "prompt_id": p["prompt_id"], "response": phi, "rt_s": 0.3, "nonce": f"p1a{p['prompt_id']:06d}"}))
+                        await ws.send_str(
+                            json.dumps(
+                                {
+                                    "type": "answer",
+                                    "prompt_id": p["prompt_id"],
+                                    "response": phi,
+                                    "rt_s": 0.3,
+                                    "nonce": f"p1a{p['prompt_id']:06d}",
+                                }
+                            )
+                        )
 
     asyncio.run(answer_all())
     assert study.wait_for(lambda s: s["stage"] == "phase1_done", what="the check")["phase1_check"]["passed"]
@@ -168,14 +202,16 @@ def test_phase2_keys_become_raw_samples_and_measured_actions_become_labelled_res
     pub = node.publisher(Stream.MEASURED, "sip_and_puff")
     assert pub.wait_matched(5)
     for _ in range(3):
-        pub.publish(MeasuredAction(interface="sip_and_puff", action=target, label=target, event_id=7, magnitude=0.2), origin_ns=time.time_ns())
+        pub.publish(
+            MeasuredAction(interface="sip_and_puff", action=target, label=target, event_id=7, magnitude=0.2), origin_ns=time.time_ns()
+        )
     msgs = watcher.wait(lambda m: sum(isinstance(x, CalibrationResponse) and x.phase == 2 for x in m) >= 3, what="phase 2 responses")
     labelled = [m for m in msgs if isinstance(m, CalibrationResponse) and m.phase == 2]
     assert {m.response for m in labelled} == {target} and {m.event_id for m in labelled} == {7}
 
 
 def test_a_killed_service_resumes_its_session_where_it_stopped(study_env) -> None:
-    study, watcher, _, tmp = study_env
+    study, watcher, _, _tmp = study_env
     create(study)
     study.post({"type": "advance", "step": "phase1"})
     s = study.wait_for(lambda s: s["prompt"] is not None, what="a prompt")
@@ -212,7 +248,9 @@ def test_service_health_combines_heartbeats_and_liveliness(study_env, bus, sessi
         def beating() -> bool:
             beats.publish(Heartbeat(service="simulator", instance="simulator", pid=1, interval_s=0.05))
             r = rows()
-            ok = [r.get(row, {}).get("ok", False) for row in (("simulator", "simulator"), ("study", "study"))]  # the study's own heartbeats too (its first may come after the simulator's)
+            ok = [
+                r.get(row, {}).get("ok", False) for row in (("simulator", "simulator"), ("study", "study"))
+            ]  # the study's own heartbeats too (its first may come after the simulator's)
             return all(ok) and ("watcher", "watcher") in r
 
         assert wait_until(beating, 10), rows()

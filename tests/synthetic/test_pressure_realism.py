@@ -121,7 +121,10 @@ def test_recorded_samples_come_on_the_two_millisecond_poll_grid_and_mostly_one_l
     assert one_level.mean() > 0.7 and abs(synth_one.mean() - one_level.mean()) < 0.2
 
 
-@pytest.mark.parametrize(("strength", "stat"), [("hard", "soft_band_s"), ("hard", "duration"), ("hard", "stop_lag"), ("soft", "peak"), ("soft", "duration"), ("soft", "stop_lag")])
+@pytest.mark.parametrize(
+    ("strength", "stat"),
+    [("hard", "soft_band_s"), ("hard", "duration"), ("hard", "stop_lag"), ("soft", "peak"), ("soft", "duration"), ("soft", "stop_lag")],
+)
 def test_synthetic_blows_look_like_recorded_ones(strength: str, stat: str) -> None:
     recorded = recorded_by_strength()[strength][stat]
     synthetic = blow_stats(synthetic_blows()[strength])[stat]
@@ -142,7 +145,9 @@ def main() -> None:
         for stat in ("peak", "soft_band_s", "duration", "stop_lag") if strength == "hard" else ("peak", "duration", "stop_lag"):
             r, s = (np.nanpercentile(x[strength][stat], [10, 50, 90]) for x in (recorded, synthetic))
             print(f"{strength:5} {stat:12} {' / '.join(f'{v:.3f}' for v in r):>28} {' / '.join(f'{v:.3f}' for v in s):>28}")
-    print(f"hard blows at full scale: recorded {np.mean(recorded['hard']['peak'] == 1):.2f}, synthetic {np.mean(synthetic['hard']['peak'] == 1):.2f}")
+    print(
+        f"hard blows at full scale: recorded {np.mean(recorded['hard']['peak'] == 1):.2f}, synthetic {np.mean(synthetic['hard']['peak'] == 1):.2f}"
+    )
     times, _ = calibration_joy()
     dt = np.concatenate([np.diff(t) for t in times])
     print(f"calibration sample interval inside bursts (< 20 ms): median {np.median(dt[dt < 0.02]) * 1000:.1f} ms")

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from teleassist.schemas import Stream, decoder, encode
 
 from teleassist.model.vocabulary import SIP_AND_PUFF, InterfaceSpec
+from teleassist.schemas import Stream, decoder, encode
 from teleassist.synthetic.pressure import BlowShape, SipPuffDevice, blow_trace
 from teleassist.task import NO_INPUT, PointRobot, RobotInput, make_trial
 

@@ -124,17 +124,34 @@ def test_paired_streams_give_each_episode_its_own_draws_whatever_the_others_do()
     starts = GRAPH.start_state[[0, 5, 9]]
     users = np.array([0, 1, 2])
     a = run_episodes(SAMPLER, starts, np.random.default_rng(4), users=users, record=True, paired=True)
-    oracle = run_episodes(SAMPLER, starts, np.random.default_rng(4), users=users, record=True, paired=True, assist=lambda s, phi, u: np.where(u == 0, GRAPH.optimal_phi[s], phi))
+    oracle = run_episodes(
+        SAMPLER,
+        starts,
+        np.random.default_rng(4),
+        users=users,
+        record=True,
+        paired=True,
+        assist=lambda s, phi, u: np.where(u == 0, GRAPH.optimal_phi[s], phi),
+    )
     assert oracle.total_steps[0] == GRAPH.cost_to_go[starts[0]] and oracle.total_steps[0] != a.total_steps[0]  # episode 0 changed
     for field in ("state", "action", "phi_i", "phi_m", "applied"):  # episodes 1 and 2 did not
         assert np.array_equal(getattr(oracle.trace, field)[1:], getattr(a.trace, field)[1:]), field
-    unpaired = run_episodes(SAMPLER, starts, np.random.default_rng(4), users=users, record=True, assist=lambda s, phi, u: np.where(u == 0, GRAPH.optimal_phi[s], phi))
+    unpaired = run_episodes(
+        SAMPLER,
+        starts,
+        np.random.default_rng(4),
+        users=users,
+        record=True,
+        assist=lambda s, phi, u: np.where(u == 0, GRAPH.optimal_phi[s], phi),
+    )
     plain = run_episodes(SAMPLER, starts, np.random.default_rng(4), users=users, record=True)
     assert not np.array_equal(unpaired.trace.phi_m[1:], plain.trace.phi_m[1:])  # without pairing the others' draws shift
 
 
 def test_users_of_one_temperature_share_one_policy_table() -> None:
-    sampler = UserSampler(GRAPH, [noisy_user(0.1, 0.1)] * 50 + [SyntheticUser(noisy_user(0.1, 0.1).p_ui_given_a, np.eye(4), temperature=2.0)])
+    sampler = UserSampler(
+        GRAPH, [noisy_user(0.1, 0.1)] * 50 + [SyntheticUser(noisy_user(0.1, 0.1).p_ui_given_a, np.eye(4), temperature=2.0)]
+    )
     assert sampler._policy.shape[0] == 2 * GRAPH.n_states
     states = np.full(20_000, GRAPH.start_state[0])
     hot = sampler.draw(states, np.random.default_rng(0), np.full(states.size, 50))

@@ -124,7 +124,12 @@ def test_from_model_accepts_any_object_with_the_two_arrays() -> None:
     ("p_ui", "p_um", "temperature", "message"),
     [
         (np.full((3, 4, 4), 0.25), np.full((4, 3), 1 / 3), 0.0, r"p_um_given_ui must have shape \(4, 4\)"),
-        (np.full((3, 4, 4), 0.25), np.full((4, 5), 1 / 5), 0.0, r"p_um_given_ui must have shape \(4, 4\)"),  # neither Φ nor Φ + both deadbands
+        (
+            np.full((3, 4, 4), 0.25),
+            np.full((4, 5), 1 / 5),
+            0.0,
+            r"p_um_given_ui must have shape \(4, 4\)",
+        ),  # neither Φ nor Φ + both deadbands
         (np.full((3, 4, 4), 0.3), np.full((4, 4), 0.25), 0.0, r"p_ui_given_a: row \(0, 0\) sums to 1.2"),
         (np.full((3, 4, 4), 0.25), np.full((4, 4), np.nan), 0.0, "finite and non-negative"),
         (np.full((3, 4, 4), 0.25), np.full((4, 4), 0.25), -1.0, "temperature"),
@@ -160,7 +165,9 @@ def test_a_distortion_with_deadband_columns_is_a_user_too() -> None:
     rng = np.random.default_rng(6)
     out = run_episodes(sampler, GRAPH.start_state[:50], rng, max_steps=400, record=True)
     deadband = out.trace.phi_m >= 4
-    assert deadband.any() and np.all(out.trace.state[:, 1:][deadband[:, :-1]] == out.trace.state[:, :-1][deadband[:, :-1]])  # a deadband draw moves nothing
+    assert deadband.any() and np.all(
+        out.trace.state[:, 1:][deadband[:, :-1]] == out.trace.state[:, :-1][deadband[:, :-1]]
+    )  # a deadband draw moves nothing
     assert out.reached_goal.all()
     with pytest.raises(ConfigError, match="must share their measured labels"):
         UserSampler(GRAPH, [user, exact])

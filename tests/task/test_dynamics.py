@@ -8,9 +8,9 @@ import msgspec
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from teleassist.schemas import RobotState, TrialEvent, encode
 
 from teleassist.model.vocabulary import POINT_ROBOT, SIP_AND_PUFF, SNP_POINT_ROBOT
+from teleassist.schemas import RobotState, TrialEvent, encode
 from teleassist.task import NO_INPUT, DynamicsParams, PointRobot, PointRobotState, RobotInput, Trial, make_trial, trial_grid
 
 GRID = trial_grid()
@@ -62,7 +62,11 @@ def test_any_input_keeps_the_robot_on_its_path(trial_index: int, commands: list[
             assert on_path(robot, s)
             assert s.location >= before.location
             assert lo <= s.theta <= hi and (not s.oriented or s.theta == trial.goal_orientation)
-            assert s.theta == trial.start_orientation or s.location == trial.turn_corner and s.mode == POINT_ROBOT.mode_index("t") or s.oriented
+            assert (
+                s.theta == trial.start_orientation
+                or (s.location == trial.turn_corner and s.mode == POINT_ROBOT.mode_index("t"))
+                or s.oriented
+            )
             # mode switches are cyclic, one step at a time, and counted
             assert (s.mode - before.mode) % 3 in (0, 1, 2)
             assert s.mode_switches - before.mode_switches == int(s.mode != before.mode)
@@ -70,7 +74,11 @@ def test_any_input_keeps_the_robot_on_its_path(trial_index: int, commands: list[
             if s.mode == POINT_ROBOT.mode_index("t"):
                 assert s.vx == s.vy == 0 and s.omega * trial.rotation_sign >= 0
             else:
-                assert s.omega == 0 and (s.vx == 0 or s.mode == POINT_ROBOT.mode_index("x")) and (s.vy == 0 or s.mode == POINT_ROBOT.mode_index("y"))
+                assert (
+                    s.omega == 0
+                    and (s.vx == 0 or s.mode == POINT_ROBOT.mode_index("x"))
+                    and (s.vy == 0 or s.mode == POINT_ROBOT.mode_index("y"))
+                )
             assert s.steps >= before.steps
 
 
@@ -123,7 +131,9 @@ def test_snapping_at_waypoints_and_goal_orientation() -> None:
     params = DynamicsParams(dt=0.02)
     robot = PointRobot(trial, params=params)
     corner = trial.waypoints[1]
-    s = PointRobotState(x=corner[0] + 0.1 + 3.9 * 0.02, y=corner[1], theta=0.0, mode=POINT_ROBOT.mode_index("x"), location=0, oriented=False)
+    s = PointRobotState(
+        x=corner[0] + 0.1 + 3.9 * 0.02, y=corner[1], theta=0.0, mode=POINT_ROBOT.mode_index("x"), location=0, oriented=False
+    )
     s = robot.step(s, RobotInput(SS))
     assert (s.x, s.y, s.location) == (corner[0], corner[1], 1)  # within 0.1: snapped onto the corner exactly
     s = PointRobotState(x=corner[0] + 0.2 + 3.9 * 0.02, y=corner[1], theta=0.0, mode=s.mode, location=0, oriented=False)

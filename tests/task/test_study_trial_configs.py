@@ -30,11 +30,17 @@ def test_loader_rejects_a_damaged_file_naming_it(tmp_path: Path) -> None:
         "trial": 3,
         "env_params": {
             "r_to_g_relative_orientation": {"enum": "RGOrient", "name": "BOTTOM_RIGHT", "value": 3},
-            "num_turns": 3, "start_direction": {"enum": "StartDirection", "name": "X", "value": 0}, "assistance_type": 1,
-            "robot_position": [22.5, 5.0], "robot_orientation": 0.0, "goal_position": [7.5, 15.0],
-            "goal_orientation": 1.5707963267948966, "start_mode": "y", "location_of_turn": 3,
+            "num_turns": 3,
+            "start_direction": {"enum": "StartDirection", "name": "X", "value": 0},
+            "assistance_type": 1,
+            "robot_position": [22.5, 5.0],
+            "robot_orientation": 0.0,
+            "goal_position": [7.5, 15.0],
+            "goal_orientation": 1.5707963267948966,
+            "start_mode": "y",
+            "location_of_turn": 3,
         },
-    }  # fmt: skip
+    }
     path = tmp_path / "3.json"
     path.write_text(json.dumps(doc))
     with pytest.raises(ConfigError, match=r"3\.json: goal \(7\.5, 15\.0\) is not BOTTOM_RIGHT"):
@@ -113,4 +119,3 @@ def test_greedy_optimal_action_matches_the_studys_logged_optimal_action() -> Non
 def _name(graph: TaskGraph, state: int) -> str:
     a = int(graph.optimal_action[state])
     return POINT_ROBOT.actions[a] if a >= 0 else ""
-

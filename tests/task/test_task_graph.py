@@ -22,7 +22,7 @@ def test_optimal_plan_counts_follow_from_the_path_structure() -> None:
 
 
 def test_optimal_action_is_greedy_with_canonical_ties() -> None:
-    live = (GRAPH.optimal_action != NO_ACTION)
+    live = GRAPH.optimal_action != NO_ACTION
     assert np.array_equal(live, ~GRAPH.is_goal & (GRAPH.cost_to_go != UNREACHABLE))
     for s in np.flatnonzero(live):
         succ = GRAPH.cost_to_go[GRAPH.next_state[s]]

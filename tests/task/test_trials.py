@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import Counter
 
@@ -23,10 +24,12 @@ def test_path_alternates_axes_and_ends_on_the_goal(turns: int, direction: str) -
     trial = make_trial(turns=turns, corner="top_right", direction=direction, start_mode="t", turn_corner=1)  # type: ignore[arg-type]
     points = trial.waypoints
     assert len(points) == turns + 2 and points[0] == trial.start and points[-1] == trial.goal
-    for (a, b), axis in zip(zip(points, points[1:]), trial.segment_axes):
+    for (a, b), axis in zip(itertools.pairwise(points), trial.segment_axes):
         moved = [abs(b[0] - a[0]) > 0, abs(b[1] - a[1]) > 0]
         assert moved == [axis == "x", axis == "y"]
-    lengths = Counter((axis, round(abs(b[0] - a[0]) + abs(b[1] - a[1]), 9)) for (a, b), axis in zip(zip(points, points[1:]), trial.segment_axes))
+    lengths = Counter(
+        (axis, round(abs(b[0] - a[0]) + abs(b[1] - a[1]), 9)) for (a, b), axis in zip(itertools.pairwise(points), trial.segment_axes)
+    )
     assert len({axis for axis, _ in lengths}) == len(lengths)  # equal lengths per axis
 
 
@@ -45,7 +48,9 @@ def test_path_alternates_axes_and_ends_on_the_goal(turns: int, direction: str) -
     ],
 )
 def test_invalid_trials_are_rejected_with_the_field_named(change: dict, message: str) -> None:
-    fields = dict(start=(22.5, 5.0), goal=(7.5, 15.0), turns=3, start_direction="x", start_mode="t", turn_corner=1, goal_orientation=math.pi / 2)
+    fields = dict(
+        start=(22.5, 5.0), goal=(7.5, 15.0), turns=3, start_direction="x", start_mode="t", turn_corner=1, goal_orientation=math.pi / 2
+    )
     with pytest.raises(TrialError, match=message):
         Trial(**{**fields, **change})
 

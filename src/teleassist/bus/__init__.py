@@ -2,7 +2,20 @@
 
 from teleassist.bus.config import DEFAULT_ENDPOINT, BusConfig
 from teleassist.bus.metrics import BusMetrics
-from teleassist.bus.node import MAX_PAYLOAD, Event, Injected, Node, Publisher, QueryReceived, RawPublisher, RawRecord, RawSubscription, Received, Tick, wait_until
+from teleassist.bus.node import (
+    MAX_PAYLOAD,
+    Event,
+    Injected,
+    Node,
+    Publisher,
+    QueryReceived,
+    RawPublisher,
+    RawRecord,
+    RawSubscription,
+    Received,
+    Tick,
+    wait_until,
+)
 from teleassist.bus.sequence import Observation, SequenceTracker, Verdict
 
 __all__ = [

@@ -22,7 +22,9 @@ import zenoh
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
-Endpoint = Annotated[str, msgspec.Meta(pattern=r"^(tcp|udp|tls|quic|unixsock-stream)/.+$", description="A Zenoh locator, e.g. tcp/127.0.0.1:7447")]
+Endpoint = Annotated[
+    str, msgspec.Meta(pattern=r"^(tcp|udp|tls|quic|unixsock-stream)/.+$", description="A Zenoh locator, e.g. tcp/127.0.0.1:7447")
+]
 
 
 class BusConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):

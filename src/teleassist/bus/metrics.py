@@ -41,7 +41,7 @@ class CounterChild:
 class HistogramChild:
     """One labelled histogram: bucket counts and the sum."""
 
-    __slots__ = ("counts", "sum", "_bounds")
+    __slots__ = ("_bounds", "counts", "sum")
 
     def __init__(self, bounds: tuple[float, ...]) -> None:
         self._bounds = bounds
@@ -110,12 +110,20 @@ class BusMetrics:
 
     def __init__(self, registry: CollectorRegistry, service: str) -> None:
         self.registry = registry
-        Info("teleassist_build", "Version of teleassist running in this process.", registry=registry).info({"version": __version__, "service": service})
+        Info("teleassist_build", "Version of teleassist running in this process.", registry=registry).info(
+            {"version": __version__, "service": service}
+        )
         self.published = CounterFamily("teleassist_bus_messages_published_total", "Messages published.", ("key_expr",))
         self.received = CounterFamily("teleassist_bus_messages_received_total", "Messages received and decoded.", ("key_expr",))
-        self.decode_errors = CounterFamily("teleassist_bus_decode_errors_total", "Messages that did not decode or validate, by reason.", ("key_expr", "reason"))
-        self.gaps = CounterFamily("teleassist_bus_sequence_gaps_total", "Messages never received, from skipped sequence numbers.", ("key_expr",))
-        self.rejected = CounterFamily("teleassist_bus_sequence_rejected_total", "Duplicate, out-of-order or stale messages dropped.", ("key_expr", "verdict"))
+        self.decode_errors = CounterFamily(
+            "teleassist_bus_decode_errors_total", "Messages that did not decode or validate, by reason.", ("key_expr", "reason")
+        )
+        self.gaps = CounterFamily(
+            "teleassist_bus_sequence_gaps_total", "Messages never received, from skipped sequence numbers.", ("key_expr",)
+        )
+        self.rejected = CounterFamily(
+            "teleassist_bus_sequence_rejected_total", "Duplicate, out-of-order or stale messages dropped.", ("key_expr", "verdict")
+        )
         self.latency = HistogramFamily(
             "teleassist_pipeline_latency_seconds",
             "Time from the originating raw sample (origin_ns) to receipt of a message (commands by default).",

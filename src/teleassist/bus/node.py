@@ -25,6 +25,7 @@ moves the robot.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import queue
 import threading
@@ -475,10 +476,8 @@ class Node:
         next_tick = time.monotonic() + tick_s if tick_s else None
         while not self._stop.is_set():
             timeout = 0.1 if next_tick is None else min(0.1, max(0.0, next_tick - time.monotonic()))
-            try:
+            with contextlib.suppress(queue.Empty):
                 yield q.get(timeout=timeout)
-            except queue.Empty:
-                pass
             if next_tick is not None and time.monotonic() >= next_tick:
                 next_tick = max(next_tick + tick_s, time.monotonic())  # type: ignore[operator]
                 yield Tick(time.time_ns())
@@ -613,13 +612,27 @@ class Node:
                         reject(c.label, "undecodable", f"rejected message on {key_expr}: {exc}")
                         continue
                     if msg.session != session:
-                        reject(c.label, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
+                        reject(
+                            c.label,
+                            "session_mismatch",
+                            f"rejected message on {key_expr}: header session {msg.session!r} does not match the key",
+                        )
                         continue
                     if max_age_ns and recv_ns - msg.t_ns > max_age_ns:
-                        reject(c.label, "too_old", f"dropped message seq={msg.seq} from {msg.source} on {key_expr}: published {(recv_ns - msg.t_ns) / 1e9:.3f} s ago")
+                        reject(
+                            c.label,
+                            "too_old",
+                            f"dropped message seq={msg.seq} from {msg.source} on {key_expr}: published {(recv_ns - msg.t_ns) / 1e9:.3f} s ago",
+                        )
                         continue
                     source, seq = msg.source, msg.seq
-                    if last_track is not None and seq == last_track.last_seq + 1 and msg.boot_ns == last_track.boot_ns and source == last_source and key_expr == last_key:
+                    if (
+                        last_track is not None
+                        and seq == last_track.last_seq + 1
+                        and msg.boot_ns == last_track.boot_ns
+                        and source == last_source
+                        and key_expr == last_key
+                    ):
                         last_track.last_seq = seq  # in order: the tracker's verdict, without its call and its (key, source) lookup
                         obs = IN_ORDER
                     else:
@@ -632,7 +645,9 @@ class Node:
                             elif not verdict.accepted:
                                 metrics.rejected.labels(c.label, verdict.value).inc()
                                 if drop_stale:
-                                    self._warn.warning(c.label + verdict.value, f"dropped {verdict.value} message seq={seq} from {source} on {key_expr}")
+                                    self._warn.warning(
+                                        c.label + verdict.value, f"dropped {verdict.value} message seq={seq} from {source} on {key_expr}"
+                                    )
                                     continue
                     c.received.value += 1
                     if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
@@ -665,4 +680,3 @@ def wait_until(predicate: Callable[[], bool], timeout_s: float, interval_s: floa
         if time.monotonic() >= deadline:
             return False
         time.sleep(interval_s)
-

@@ -17,10 +17,17 @@ repeated-measures option, Friedman + Conover on per-participant means. Metric de
 
 def _add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lake", type=Path, required=True, metavar="DIR", help="lake folder (required)")
-    parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder (required; created if missing, files in it replaced)")
+    parser.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="output folder (required; created if missing, files in it replaced)"
+    )
     parser.add_argument("--participant", action="append", metavar="ID", help="analyse only this participant (repeatable; default all)")
     parser.add_argument("--session", action="append", metavar="ID", help="analyse only this session (repeatable; default all)")
-    parser.add_argument("--tests", choices=("both", "pooled", "repeated"), default="both", help="pooled trials (the paper's), per-participant repeated measures, or both (default both)")
+    parser.add_argument(
+        "--tests",
+        choices=("both", "pooled", "repeated"),
+        default="both",
+        help="pooled trials (the paper's), per-participant repeated measures, or both (default both)",
+    )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures (default: draw them)")
 
 
@@ -28,9 +35,14 @@ def _run(args: argparse.Namespace) -> int:
     from teleassist.analysis.report import analyze, condition_table, markdown_table
 
     a = analyze(
-        args.lake, args.out, participants=args.participant, sessions=args.session,
-        pooled=args.tests in ("both", "pooled"), repeated=args.tests in ("both", "repeated"), figures=not args.no_figures,
-    )  # fmt: skip
+        args.lake,
+        args.out,
+        participants=args.participant,
+        sessions=args.session,
+        pooled=args.tests in ("both", "pooled"),
+        repeated=args.tests in ("both", "repeated"),
+        figures=not args.no_figures,
+    )
     print(markdown_table(condition_table(a.summary, a.results)))
     for check in a.checks:
         print(f"check: {check}")

@@ -26,7 +26,13 @@ if TYPE_CHECKING:
 
 def _add(parser: argparse.ArgumentParser) -> None:
     add_supervisor_arguments(parser)
-    parser.add_argument("--duration", type=float, default=90.0, metavar="SECONDS", help="stop after this many seconds even if the session goes on (default 90)")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=90.0,
+        metavar="SECONDS",
+        help="stop after this many seconds even if the session goes on (default 90)",
+    )
 
 
 def scheduled_trials(deployment: DeploymentConfig) -> int | None:
@@ -50,17 +56,34 @@ def summary(events: list[TrialEvent]) -> str:
         return "no trial finished"
     rows = [("trial", "block", "condition", "result", "time s", "distance", "switches", "steps")]
     for e in ends:
-        rows.append((e.trial_id, str(e.block), e.condition, "success" if e.success else "failed", f"{e.time_s:.2f}", f"{e.final_distance:.2f}", str(e.mode_switches), str(e.steps)))
+        rows.append(
+            (
+                e.trial_id,
+                str(e.block),
+                e.condition,
+                "success" if e.success else "failed",
+                f"{e.time_s:.2f}",
+                f"{e.final_distance:.2f}",
+                str(e.mode_switches),
+                str(e.steps),
+            )
+        )
     by: defaultdict[str, list[TrialEvent]] = defaultdict(list)
     for e in ends:
         by[e.condition].append(e)
     crow = [("condition", "trials", "success", "mean time s", "mean switches", "mean steps")]
     for condition, trials in by.items():
         ok = [t for t in trials if t.success]
-        crow.append((
-            condition, str(len(trials)), f"{len(ok)}/{len(trials)}", f"{sum(t.time_s for t in trials) / len(trials):.2f}",
-            f"{sum(t.mode_switches for t in trials) / len(trials):.1f}", f"{sum(t.steps for t in trials) / len(trials):.1f}",
-        ))  # fmt: skip
+        crow.append(
+            (
+                condition,
+                str(len(trials)),
+                f"{len(ok)}/{len(trials)}",
+                f"{sum(t.time_s for t in trials) / len(trials):.2f}",
+                f"{sum(t.mode_switches for t in trials) / len(trials):.1f}",
+                f"{sum(t.steps for t in trials) / len(trials):.1f}",
+            )
+        )
     return _table(rows) + "\n\n" + _table(crow)
 
 
@@ -93,7 +116,9 @@ def _run(args: argparse.Namespace) -> int:
                     if isinstance(ev.msg, TrialEvent):
                         events.append(ev.msg)
                         if ev.msg.kind == "end":
-                            sup.say(f"{ev.msg.trial_id} ({ev.msg.condition}): {'success' if ev.msg.success else 'failed'} in {ev.msg.time_s:.1f} s")
+                            sup.say(
+                                f"{ev.msg.trial_id} ({ev.msg.condition}): {'success' if ev.msg.success else 'failed'} in {ev.msg.time_s:.1f} s"
+                            )
                     elif isinstance(ev.msg, SessionEvent) and ev.msg.kind == "end":
                         ended = True
                 finished = sum(e.kind == "end" for e in events)
@@ -115,4 +140,6 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMAND = Command(help="run a short synthetic-user session on the embedded default and print a per-trial summary", add_arguments=_add, run=_run)
+COMMAND = Command(
+    help="run a short synthetic-user session on the embedded default and print a per-trial summary", add_arguments=_add, run=_run
+)

@@ -11,9 +11,23 @@ _ORDER = {"exposed": 0, "warning": 1, "ok": 2}
 
 
 def _add(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", type=Path, metavar="FILE", help="deployment TOML, read with the environment as the services read it (default: the embedded configuration)")
-    parser.add_argument("--router", action="append", default=[], type=Path, metavar="FILE", help="also check a router configuration (zenohd JSON5), e.g. deploy/zenoh/lab-router.json5 (repeatable)")
-    parser.add_argument("--lake", type=Path, metavar="DIR", help="also check that the participant ids in this lake are pseudonyms (default: no lake check)")
+    parser.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="deployment TOML, read with the environment as the services read it (default: the embedded configuration)",
+    )
+    parser.add_argument(
+        "--router",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="FILE",
+        help="also check a router configuration (zenohd JSON5), e.g. deploy/zenoh/lab-router.json5 (repeatable)",
+    )
+    parser.add_argument(
+        "--lake", type=Path, metavar="DIR", help="also check that the participant ids in this lake are pseudonyms (default: no lake check)"
+    )
     parser.add_argument("--quiet", action="store_true", help="print only what is exposed or weak, not the loopback-only surfaces")
 
 

@@ -10,7 +10,9 @@ from teleassist.cli.run_cmd import add_deployment_arguments, deployment_override
 
 def _add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("instances", nargs="+", metavar="INSTANCE", help="service instance names, e.g. policy simulator (or router)")
-    parser.add_argument("--timeout", type=float, default=2.0, metavar="SECONDS", help="how long to wait for each instance's heartbeat (default: 2.0)")
+    parser.add_argument(
+        "--timeout", type=float, default=2.0, metavar="SECONDS", help="how long to wait for each instance's heartbeat (default: 2.0)"
+    )
     parser.add_argument("--quiet", action="store_true", help="print nothing; the exit code says it all")
     add_deployment_arguments(parser)
 
@@ -31,4 +33,6 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if all(r.healthy for r in results) else 1
 
 
-COMMAND = Command(help="check that service instances are alive (liveliness token and a fresh heartbeat); exit 1 if not", add_arguments=_add, run=_run)
+COMMAND = Command(
+    help="check that service instances are alive (liveliness token and a fresh heartbeat); exit 1 if not", add_arguments=_add, run=_run
+)

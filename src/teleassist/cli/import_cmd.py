@@ -23,9 +23,13 @@ def _add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("format", choices=FORMATS, help="source format")
     parser.add_argument("src", type=Path, metavar="SRC", help="the study folder")
     parser.add_argument("--lake", type=Path, required=True, metavar="DIR", help="lake folder to write into (required; created if missing)")
-    parser.add_argument("--participant", action="append", metavar="ID", help="import only this subject (repeatable; default: every subject found)")
+    parser.add_argument(
+        "--participant", action="append", metavar="ID", help="import only this subject (repeatable; default: every subject found)"
+    )
     group = parser.add_mutually_exclusive_group()
-    group.add_argument("--replace", action="store_true", help="re-import sessions already in the lake, atomically replacing their files (default: refuse)")
+    group.add_argument(
+        "--replace", action="store_true", help="re-import sessions already in the lake, atomically replacing their files (default: refuse)"
+    )
     group.add_argument("--skip-existing", action="store_true", help="leave sessions already in the lake as they are (default: refuse)")
     parser.add_argument("--jobs", type=int, default=None, metavar="N", help="worker processes, one subject each (default: one per core)")
 
@@ -36,7 +40,14 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.jobs is not None and args.jobs < 1:
         raise UsageError("--jobs must be >= 1")
-    report = import_argallab2020(args.src, args.lake, participants=args.participant, replace_existing=args.replace, skip_existing=args.skip_existing, processes=args.jobs)
+    report = import_argallab2020(
+        args.src,
+        args.lake,
+        participants=args.participant,
+        replace_existing=args.replace,
+        skip_existing=args.skip_existing,
+        processes=args.jobs,
+    )
     for missing in report.missing:
         print(f"missing: {missing}")
     for s in report.subjects:
@@ -48,7 +59,9 @@ def _run(args: argparse.Namespace) -> int:
         if s.decisions_matched is not None:
             print(f"  decisions recomputed from the model: matched {s.decisions_matched} of {s.decisions}")
         if s.unpaired_samples or s.unpaired_commands:
-            print(f"  linking: {s.unpaired_samples} measured labels without a recorded output, {s.unpaired_commands} outputs without a measured label")
+            print(
+                f"  linking: {s.unpaired_samples} measured labels without a recorded output, {s.unpaired_commands} outputs without a measured label"
+            )
         for note in s.notes:
             print(f"  note: {note}")
     print(f"lake {report.lake}: {len(report.imported)} session(s) written")

@@ -31,10 +31,26 @@ def _fit_flags(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("--participant", required=True, metavar="ID", help="pseudonymous participant id (required)")
     p.add_argument("--counting", choices=COUNTINGS, default="time-weighted", help="phase 2 counting (default time-weighted, the study's)")
-    p.add_argument("--deadband", choices=DEADBAND_RULES, default="merge", help="deadband samples: merged into Hard, kept as classes, or dropped (default merge)")
+    p.add_argument(
+        "--deadband",
+        choices=DEADBAND_RULES,
+        default="merge",
+        help="deadband samples: merged into Hard, kept as classes, or dropped (default merge)",
+    )
     p.add_argument("--smoothing", type=float, default=0.01, metavar="S", help="additive smoothing per entry (default 0.01)")
-    p.add_argument("--smooth-on", choices=SMOOTH_ON, default="probabilities", help="add the smoothing to normalised rows or to raw counts (default probabilities, the study's)")
-    p.add_argument("--threshold", type=float, default=PROFICIENCY_THRESHOLD, metavar="L2", help=f"proficiency threshold, max L2 distance of a p(φi|a) row to its one-hot (default {PROFICIENCY_THRESHOLD})")
+    p.add_argument(
+        "--smooth-on",
+        choices=SMOOTH_ON,
+        default="probabilities",
+        help="add the smoothing to normalised rows or to raw counts (default probabilities, the study's)",
+    )
+    p.add_argument(
+        "--threshold",
+        type=float,
+        default=PROFICIENCY_THRESHOLD,
+        metavar="L2",
+        help=f"proficiency threshold, max L2 distance of a p(φi|a) row to its one-hot (default {PROFICIENCY_THRESHOLD})",
+    )
     p.add_argument("--compare", metavar="REF", help="a reference model to report the entry-wise distance to (file or store ref)")
     p.add_argument("--notes", default="", metavar="TEXT", help="free text stored in the model's metadata (default empty)")
     p.add_argument("--dry-run", action="store_true", help="fit and report, but do not save (default: save)")
@@ -117,7 +133,11 @@ def _print_model(model: UserModel, label: str) -> None:
 
     meta = model.metadata
     print(f"{label}: participant {model.participant}, interface {model.interface}, task {model.task}")
-    print(f"method {meta.method}, smoothing {meta.smoothing:g}" + (f", fitted {meta.fitted_at}" if meta.fitted_at else "") + (f", by {meta.software}" if meta.software else ""))
+    print(
+        f"method {meta.method}, smoothing {meta.smoothing:g}"
+        + (f", fitted {meta.fitted_at}" if meta.fitted_at else "")
+        + (f", by {meta.software}" if meta.software else "")
+    )
     for k, v in {**meta.options, **meta.source}.items():
         print(f"  {k}: {v}")
     if meta.notes:
@@ -137,7 +157,17 @@ def _print_model(model: UserModel, label: str) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    return {"list": _list, "show": _show, "import": _import, "fit": _fit, "diff": _diff, "use": _use, "export": _export, "check": _check, "synth": _synth}[args.action](args)
+    return {
+        "list": _list,
+        "show": _show,
+        "import": _import,
+        "fit": _fit,
+        "diff": _diff,
+        "use": _use,
+        "export": _export,
+        "check": _check,
+        "synth": _synth,
+    }[args.action](args)
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -156,7 +186,17 @@ def _list(args: argparse.Namespace) -> int:
             shown, in_use = versions[-1], "none"
         model = load_model(shown.path)
         p = proficiency(model)
-        rows.append((participant, interface, str(len(versions)), in_use, model.metadata.method, model.metadata.fitted_at or "-", f"{p.max_distance:.3f}{'' if p.passed else ' (not proficient)'}"))
+        rows.append(
+            (
+                participant,
+                interface,
+                str(len(versions)),
+                in_use,
+                model.metadata.method,
+                model.metadata.fitted_at or "-",
+                f"{p.max_distance:.3f}{'' if p.passed else ' (not proficient)'}",
+            )
+        )
     if not rows:
         print(f"no models in {store.root}")
         return 0
@@ -341,4 +381,6 @@ def _synth(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMAND = Command(help="manage personalised user models: import, fit, show, diff, use", description=DESCRIPTION, add_arguments=_add, run=_run)
+COMMAND = Command(
+    help="manage personalised user models: import, fit, show, diff, use", description=DESCRIPTION, add_arguments=_add, run=_run
+)

@@ -20,15 +20,31 @@ def _add(parser: argparse.ArgumentParser) -> None:
     ls.add_argument("--json", action="store_true", help="one JSON object per plugin instead of a table (default: table)")
     new = sub.add_parser("new", help="scaffold a separate installable package for a new interface")
     new.add_argument("name", metavar="NAME", help="interface name: a-z, 0-9 and _, starting with a letter")
-    new.add_argument("--dir", type=Path, default=Path("."), metavar="DIR", help="parent folder of the new package (default: the current folder)")
+    new.add_argument(
+        "--dir", type=Path, default=Path("."), metavar="DIR", help="parent folder of the new package (default: the current folder)"
+    )
     new.add_argument("--force", action="store_true", help="overwrite a non-empty package folder (default: refuse)")
     check = sub.add_parser("check", help="run the interface contract kit (rules C1-C12) against an installed interface")
     check.add_argument("name", metavar="NAME", help="installed interface name")
     play = sub.add_parser("play", help="feed a recorded raw stream through an interface's discretiser")
     play.add_argument("name", metavar="NAME", help="installed interface name, e.g. sip_and_puff")
-    play.add_argument("--source", required=True, metavar="SOURCE", help="argallab-2020[:SUBJECT]: the 2020 study's raw calibration recordings (default subject: all)")
-    play.add_argument("--config", type=Path, metavar="FILE", help="interface configuration, TOML or JSON (default: the plugin's defaults, the study's thresholds)")
-    play.add_argument("--agreement", action="store_true", help="compare with the labels the study logged instead of printing measured actions (default: print JSON lines)")
+    play.add_argument(
+        "--source",
+        required=True,
+        metavar="SOURCE",
+        help="argallab-2020[:SUBJECT]: the 2020 study's raw calibration recordings (default subject: all)",
+    )
+    play.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="interface configuration, TOML or JSON (default: the plugin's defaults, the study's thresholds)",
+    )
+    play.add_argument(
+        "--agreement",
+        action="store_true",
+        help="compare with the labels the study logged instead of printing measured actions (default: print JSON lines)",
+    )
     play.add_argument("--limit", type=int, default=0, metavar="N", help="print at most N measured actions (default: 0 = all)")
 
 
@@ -64,9 +80,23 @@ def _list(args: argparse.Namespace) -> int:
     rows = [(p, *_status(p)) for p in installed(args.kind)]
     if args.json:
         for p, status, detail in rows:
-            print(json.dumps({"kind": p.kind, "name": p.name, "package": p.package, "version": p.version, "entry_point": p.value, "status": status, "detail": detail}))
+            print(
+                json.dumps(
+                    {
+                        "kind": p.kind,
+                        "name": p.name,
+                        "package": p.package,
+                        "version": p.version,
+                        "entry_point": p.value,
+                        "status": status,
+                        "detail": detail,
+                    }
+                )
+            )
         return 0
-    table = [("KIND", "NAME", "PACKAGE", "VERSION", "STATUS", "ENTRY-POINT")] + [(p.kind, p.name, p.package, p.version, status, p.value) for p, status, _ in rows]
+    table = [("KIND", "NAME", "PACKAGE", "VERSION", "STATUS", "ENTRY-POINT")] + [
+        (p.kind, p.name, p.package, p.version, status, p.value) for p, status, _ in rows
+    ]
     widths = [max(len(r[i]) for r in table) for i in range(5)]
     for i, row in enumerate(table):
         print("  ".join(c.ljust(w) for c, w in zip(row, widths)) + "  " + row[5])
@@ -135,7 +165,9 @@ def _play(args: argparse.Namespace) -> int:
                     print(f"    t={m.t_s:.4f}s logged {m.logged!r} ours {m.ours!r}" + (" (pairing slip)" if m.slip else ""))
             print(f"    {r.raw} raw samples; {r.on_boundary} on a band edge; the two logged streams differ by {r.recording_gaps} rows")
         (aa, al), (ba, bl) = total["after"], total["before"]
-        print(f"agreement: after {aa} of {al} labels ({100 * aa / max(al, 1):.3f}%), before {ba} of {bl} labels ({100 * ba / max(bl, 1):.3f}%)")
+        print(
+            f"agreement: after {aa} of {al} labels ({100 * aa / max(al, 1):.3f}%), before {ba} of {bl} labels ({100 * ba / max(bl, 1):.3f}%)"
+        )
         return 0
     plugin = load_interface(args.name)
     encoder = msgspec.json.Encoder()

@@ -23,14 +23,24 @@ def _add(parser: argparse.ArgumentParser) -> None:
     add_stream_arguments(parser)
     parser.add_argument("--speed", type=float, default=1.0, metavar="X", help="time scale, 2 = twice as fast (default 1)")
     parser.add_argument("--fast", action="store_true", help="as fast as the bus accepts (same as --speed 0)")
-    parser.add_argument("--start", type=float, default=0.0, metavar="S", help="begin S seconds after the session's first message (default 0)")
+    parser.add_argument(
+        "--start", type=float, default=0.0, metavar="S", help="begin S seconds after the session's first message (default 0)"
+    )
     parser.add_argument("--end", type=float, metavar="S", help="end S seconds after the session's first message (default: the end)")
-    parser.add_argument("--loop", type=int, default=1, metavar="N", help="passes over the selection, 0 = until Ctrl-C (default 1; needs --restamp)")
+    parser.add_argument(
+        "--loop", type=int, default=1, metavar="N", help="passes over the selection, 0 = until Ctrl-C (default 1; needs --restamp)"
+    )
     parser.add_argument("--restamp", action="store_true", help="fresh headers from this replay (default: original headers, byte for byte)")
     parser.add_argument(
-        "--override", action="append", default=[], metavar="STREAM.FIELD=VALUE", help="replayed messages of STREAM carry VALUE (TOML, else text) in FIELD (repeatable)"
+        "--override",
+        action="append",
+        default=[],
+        metavar="STREAM.FIELD=VALUE",
+        help="replayed messages of STREAM carry VALUE (TOML, else text) in FIELD (repeatable)",
     )
-    parser.add_argument("--wait", type=float, default=2.0, metavar="S", help="wait up to S seconds for subscribers on every key before starting (default 2)")
+    parser.add_argument(
+        "--wait", type=float, default=2.0, metavar="S", help="wait up to S seconds for subscribers on every key before starting (default 2)"
+    )
     bus_tool.add_arguments(parser)
 
 

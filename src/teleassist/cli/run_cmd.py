@@ -36,8 +36,15 @@ def deployment_overrides(args: argparse.Namespace) -> dict[str, object]:
 def _add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("service", metavar="SERVICE", help="service kind, e.g. policy (see `teleassist plugins list`)")
     parser.add_argument("--instance", metavar="NAME", help="instance name: its [services.NAME] table and liveliness key (default: SERVICE)")
-    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="override one config field of this service (repeatable)")
-    parser.add_argument("--port", type=int, metavar="PORT", help="TCP port of a service that serves one, e.g. the study web app (same as --set port=PORT; default: its config)")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="FIELD=VALUE", help="override one config field of this service (repeatable)"
+    )
+    parser.add_argument(
+        "--port",
+        type=int,
+        metavar="PORT",
+        help="TCP port of a service that serves one, e.g. the study web app (same as --set port=PORT; default: its config)",
+    )
     add_deployment_arguments(parser)
 
 

@@ -47,34 +47,69 @@ def _add(parser: argparse.ArgumentParser) -> None:
 
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--preset", choices=list(PRESETS), default="paper", help="the study grid (default paper)")
-    source.add_argument("--grid", type=Path, metavar="FILE", help="a grid file, TOML or JSON with the Grid fields, or a run's simulation.json (default: --preset)")
-    parser.add_argument("--episodes-per-cell", type=int, default=4800, metavar="N", help="episodes per assistance × noise × noise cell (default 4800, the original study's)")
+    source.add_argument(
+        "--grid",
+        type=Path,
+        metavar="FILE",
+        help="a grid file, TOML or JSON with the Grid fields, or a run's simulation.json (default: --preset)",
+    )
+    parser.add_argument(
+        "--episodes-per-cell",
+        type=int,
+        default=4800,
+        metavar="N",
+        help="episodes per assistance × noise × noise cell (default 4800, the original study's)",
+    )
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of every random draw, an integer >= 0 (default 0)")
     parser.add_argument("--jobs", type=int, metavar="J", help="worker processes; results do not depend on it (default: all cores)")
     parser.add_argument("--out", type=Path, metavar="DIR", help="output folder (default ./simulations/<grid>-seed<S>)")
     parser.add_argument("--force", action="store_true", help="replace the outputs of an earlier run in DIR (default: refuse)")
     over = parser.add_argument_group("grid overrides (default: the preset's or grid file's value)")
     over.add_argument("--noise", metavar="NAME", help="noise definition of both distributions: paper or argallab-2020")
-    over.add_argument("--noise-ui", type=_levels(float, "--noise-ui"), metavar="LEVELS", help="noise levels in p(φi|a), comma-separated, each in [0, 1]")
-    over.add_argument("--noise-um", type=_levels(float, "--noise-um"), metavar="LEVELS", help="noise levels in p(φm|φi), comma-separated, each in [0, 1]")
-    over.add_argument("--assistance", type=_levels(str, "--assistance"), metavar="NAMES", help="assistance policies (plugin names), comma-separated")
-    over.add_argument("--epsilon", type=_levels(float, "--epsilon"), metavar="LEVELS", help="entropy thresholds ε, normalised entropy in [0, 1], comma-separated")
+    over.add_argument(
+        "--noise-ui", type=_levels(float, "--noise-ui"), metavar="LEVELS", help="noise levels in p(φi|a), comma-separated, each in [0, 1]"
+    )
+    over.add_argument(
+        "--noise-um", type=_levels(float, "--noise-um"), metavar="LEVELS", help="noise levels in p(φm|φi), comma-separated, each in [0, 1]"
+    )
+    over.add_argument(
+        "--assistance", type=_levels(str, "--assistance"), metavar="NAMES", help="assistance policies (plugin names), comma-separated"
+    )
+    over.add_argument(
+        "--epsilon",
+        type=_levels(float, "--epsilon"),
+        metavar="LEVELS",
+        help="entropy thresholds ε, normalised entropy in [0, 1], comma-separated",
+    )
     over.add_argument("--turns", type=_levels(int, "--turns"), metavar="LIST", help="numbers of turns of the path, comma-separated")
     over.add_argument("--max-steps", type=int, metavar="N", help="step cap of an episode, loop iterations (preset: 200)")
-    over.add_argument("--temperature", type=float, metavar="T", help="policy temperature of the synthetic user, >= 0 (preset: 0, always the optimal action)")
-    parser.add_argument("--error-bars", choices=list(ERROR_BARS), default="ci95", help="error bars of Figure 5 (default ci95, the 95%% CI of the mean)")
+    over.add_argument(
+        "--temperature",
+        type=float,
+        metavar="T",
+        help="policy temperature of the synthetic user, >= 0 (preset: 0, always the optimal action)",
+    )
+    parser.add_argument(
+        "--error-bars", choices=list(ERROR_BARS), default="ci95", help="error bars of Figure 5 (default ci95, the 95%% CI of the mean)"
+    )
     parser.add_argument("--no-figure", action="store_true", help="skip figure5.png (default: draw it)")
 
 
-def _grid(args: argparse.Namespace):  # noqa: ANN202 - Grid is imported lazily
+def _grid(args: argparse.Namespace):
     from teleassist.sim.grid import load_grid, preset, with_levels
 
     base = load_grid(args.grid) if args.grid else preset(args.preset)
     return with_levels(
         base,
-        noise=args.noise, noise_ui_a=args.noise_ui, noise_um_ui=args.noise_um, assistance=args.assistance,
-        epsilon=args.epsilon, turns=args.turns, max_steps=args.max_steps, temperature=args.temperature,
-    )  # fmt: skip
+        noise=args.noise,
+        noise_ui_a=args.noise_ui,
+        noise_um_ui=args.noise_um,
+        assistance=args.assistance,
+        epsilon=args.epsilon,
+        turns=args.turns,
+        max_steps=args.max_steps,
+        temperature=args.temperature,
+    )
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -94,11 +129,20 @@ def _run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     with ProgressBar(total, label="simulate", unit="episodes") as bar:
         result = simulate(
-            grid, out, episodes_per_cell=args.episodes_per_cell, seed=args.seed, jobs=args.jobs, force=args.force,
-            figure=not args.no_figure, error_bars=args.error_bars, progress=bar,
-        )  # fmt: skip
+            grid,
+            out,
+            episodes_per_cell=args.episodes_per_cell,
+            seed=args.seed,
+            jobs=args.jobs,
+            force=args.force,
+            figure=not args.no_figure,
+            error_bars=args.error_bars,
+            progress=bar,
+        )
     wall = time.perf_counter() - t0
-    print(f"simulated {total:,} episodes ({cells} cells × {args.episodes_per_cell:,}) of grid '{grid.name}' in {wall:.1f} s with {args.jobs} job(s)")
+    print(
+        f"simulated {total:,} episodes ({cells} cells × {args.episodes_per_cell:,}) of grid '{grid.name}' in {wall:.1f} s with {args.jobs} job(s)"
+    )
     print(table(result.summary))
     finding = paper_finding(result.comparisons)
     if finding is not None:
@@ -115,7 +159,10 @@ def table(summary: pl.DataFrame) -> str:
     lines = ["mean total steps (SD)", "η_ui  η_um  " + "".join(f"{c:>17}" for c in conditions)]
     for ui, um in cells:
         row = [value.get((c, ui, um)) for c in conditions]
-        lines.append(f"{ui:<5g} {um:<5g} " + "".join(f"{r['mean_total_steps']:>9.2f} ({r['sd_total_steps'] or 0:5.2f})" if r else f"{'-':>17}" for r in row))
+        lines.append(
+            f"{ui:<5g} {um:<5g} "
+            + "".join(f"{r['mean_total_steps']:>9.2f} ({r['sd_total_steps'] or 0:5.2f})" if r else f"{'-':>17}" for r in row)
+        )
     return "\n".join(lines)
 
 
@@ -124,4 +171,9 @@ def report(finding: Finding) -> str:
     return "\n".join([finding.summary(), *failed])
 
 
-COMMAND = Command(help="run the paper's simulation study (Table I grid or the 2020 study's) and draw Figure 5", description=DESCRIPTION, add_arguments=_add, run=_run)
+COMMAND = Command(
+    help="run the paper's simulation study (Table I grid or the 2020 study's) and draw Figure 5",
+    description=DESCRIPTION,
+    add_arguments=_add,
+    run=_run,
+)

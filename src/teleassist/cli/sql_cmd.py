@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import re
@@ -25,8 +26,15 @@ def _add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lake", type=Path, required=True, metavar="DIR", help="lake folder (required)")
     parser.add_argument("query", nargs="?", metavar="QUERY", help="SQL to run (default: read statements from standard input)")
     parser.add_argument("--param", "-p", action="append", default=[], metavar="NAME=VALUE", help="bind VALUE (text) to $NAME (repeatable)")
-    parser.add_argument("--format", choices=("table", "csv", "json", "markdown"), default="table", help="output format; json is one object per line (default table)")
-    parser.add_argument("--max-rows", type=int, default=200, metavar="N", help="rows printed in table and markdown format, 0 = all (default 200)")
+    parser.add_argument(
+        "--format",
+        choices=("table", "csv", "json", "markdown"),
+        default="table",
+        help="output format; json is one object per line (default table)",
+    )
+    parser.add_argument(
+        "--max-rows", type=int, default=200, metavar="N", help="rows printed in table and markdown format, 0 = all (default 200)"
+    )
 
 
 def _params(pairs: Sequence[str]) -> dict[str, str]:
@@ -104,7 +112,11 @@ def _dot(con: Any, line: str, out: TextIO) -> bool:
     if cmd == ".tables":
         out.write("\n".join(views(con)) + "\n")
     elif cmd == ".schema" and arg.strip():
-        cols, rows = run_query(con, "select column_name, data_type from information_schema.columns where table_name = $view order by ordinal_position", {"view": arg.strip()})
+        cols, rows = run_query(
+            con,
+            "select column_name, data_type from information_schema.columns where table_name = $view order by ordinal_position",
+            {"view": arg.strip()},
+        )
         render(cols, rows, "table", out, max_rows=0)
     else:
         out.write(".tables  list the views\n.schema VIEW  its columns and types\n.quit  leave\nSQL statements end with ';'\n")
@@ -117,10 +129,8 @@ def _prompt(con: Any, params: dict[str, str], fmt: str, max_rows: int, stdin: Te
 
     interactive = stdin.isatty()
     if interactive:
-        try:
+        with contextlib.suppress(ImportError):
             import readline  # noqa: F401  (line editing and history for input())
-        except ImportError:
-            pass
         out.write("teleassist sql: views registered; .tables lists them, .help for help, .quit to leave\n")
     buffer: list[str] = []
     status = 0

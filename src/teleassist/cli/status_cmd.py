@@ -54,10 +54,16 @@ def collect(expected: dict[str, str], tokens: list[str], beats: dict[str, tuple[
     out = []
     for instance in [*expected, *sorted(set(alive) - set(expected))]:
         beat, seen = beats.get(instance, (None, None))
-        out.append(ServiceStatus(
-            instance, expected.get(instance) or alive.get(instance, "?"), instance in expected, instance in alive,
-            beat, None if seen is None else now - seen,
-        ))  # fmt: skip
+        out.append(
+            ServiceStatus(
+                instance,
+                expected.get(instance) or alive.get(instance, "?"),
+                instance in expected,
+                instance in alive,
+                beat,
+                None if seen is None else now - seen,
+            )
+        )
     return out
 
 
@@ -85,7 +91,9 @@ def _run(args: argparse.Namespace) -> int:
     deployment = load_deployment(args.config, overrides=deployment_overrides(args))
     expected = {name: deployment.kind_of(name) for name, table in deployment.services.items() if table.get("enabled", True)}
     beats: dict[str, tuple[Heartbeat, float]] = {}
-    with Node(service="status", instance=f"status-{time.monotonic_ns() % 1_000_000}", session=deployment.session, bus=deployment.bus) as node:
+    with Node(
+        service="status", instance=f"status-{time.monotonic_ns() % 1_000_000}", session=deployment.session, bus=deployment.bus
+    ) as node:
         node.subscribe(Stream.HEARTBEAT)
         until = time.monotonic() + args.wait
         for ev in node.events(tick_s=0.05):

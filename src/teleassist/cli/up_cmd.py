@@ -19,13 +19,19 @@ if TYPE_CHECKING:
 def add_supervisor_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags shared by `up` and `demo`."""
     add_deployment_arguments(parser)
-    parser.add_argument("--only", action="append", metavar="INSTANCE", help="start only these service instances (repeatable; default: all enabled)")
-    parser.add_argument("--log-dir", type=Path, metavar="DIR", help="where each service's log goes (default: <lake>/../.teleassist/logs/<session>)")
+    parser.add_argument(
+        "--only", action="append", metavar="INSTANCE", help="start only these service instances (repeatable; default: all enabled)"
+    )
+    parser.add_argument(
+        "--log-dir", type=Path, metavar="DIR", help="where each service's log goes (default: <lake>/../.teleassist/logs/<session>)"
+    )
 
 
 def _add(parser: argparse.ArgumentParser) -> None:
     add_supervisor_arguments(parser)
-    parser.add_argument("--duration", type=float, metavar="SECONDS", help="stop everything after this many seconds (default: run until Ctrl-C)")
+    parser.add_argument(
+        "--duration", type=float, metavar="SECONDS", help="stop everything after this many seconds (default: run until Ctrl-C)"
+    )
     profiles.add_arguments(parser)
 
 
@@ -65,7 +71,9 @@ def supervisor(args: argparse.Namespace, deployment: DeploymentConfig, node: Nod
     from teleassist.runtime.supervisor import Supervisor, alive_checker
 
     log_dir = log_dir_of(args, deployment)
-    sup = Supervisor(child_specs(args, deployment), log_dir=log_dir, is_alive=alive_checker(lambda k: node.alive(k, timeout_s=0.5), deployment.session))
+    sup = Supervisor(
+        child_specs(args, deployment), log_dir=log_dir, is_alive=alive_checker(lambda k: node.alive(k, timeout_s=0.5), deployment.session)
+    )
     sup.say(f"session {deployment.session}: starting {len(sup.children)} services; logs in {log_dir}")
     return sup
 

@@ -19,9 +19,21 @@ A subject without a model is reported and skipped. Prints a per-participant tabl
 def _add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=Path, required=True, metavar="DIR", help="folder of per-subject trial-log folders (required)")
     parser.add_argument("--models", type=Path, required=True, metavar="DIR", help="folder of <subject>.json models (required)")
-    parser.add_argument("--epsilon", type=float, default=0.9, metavar="H", help="entropy threshold ε, normalised entropy in [0, 1] (default 0.9, the study's)")
+    parser.add_argument(
+        "--epsilon",
+        type=float,
+        default=0.9,
+        metavar="H",
+        help="entropy threshold ε, normalised entropy in [0, 1] (default 0.9, the study's)",
+    )
     parser.add_argument("--tolerance", type=float, default=1e-3, metavar="H", help="largest accepted |Δ normalized_h| (default 0.001)")
-    parser.add_argument("--pair-window", type=float, default=0.25, metavar="S", help="seconds a measured sample may wait for its inference event (default 0.25)")
+    parser.add_argument(
+        "--pair-window",
+        type=float,
+        default=0.25,
+        metavar="S",
+        help="seconds a measured sample may wait for its inference event (default 0.25)",
+    )
     parser.add_argument("--show", type=int, default=10, metavar="N", help="mismatches listed per participant (default 10)")
 
 
@@ -31,7 +43,9 @@ def _run(args: argparse.Namespace) -> int:
 
     if not 0.0 <= args.epsilon <= 1.0:
         raise UsageError("--epsilon must be in [0, 1]")
-    report = verify_decisions(args.trials, args.models, epsilon=args.epsilon, tolerance=args.tolerance, pair_window=args.pair_window, keep=args.show)
+    report = verify_decisions(
+        args.trials, args.models, epsilon=args.epsilon, tolerance=args.tolerance, pair_window=args.pair_window, keep=args.show
+    )
     header = ("participant", "trials", "decisions", "matched", *FIELDS)
     widths = [max(11, len(h)) for h in header]
     print("  ".join(h.rjust(w) if k else h.ljust(w) for k, (h, w) in enumerate(zip(header, widths))))
@@ -56,4 +70,6 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if report.decisions and report.matched == report.decisions else 1
 
 
-COMMAND = Command(help="recompute the 2020 study's logged assistance decisions and compare", description=DESCRIPTION, add_arguments=_add, run=_run)
+COMMAND = Command(
+    help="recompute the 2020 study's logged assistance decisions and compare", description=DESCRIPTION, add_arguments=_add, run=_run
+)

@@ -65,7 +65,9 @@ def _arrow_type(t: mi.Type, where: str) -> pa.DataType:
     if isinstance(t, mi.TupleType):  # a fixed tuple is a list column only if every item has the same Arrow type
         items = [_arrow_type(item, f"{where}[{i}]") for i, item in enumerate(t.item_types)]
         if not items or any(item != items[0] for item in items):
-            raise TypeError(f"{where}: a tuple of {', '.join(map(str, items)) or 'no items'} has no single Arrow list type; use a Struct or one item type")
+            raise TypeError(
+                f"{where}: a tuple of {', '.join(map(str, items)) or 'no items'} has no single Arrow list type; use a Struct or one item type"
+            )
         return pa.list_(items[0])
     if isinstance(t, (mi.ListType, mi.VarTupleType)):
         return pa.list_(_arrow_type(t.item_type, where))
@@ -100,7 +102,11 @@ def to_table(stream: Stream, rows: Sequence[tuple[str, int, Header]]) -> pa.Tabl
     schema = stream_schema(stream)
     msgs = [m for _, _, m in rows]
     tags = _tags(stream)
-    columns: dict[str, list[Any]] = {"type": [tags[type(m)] for m in msgs], "key_expr": [k for k, _, _ in rows], "recv_ns": [r for _, r, _ in rows]}
+    columns: dict[str, list[Any]] = {
+        "type": [tags[type(m)] for m in msgs],
+        "key_expr": [k for k, _, _ in rows],
+        "recv_ns": [r for _, r, _ in rows],
+    }
     for name in schema.names[len(EXTRA_COLUMNS) :]:  # one comprehension per column: the logger lands ~10^5 rows/s through here
         columns[name] = [getattr(m, name, None) for m in msgs]
     return pa.table({n: pa.array(columns[n], type=schema.field(n).type) for n in schema.names}, schema=schema)

@@ -83,7 +83,6 @@ def _exchange(a: Path, b: Path) -> None:
     os.rename(aside, a)
 
 
-
 def compacted_names(partition: Path) -> set[str]:
     """Every part name that a merged part of ``partition`` replaced (directly or through earlier merges)."""
     names: set[str] = set()
@@ -241,4 +240,3 @@ def clean_staging(lake: Path) -> list[Path]:
                 shutil.rmtree(d)
                 removed.append(d)
     return removed
-

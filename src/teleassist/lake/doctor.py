@@ -104,9 +104,13 @@ def _clean_leftovers(lake: Path, report: DoctorReport, dry_run: bool) -> None:
     staging = lake / STAGING_DIR
     leftovers = sorted(staging.iterdir()) if staging.is_dir() else []
     if dry_run:
-        report.findings += [Finding(path=str(p), problem="staging folder of an interrupted compaction", action="none (dry run)") for p in leftovers]
+        report.findings += [
+            Finding(path=str(p), problem="staging folder of an interrupted compaction", action="none (dry run)") for p in leftovers
+        ]
     else:
-        report.findings += [Finding(path=str(p), problem="staging folder of an interrupted compaction", action="removed") for p in clean_staging(lake)]
+        report.findings += [
+            Finding(path=str(p), problem="staging folder of an interrupted compaction", action="removed") for p in clean_staging(lake)
+        ]
     for part_dir in partitions(lake):
         tmps = list(part_dir.glob(".*.tmp"))
         if not tmps:
@@ -116,7 +120,11 @@ def _clean_leftovers(lake: Path, report: DoctorReport, dry_run: bool) -> None:
                 if t.exists():
                     if not dry_run:
                         t.unlink()
-                    report.findings.append(Finding(path=str(t), problem="temporary file of an interrupted write", action="none (dry run)" if dry_run else "removed"))
+                    report.findings.append(
+                        Finding(
+                            path=str(t), problem="temporary file of an interrupted write", action="none (dry run)" if dry_run else "removed"
+                        )
+                    )
 
 
 def examine(lake: Path, *, dry_run: bool = False) -> DoctorReport:

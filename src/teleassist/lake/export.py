@@ -43,9 +43,13 @@ def to_csv(lake: Path, session: str, out_dir: Path, streams: Iterable[Stream]) -
         files = [str(p) for p in layout.parts(lake, stream, session)]
         if not files:
             continue
-        schema = reader.arrow_table(con.sql("select * from read_parquet(?, union_by_name = true, hive_partitioning = false) limit 0", params=[files])).schema
+        schema = reader.arrow_table(
+            con.sql("select * from read_parquet(?, union_by_name = true, hive_partitioning = false) limit 0", params=[files])
+        ).schema
         cols = [f"to_json({_quoted(f.name)}) as {_quoted(f.name)}" if pa.types.is_list(f.type) else _quoted(f.name) for f in schema]
-        sql = f"select ? as session, {', '.join(cols)} from read_parquet(?, union_by_name = true, hive_partitioning = false) order by recv_ns"
+        sql = (
+            f"select ? as session, {', '.join(cols)} from read_parquet(?, union_by_name = true, hive_partitioning = false) order by recv_ns"
+        )
         table = reader.arrow_table(con.sql(sql, params=[session, files]))
         path = out_dir / f"{stream.value}.csv"
         layout.write_atomic(path, lambda tmp, t=table: pacsv.write_csv(t, tmp))
@@ -76,10 +80,14 @@ def to_mcap(lake: Path, session: str, out: Path, streams: Iterable[Stream], star
             for recv_ns, key, msg in reader.read_session(lake, session, streams, start_ns, end_ns):
                 cls = type(msg)
                 if cls not in schemas:
-                    schemas[cls] = w.register_schema(name=f"teleassist.{cls.__name__}", encoding="jsonschema", data=(JSON_DIR / f"{tag_of(cls)}.json").read_bytes())
+                    schemas[cls] = w.register_schema(
+                        name=f"teleassist.{cls.__name__}", encoding="jsonschema", data=(JSON_DIR / f"{tag_of(cls)}.json").read_bytes()
+                    )
                 topic = _topic(key, msg)
                 if topic not in channels:
-                    channels[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=schemas[cls], metadata={"key_expr": key})
+                    channels[topic] = w.register_channel(
+                        topic=topic, message_encoding="json", schema_id=schemas[cls], metadata={"key_expr": key}
+                    )
                 w.add_message(channels[topic], log_time=recv_ns, data=enc.encode(msg), publish_time=msg.t_ns, sequence=msg.seq & 0xFFFFFFFF)
                 count += 1
             w.finish()

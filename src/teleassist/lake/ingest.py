@@ -207,7 +207,6 @@ def _session_guess(key: str) -> str:
         return UNKNOWN_SESSION
 
 
-
 class _Groups:
     """Rows of one segment grouped by (dataset, session), as Arrow tables built chunk by chunk."""
 

@@ -87,7 +87,11 @@ def _gap_counts(files: list[Path]) -> dict[str, tuple[int, int]]:
     """kind -> (rows, summed ``missing``) over ``_gaps`` parts."""
     out: dict[str, tuple[int, int]] = {}
     for f in files:
-        t = pq.read_table(f, columns=["kind", "missing"], partitioning=None).group_by("kind").aggregate([("missing", "count"), ("missing", "sum")])
+        t = (
+            pq.read_table(f, columns=["kind", "missing"], partitioning=None)
+            .group_by("kind")
+            .aggregate([("missing", "count"), ("missing", "sum")])
+        )
         for kind, n, missing in zip(t["kind"].to_pylist(), t["missing_count"].to_pylist(), t["missing_sum"].to_pylist(), strict=True):
             a, b = out.get(kind, (0, 0))
             out[kind] = (a + n, b + missing)
@@ -134,7 +138,9 @@ def summarize(lake: Path, session: str | None = None) -> LakeSummary:
     wal = []
     for w in writers(lake):
         segs = segments(wal_dir(lake, w))
-        wal.append(WalSummary(writer=w, live=writer_is_live(wal_dir(lake, w)), segments=len(segs), bytes=sum(p.stat().st_size for _, p in segs)))
+        wal.append(
+            WalSummary(writer=w, live=writer_is_live(wal_dir(lake, w)), segments=len(segs), bytes=sum(p.stat().st_size for _, p in segs))
+        )
     q = lake / layout.QUARANTINE_DIR
     quarantined = sum(1 for p in q.rglob("*") if p.is_file() and not p.name.endswith(".why")) if q.is_dir() else 0
     sessions = [s for s in sorted(by_session.values(), key=lambda s: s.session) if s.datasets]

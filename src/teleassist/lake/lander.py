@@ -27,6 +27,7 @@ successor's back.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import subprocess
@@ -115,7 +116,9 @@ class LanderProcess:
             return self._decoder.decode(line)
         except msgspec.DecodeError as exc:
             self._reap()
-            raise LakeError(f"the landing process of writer {self.writer} answered {line[:80]!r}: {exc}; segment {n} stays in the WAL") from None
+            raise LakeError(
+                f"the landing process of writer {self.writer} answered {line[:80]!r}: {exc}; segment {n} stays in the WAL"
+            ) from None
 
     def _reap(self) -> None:
         """Collect a dead (or dying) child and count it."""
@@ -142,10 +145,8 @@ class LanderProcess:
         proc.kill()
         code = proc.wait()
         for pipe in (proc.stdin, proc.stdout):
-            try:
+            with contextlib.suppress(OSError):
                 pipe.close()  # type: ignore[union-attr]
-            except OSError:
-                pass
         return code
 
 
@@ -168,7 +169,7 @@ def serve(lake: Path, writer: str, compression: str, policy: CompactPolicy | Non
         req = decode(line)
         try:
             landed = lander.land(req.segment, Path(req.path), recovering=req.recovering)
-        except Exception as exc:  # noqa: BLE001 - reported to the logger, which retries
+        except Exception as exc:
             lander.load_state()  # redo from the state before this segment
             reply = LandReply(req.segment, error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", done_through=lander.done_through)
         else:
@@ -176,7 +177,7 @@ def serve(lake: Path, writer: str, compression: str, policy: CompactPolicy | Non
             for part_dir in sorted(landed.partitions) if policy is not None else []:
                 try:
                     compactions += compact_partition(lake, part_dir, policy) is not None
-                except Exception as exc:  # noqa: BLE001 - a failed compaction leaves the parts as they were
+                except Exception as exc:
                     errors.append(f"{part_dir}: {type(exc).__name__}: {exc}")
             reply = LandReply(
                 req.segment,
@@ -192,7 +193,9 @@ def serve(lake: Path, writer: str, compression: str, policy: CompactPolicy | Non
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m teleassist.lake.lander", description="The logger's landing process (started by the logger).")
+    ap = argparse.ArgumentParser(
+        prog="python -m teleassist.lake.lander", description="The logger's landing process (started by the logger)."
+    )
     ap.add_argument("--lake", type=Path, required=True)
     ap.add_argument("--writer", required=True)
     ap.add_argument("--compression", default="zstd")

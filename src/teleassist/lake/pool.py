@@ -142,7 +142,11 @@ def push(lake: Path, url: str, *, site: str, settings: S3Settings, dry_run: bool
     local = fs.LocalFileSystem()
     site_dir = f"site={site}"
     try:
-        remote = {i.path: i.size for i in s3.get_file_info(fs.FileSelector(pool.path(site_dir), recursive=True, allow_not_found=True)) if i.type == fs.FileType.File}
+        remote = {
+            i.path: i.size
+            for i in s3.get_file_info(fs.FileSelector(pool.path(site_dir), recursive=True, allow_not_found=True))
+            if i.type == fs.FileType.File
+        }
     except OSError as exc:
         raise PoolError(f"cannot list {pool.url(site_dir)}: {exc}") from None
     report = PushReport()
@@ -191,7 +195,9 @@ def _load_httpfs(con: duckdb.DuckDBPyConnection) -> None:
     wanted = folder / f"v{duckdb.__version__}" / "httpfs.duckdb_extension"
     if not wanted.exists():
         found = ", ".join(sorted(p.name for p in folder.iterdir())) if folder.is_dir() else "none"
-        raise PoolError(f"duckdb-extension-httpfs has no build for DuckDB {duckdb.__version__} (it has {found}); pip install 'teleassist[s3]' pins a matching DuckDB")
+        raise PoolError(
+            f"duckdb-extension-httpfs has no build for DuckDB {duckdb.__version__} (it has {found}); pip install 'teleassist[s3]' pins a matching DuckDB"
+        )
     con.load_extension(str(wanted))
 
 
@@ -217,7 +223,16 @@ def connect(url: str, settings: S3Settings, *, reader: Reader = "auto") -> duckd
     host, scheme = settings.endpoint
     con.execute(
         "CREATE SECRET teleassist_pool (TYPE s3, KEY_ID ?, SECRET ?, SESSION_TOKEN ?, REGION ?, ENDPOINT ?, URL_STYLE ?, USE_SSL ?, SCOPE ?)",
-        [settings.access_key, settings.secret_key, settings.session_token, settings.region, host or "s3.amazonaws.com", "path" if host else "vhost", scheme == "https", pool.url()],
+        [
+            settings.access_key,
+            settings.secret_key,
+            settings.session_token,
+            settings.region,
+            host or "s3.amazonaws.com",
+            "path" if host else "vhost",
+            scheme == "https",
+            pool.url(),
+        ],
     )
     for stream in Stream:
         pattern = pool.url("site=*", stream.value, "session=*", "*.parquet")
@@ -245,7 +260,11 @@ def _arrow_views(con: duckdb.DuckDBPyConnection, pool: PoolUrl, settings: S3Sett
 
     s3 = filesystem(settings)
     try:
-        files = [i.path for i in s3.get_file_info(fs.FileSelector(pool.path(), recursive=True, allow_not_found=True)) if i.type == fs.FileType.File]
+        files = [
+            i.path
+            for i in s3.get_file_info(fs.FileSelector(pool.path(), recursive=True, allow_not_found=True))
+            if i.type == fs.FileType.File
+        ]
     except OSError as exc:
         raise PoolError(f"cannot list {pool.url()}: {exc}") from None
     base = len(pool.path()) + 1
@@ -256,7 +275,9 @@ def _arrow_views(con: duckdb.DuckDBPyConnection, pool: PoolUrl, settings: S3Sett
         keys = pa.schema([("site", pa.string()), ("session", pa.string())])
         schema = pa.unify_schemas([*(pq.read_schema(p, filesystem=s3) for p in paths), keys])
         partitioning = ds.partitioning(keys, flavor="hive")
-        dataset = ds.dataset(paths, schema=schema, filesystem=s3, format="parquet", partitioning=partitioning, partition_base_dir=pool.path())
+        dataset = ds.dataset(
+            paths, schema=schema, filesystem=s3, format="parquet", partitioning=partitioning, partition_base_dir=pool.path()
+        )
         con.register(stream.value, dataset)
 
 

@@ -53,7 +53,9 @@ def span(lake: Path, session: str, streams: Iterable[Stream]) -> tuple[int, int]
     for s in streams:
         files = _files(lake, s, session)
         if files:
-            a, b = con.execute("select min(recv_ns), max(recv_ns) from read_parquet(?, union_by_name = true, hive_partitioning = false)", [files]).fetchone()  # type: ignore[misc]
+            a, b = con.execute(
+                "select min(recv_ns), max(recv_ns) from read_parquet(?, union_by_name = true, hive_partitioning = false)", [files]
+            ).fetchone()  # type: ignore[misc]
             lo = a if lo is None else min(lo, a)
             hi = b if hi is None else max(hi, b)
     if lo is None or hi is None:
@@ -66,9 +68,14 @@ def keys(lake: Path, session: str, stream: Stream, start_ns: int, end_ns: int) -
     files = _files(lake, stream, session)
     if not files:
         return []
-    rows = duckdb.connect().execute(
-        "select distinct key_expr from read_parquet(?, union_by_name = true, hive_partitioning = false) where recv_ns between ? and ? order by 1", [files, start_ns, end_ns]
-    ).fetchall()
+    rows = (
+        duckdb.connect()
+        .execute(
+            "select distinct key_expr from read_parquet(?, union_by_name = true, hive_partitioning = false) where recv_ns between ? and ? order by 1",
+            [files, start_ns, end_ns],
+        )
+        .fetchall()
+    )
     return [r[0] for r in rows]
 
 

@@ -77,7 +77,9 @@ class ReplayOptions(msgspec.Struct, kw_only=True, frozen=True):
                 raise UsageError(str(exc)) from None
         for stream, name, _ in self.overrides:
             if name in HEADER_FIELDS:
-                raise UsageError(f"--override {stream.value}.{name}: header fields are set by the replay itself (see --restamp, --as-session)")
+                raise UsageError(
+                    f"--override {stream.value}.{name}: header fields are set by the replay itself (see --restamp, --as-session)"
+                )
             if not any(name in cls.__struct_fields__ for cls in STREAM_TYPES[stream]):
                 fields = sorted({f for cls in STREAM_TYPES[stream] for f in cls.__struct_fields__} - HEADER_FIELDS)
                 raise UsageError(f"--override: stream {stream.value!r} has no field {name!r}; its fields: {', '.join(fields)}")

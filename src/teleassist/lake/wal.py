@@ -163,7 +163,6 @@ def _valid_block(data: memoryview, off: int) -> tuple[list[RawRecord], int] | No
         return None
 
 
-
 class WalWriter:
     """Appends blocks to the active segment; :meth:`seal` closes it and opens the next.
 

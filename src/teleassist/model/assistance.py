@@ -117,7 +117,9 @@ def gate(inference: Inference, epsilon: float) -> tuple[bool, str]:
     return True, f"inferred {i} differs from measured {m} and H={h:.3f} <= ε={epsilon:g}"
 
 
-def gate_arrays(measured: np.ndarray, inferred: np.ndarray, entropy: np.ndarray, evidence: np.ndarray, epsilon: np.ndarray | float) -> np.ndarray:
+def gate_arrays(
+    measured: np.ndarray, inferred: np.ndarray, entropy: np.ndarray, evidence: np.ndarray, epsilon: np.ndarray | float
+) -> np.ndarray:
     """:func:`gate` over arrays."""
     return (evidence > 0.0) & (inferred != measured) & (entropy <= epsilon)
 
@@ -200,7 +202,14 @@ class DecisionTable:
     :data:`NO_COMMAND`, never a deadband label.
     """
 
-    def __init__(self, tables: InferenceTables, policy: AssistancePolicy, *, epsilon: float | np.ndarray = DEFAULT_EPSILON, safety: SafetyOptions = SafetyOptions()) -> None:
+    def __init__(
+        self,
+        tables: InferenceTables,
+        policy: AssistancePolicy,
+        *,
+        epsilon: float | np.ndarray = DEFAULT_EPSILON,
+        safety: SafetyOptions = SafetyOptions(),
+    ) -> None:
         K, M, A, J = tables.shape
         eps = np.broadcast_to(np.asarray(epsilon, dtype=np.float64), (K,))
         if not np.all((eps >= 0) & (eps <= 1)):
@@ -210,7 +219,10 @@ class DecisionTable:
         measured = np.broadcast_to(np.arange(J, dtype=np.int8), (K, M, A, J))
         if callable(getattr(policy, "decide_arrays", None)):
             outcome, output = policy.decide_arrays(  # type: ignore[attr-defined]
-                measured.reshape(-1), tables.inferred.reshape(-1), tables.entropy.reshape(-1), tables.likelihood.reshape(-1),
+                measured.reshape(-1),
+                tables.inferred.reshape(-1),
+                tables.entropy.reshape(-1),
+                tables.likelihood.reshape(-1),
                 epsilon=np.repeat(eps, M * A * J),
             )
         else:
@@ -222,7 +234,9 @@ class DecisionTable:
         goal_outcome = FILTERED if policy.uses_inference else PASSED
         as_measured = self.rules.as_measured
         self.outcome = np.concatenate([outcome, np.full((K, M, 1, J), goal_outcome, np.int8)], axis=2)
-        self.output = np.concatenate([output, np.full((K, M, 1, J), NO_COMMAND, np.int8) if policy.uses_inference else as_measured[measured[:, :, :1]]], axis=2)
+        self.output = np.concatenate(
+            [output, np.full((K, M, 1, J), NO_COMMAND, np.int8) if policy.uses_inference else as_measured[measured[:, :, :1]]], axis=2
+        )
         self.rule = np.concatenate([rule, np.zeros((K, M, 1, J), np.int8)], axis=2)
         for a in (self.outcome, self.output, self.rule):
             a.setflags(write=False)
@@ -241,7 +255,16 @@ class DecisionTable:
                         outcome[k, m, a, j], output[k, m, a, j] = verdict_codes(tables.measured_labels, policy, verdict)
         return outcome, output
 
-    def lookup(self, mode: np.ndarray, optimal_action: np.ndarray, measured: np.ndarray, model: np.ndarray | None = None, *, event: np.ndarray | None = None, cap: CapState | None = None) -> DecisionBatch:
+    def lookup(
+        self,
+        mode: np.ndarray,
+        optimal_action: np.ndarray,
+        measured: np.ndarray,
+        model: np.ndarray | None = None,
+        *,
+        event: np.ndarray | None = None,
+        cap: CapState | None = None,
+    ) -> DecisionBatch:
         """Decisions for n lanes of indices; ``optimal_action`` may be :data:`NO_ACTION`.
 
         With ``safety.max_per_event`` set, pass the lanes' ``event`` ids and a
@@ -273,13 +296,17 @@ def verdict_codes(measured_labels: Sequence[str], policy: AssistancePolicy, verd
     try:
         outcome = OUTCOMES.index(verdict.outcome)
     except ValueError:
-        raise PluginError(f"assistance policy {policy.name!r} returned outcome {verdict.outcome!r}; expected one of {', '.join(OUTCOMES)}") from None
+        raise PluginError(
+            f"assistance policy {policy.name!r} returned outcome {verdict.outcome!r}; expected one of {', '.join(OUTCOMES)}"
+        ) from None
     if verdict.output == "":
         return outcome, NO_COMMAND
     try:
         return outcome, list(measured_labels).index(verdict.output)
     except ValueError:
-        raise PluginError(f"assistance policy {policy.name!r} returned output {verdict.output!r}, which is not an action of the interface") from None
+        raise PluginError(
+            f"assistance policy {policy.name!r} returned output {verdict.output!r}, which is not an action of the interface"
+        ) from None
 
 
 class SafetyRules:
@@ -321,7 +348,9 @@ class SafetyRules:
         """Whether :meth:`apply` can change this one entry (a fast path for scalar decisions)."""
         return self.active and (outcome == CORRECTED or not self.carries[measured])
 
-    def apply(self, outcome: np.ndarray, output: np.ndarray, mode: np.ndarray, measured: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def apply(
+        self, outcome: np.ndarray, output: np.ndarray, mode: np.ndarray, measured: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Turn the corrections the rules forbid into blocks (or, for a reading without a command, into no command); returns (outcome, output, rule)."""
         outcome, output, mode, measured = np.broadcast_arrays(outcome, output, mode, measured)
         rule = np.zeros(outcome.shape, np.int8)
@@ -350,9 +379,14 @@ class Decider:
     """
 
     def __init__(
-        self, policy: AssistancePolicy, *, mapping: ControlMapping, measured_labels: Sequence[str] = (),
-        epsilon: float = DEFAULT_EPSILON, safety: SafetyOptions = SafetyOptions(),
-    ) -> None:  # fmt: skip
+        self,
+        policy: AssistancePolicy,
+        *,
+        mapping: ControlMapping,
+        measured_labels: Sequence[str] = (),
+        epsilon: float = DEFAULT_EPSILON,
+        safety: SafetyOptions = SafetyOptions(),
+    ) -> None:
         if not 0.0 <= epsilon <= 1.0:
             raise ValueError("epsilon must be in [0, 1]")
         self.policy, self.mapping, self.epsilon, self.safety = policy, mapping, float(epsilon), safety
@@ -386,12 +420,21 @@ class Decider:
     def no_optimal_action(self, measured: str) -> Decision:
         """The decision when the task has no optimal action (the robot is at the goal): no command for a policy that uses inference."""
         if self.policy.uses_inference:
-            return Decision(self.policy.name, self.epsilon, measured, "filtered", "", "the task has no optimal action (the robot is at the goal): no command")
+            return Decision(
+                self.policy.name,
+                self.epsilon,
+                measured,
+                "filtered",
+                "",
+                "the task has no optimal action (the robot is at the goal): no command",
+            )
         return self.passed(measured)
 
     def passed(self, measured: str) -> Decision:
         """What a policy that never looks at the inference does: pass the measured action (a deadband class passes as no command)."""
-        return Decision(self.policy.name, self.epsilon, measured, "passed", self._as_measured(measured), f"{self.policy.name}: passed as measured")
+        return Decision(
+            self.policy.name, self.epsilon, measured, "passed", self._as_measured(measured), f"{self.policy.name}: passed as measured"
+        )
 
     def _as_measured(self, measured: str) -> str:
         return measured if measured in self.mapping.interface.actions else ""
@@ -414,10 +457,14 @@ class Decider:
         hit = capped.get(key) if capped is not None and key is not None else None
         if hit is None:
             hit = Decision(
-                decision.policy, decision.epsilon, decision.measured, "passed", self._as_measured(decision.measured),
+                decision.policy,
+                decision.epsilon,
+                decision.measured,
+                "passed",
+                self._as_measured(decision.measured),
                 f"{decision.reason}; but this event already had {limit} intervention(s), so it passed as measured (safety: max per event)",
                 decision.inference,
-            )  # fmt: skip
+            )
             if capped is not None and key is not None:
                 capped[key] = hit
         return hit
@@ -432,7 +479,14 @@ class Assistant:
     per stream of measured actions.
     """
 
-    def __init__(self, model: UserModel | InferenceTables, policy: AssistancePolicy, *, epsilon: float = DEFAULT_EPSILON, safety: SafetyOptions = SafetyOptions()) -> None:
+    def __init__(
+        self,
+        model: UserModel | InferenceTables,
+        policy: AssistancePolicy,
+        *,
+        epsilon: float = DEFAULT_EPSILON,
+        safety: SafetyOptions = SafetyOptions(),
+    ) -> None:
         tables = model if isinstance(model, InferenceTables) else InferenceTables.from_model(model)
         if tables.shape[0] != 1:
             raise ValueError("an Assistant decides for one model; use DecisionTable for stacks")

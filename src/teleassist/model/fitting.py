@@ -93,7 +93,11 @@ class FitOptions:
     smooth_on: SmoothOn = "probabilities"
 
     def __post_init__(self) -> None:
-        for value, allowed, what in ((self.counting, COUNTINGS, "counting"), (self.deadband, DEADBAND_RULES, "deadband rule"), (self.smooth_on, SMOOTH_ON, "smoothing target")):
+        for value, allowed, what in (
+            (self.counting, COUNTINGS, "counting"),
+            (self.deadband, DEADBAND_RULES, "deadband rule"),
+            (self.smooth_on, SMOOTH_ON, "smoothing target"),
+        ):
             if value not in allowed:
                 raise FitError(f"unknown {what} {value!r}; expected one of {', '.join(allowed)}")
         if not (self.smoothing >= 0 and np.isfinite(self.smoothing)):
@@ -134,7 +138,10 @@ class QualityReport:
         out = ["phase 1 (internal model): row, prompts, answered"]
         out += [f"  {r.row:<14} {r.prompts:>4} {r.answered:>4}" for r in self.internal]
         out.append("phase 2 (input distortion): row, prompts, answered, samples, blows, deadband samples, no-command samples")
-        out += [f"  {r.row:<14} {r.prompts:>4} {r.answered:>4} {r.samples:>7} {r.blows:>5} {r.deadband_samples:>7} {r.no_command_samples:>7}" for r in self.distortion]
+        out += [
+            f"  {r.row:<14} {r.prompts:>4} {r.answered:>4} {r.samples:>7} {r.blows:>5} {r.deadband_samples:>7} {r.no_command_samples:>7}"
+            for r in self.distortion
+        ]
         out += [f"warning: {w}" for w in self.warnings]
         return out
 
@@ -182,7 +189,9 @@ def _smooth(weights: np.ndarray, options: FitOptions) -> np.ndarray:
     return smoothed / smoothed.sum(axis=-1, keepdims=True)
 
 
-def fit_internal_model(trials: Sequence[MappingTrial], mapping: ControlMapping, options: FitOptions = FitOptions()) -> tuple[np.ndarray, tuple[RowQuality, ...]]:
+def fit_internal_model(
+    trials: Sequence[MappingTrial], mapping: ControlMapping, options: FitOptions = FitOptions()
+) -> tuple[np.ndarray, tuple[RowQuality, ...]]:
     """p(φi | a, mode) as (M, A, I) from Phase 1 answers, with the per-row report."""
     task, interface = mapping.task, mapping.interface
     counts = np.zeros((len(task.modes), len(task.actions), len(interface.actions)))
@@ -213,7 +222,9 @@ def measured_labels(interface: InterfaceSpec, options: FitOptions) -> tuple[str,
     return interface.actions + (interface.deadband_labels if options.deadband == "class" else ())
 
 
-def fit_distortion(trials: Sequence[DistortionTrial], interface: InterfaceSpec, options: FitOptions = FitOptions()) -> tuple[np.ndarray, tuple[str, ...], tuple[RowQuality, ...]]:
+def fit_distortion(
+    trials: Sequence[DistortionTrial], interface: InterfaceSpec, options: FitOptions = FitOptions()
+) -> tuple[np.ndarray, tuple[str, ...], tuple[RowQuality, ...]]:
     """p(φm | φi) as (I, J) from Phase 2 samples, with its measured labels and the per-row report."""
     labels = measured_labels(interface, options)
     column = {label: j for j, label in enumerate(labels)}
@@ -225,7 +236,9 @@ def fit_distortion(trials: Sequence[DistortionTrial], interface: InterfaceSpec, 
     stats: dict[str, Counter[str]] = {label: Counter() for label in interface.actions}
     for n, t in enumerate(trials):
         if t.intended not in stats:
-            raise FitError(f"phase 2 prompt {n + 1}: unknown interface action {t.intended!r}; expected one of {', '.join(interface.actions)}")
+            raise FitError(
+                f"phase 2 prompt {n + 1}: unknown interface action {t.intended!r}; expected one of {', '.join(interface.actions)}"
+            )
         s, row = stats[t.intended], weights[t.intended]
         counted = [column.get(label, -1) for label in t.labels]
         tally = Counter(counted)
@@ -289,8 +302,16 @@ def fit_model(
     """Fit both distributions, check proficiency and report data quality; the model's metadata records how."""
     ui, internal_rows = fit_internal_model(internal, mapping, options)
     um, labels, distortion_rows = fit_distortion(distortion, mapping.interface, options)
-    warnings = [f"{r.prompts - r.answered} of {r.prompts} phase 1 prompts for {r.row} have no answer" for r in internal_rows if r.answered < r.prompts]
-    warnings += [f"{r.prompts - r.answered} of {r.prompts} phase 2 prompts for {r.row} have no usable sample" for r in distortion_rows if r.answered < r.prompts]
+    warnings = [
+        f"{r.prompts - r.answered} of {r.prompts} phase 1 prompts for {r.row} have no answer"
+        for r in internal_rows
+        if r.answered < r.prompts
+    ]
+    warnings += [
+        f"{r.prompts - r.answered} of {r.prompts} phase 2 prompts for {r.row} have no usable sample"
+        for r in distortion_rows
+        if r.answered < r.prompts
+    ]
     draft = UserModel(participant, mapping, ui, um, ModelMetadata(method=options.counting), measured_labels=labels)
     check = proficiency(draft, threshold)
     if not check.passed:
@@ -302,7 +323,11 @@ def fit_model(
         software=f"teleassist {__version__}",
         source=dict(source or {}),
         options={k: str(v) for k, v in asdict(options).items()},
-        quality={"proficiency_max_l2": check.max_distance, "proficiency_threshold": threshold, "unanswered_prompts": float(sum(r.prompts - r.answered for r in internal_rows + distortion_rows))},
+        quality={
+            "proficiency_max_l2": check.max_distance,
+            "proficiency_threshold": threshold,
+            "unanswered_prompts": float(sum(r.prompts - r.answered for r in internal_rows + distortion_rows)),
+        },
         notes=notes,
     )
     model = UserModel(participant, mapping, ui, um, metadata, measured_labels=labels)

@@ -163,15 +163,26 @@ class InferenceTables:
       argmax and normalised entropy for every (mode, a*, φm).
     """
 
-    def __init__(self, mapping: ControlMapping, p_ui_given_a: np.ndarray, p_um_given_ui: np.ndarray, measured_labels: tuple[str, ...] = (), refs: Sequence[str] = ()) -> None:
+    def __init__(
+        self,
+        mapping: ControlMapping,
+        p_ui_given_a: np.ndarray,
+        p_um_given_ui: np.ndarray,
+        measured_labels: tuple[str, ...] = (),
+        refs: Sequence[str] = (),
+    ) -> None:
         ui = np.asarray(p_ui_given_a, dtype=np.float64)
         um = np.asarray(p_um_given_ui, dtype=np.float64)
         if ui.ndim == 3:
             ui = ui[None]
         if um.ndim == 2:
             um = um[None]
-        K, M, A, I = ui.shape
-        if um.shape[:2] != (K, I) or (M, A, I) != (len(mapping.task.modes), len(mapping.task.actions), len(mapping.interface.actions)):
+        K, M, A, n_phi = ui.shape
+        if um.shape[:2] != (K, n_phi) or (len(mapping.task.modes), len(mapping.task.actions), len(mapping.interface.actions)) != (
+            M,
+            A,
+            n_phi,
+        ):
             raise ValueError(f"inference tables: shapes {ui.shape} and {um.shape} do not fit {mapping.interface.name}/{mapping.task.name}")
         self.mapping = mapping
         self.labels = mapping.interface.actions
@@ -184,13 +195,13 @@ class InferenceTables:
         self.likelihood = np.empty((K, M, A, J))
         self.inferred = np.empty((K, M, A, J), dtype=np.int8)
         self.entropy = np.empty((K, M, A, J))
-        fallback = np.where(np.arange(J) < I, np.arange(J), 0).astype(np.int8)
+        fallback = np.where(np.arange(J) < n_phi, np.arange(J), 0).astype(np.int8)
         for lo in range(0, K, _CHUNK):
             hi = min(K, lo + _CHUNK)
             joint = ui[lo:hi, :, :, None, :] * np.swapaxes(um[lo:hi], 1, 2)[:, None, None, :, :]  # (k, M, A, J, I)
             evidence = joint.sum(axis=-1)
             impossible = evidence <= 0.0
-            posterior = np.where(impossible[..., None], 1.0 / I, joint / np.where(impossible, 1.0, evidence)[..., None])
+            posterior = np.where(impossible[..., None], 1.0 / n_phi, joint / np.where(impossible, 1.0, evidence)[..., None])
             self.likelihood[lo:hi] = evidence
             self.inferred[lo:hi] = np.where(impossible, fallback, np.argmax(posterior, axis=-1))
             self.entropy[lo:hi] = normalized_entropy(posterior)
@@ -210,7 +221,9 @@ class InferenceTables:
         first = models[0]
         for m in models[1:]:
             if m.mapping != first.mapping or m.measured_labels != first.measured_labels:
-                raise ValueError(f"inference tables: model {m.participant!r} does not share the mapping and measured labels of {first.participant!r}")
+                raise ValueError(
+                    f"inference tables: model {m.participant!r} does not share the mapping and measured labels of {first.participant!r}"
+                )
         return cls(
             first.mapping,
             np.stack([m.p_ui_given_a for m in models]),
@@ -236,7 +249,9 @@ class InferenceTables:
         try:
             return self.measured_labels.index(label)
         except ValueError:
-            raise UnknownLabel(f"unknown measured label {label!r} for this model; expected one of {', '.join(self.measured_labels)}") from None
+            raise UnknownLabel(
+                f"unknown measured label {label!r} for this model; expected one of {', '.join(self.measured_labels)}"
+            ) from None
 
     # --- known-goal form ----------------------------------------------------
 
@@ -274,7 +289,9 @@ class InferenceTables:
         """The study's form: p(φi | φm) ∝ p(φm | φi) p(φi | a*, mode), by label."""
         return self.known_goal_at(self.mode_index(mode), self.action_index(optimal_action), self.measured_index(measured), model)
 
-    def known_goal_batch(self, mode: np.ndarray, optimal_action: np.ndarray, measured: np.ndarray, model: np.ndarray | None = None) -> KnownGoalBatch:
+    def known_goal_batch(
+        self, mode: np.ndarray, optimal_action: np.ndarray, measured: np.ndarray, model: np.ndarray | None = None
+    ) -> KnownGoalBatch:
         """Known-goal inferences for n lanes of indices (``model`` selects the stacked model per lane; default model 0)."""
         optimal_action = np.asarray(optimal_action)
         if optimal_action.size and optimal_action.min() < 0:
@@ -282,7 +299,9 @@ class InferenceTables:
         flat = self.flat_index(mode, optimal_action, measured, model)
         return KnownGoalBatch(self.inferred.reshape(-1)[flat], self.entropy.reshape(-1)[flat], self.likelihood.reshape(-1)[flat])
 
-    def flat_index(self, mode: np.ndarray, action: np.ndarray, measured: np.ndarray, model: np.ndarray | None = None, actions: int | None = None) -> np.ndarray:
+    def flat_index(
+        self, mode: np.ndarray, action: np.ndarray, measured: np.ndarray, model: np.ndarray | None = None, actions: int | None = None
+    ) -> np.ndarray:
         """Index into the flattened (K, M, A, J) tables (``actions`` overrides A for tables with extra action slots).
 
         Every index is bounds-checked on its own axis: an out-of-range one raises

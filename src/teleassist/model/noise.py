@@ -52,7 +52,13 @@ def noise_model(name: str) -> NoiseModel:
 
 
 def synthetic_arrays(
-    noise: str, eta_ui: float, eta_um: float, *, count: int = 1, seed: int | np.random.Generator = 0, mapping: ControlMapping = SNP_POINT_ROBOT
+    noise: str,
+    eta_ui: float,
+    eta_um: float,
+    *,
+    count: int = 1,
+    seed: int | np.random.Generator = 0,
+    mapping: ControlMapping = SNP_POINT_ROBOT,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``count`` synthetic models as p_ui_given_a (K, M, A, I) and p_um_given_ui (K, I, I)."""
     for eta, what in ((eta_ui, "eta_ui"), (eta_um, "eta_um")):
@@ -60,9 +66,9 @@ def synthetic_arrays(
             raise ValueError(f"{what} must be in [0, 1], not {eta!r}")
     make = noise_model(noise)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    I = len(mapping.interface.actions)
-    ui = make(np.broadcast_to(mapping.phi_of.astype(np.intp), (count, *mapping.phi_of.shape)), I, eta_ui, rng)
-    um = make(np.broadcast_to(np.arange(I), (count, I)), I, eta_um, rng)
+    n_phi = len(mapping.interface.actions)
+    ui = make(np.broadcast_to(mapping.phi_of.astype(np.intp), (count, *mapping.phi_of.shape)), n_phi, eta_ui, rng)
+    um = make(np.broadcast_to(np.arange(n_phi), (count, n_phi)), n_phi, eta_um, rng)
     return ui, um
 
 
@@ -71,5 +77,7 @@ def synthetic_model(
 ) -> UserModel:
     """One synthetic user model, its noise definition, levels and seed recorded in the metadata."""
     ui, um = synthetic_arrays(noise, eta_ui, eta_um, seed=seed, mapping=mapping)
-    meta = ModelMetadata(method=f"synthetic:{noise}", options={"noise": noise, "eta_ui": str(eta_ui), "eta_um": str(eta_um), "seed": str(seed)})
+    meta = ModelMetadata(
+        method=f"synthetic:{noise}", options={"noise": noise, "eta_ui": str(eta_ui), "eta_um": str(eta_um), "seed": str(seed)}
+    )
     return UserModel(participant, mapping, ui[0], um[0], meta)

@@ -176,7 +176,12 @@ class ModelStore:
         raise StoreError(f"no version {version} of {participant}/{interface} in {self.root}; versions: {have}")
 
     def load(
-        self, participant: str, interface: str, version: int | None = None, *, mappings: Mapping[tuple[str, str], ControlMapping] | None = None
+        self,
+        participant: str,
+        interface: str,
+        version: int | None = None,
+        *,
+        mappings: Mapping[tuple[str, str], ControlMapping] | None = None,
     ) -> UserModel:
         """The model, labelled with its store id; ``mappings`` adds the control mappings of installed interface plugins."""
         stored = self.find(participant, interface, version)
@@ -204,7 +209,9 @@ class ModelStore:
                 have = ", ".join(f"{p}/{i}" for p, i in entries) or "none"
                 raise StoreError(f"no model for participant {participant!r} in {self.root}; stored: {have}")
             if len(stored) > 1:
-                raise StoreError(f"participant {participant!r} has models for {', '.join(stored)} in {self.root}; name one as {participant}/<interface>")
+                raise StoreError(
+                    f"participant {participant!r} has models for {', '.join(stored)} in {self.root}; name one as {participant}/<interface>"
+                )
             iface = stored[0]
         version = None
         if len(parts) == 3:

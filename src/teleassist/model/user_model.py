@@ -99,7 +99,9 @@ class UserModel:
     ref: str = ""
 
     def __post_init__(self) -> None:
-        ui, um, measured = _validated(self.participant, self.mapping, self.p_ui_given_a, self.p_um_given_ui, self.measured_labels, f"model of {self.participant!r}")
+        ui, um, measured = _validated(
+            self.participant, self.mapping, self.p_ui_given_a, self.p_um_given_ui, self.measured_labels, f"model of {self.participant!r}"
+        )
         object.__setattr__(self, "p_ui_given_a", ui)
         object.__setattr__(self, "p_um_given_ui", um)
         object.__setattr__(self, "measured_labels", measured)
@@ -153,21 +155,29 @@ class UserModel:
         return hashlib.sha256(self.to_json()).hexdigest()
 
     @classmethod
-    def from_json(cls, data: bytes | str, *, where: str = "<model>", mappings: Mapping[tuple[str, str], ControlMapping] | None = None) -> UserModel:
+    def from_json(
+        cls, data: bytes | str, *, where: str = "<model>", mappings: Mapping[tuple[str, str], ControlMapping] | None = None
+    ) -> UserModel:
         """Decode and validate a model file; ``where`` (usually the path) starts every error message."""
         try:
             probe = msgspec.json.decode(data, type=_Probe)
         except msgspec.DecodeError as exc:
             raise ModelError(f"{where}: not a JSON object ({exc})") from None
         if probe.format != FORMAT:
-            raise ModelError(f"{where}: format is {probe.format!r}, expected {FORMAT!r} (import other formats with 'teleassist model import')")
+            raise ModelError(
+                f"{where}: format is {probe.format!r}, expected {FORMAT!r} (import other formats with 'teleassist model import')"
+            )
         if probe.format_version > FORMAT_VERSION:
-            raise ModelError(f"{where}: format_version {probe.format_version} is newer than this teleassist reads ({FORMAT_VERSION}); upgrade teleassist")
+            raise ModelError(
+                f"{where}: format_version {probe.format_version} is newer than this teleassist reads ({FORMAT_VERSION}); upgrade teleassist"
+            )
         try:
             doc = msgspec.json.decode(data, type=ModelDocument)
         except msgspec.ValidationError as exc:
             raise ModelError(f"{where}: {_locate_non_number(msgspec.json.decode(data)) or exc}") from None
-        return from_tables(doc.participant, doc.interface, doc.task, doc.p_ui_given_a, doc.p_um_given_ui, doc.metadata, where=where, mappings=mappings)
+        return from_tables(
+            doc.participant, doc.interface, doc.task, doc.p_ui_given_a, doc.p_um_given_ui, doc.metadata, where=where, mappings=mappings
+        )
 
 
 def from_tables(
@@ -269,8 +279,14 @@ def _validated(
     if not re.match(PARTICIPANT_PATTERN, participant):
         raise ModelError(f"{where}: participant id {participant!r} must match {PARTICIPANT_PATTERN} (letters, digits, '.', '_', '-')")
     extra = measured[len(interface.actions) :]
-    if measured[: len(interface.actions)] != interface.actions or not set(extra) <= set(interface.deadband_labels) or len(set(extra)) != len(extra):
-        raise ModelError(f"{where}: measured labels must be {', '.join(interface.actions)} followed by deadband labels of {interface.name!r}, not {', '.join(measured)}")
+    if (
+        measured[: len(interface.actions)] != interface.actions
+        or not set(extra) <= set(interface.deadband_labels)
+        or len(set(extra)) != len(extra)
+    ):
+        raise ModelError(
+            f"{where}: measured labels must be {', '.join(interface.actions)} followed by deadband labels of {interface.name!r}, not {', '.join(measured)}"
+        )
     ui = np.array(p_ui, dtype=np.float64)
     um = np.array(p_um, dtype=np.float64)
     shape_ui = (len(task.modes), len(task.actions), len(interface.actions))

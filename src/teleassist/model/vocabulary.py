@@ -15,7 +15,6 @@ from types import MappingProxyType
 
 import numpy as np
 
-
 NO_COMMAND = -1
 """The one "no command" convention of every index array over Φ or over measured labels (assistance outputs,
 held robot inputs, episode traces): -1. A table that needs a column for it (the task graph's
@@ -81,7 +80,9 @@ class InterfaceSpec:
         for deadband, merged_into in self.deadbands:
             if deadband == label:
                 return merged_into
-        raise UnknownLabel(f"unknown measured label {label!r} for interface {self.name!r}; expected one of {', '.join(self.actions + self.deadband_labels)}")
+        raise UnknownLabel(
+            f"unknown measured label {label!r} for interface {self.name!r}; expected one of {', '.join(self.actions + self.deadband_labels)}"
+        )
 
     def channel(self, label: str) -> str:
         """The physical channel of an action or deadband label ("" when the interface declares none)."""
@@ -138,7 +139,9 @@ class ControlMapping:
         for m, mode in enumerate(self.task.modes):
             row = self.table[mode]
             if set(row) != set(self.task.actions):
-                raise ValueError(f"mapping {self.interface.name}->{self.task.name}, mode {mode!r}: actions {sorted(row)} != {sorted(self.task.actions)}")
+                raise ValueError(
+                    f"mapping {self.interface.name}->{self.task.name}, mode {mode!r}: actions {sorted(row)} != {sorted(self.task.actions)}"
+                )
             for a, action in enumerate(self.task.actions):
                 p = self.interface.index(row[action])
                 if action_of[m, p] != -1:
@@ -171,7 +174,9 @@ SIP_AND_PUFF = InterfaceSpec(
 )
 """Φ of a sip-and-puff, canonical order HP, HS, SP, SS (the 2020 study's order), with its two deadbands."""
 
-POINT_ROBOT = TaskSpec("point_robot", actions=("move_p", "move_n", "mode_r", "mode_l"), modes=("x", "y", "t"), mode_switches=("mode_r", "mode_l"))
+POINT_ROBOT = TaskSpec(
+    "point_robot", actions=("move_p", "move_n", "mode_r", "mode_l"), modes=("x", "y", "t"), mode_switches=("mode_r", "mode_l")
+)
 """The paper's 3-DoF point robot: motion along the active mode, and cyclic mode switches x→y→t→x."""
 
 SNP_POINT_ROBOT = ControlMapping(

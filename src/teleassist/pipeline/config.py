@@ -24,7 +24,10 @@ Seconds = Annotated[float, msgspec.Meta(ge=0.0, le=3600.0, description="A durati
 Range = Annotated[tuple[float, float], msgspec.Meta(description="A (low, high) range, drawn uniformly.")]
 Probability = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
 Form = Literal["known_goal", "full"]
-InputAge = Annotated[float, msgspec.Meta(gt=0.0, le=10.0, description="Wall clock: how old (since its raw sample) input may be when it is acted on, seconds.")]
+InputAge = Annotated[
+    float,
+    msgspec.Meta(gt=0.0, le=10.0, description="Wall clock: how old (since its raw sample) input may be when it is acted on, seconds."),
+]
 
 
 def model_store(configured: str, lake: Path) -> Path:

@@ -48,8 +48,14 @@ class InferenceCore:
     """The participant's model, the recent robot states, and the measured actions waiting for them."""
 
     def __init__(
-        self, *, forms: list[str], beta: float, participant: str, mappings: Mapping[tuple[str, str], ControlMapping] | None = None, max_input_age_s: float = MAX_INPUT_AGE_S,
-    ) -> None:  # fmt: skip
+        self,
+        *,
+        forms: list[str],
+        beta: float,
+        participant: str,
+        mappings: Mapping[tuple[str, str], ControlMapping] | None = None,
+        max_input_age_s: float = MAX_INPUT_AGE_S,
+    ) -> None:
         self.forms, self.beta, self.participant = list(forms), float(beta), participant
         self.max_age_ns = max_age_ns(max_input_age_s)
         self.mappings = mappings
@@ -75,7 +81,9 @@ class InferenceCore:
         """A new model of our participant was stored: load it from the message (a model_json that fails validation raises ModelError)."""
         if ann.participant != self.participant or not ann.model_json or (pinned is not None and ann.version != str(pinned)):
             return []
-        model = UserModel.from_json(ann.model_json, where=f"announcement of {ann.participant}/{ann.interface}/{ann.version}", mappings=self.mappings)
+        model = UserModel.from_json(
+            ann.model_json, where=f"announcement of {ann.participant}/{ann.interface}/{ann.version}", mappings=self.mappings
+        )
         return self.set_model(model.with_ref(f"{ann.participant}/{ann.interface}/{ann.version}"))
 
     def on_state(self, state: RobotState) -> list[InferenceResult]:
@@ -135,7 +143,9 @@ class InferenceCore:
                 template = self._messages.get(key)
                 if template is None:
                     template = self._messages[key] = tables.known_goal(*key).to_message(interface=m.interface)
-                out.append(msgspec.structs.replace(template, interface=m.interface, event_id=m.event_id, measured_seq=seq, origin_ns=m.origin_ns))
+                out.append(
+                    msgspec.structs.replace(template, interface=m.interface, event_id=m.event_id, measured_seq=seq, origin_ns=m.origin_ns)
+                )
             else:
                 inference = tables.full(state.mode, m.action, self._prior(state, tables))
                 out.append(inference.to_message(interface=m.interface, event_id=m.event_id, measured_seq=seq, origin_ns=m.origin_ns))
@@ -154,9 +164,20 @@ class InferenceCore:
         assert self.tables is not None and self.model is not None
         optimal = state.optimal_action if state.optimal_action in self.tables.mapping.task.actions else ""
         return InferenceResult(
-            interface=m.interface, event_id=m.event_id, measured=m.action, inferred="", labels=list(self.tables.labels), posterior=[],
-            entropy=1.0, mode=state.mode if state.mode in self.tables.mapping.task.modes else "", optimal_action=optimal,
-            form=form, model=self.model.ref, measured_seq=seq, evidence=0.0, origin_ns=m.origin_ns,  # type: ignore[arg-type]
+            interface=m.interface,
+            event_id=m.event_id,
+            measured=m.action,
+            inferred="",
+            labels=list(self.tables.labels),
+            posterior=[],
+            entropy=1.0,
+            mode=state.mode if state.mode in self.tables.mapping.task.modes else "",
+            optimal_action=optimal,
+            form=form,
+            model=self.model.ref,
+            measured_seq=seq,
+            evidence=0.0,
+            origin_ns=m.origin_ns,  # type: ignore[arg-type]
         )
 
     def _drop(self, reason: str) -> list[InferenceResult]:

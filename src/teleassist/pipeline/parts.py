@@ -68,7 +68,9 @@ def adapter(cfg: AdapterConfig) -> tuple[LoadedInterface, msgspec.Struct, Adapte
 
 def synthetic_user_model(cfg: SyntheticUserConfig, plugin: LoadedInterface, config: msgspec.Struct) -> UserModel:
     """The synthetic participant's own model: the paper's synthetic noise at the configured levels, seeded."""
-    return synthetic_model(cfg.noise, cfg.eta_ui, cfg.eta_um, seed=cfg.seed, participant=cfg.participant, mapping=mapping_of(plugin, config))
+    return synthetic_model(
+        cfg.noise, cfg.eta_ui, cfg.eta_um, seed=cfg.seed, participant=cfg.participant, mapping=mapping_of(plugin, config)
+    )
 
 
 def store_user_model(model: UserModel, store: Path) -> tuple[UserModel, UserModelAnnouncement]:
@@ -77,7 +79,11 @@ def store_user_model(model: UserModel, store: Path) -> tuple[UserModel, UserMode
     ref = model.with_ref(stored.ref)
     data = stored.path.read_bytes()
     ann = UserModelAnnouncement(
-        participant=model.participant, interface=model.interface, version=str(stored.version), digest=hashlib.sha256(data).hexdigest(), model_json=data.decode()
+        participant=model.participant,
+        interface=model.interface,
+        version=str(stored.version),
+        digest=hashlib.sha256(data).hexdigest(),
+        model_json=data.decode(),
     )
     return ref, ann
 
@@ -95,7 +101,13 @@ def synthetic_source(
 def inference(cfg: InferenceConfig, lake: Path) -> InferenceCore:
     """The inference core, with the participant's current model from the store when there is one."""
     plugin, config = interface(cfg.interface)
-    core = InferenceCore(forms=list(cfg.forms), beta=cfg.beta, participant=cfg.participant, mappings=mappings(plugin, config), max_input_age_s=cfg.max_input_age_s)
+    core = InferenceCore(
+        forms=list(cfg.forms),
+        beta=cfg.beta,
+        participant=cfg.participant,
+        mappings=mappings(plugin, config),
+        max_input_age_s=cfg.max_input_age_s,
+    )
     store = ModelStore(model_store(cfg.store, lake))
     if store.current(cfg.participant, plugin.spec.name) is not None or cfg.version is not None:
         core.set_model(store.load(cfg.participant, plugin.spec.name, cfg.version, mappings=core.mappings))
@@ -108,9 +120,16 @@ def policy(cfg: PolicyConfig) -> PolicyCore:
     mapping = mapping_of(plugin, config)
     safety = SafetyOptions(same_channel=cfg.same_channel, no_motion_to_switch=cfg.no_motion_to_switch, max_per_event=cfg.max_per_event)
     return PolicyCore(
-        policy=cfg.policy, epsilon=cfg.epsilon, mapping=mapping, measured_labels=mapping.interface.actions, form=cfg.form, safety=safety,
-        inference_timeout_s=cfg.inference_timeout_s, lockstep_timeout_s=cfg.lockstep_timeout_s, max_input_age_s=cfg.max_input_age_s,
-    )  # fmt: skip
+        policy=cfg.policy,
+        epsilon=cfg.epsilon,
+        mapping=mapping,
+        measured_labels=mapping.interface.actions,
+        form=cfg.form,
+        safety=safety,
+        inference_timeout_s=cfg.inference_timeout_s,
+        lockstep_timeout_s=cfg.lockstep_timeout_s,
+        max_input_age_s=cfg.max_input_age_s,
+    )
 
 
 # --- simulator -------------------------------------------------------------------------
@@ -124,7 +143,16 @@ def simulator(cfg: SimulatorConfig, deployment: DeploymentConfig, *, epoch_ns: i
     except ValueError as exc:
         raise ConfigError(f"simulator: {exc}") from None
     return SimulatorCore(
-        plugin=plugin, interface_config=config, instance=instance, schedule=build_schedule(cfg.schedule, participant=cfg.participant),
-        params=params, participant=cfg.participant, epsilon=cfg.epsilon, inter_trial_s=cfg.inter_trial_s, frame_s=cfg.frame_s,
-        epoch_ns=time.time_ns() if epoch_ns is None else epoch_ns, repeat=cfg.repeat, protocol=cfg.schedule.trials,
-    )  # fmt: skip
+        plugin=plugin,
+        interface_config=config,
+        instance=instance,
+        schedule=build_schedule(cfg.schedule, participant=cfg.participant),
+        params=params,
+        participant=cfg.participant,
+        epsilon=cfg.epsilon,
+        inter_trial_s=cfg.inter_trial_s,
+        frame_s=cfg.frame_s,
+        epoch_ns=time.time_ns() if epoch_ns is None else epoch_ns,
+        repeat=cfg.repeat,
+        protocol=cfg.schedule.trials,
+    )

@@ -55,7 +55,12 @@ class Output:
     __slots__ = ("_decision", "_measured", "_verdict", "command")
 
     def __init__(
-        self, command: RobotCommand, decision: AssistanceDecision | None = None, *, verdict: Decision | None = None, measured: MeasuredAction | None = None
+        self,
+        command: RobotCommand,
+        decision: AssistanceDecision | None = None,
+        *,
+        verdict: Decision | None = None,
+        measured: MeasuredAction | None = None,
     ) -> None:
         """``verdict`` (with the ``measured`` action it answers) is the decision still to be built."""
         self.command, self._decision, self._verdict, self._measured = command, decision, verdict, measured
@@ -65,13 +70,18 @@ class Output:
         if self._verdict is not None:
             m = self._measured
             assert m is not None
-            self._decision, self._verdict = self._verdict.to_message(interface=m.interface, event_id=m.event_id, origin_ns=m.origin_ns), None
+            self._decision, self._verdict = (
+                self._verdict.to_message(interface=m.interface, event_id=m.event_id, origin_ns=m.origin_ns),
+                None,
+            )
         return self._decision
 
     def __iter__(self) -> Iterator[AssistanceDecision | RobotCommand | None]:
         return iter((self.decision, self.command))
 
 
+NO_SAFETY_OPTIONS = SafetyOptions()
+"""The study's setting: no safety option on."""
 KEPT = 4096
 """Bound on the inference results, frames and trial settings remembered."""
 _NS = 1_000_000_000
@@ -93,9 +103,18 @@ class PolicyCore:
     """The assistance in force, the measured actions in flight, and the inferences that answer them."""
 
     def __init__(
-        self, *, policy: str, epsilon: float, mapping: ControlMapping, measured_labels: tuple[str, ...] = (), form: str = "known_goal",
-        safety: SafetyOptions = SafetyOptions(), inference_timeout_s: float = 0.05, lockstep_timeout_s: float = 5.0, max_input_age_s: float = MAX_INPUT_AGE_S,
-    ) -> None:  # fmt: skip
+        self,
+        *,
+        policy: str,
+        epsilon: float,
+        mapping: ControlMapping,
+        measured_labels: tuple[str, ...] = (),
+        form: str = "known_goal",
+        safety: SafetyOptions = NO_SAFETY_OPTIONS,
+        inference_timeout_s: float = 0.05,
+        lockstep_timeout_s: float = 5.0,
+        max_input_age_s: float = MAX_INPUT_AGE_S,
+    ) -> None:
         self.mapping, self.form, self.safety = mapping, form, safety
         self.measured_labels = measured_labels or mapping.interface.actions
         self._labels = list(mapping.interface.actions)
@@ -173,7 +192,13 @@ class PolicyCore:
         hit = self._deciders.get(key)
         if hit is None:
             try:
-                hit = Decider(load_policy(control.policy), mapping=self.mapping, measured_labels=self.measured_labels, epsilon=control.epsilon, safety=self.safety)
+                hit = Decider(
+                    load_policy(control.policy),
+                    mapping=self.mapping,
+                    measured_labels=self.measured_labels,
+                    epsilon=control.epsilon,
+                    safety=self.safety,
+                )
             except (PluginError, ValueError) as exc:
                 if not self._deciders:
                     raise
@@ -185,7 +210,9 @@ class PolicyCore:
     def _try(self, p: _Pending, now_ns: int) -> Output | None:
         m = p.measured
         if p.stale:
-            return self._no_command(p, f"input {(now_ns - m.origin_ns) / 1e6:.0f} ms old, over the {self.max_age_ns / 1e6:g} ms limit", "stale")
+            return self._no_command(
+                p, f"input {(now_ns - m.origin_ns) / 1e6:.0f} ms old, over the {self.max_age_ns / 1e6:g} ms limit", "stale"
+            )
         timeout = self.lockstep_timeout_ns if m.frame else self.inference_timeout_ns
         late = now_ns - p.arrived_ns >= timeout
         control = self.control
@@ -199,7 +226,11 @@ class PolicyCore:
                 return Output(_command(m, "", "filtered" if m.action else "passed"))
             found = self._by_trial.get(trial)
             if found is None:
-                return self._no_command(p, f"no assistance setting for trial {trial} within {timeout / _NS:g} s", "no_control") if late else None
+                return (
+                    self._no_command(p, f"no assistance setting for trial {trial} within {timeout / _NS:g} s", "no_control")
+                    if late
+                    else None
+                )
             control = found
         decider = self.decider_for(control)
         if isinstance(decider, str):
@@ -211,7 +242,12 @@ class PolicyCore:
         if not decider.policy.uses_inference:
             return self._out(m, decider.passed(m.action))
         result = self._results.pop(p.seq, None)
-        if result is not None and (result.measured, result.event_id, result.interface, result.origin_ns) != (m.action, m.event_id, m.interface, m.origin_ns):
+        if result is not None and (result.measured, result.event_id, result.interface, result.origin_ns) != (
+            m.action,
+            m.event_id,
+            m.interface,
+            m.origin_ns,
+        ):
             self.mismatched += 1  # a result for another measured action with this seq (from before an adapter restart): not ours
             result = None
         if result is None:
@@ -251,17 +287,30 @@ class PolicyCore:
         d = decider if decider is not None else self.decider_for(self.control)
         if isinstance(d, str):
             message = AssistanceDecision(
-                interface=m.interface, event_id=m.event_id, policy=self.control.policy, epsilon=self.control.epsilon, measured=m.action,
-                outcome="filtered", output="", reason=f"{reason}: no command (safety)", origin_ns=m.origin_ns,
-            )  # fmt: skip
+                interface=m.interface,
+                event_id=m.event_id,
+                policy=self.control.policy,
+                epsilon=self.control.epsilon,
+                measured=m.action,
+                outcome="filtered",
+                output="",
+                reason=f"{reason}: no command (safety)",
+                origin_ns=m.origin_ns,
+            )
             return Output(_command(m, "", "filtered"), message)
         return self._out(m, d.blocked(m.action, f"{reason}: no command (safety)"))
 
 
 def _command(m: MeasuredAction, action: str, outcome: str) -> RobotCommand:
     return RobotCommand(
-        interface=m.interface, event_id=m.event_id, action=action, magnitude=m.magnitude if action else 0.0,
-        end=m.end, outcome=outcome, origin_ns=m.origin_ns, frame=m.frame,  # type: ignore[arg-type]
+        interface=m.interface,
+        event_id=m.event_id,
+        action=action,
+        magnitude=m.magnitude if action else 0.0,
+        end=m.end,
+        outcome=outcome,
+        origin_ns=m.origin_ns,
+        frame=m.frame,  # type: ignore[arg-type]
     )
 
 
@@ -271,8 +320,16 @@ def _inference(r: InferenceResult, mapping: ControlMapping) -> Inference | None:
     if not r.inferred or r.inferred not in labels or r.mode not in mapping.task.modes:
         return None
     return Inference(
-        form=r.form, mode=r.mode, measured=r.measured, inferred=r.inferred, entropy=r.entropy, labels=labels,
-        posterior=tuple(r.posterior), evidence=r.evidence, optimal_action=r.optimal_action or None, model=r.model,
+        form=r.form,
+        mode=r.mode,
+        measured=r.measured,
+        inferred=r.inferred,
+        entropy=r.entropy,
+        labels=labels,
+        posterior=tuple(r.posterior),
+        evidence=r.evidence,
+        optimal_action=r.optimal_action or None,
+        model=r.model,
     )
 
 

@@ -18,7 +18,9 @@ from teleassist.errors import ConfigError
 from teleassist.model.assistance import PAPER_CONDITIONS
 from teleassist.task import Trial, sample_trials
 
-Condition = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9_.\-]{1,64}$", description="An installed assistance policy, e.g. none, filter, corrective.")]
+Condition = Annotated[
+    str, msgspec.Meta(pattern=r"^[A-Za-z0-9_.\-]{1,64}$", description="An installed assistance policy, e.g. none, filter, corrective.")
+]
 
 
 class ScheduleConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
@@ -27,13 +29,17 @@ class ScheduleConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
     trials: Literal["generated", "argallab-2020", "study"] = "generated"
     """generated: seeded random trials; argallab-2020: the 2020 study's configurations from the fixture pack, each under its own condition;
     study: no schedule of its own, each trial is asked for by a TrialControl on ``control/trial`` (the study service's console)."""
-    conditions: Annotated[list[Condition], msgspec.Meta(min_length=1, max_length=64)] = msgspec.field(default_factory=lambda: list(PAPER_CONDITIONS))
+    conditions: Annotated[list[Condition], msgspec.Meta(min_length=1, max_length=64)] = msgspec.field(
+        default_factory=lambda: list(PAPER_CONDITIONS)
+    )
     """Block order: one block per entry, repeated ``blocks`` times."""
     blocks: Annotated[int, msgspec.Meta(ge=1, le=100)] = 1
     """How often the block order repeats (the study ran 2)."""
     trials_per_block: Annotated[int, msgspec.Meta(ge=1, le=1000)] = 2
     """Trials in each block (the study ran 6)."""
-    turns: Annotated[list[Annotated[int, msgspec.Meta(ge=1, le=20)]], msgspec.Meta(min_length=1)] = msgspec.field(default_factory=lambda: [3])
+    turns: Annotated[list[Annotated[int, msgspec.Meta(ge=1, le=20)]], msgspec.Meta(min_length=1)] = msgspec.field(
+        default_factory=lambda: [3]
+    )
     """generated: the numbers of turns to draw from (the study's paths have 3)."""
     seed: int = 0
     """generated: seed of the trial generator."""
@@ -92,7 +98,9 @@ def _study_blocks(order: list[str], per_block: int, time_limit_s: float) -> list
         left = by_condition.get(condition, [])
         if len(left) < per_block:
             have = ", ".join(f"{k}: {len(v)}" for k, v in sorted(by_condition.items()))
-            raise ConfigError(f"schedule: the argallab-2020 configurations have too few {condition!r} trials left for a block of {per_block} (left: {have})")
+            raise ConfigError(
+                f"schedule: the argallab-2020 configurations have too few {condition!r} trials left for a block of {per_block} (left: {have})"
+            )
         blocks.append(left[:per_block])
         by_condition[condition] = left[per_block:]
     return blocks

@@ -49,7 +49,9 @@ def instances_of(deployment: DeploymentConfig, kind: str) -> list[str]:
 def _one(deployment: DeploymentConfig, kind: str) -> str:
     found = instances_of(deployment, kind)
     if len(found) != 1:
-        raise ConfigError(f"the in-process session needs exactly one enabled {kind} service; the configuration has {len(found)}: {', '.join(found) or 'none'}")
+        raise ConfigError(
+            f"the in-process session needs exactly one enabled {kind} service; the configuration has {len(found)}: {', '.join(found) or 'none'}"
+        )
     return found[0]
 
 
@@ -61,7 +63,9 @@ def run_in_process(deployment: DeploymentConfig, *, max_frames: int = 10_000_000
     pcfg = service_config(deployment, _one(deployment, "policy"), PolicyConfig, environ=env)
     scfg = service_config(deployment, _one(deployment, "simulator"), SimulatorConfig, environ=env)
     if acfg.source != "synthetic" or scfg.clock != "lockstep":
-        raise ConfigError("the in-process session replays a synthetic user against the lock-step simulator (adapter source = 'synthetic', simulator clock = 'lockstep')")
+        raise ConfigError(
+            "the in-process session replays a synthetic user against the lock-step simulator (adapter source = 'synthetic', simulator clock = 'lockstep')"
+        )
     lake = Path(deployment.lake)
     plugin, iface_cfg, adapter = parts.adapter(acfg)
     user, _, announcement = parts.synthetic_source(acfg, plugin, iface_cfg, lake)

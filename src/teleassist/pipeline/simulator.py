@@ -130,9 +130,21 @@ class SimulatorCore:
     """One robot working through a schedule of trials."""
 
     def __init__(
-        self, *, plugin: LoadedInterface, interface_config: object, instance: str, schedule: list[ScheduledTrial], params: DynamicsParams,
-        participant: str, epsilon: float, inter_trial_s: float, frame_s: float, epoch_ns: int, repeat: bool = False, protocol: str = "",
-    ) -> None:  # fmt: skip
+        self,
+        *,
+        plugin: LoadedInterface,
+        interface_config: object,
+        instance: str,
+        schedule: list[ScheduledTrial],
+        params: DynamicsParams,
+        participant: str,
+        epsilon: float,
+        inter_trial_s: float,
+        frame_s: float,
+        epoch_ns: int,
+        repeat: bool = False,
+        protocol: str = "",
+    ) -> None:
         self.plugin, self.instance, self.participant, self.protocol = plugin, instance, participant, protocol
         self.external = protocol == "study"
         """Trials come one by one as TrialControl requests (the study service runs the protocol, its session events and conditions)."""
@@ -169,7 +181,15 @@ class SimulatorCore:
         if self.external:
             return []
         order = list(dict.fromkeys((s.block, s.condition) for s in self.schedule))
-        out: list[Header] = [SessionEvent(kind="start", participant=self.participant, interface=self.instance, protocol=self.protocol, block_order=[c for _, c in order][:64])]
+        out: list[Header] = [
+            SessionEvent(
+                kind="start",
+                participant=self.participant,
+                interface=self.instance,
+                protocol=self.protocol,
+                block_order=[c for _, c in order][:64],
+            )
+        ]
         return out + self._next_trial()
 
     def _next_trial(self) -> list[Header]:
@@ -232,8 +252,15 @@ class SimulatorCore:
         assert self._run is not None
         s = self._run.scheduled
         return TrialEvent(
-            kind=kind, trial_id=self._run.trial_id, participant=self.participant, condition=s.condition, block=s.block, trial=s.index,  # type: ignore[arg-type]
-            config=s.trial.to_json(), sim_ns=self.clock_ns, **fields,  # type: ignore[arg-type]
+            kind=kind,
+            trial_id=self._run.trial_id,
+            participant=self.participant,
+            condition=s.condition,
+            block=s.block,
+            trial=s.index,  # type: ignore[arg-type]
+            config=s.trial.to_json(),
+            sim_ns=self.clock_ns,
+            **fields,  # type: ignore[arg-type]
         )
 
     # --- commands and time ---------------------------------------------------------

@@ -65,7 +65,9 @@ class KeyboardSynth:
         self.key = {what: key for key, what in self.keyboard.bindings.items()}
         missing = [phi for phi in plugin.spec.actions if phi not in self.key]
         if missing:
-            raise ConfigError(f"interface {plugin.name!r}: its keyboard emulation binds no key to {', '.join(missing)}, so the synthetic user cannot issue them")
+            raise ConfigError(
+                f"interface {plugin.name!r}: its keyboard emulation binds no key to {', '.join(missing)}, so the synthetic user cannot issue them"
+            )
         self.period_ns = max(1, round(_NS / self.keyboard.rate_hz))
         self.tap_s = tap_s
 
@@ -112,9 +114,13 @@ class SyntheticUserSource:
         """Blows started so far."""
 
     @classmethod
-    def from_config(cls, user: SyntheticUser, plugin: LoadedInterface, interface_config: object, instance: str, config: SyntheticUserConfig) -> SyntheticUserSource:
+    def from_config(
+        cls, user: SyntheticUser, plugin: LoadedInterface, interface_config: object, instance: str, config: SyntheticUserConfig
+    ) -> SyntheticUserSource:
         synth = raw_synth(plugin, interface_config, instance, tap_s=config.tap_s)
-        rng = np.random.default_rng(np.random.SeedSequence([config.seed, 1]))  # the model draws from [seed]; the behaviour from its own stream
+        rng = np.random.default_rng(
+            np.random.SeedSequence([config.seed, 1])
+        )  # the model draws from [seed]; the behaviour from its own stream
         return cls(user, synth, config, rng=rng)
 
     def respond(self, state: RobotState) -> list[RawSample]:

@@ -100,7 +100,9 @@ def _env_bus(environ: Mapping[str, str]) -> dict[str, Any]:
     return out
 
 
-def load_deployment(path: Path | None, *, environ: Mapping[str, str] | None = None, overrides: Mapping[str, Any] | None = None) -> DeploymentConfig:
+def load_deployment(
+    path: Path | None, *, environ: Mapping[str, str] | None = None, overrides: Mapping[str, Any] | None = None
+) -> DeploymentConfig:
     """Read and validate a deployment file (the embedded default when ``path`` is None)."""
     environ = os.environ if environ is None else environ
     path = path or default_config_path()
@@ -141,7 +143,7 @@ def service_config(
     prefix = f"{ENV_PREFIX}_{instance.upper().replace('-', '_').replace('.', '_')}__"
     for name, raw in environ.items():
         if name.startswith(prefix):
-            _set_path(data, name[len(prefix):].lower().split("__"), parse_value(raw))
+            _set_path(data, name[len(prefix) :].lower().split("__"), parse_value(raw))
     for setting in settings:
         field, sep, raw = setting.partition("=")
         if not sep or not field.strip():

@@ -13,6 +13,7 @@ every few seconds leaves no trace in ``teleassist status``.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -60,7 +61,9 @@ def check(bus: BusConfig, session: str, instances: Sequence[str], *, timeout_s: 
     try:
         zs = zenoh.open(bus.zenoh())
     except zenoh.ZError as exc:
-        raise TeleassistError(f"cannot join the bus ({bus.mode} mode, {', '.join(bus.connect or [bus.rendezvous])}): {zenoh_reason(exc)}") from None
+        raise TeleassistError(
+            f"cannot join the bus ({bus.mode} mode, {', '.join(bus.connect or [bus.rendezvous])}): {zenoh_reason(exc)}"
+        ) from None
     try:
         kinds: dict[str, str] = {}
         for reply in zs.liveliness().get(K.alive_pattern(session), timeout=min(timeout_s, 1.0)):
@@ -86,10 +89,8 @@ def check(bus: BusConfig, session: str, instances: Sequence[str], *, timeout_s: 
                         beats[beat.instance] = beat
                         waiting.discard(beat.instance)
     finally:
-        try:
+        with contextlib.suppress(zenoh.ZError):  # a stalled (SIGSTOPped) peer cannot acknowledge the close: the answer stands
             zs.close()
-        except zenoh.ZError:  # a stalled (SIGSTOPped) peer cannot acknowledge the close: the answer stands
-            pass
     now = time.time_ns()
     out = []
     for instance in instances:

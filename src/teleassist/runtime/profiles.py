@@ -34,11 +34,21 @@ PROFILES = ("local", "compose")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``up`` flags of the profiles."""
     parser.add_argument(
-        "--profile", choices=PROFILES, default="local", help="local: peer mesh on loopback; compose: a router plus every service in client mode, as in deploy/docker-compose.yml (default: local)"
+        "--profile",
+        choices=PROFILES,
+        default="local",
+        help="local: peer mesh on loopback; compose: a router plus every service in client mode, as in deploy/docker-compose.yml (default: local)",
     )
-    parser.add_argument("--router-config", type=Path, metavar="FILE", help="compose profile: the router's JSON5 configuration, e.g. deploy/zenoh/router.json5 (default: loopback, no scouting)")
     parser.add_argument(
-        "--router-listen", metavar="ENDPOINT", help="compose profile: where the router listens, replacing the file's endpoints (default: the bus default, tcp/127.0.0.1:7447)"
+        "--router-config",
+        type=Path,
+        metavar="FILE",
+        help="compose profile: the router's JSON5 configuration, e.g. deploy/zenoh/router.json5 (default: loopback, no scouting)",
+    )
+    parser.add_argument(
+        "--router-listen",
+        metavar="ENDPOINT",
+        help="compose profile: where the router listens, replacing the file's endpoints (default: the bus default, tcp/127.0.0.1:7447)",
     )
 
 
@@ -110,7 +120,9 @@ def run_compose(args: argparse.Namespace, deployment: DeploymentConfig, specs: S
     from teleassist.runtime.supervisor import Supervisor
 
     if args.mode or args.rendezvous or args.connect:
-        raise UsageError("--profile compose hosts its own router and runs every service as its client; drop --mode/--connect/--rendezvous (see --router-listen)")
+        raise UsageError(
+            "--profile compose hosts its own router and runs every service as its client; drop --mode/--connect/--rendezvous (see --router-listen)"
+        )
     listen = args.router_listen or DEFAULT_ENDPOINT
     bus = client_bus(deployment.bus, listen)
     children = [router_spec(deployment.session, config=args.router_config, listen=listen), *compose_specs(specs, bus)]

@@ -49,7 +49,7 @@ def router_config(path: Path | None = None, *, listen: Sequence[str] = ()) -> ze
             raise ConfigError(f"router configuration {path}: {zenoh_reason(exc)}") from None
         mode = json.loads(conf.get_json("mode") or "null")
         if mode not in (None, ROUTER_KIND):
-            raise ConfigError(f"router configuration {path}: mode is {mode!r}; a router configuration needs mode \"router\"")
+            raise ConfigError(f'router configuration {path}: mode is {mode!r}; a router configuration needs mode "router"')
     _put(conf, "mode", ROUTER_KIND)
     if listen:
         _put(conf, "listen/endpoints", list(listen))

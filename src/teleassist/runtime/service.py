@@ -70,7 +70,9 @@ class Service(Generic[C]):
         """Failures so far, as the heartbeats report them (what health verdicts read); change it only through ``record_error``."""
         self._error_lock = threading.Lock()
         self.errors = Counter(
-            "teleassist_service_errors_total", "Events whose handling raised (the event was dropped), or work the service failed and retries.", registry=node.metrics.registry
+            "teleassist_service_errors_total",
+            "Events whose handling raised (the event was dropped), or work the service failed and retries.",
+            registry=node.metrics.registry,
         )
 
     def record_error(self) -> None:
@@ -140,7 +142,14 @@ class ServiceRunner(Generic[C]):
         """``gc.freeze()`` after setup: for a process of its own (a full collection of a service's start-up objects
         took ~14 ms, a latency stall); never in a shared process such as a test's, whose garbage it would pin."""
         self.registry = CollectorRegistry()
-        self.node = Node(service=cls.kind, instance=context.instance, session=context.session, bus=context.deployment.bus, registry=self.registry, log=log)
+        self.node = Node(
+            service=cls.kind,
+            instance=context.instance,
+            session=context.session,
+            bus=context.deployment.bus,
+            registry=self.registry,
+            log=log,
+        )
         self.service: Service[C] | None = None
         self.running = threading.Event()
         """Set once ``setup`` is done and the loop runs."""
@@ -193,7 +202,9 @@ class ServiceRunner(Generic[C]):
                 node.run(handle, tick_s=tick)
                 log.info("stopping")
                 service.teardown()
-                beats.publish(Heartbeat(service=cls.kind, instance=context.instance, state="stopping", pid=os.getpid(), interval_s=interval))
+                beats.publish(
+                    Heartbeat(service=cls.kind, instance=context.instance, state="stopping", pid=os.getpid(), interval_s=interval)
+                )
             finally:
                 if server is not None:
                     server.shutdown()

@@ -99,13 +99,10 @@ class Supervisor:
 
     # --- one child -------------------------------------------------------
     def _spawn(self, child: Child) -> None:
-        log = open(child.log_path, "ab")
-        try:
+        with open(child.log_path, "ab") as log:  # the child keeps its own descriptor
             child.proc = subprocess.Popen(
                 list(child.spec.argv), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=self._env, start_new_session=True
             )
-        finally:
-            log.close()
         child.pids.append(child.proc.pid)
         child.state = State.STARTING
         child.started_at = time.monotonic()
@@ -190,7 +187,15 @@ class Supervisor:
     def summary(self) -> str:
         rows = [("instance", "service", "restarts", "last exit", "pids")]
         for c in self.children:
-            rows.append((c.spec.instance, c.spec.kind, str(c.restarts), "-" if c.last_exit is None else str(c.last_exit), " ".join(map(str, c.pids))))
+            rows.append(
+                (
+                    c.spec.instance,
+                    c.spec.kind,
+                    str(c.restarts),
+                    "-" if c.last_exit is None else str(c.last_exit),
+                    " ".join(map(str, c.pids)),
+                )
+            )
         widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
         return "\n".join("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip() for r in rows)
 

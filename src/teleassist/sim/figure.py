@@ -55,7 +55,16 @@ def figure5(summary: pl.DataFrame, path: Path, *, title: str = "", error_bars: s
             mean = np.array([r["mean_total_steps"] if r else np.nan for r in rows], dtype=float)
             err = np.array([r[column] if r and r[column] is not None else 0.0 for r in rows], dtype=float)
             offset = (k - (len(conditions) - 1) / 2) * width
-            ax.bar(x + offset, mean, width * 0.92, yerr=err, color=_colour(name, k), label=name, capsize=2.5, error_kw={"elinewidth": 0.9, "ecolor": "#222222"})
+            ax.bar(
+                x + offset,
+                mean,
+                width * 0.92,
+                yerr=err,
+                color=_colour(name, k),
+                label=name,
+                capsize=2.5,
+                error_kw={"elinewidth": 0.9, "ecolor": "#222222"},
+            )
             top = max(top, float(np.nanmax(mean + err)) if np.isfinite(mean).any() else 0.0)
         optimal = [r["mean_optimal_steps"] for r in summary.filter(pl.col("noise_ui_a") == ui).iter_rows(named=True)]
         if optimal:

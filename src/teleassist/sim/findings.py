@@ -23,6 +23,7 @@ cells are independent).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -124,9 +125,14 @@ def paper_finding(comparisons: pl.DataFrame, *, alpha: float = 0.001) -> Finding
                 gaps = [diff(ui, um, condition, "none") for ui in ui_levels]  # steps saved over none
                 (g0, s0), (g1, s1) = gaps[0], gaps[-1]
                 tests.append((f"{condition} gap shrinks", None, um, _z(g0 - g1, math.hypot(s0, s1)), "shrink"))
-                widening = [_z(gb - ga, math.hypot(sa, sb)) for (ga, sa), (gb, sb) in zip(gaps, gaps[1:])]
+                widening = [_z(gb - ga, math.hypot(sa, sb)) for (ga, sa), (gb, sb) in itertools.pairwise(gaps)]
                 tests.append((f"{condition} gap never widens", None, um, max(widening), "no-widen"))
                 count += 1 + len(widening)
     z_critical = float(-ndtri(alpha / max(1, count)))
-    holds = {"<": lambda z: z < -z_critical, "<=": lambda z: z < z_critical, "shrink": lambda z: z > z_critical, "no-widen": lambda z: z < z_critical}
+    holds = {
+        "<": lambda z: z < -z_critical,
+        "<=": lambda z: z < z_critical,
+        "shrink": lambda z: z > z_critical,
+        "no-widen": lambda z: z < z_critical,
+    }
     return Finding(tuple(Check(claim, ui, um, z, holds[kind](z)) for claim, ui, um, z, kind in tests), count, z_critical, alpha)

@@ -113,7 +113,12 @@ class Grid(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True
                 raise ConfigError(f"{where}: {field} lists a value twice")
         if any(n < 1 for n in self.turns):
             raise ConfigError(f"{where}: turns must be >= 1 (got {list(self.turns)})")
-        for field, known in (("start_corners", tuple(CORNERS)), ("start_directions", ("x", "y")), ("start_modes", MODES), ("crossed", FACTORS)):
+        for field, known in (
+            ("start_corners", tuple(CORNERS)),
+            ("start_directions", ("x", "y")),
+            ("start_modes", MODES),
+            ("crossed", FACTORS),
+        ):
             unknown = [v for v in getattr(self, field) if v not in known]
             if unknown:
                 raise ConfigError(f"{where}: unknown {field} {unknown[0]!r}; expected some of {', '.join(known)}")
@@ -212,7 +217,9 @@ class Design:
         grid.validate()
         trials = [
             t
-            for t in trial_grid(grid.turns, corners=grid.start_corners, directions=grid.start_directions, goal_orientations=grid.goal_orientations)  # type: ignore[arg-type]
+            for t in trial_grid(
+                grid.turns, corners=grid.start_corners, directions=grid.start_directions, goal_orientations=grid.goal_orientations
+            )  # type: ignore[arg-type]
             if t.start_mode in grid.start_modes
         ]
         if not trials:

@@ -12,7 +12,9 @@ _REDRAW_S = 0.1
 class ProgressBar:
     """Counts work done out of ``total`` and redraws at most every 0.1 s; call it with each increment, then :meth:`close`."""
 
-    def __init__(self, total: int, *, label: str = "", unit: str = "", stream: TextIO | None = None, enabled: bool | None = None, width: int = 28) -> None:
+    def __init__(
+        self, total: int, *, label: str = "", unit: str = "", stream: TextIO | None = None, enabled: bool | None = None, width: int = 28
+    ) -> None:
         self.stream = stream if stream is not None else sys.stderr
         self.enabled = self.stream.isatty() if enabled is None else enabled
         self.total, self.label, self.unit, self.width = max(1, total), label, unit, width
@@ -30,7 +32,7 @@ class ProgressBar:
 
     def line(self, elapsed: float) -> str:
         frac = min(1.0, self.done / self.total)
-        filled = int(round(frac * self.width))
+        filled = round(frac * self.width)
         eta = elapsed / frac - elapsed if 0 < frac < 1 else 0.0
         tail = f" ETA {eta:4.0f} s" if frac < 1 else ""
         return f"{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {frac:4.0%} {self.done:,}/{self.total:,} {self.unit} {elapsed:5.1f} s{tail}  "

@@ -84,7 +84,9 @@ class ScalarChunk:
 
             def assist(state: int, measured: int, user: int, p: int = p) -> int:
                 a = int(graph.optimal_action[state])
-                decision = self.assistant(p, user).decide(task.modes[graph.mode[state]], task.actions[a] if a >= 0 else None, labels[measured])
+                decision = self.assistant(p, user).decide(
+                    task.modes[graph.mode[state]], task.actions[a] if a >= 0 else None, labels[measured]
+                )
                 return graph.no_command if decision.output == "" else labels.index(decision.output)
 
             rng = np.random.default_rng(s.steps)
@@ -94,7 +96,14 @@ class ScalarChunk:
                 run_episode(s.sampler, int(s.starts[i]), _Stream(blocks[i]), user=int(s.configuration[i]), assist=hook, max_steps=max_steps)  # type: ignore[arg-type]
                 for i in picked
             ]
-            out.append(Outcomes(*(np.concatenate([getattr(r, f) for r in rows]) for f in ("total_steps", "reached_goal", "mode_switches", "interventions"))))
+            out.append(
+                Outcomes(
+                    *(
+                        np.concatenate([getattr(r, f) for r in rows])
+                        for f in ("total_steps", "reached_goal", "mode_switches", "interventions")
+                    )
+                )
+            )
         return out
 
 

@@ -115,7 +115,9 @@ class ChunkRunner:
         """The noise cell's user models, one per configuration: p_ui_given_a (K, M, A, I) and p_um_given_ui (K, I, I)."""
         eta_ui, eta_um = self.design.noise_cells[cell]
         rng = np.random.default_rng(model_seed(seed, eta_ui, eta_um))
-        return synthetic_arrays(self.design.grid.noise, eta_ui, eta_um, count=self.design.n_configurations, seed=rng, mapping=self.design.graph.mapping)
+        return synthetic_arrays(
+            self.design.grid.noise, eta_ui, eta_um, count=self.design.n_configurations, seed=rng, mapping=self.design.graph.mapping
+        )
 
     def draw_trials(self, chunk: Chunk, seed: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """(configuration, trial) of each episode of the chunk.
@@ -158,7 +160,17 @@ class ChunkRunner:
         for policy in self.policies:
             table = DecisionTable(tables, policy, epsilon=d.configuration_epsilon)
             rng = np.random.default_rng(s.steps)  # the same stream under every condition: paired episodes
-            batches.append(run_episodes(s.sampler, s.starts, rng, users=s.configuration, assist=table_assist(graph, table), max_steps=d.grid.max_steps, paired=True))
+            batches.append(
+                run_episodes(
+                    s.sampler,
+                    s.starts,
+                    rng,
+                    users=s.configuration,
+                    assist=table_assist(graph, table),
+                    max_steps=d.grid.max_steps,
+                    paired=True,
+                )
+            )
         return episode_table(d, chunk, seed, s.configuration, s.trial, batches)
 
 
@@ -223,7 +235,9 @@ def execute(runner: ChunkRunner, chunks: list[Chunk], seed: int, jobs: int) -> I
             yield by_index[index], from_ipc(data)
 
 
-def run_grid(grid: Grid, episodes_per_cell: int, *, seed: int = 0, jobs: int = 1, progress: Callable[[int], None] | None = None) -> pa.Table:
+def run_grid(
+    grid: Grid, episodes_per_cell: int, *, seed: int = 0, jobs: int = 1, progress: Callable[[int], None] | None = None
+) -> pa.Table:
     """Every episode of a grid as one table in chunk order, without writing anything (for notebooks and tests)."""
     runner = ChunkRunner(grid)
     chunks = plan(runner.design, episodes_per_cell)

@@ -128,7 +128,12 @@ def simulate(
     summary = summarise(episodes, grid.assistance)
     by_turns = summarise(episodes, grid.assistance, by=("turns",))
     comparisons = compare(episodes, grid.assistance)
-    files = {"episodes": f"{EPISODES_DIR}/part-*.parquet", "summary": SUMMARY, "summary_by_turns": SUMMARY_BY_TURNS, "comparisons": COMPARISONS}
+    files = {
+        "episodes": f"{EPISODES_DIR}/part-*.parquet",
+        "summary": SUMMARY,
+        "summary_by_turns": SUMMARY_BY_TURNS,
+        "comparisons": COMPARISONS,
+    }
     write_csv(summary, out / SUMMARY)
     write_csv(by_turns, out / SUMMARY_BY_TURNS)
     if len(grid.epsilon) > 1:

@@ -71,9 +71,18 @@ def summarise(episodes: pl.LazyFrame | pl.DataFrame, order: Sequence[str], by: S
         mean_optimal_steps=pl.col("_optimal") / n,
     )
     columns = [
-        *keys, "episodes", "mean_total_steps", "sd_total_steps", "sem_total_steps", "ci95_total_steps", "median_total_steps",
-        "success_rate", "mean_mode_switches", "mean_interventions", "mean_optimal_steps",
-    ]  # fmt: skip
+        *keys,
+        "episodes",
+        "mean_total_steps",
+        "sd_total_steps",
+        "sem_total_steps",
+        "ci95_total_steps",
+        "median_total_steps",
+        "success_rate",
+        "mean_mode_switches",
+        "mean_interventions",
+        "mean_optimal_steps",
+    ]
     return _order(out.select(columns), order, [*CELL[1:], *by])
 
 
@@ -100,14 +109,28 @@ def compare(episodes: pl.LazyFrame | pl.DataFrame, order: Sequence[str]) -> pl.D
         k = f"{a}|{b}"
         frames.append(
             sums.select(
-                "noise_ui_a", "noise_um_ui", pl.lit(a).alias("baseline"), pl.lit(b).alias("condition"), "episodes",
-                *_moments(pl.col("episodes"), pl.col(f"s{k}"), pl.col(f"q{k}"), "", "difference"), pl.lit(j).alias("_pair"),
-            )  # fmt: skip
+                "noise_ui_a",
+                "noise_um_ui",
+                pl.lit(a).alias("baseline"),
+                pl.lit(b).alias("condition"),
+                "episodes",
+                *_moments(pl.col("episodes"), pl.col(f"s{k}"), pl.col(f"q{k}"), "", "difference"),
+                pl.lit(j).alias("_pair"),
+            )
         )
     out = pl.concat(frames).with_columns(z=pl.col("mean_difference") / pl.col("sem_difference"))
     out = out.with_columns(ci95_difference=pl.col("sem_difference") * _t95(out["episodes"]))
     return out.sort(["noise_ui_a", "noise_um_ui", "_pair"]).select(
-        "noise_ui_a", "noise_um_ui", "baseline", "condition", "episodes", "mean_difference", "sd_difference", "sem_difference", "ci95_difference", "z"
+        "noise_ui_a",
+        "noise_um_ui",
+        "baseline",
+        "condition",
+        "episodes",
+        "mean_difference",
+        "sd_difference",
+        "sem_difference",
+        "ci95_difference",
+        "z",
     )
 
 

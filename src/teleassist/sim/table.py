@@ -37,11 +37,23 @@ EPISODE_SCHEMA = pa.schema(
         pa.field("turn_corner", pa.int8(), nullable=False, metadata={"doc": "waypoint index where the robot rotates"}),
         pa.field("goal_orientation", pa.float64(), nullable=False, metadata={"doc": "radians"}),
         pa.field("trial", pa.string(), nullable=False, metadata={"doc": "trial name"}),
-        pa.field("configuration", pa.int32(), nullable=False, metadata={"doc": "configuration index k; also the user model's index in its noise cell"}),
-        pa.field("episode", pa.int32(), nullable=False, metadata={"doc": "episode index in its cell; equal indices are paired across conditions"}),
+        pa.field(
+            "configuration",
+            pa.int32(),
+            nullable=False,
+            metadata={"doc": "configuration index k; also the user model's index in its noise cell"},
+        ),
+        pa.field(
+            "episode", pa.int32(), nullable=False, metadata={"doc": "episode index in its cell; equal indices are paired across conditions"}
+        ),
         pa.field("seed", pa.int64(), nullable=False, metadata={"doc": "the run's seed"}),
         pa.field("chunk", pa.int32(), nullable=False),
-        pa.field("total_steps", pa.int16(), nullable=False, metadata={"doc": "loop iterations to the goal, blocked and self-loop steps included, capped at max_steps"}),
+        pa.field(
+            "total_steps",
+            pa.int16(),
+            nullable=False,
+            metadata={"doc": "loop iterations to the goal, blocked and self-loop steps included, capped at max_steps"},
+        ),
         pa.field("reached_goal", pa.bool_(), nullable=False),
         pa.field("mode_switches", pa.int16(), nullable=False, metadata={"doc": "mode switches the robot made"}),
         pa.field("interventions", pa.int16(), nullable=False, metadata={"doc": "steps where the assistance changed the measured action"}),
@@ -52,7 +64,9 @@ EPISODE_SCHEMA = pa.schema(
 )
 
 
-def episode_table(design: Design, chunk: Chunk, seed: int, configuration: np.ndarray, trial: np.ndarray, batches: Sequence[EpisodeBatch]) -> pa.Table:
+def episode_table(
+    design: Design, chunk: Chunk, seed: int, configuration: np.ndarray, trial: np.ndarray, batches: Sequence[EpisodeBatch]
+) -> pa.Table:
     """The rows of one chunk: every condition's batch (in grid order), each in episode order."""
     grid = design.grid
     n, k = chunk.episodes, len(batches)

@@ -159,12 +159,20 @@ def run_episode(
         nxt = int(graph.next_state_by_phi[state, graph.columns(applied, labels=sampler.n_measured)])
         switches += int(graph.mode[nxt] != graph.mode[state])
         changed += int(applied != phi_m)
-        for column, value in zip((trace.state, trace.action, trace.phi_i, trace.phi_m, trace.applied), (state, action, phi_i, phi_m, applied)):
+        for column, value in zip(
+            (trace.state, trace.action, trace.phi_i, trace.phi_m, trace.applied), (state, action, phi_i, phi_m, applied)
+        ):
             column[0, steps] = value
         steps += 1
         state = nxt
     one = lambda v, dtype: np.array([v], dtype=dtype)  # noqa: E731
     return EpisodeBatch(
-        one(start, np.int32), one(user, np.int32), one(steps, np.int16), one(graph.is_goal[state], bool),
-        one(switches, np.int16), one(changed, np.int16), one(state, np.int32), trace,
-    )  # fmt: skip
+        one(start, np.int32),
+        one(user, np.int32),
+        one(steps, np.int16),
+        one(graph.is_goal[state], bool),
+        one(switches, np.int16),
+        one(changed, np.int16),
+        one(state, np.int32),
+        trace,
+    )

@@ -50,7 +50,12 @@ from teleassist.model.vocabulary import SIP_AND_PUFF, InterfaceSpec
 from teleassist.schemas import SipPuffSample
 
 SIP, PUFF = 1, -1
-BLOWS: dict[str, tuple[int, str]] = {"Hard Puff": (PUFF, "hard"), "Hard Sip": (SIP, "hard"), "Soft Puff": (PUFF, "soft"), "Soft Sip": (SIP, "soft")}
+BLOWS: dict[str, tuple[int, str]] = {
+    "Hard Puff": (PUFF, "hard"),
+    "Hard Sip": (SIP, "hard"),
+    "Soft Puff": (PUFF, "soft"),
+    "Soft Sip": (SIP, "soft"),
+}
 """Polarity (sip positive) and strength of each sip-and-puff interface action."""
 
 SOFT_BAND = (0.002, 0.3)

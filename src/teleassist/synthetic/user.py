@@ -79,13 +79,17 @@ class SyntheticUser:
         shape = (len(self.mapping.task.modes), len(self.mapping.task.actions), n_phi)
         object.__setattr__(self, "p_ui_given_a", _distribution(self.p_ui_given_a, shape, f"user {self.name!r}: p_ui_given_a"))
         n_measured = n_phi + len(self.mapping.interface.deadband_labels)
-        columns = n_measured if np.shape(self.p_um_given_ui) == (n_phi, n_measured) else n_phi  # deadband columns are allowed, in declaration order
+        columns = (
+            n_measured if np.shape(self.p_um_given_ui) == (n_phi, n_measured) else n_phi
+        )  # deadband columns are allowed, in declaration order
         object.__setattr__(self, "p_um_given_ui", _distribution(self.p_um_given_ui, (n_phi, columns), f"user {self.name!r}: p_um_given_ui"))
         if not (np.isfinite(self.temperature) and self.temperature >= 0):
             raise ConfigError(f"user {self.name!r}: temperature must be a finite number >= 0 (got {self.temperature!r})")
 
     @classmethod
-    def from_model(cls, model: UserDistributions, *, temperature: float = 0.0, name: str = "", mapping: ControlMapping = SNP_POINT_ROBOT) -> SyntheticUser:
+    def from_model(
+        cls, model: UserDistributions, *, temperature: float = 0.0, name: str = "", mapping: ControlMapping = SNP_POINT_ROBOT
+    ) -> SyntheticUser:
         """A synthetic user that behaves as ``model`` describes."""
         return cls(np.asarray(model.p_ui_given_a), np.asarray(model.p_um_given_ui), temperature=temperature, name=name, mapping=mapping)
 
@@ -167,7 +171,9 @@ class UserSampler:
         for user in self.users:
             if user.mapping is not graph.mapping and user.mapping != graph.mapping:
                 m = graph.mapping
-                raise ConfigError(f"user {user.name!r} uses another control mapping than the task graph's {m.interface.name}->{m.task.name}")
+                raise ConfigError(
+                    f"user {user.name!r} uses another control mapping than the task graph's {m.interface.name}->{m.task.name}"
+                )
         self.n_actions = len(POINT_ROBOT.actions)
         self.n_phi = len(graph.mapping.interface.actions)
         widths = {u.p_um_given_ui.shape[1] for u in self.users}
@@ -185,7 +191,9 @@ class UserSampler:
         for table in (self._policy, self._policy_block, self._ui, self._um):
             table.setflags(write=False)
 
-    def draw(self, states: np.ndarray, rng: np.random.Generator, users: np.ndarray | None = None, *, uniforms: np.ndarray | None = None) -> UserDraw:
+    def draw(
+        self, states: np.ndarray, rng: np.random.Generator, users: np.ndarray | None = None, *, uniforms: np.ndarray | None = None
+    ) -> UserDraw:
         """One step for every episode: ``states`` are graph states, ``users`` indices into :attr:`users` (default all 0).
 
         ``uniforms`` (n, 3) in [0, 1) replaces the draw from ``rng``, for callers

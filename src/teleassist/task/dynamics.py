@@ -140,7 +140,9 @@ class PointRobot:
 
     def reset(self) -> PointRobotState:
         x, y = self.trial.start
-        return PointRobotState(x=x, y=y, theta=self.trial.start_orientation, mode=POINT_ROBOT.mode_index(self.trial.start_mode), location=0, oriented=False)
+        return PointRobotState(
+            x=x, y=y, theta=self.trial.start_orientation, mode=POINT_ROBOT.mode_index(self.trial.start_mode), location=0, oriented=False
+        )
 
     def step(self, state: PointRobotState, command: RobotInput = RobotInput(), dt: float | None = None) -> PointRobotState:
         """Advance one physics step of ``dt`` seconds (default ``params.dt``) with ``command`` held."""
@@ -156,7 +158,9 @@ class PointRobot:
         if command.phi == NO_INPUT or command.event_id in locked:
             return still
         if not 0 <= command.phi < len(self.mapping.interface.actions):
-            raise ValueError(f"interface action index {command.phi} is not in {self.mapping.interface.name}'s Φ (0 … {len(self.mapping.interface.actions) - 1})")
+            raise ValueError(
+                f"interface action index {command.phi} is not in {self.mapping.interface.name}'s Φ (0 … {len(self.mapping.interface.actions) - 1})"
+            )
         action = int(self.mapping.action_of[state.mode, command.phi])
         if action in MODE_STEP:
             mode = (state.mode + MODE_STEP[action]) % len(POINT_ROBOT.modes)
@@ -251,4 +255,3 @@ class PointRobot:
             action_costs=self._costs[s],
             time_to_next_s=self.time_to_next(state),
         )
-

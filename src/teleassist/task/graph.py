@@ -171,7 +171,9 @@ def _trial_transitions(trial: Trial) -> tuple[np.ndarray, np.ndarray, np.ndarray
     goal_loc = n_loc - 1
     axes = [POINT_ROBOT.mode_index(a) for a in trial.segment_axes]
     points = trial.waypoints
-    signs = [int(np.sign(points[i + 1][0 if axes[i] == MODE_X else 1] - points[i][0 if axes[i] == MODE_X else 1])) for i in range(n_loc - 1)]
+    signs = [
+        int(np.sign(points[i + 1][0 if axes[i] == MODE_X else 1] - points[i][0 if axes[i] == MODE_X else 1])) for i in range(n_loc - 1)
+    ]
     n = n_loc * 2 * _N_MODES
     idx = np.arange(n)
     mode = idx % _N_MODES
@@ -234,7 +236,9 @@ def build_graph(trials: Trial | Sequence[Trial], mapping: ControlMapping = SNP_P
     action_of_phi = mapping.action_of[mode]  # [s, φ] → a, or -1 where φ does nothing in that mode
     idx = np.arange(next_state.shape[0], dtype=np.int32)
     by_phi = np.empty((next_state.shape[0], n_phi + 1), dtype=np.int32)
-    by_phi[:, :n_phi] = np.where(action_of_phi >= 0, np.take_along_axis(next_state, np.maximum(action_of_phi, 0).astype(np.intp), axis=1), idx[:, None])
+    by_phi[:, :n_phi] = np.where(
+        action_of_phi >= 0, np.take_along_axis(next_state, np.maximum(action_of_phi, 0).astype(np.intp), axis=1), idx[:, None]
+    )
     by_phi[:, n_phi] = idx
 
     goals = np.array([t.goal for t in trials])
@@ -245,10 +249,20 @@ def build_graph(trials: Trial | Sequence[Trial], mapping: ControlMapping = SNP_P
         [off + (0 * 2 + 0) * _N_MODES + POINT_ROBOT.mode_index(t.start_mode) for t, off in zip(trials, offsets)], dtype=np.int32
     )
     arrays = dict(
-        offsets=offsets, trial=trial_of, location=location, oriented=oriented, mode=mode, next_state=next_state,
-        next_state_by_phi=by_phi, cost_to_go=cost, optimal_action=optimal_action, optimal_phi=optimal_phi,
-        is_goal=is_goal, distance_to_goal=distance, start_state=start_state,
-    )  # fmt: skip
+        offsets=offsets,
+        trial=trial_of,
+        location=location,
+        oriented=oriented,
+        mode=mode,
+        next_state=next_state,
+        next_state_by_phi=by_phi,
+        cost_to_go=cost,
+        optimal_action=optimal_action,
+        optimal_phi=optimal_phi,
+        is_goal=is_goal,
+        distance_to_goal=distance,
+        start_state=start_state,
+    )
     for array in arrays.values():
         array.setflags(write=False)
     return TaskGraph(trials=trials, mapping=mapping, **arrays)

@@ -183,7 +183,15 @@ def trial_grid(
         for start_mode in (m for m in MODES if m != direction):
             for k, goal in itertools.product(range(1, n + 1), goal_orientations):
                 grid.append(
-                    make_trial(turns=n, corner=corner, direction=direction, start_mode=start_mode, turn_corner=k, goal_orientation=goal, time_limit_s=time_limit_s)
+                    make_trial(
+                        turns=n,
+                        corner=corner,
+                        direction=direction,
+                        start_mode=start_mode,
+                        turn_corner=k,
+                        goal_orientation=goal,
+                        time_limit_s=time_limit_s,
+                    )
                 )
     return grid
 

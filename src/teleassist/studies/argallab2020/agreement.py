@@ -138,14 +138,23 @@ def _sequence_gaps(a: list[str], b: list[str], *, look: int = 4, agree: int = 8)
             i, j = i + 1, j + 1
             continue
         # the smallest skip after which the next `agree` labels line up again
-        skip = next(((da, db) for n in range(1, 2 * look + 1) for da in range(n + 1) if (db := n - da) <= look and da <= look
-                     and a[i + da:i + da + agree] == b[j + db:j + db + agree]), (1, 1))
+        skip = next(
+            (
+                (da, db)
+                for n in range(1, 2 * look + 1)
+                for da in range(n + 1)
+                if (db := n - da) <= look and da <= look and a[i + da : i + da + agree] == b[j + db : j + db + agree]
+            ),
+            (1, 1),
+        )
         gaps += max(skip)
         i, j = i + skip[0], j + skip[1]
     return gaps + (len(a) - i) + (len(b) - j)
 
 
-def subject_agreement(pack: Path, subject: str, *, config: msgspec.Struct | dict | None = None, interface: str = "sip_and_puff") -> SubjectAgreement:
+def subject_agreement(
+    pack: Path, subject: str, *, config: msgspec.Struct | dict | None = None, interface: str = "sip_and_puff"
+) -> SubjectAgreement:
     """Play one subject's raw recording through ``interface``'s discretiser (the study's thresholds by default) and compare."""
     from teleassist.plugins import Argallab2020Calibration, load_interface, play
 
@@ -156,7 +165,13 @@ def subject_agreement(pack: Path, subject: str, *, config: msgspec.Struct | dict
 
 
 def labels_agreement(
-    pack: Path, subject: str, bands: list[str], ends: list[str | None], *, config: msgspec.Struct | dict | None = None, interface: str = "sip_and_puff"
+    pack: Path,
+    subject: str,
+    bands: list[str],
+    ends: list[str | None],
+    *,
+    config: msgspec.Struct | dict | None = None,
+    interface: str = "sip_and_puff",
 ) -> SubjectAgreement:
     """Compare labels made elsewhere (e.g. by the live adapter over the bus) with the study's: ``bands[i]`` and ``ends[i]`` for raw message i."""
     from teleassist.plugins import load_interface
@@ -173,7 +188,10 @@ def labels_agreement(
     edges = {e for t in (sip, puff) for e in (t.deadband, t.soft, t.hard)}
     on_boundary = sum(abs(r.pressure) in edges for r in joy)
     return SubjectAgreement(
-        subject, len(joy), recording_gaps=gaps, on_boundary=on_boundary,
+        subject,
+        len(joy),
+        recording_gaps=gaps,
+        on_boundary=on_boundary,
         after=_compare("after", after, _pair_after(joy, after), bands, ends),
         before=_compare("before", before, _pair_before(joy, before), bands, ends),
     )

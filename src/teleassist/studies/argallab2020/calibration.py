@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import csv
 import gzip
-from bisect import bisect_left
 import hashlib
 import io
+from bisect import bisect_left
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -158,10 +158,17 @@ def read_distortion_session(folder: Path, files: dict[str, str] | None = None, r
         if asked not in SIP_AND_PUFF.actions:
             raise DataError(f"{prompt_path}:{line}: unknown command {asked!r}; expected one of {', '.join(SIP_AND_PUFF.actions)}")
         window = samples[bisect_left(sample_times, t) : bisect_left(sample_times, end)]
-        trials.append(DistortionTrial(
-            asked, tuple(s[1] for s in window), tuple(s[2] for s in window), tuple(s[3] for s in window),
-            times=tuple(s[0] for s in window), t_s=t, end_s=None if end == float("inf") else end,
-        ))  # fmt: skip
+        trials.append(
+            DistortionTrial(
+                asked,
+                tuple(s[1] for s in window),
+                tuple(s[2] for s in window),
+                tuple(s[3] for s in window),
+                times=tuple(s[0] for s in window),
+                t_s=t,
+                end_s=None if end == float("inf") else end,
+            )
+        )
     return trials
 
 

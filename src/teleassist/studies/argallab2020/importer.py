@@ -56,6 +56,7 @@ and stale parts removed) or ``skip_existing`` is given.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 from collections import Counter, deque
@@ -92,7 +93,6 @@ from teleassist.schemas import (
 )
 from teleassist.schemas import keys as K
 from teleassist.studies.argallab2020.trial_configs import StudyTrialConfig, load_trial_config
-from teleassist.studies.argallab2020.verify import check_trial
 from teleassist.studies.argallab2020.trials import (
     CONDITION_POLICY,
     NO_COMMAND,
@@ -102,6 +102,7 @@ from teleassist.studies.argallab2020.trials import (
     logged_inferences,
     read_trial,
 )
+from teleassist.studies.argallab2020.verify import check_trial
 from teleassist.task.metrics import trial_outcome
 
 EPOCH_NS = 1_583_020_800 * 1_000_000_000
@@ -257,7 +258,9 @@ class _Subject:
         condition = CONDITION_POLICY[trial.condition]
         trial_id = f"{self.subject}-{condition}-{trial.block}-{trial.trial}"
         if config is not None and config.condition != condition:
-            self.report.notes.append(f"{trial.path.name}: the file name says {condition} but trial_configs/{trial.trial}.json was made for {config.condition}")
+            self.report.notes.append(
+                f"{trial.path.name}: the file name says {condition} but trial_configs/{trial.trial}.json was made for {config.condition}"
+            )
         common = dict(trial_id=trial_id, participant=self.subject, condition=condition, block=trial.block, trial=trial.trial)
         tl = self.timeline
         tl.add(start_ns - 1_000_000, AssistanceControl, dict(policy=condition, epsilon=EPSILON, trial_id=trial_id))
@@ -268,11 +271,19 @@ class _Subject:
                 line = frame.with_row_index().filter(pl.col(column) == bad[column][0])["index"][0] + 2
                 raise DataError(f"{where}:{line}: {column} {bad[column][0]!r} is not a finite number")
         rows = frame.select(
-            pl.col("time").cast(pl.Float64), "robot_continuous_position", pl.col("robot_continuous_orientation").cast(pl.Float64),
-            "robot_linear_velocity", pl.col("robot_angular_velocity").cast(pl.Float64), "discrete_location",
-            pl.col("discrete_orientation").cast(pl.Float64), "robot_state_mode", "sip_puff_frame_id", "sip_puff_axes", "trial_marker",
+            pl.col("time").cast(pl.Float64),
+            "robot_continuous_position",
+            pl.col("robot_continuous_orientation").cast(pl.Float64),
+            "robot_linear_velocity",
+            pl.col("robot_angular_velocity").cast(pl.Float64),
+            "discrete_location",
+            pl.col("discrete_orientation").cast(pl.Float64),
+            "robot_state_mode",
+            "sip_puff_frame_id",
+            "sip_puff_axes",
+            "trial_marker",
             "sip_puff_before_frame_id",
-        ).rows()  # fmt: skip
+        ).rows()
         pending: deque[_Pending] = deque()
         samples: dict[int, tuple[int, int]] = {}
         """Row of each measured label -> (its time, its blow id)."""
@@ -295,14 +306,31 @@ class _Subject:
                 if ori is None or ang is None or dori is None:
                     raise DataError(f"{where}:{n + 2}: a robot state without orientation or angular velocity")
                 omega, orientation = ang, dori
-                tl.add(t_ns, RobotState, dict(
-                    trial_id=trial_id, x=x, y=y, theta=ori, vx=vx, vy=vy,
-                    omega=omega, mode=mode or "", location=loc or "", orientation=orientation, moving=bool(vx or vy or omega), elapsed_s=max(0.0, t),
-                ), origin_ns=0)  # fmt: skip
+                tl.add(
+                    t_ns,
+                    RobotState,
+                    dict(
+                        trial_id=trial_id,
+                        x=x,
+                        y=y,
+                        theta=ori,
+                        vx=vx,
+                        vy=vy,
+                        omega=omega,
+                        mode=mode or "",
+                        location=loc or "",
+                        orientation=orientation,
+                        moving=bool(vx or vy or omega),
+                        elapsed_s=max(0.0, t),
+                    ),
+                    origin_ns=0,
+                )
                 states.append((x, y, mode or "", loc or "", orientation))
             if before is not None:
                 action = before if before in _COMMANDS else ""
-                measured = tl.add(t_ns, MeasuredAction, dict(interface=INTERFACE, action=action, label=before, event_id=self.blow), origin_ns=t_ns)
+                measured = tl.add(
+                    t_ns, MeasuredAction, dict(interface=INTERFACE, action=action, label=before, event_id=self.blow), origin_ns=t_ns
+                )
                 samples[n] = (t_ns, self.blow)
                 k = of_before.get(n)
                 if k is not None:
@@ -350,14 +378,41 @@ class _Subject:
                 reason = decision.reason
         self.report.decisions += 1
         tl = self.timeline
-        tl.add(t_ns, InferenceResult, dict(
-            interface=INTERFACE, event_id=event, measured=measured, inferred=inferred, labels=list(SIP_AND_PUFF.actions), posterior=posterior,
-            entropy=entropy, mode=logs.mode[k], optimal_action=logs.optimal_action[k], form="known_goal", model=self.model_ref,
-        ), origin_ns=origin)  # fmt: skip
-        tl.add(t_ns, AssistanceDecision, dict(
-            interface=INTERFACE, event_id=event, policy=CONDITION_POLICY[trial.condition], epsilon=EPSILON, measured=measured, inferred=inferred,
-            entropy=entropy, outcome=outcome, output=output, reason=reason,
-        ), origin_ns=origin)  # fmt: skip
+        tl.add(
+            t_ns,
+            InferenceResult,
+            dict(
+                interface=INTERFACE,
+                event_id=event,
+                measured=measured,
+                inferred=inferred,
+                labels=list(SIP_AND_PUFF.actions),
+                posterior=posterior,
+                entropy=entropy,
+                mode=logs.mode[k],
+                optimal_action=logs.optimal_action[k],
+                form="known_goal",
+                model=self.model_ref,
+            ),
+            origin_ns=origin,
+        )
+        tl.add(
+            t_ns,
+            AssistanceDecision,
+            dict(
+                interface=INTERFACE,
+                event_id=event,
+                policy=CONDITION_POLICY[trial.condition],
+                epsilon=EPSILON,
+                measured=measured,
+                inferred=inferred,
+                entropy=entropy,
+                outcome=outcome,
+                output=output,
+                reason=reason,
+            ),
+            origin_ns=origin,
+        )
 
     def _acted_on(self, pending: deque[_Pending], label: str, axes: str | None, t: float, t_ns: int, where: str) -> None:
         """Pair one acted-on label with the measured label it descends from, and queue the command (and the end of a blow)."""
@@ -370,7 +425,14 @@ class _Subject:
         while pending and t - pending[0].t > COMMAND_WINDOW_S:
             pending.popleft()
             self.report.unpaired_samples += 1
-        match = next((i for i, p in enumerate(list(pending)[:COMMAND_LOOKAHEAD]) if p.expected == label or (p.expected is None and label == NO_COMMAND)), None)
+        match = next(
+            (
+                i
+                for i, p in enumerate(list(pending)[:COMMAND_LOOKAHEAD])
+                if p.expected == label or (p.expected is None and label == NO_COMMAND)
+            ),
+            None,
+        )
         action = label if label in _COMMANDS else ""
         if match is None:
             self.report.unpaired_commands += 1
@@ -388,9 +450,17 @@ class _Subject:
         outcome = p.outcome if p.expected is not None else ("filtered" if action == "" and p.label in _COMMANDS else "passed")
         tl.add(t_ns, RobotCommand, dict(interface=INTERFACE, event_id=p.event_id, action=action, outcome=outcome), origin_ns=p.t_ns)
 
-    def _end(self, trial: TrialFile, config: StudyTrialConfig | None, common: dict[str, Any], states: list[tuple[float, float, str, str, float]], end_time: float, end_ns: int) -> None:
-        switches = sum(a[2] != b[2] for a, b in zip(states, states[1:]))
-        steps = switches + sum(a[3] != b[3] or a[4] != b[4] for a, b in zip(states, states[1:]))
+    def _end(
+        self,
+        trial: TrialFile,
+        config: StudyTrialConfig | None,
+        common: dict[str, Any],
+        states: list[tuple[float, float, str, str, float]],
+        end_time: float,
+        end_ns: int,
+    ) -> None:
+        switches = sum(a[2] != b[2] for a, b in itertools.pairwise(states))
+        steps = switches + sum(a[3] != b[3] or a[4] != b[4] for a, b in itertools.pairwise(states))
         outcome: dict[str, Any] = dict(time_s=max(0.0, end_time), mode_switches=switches, steps=steps)
         if config is not None and states:
             o = trial_outcome(config.trial, x=states[-1][0], y=states[-1][1], time_s=end_time, mode_switches=switches, steps=steps)
@@ -411,11 +481,23 @@ class _Subject:
         common = dict(participant=self.subject, interface=INTERFACE)
         for m in recording.internal:
             t0 = m.t_s or 0.0
-            tl.add(_ns(base_ns, t0), CalibrationPrompt, dict(**common, phase=1, block=m.block, prompt_id=pid, target=m.action, mode=m.mode, window_s=PHASE1_WINDOW_S))
+            tl.add(
+                _ns(base_ns, t0),
+                CalibrationPrompt,
+                dict(**common, phase=1, block=m.block, prompt_id=pid, target=m.action, mode=m.mode, window_s=PHASE1_WINDOW_S),
+            )
             end = m.end_s if m.end_s is not None else t0 + PHASE1_WINDOW_S
-            tl.add(_ns(base_ns, end), CalibrationPrompt, dict(**common, phase=1, block=m.block, prompt_id=pid, kind="end", target=m.action, mode=m.mode, window_s=PHASE1_WINDOW_S))
+            tl.add(
+                _ns(base_ns, end),
+                CalibrationPrompt,
+                dict(**common, phase=1, block=m.block, prompt_id=pid, kind="end", target=m.action, mode=m.mode, window_s=PHASE1_WINDOW_S),
+            )
             if m.response is not None and m.rt_s is not None:
-                tl.add(_ns(base_ns, t0 + m.rt_s), CalibrationResponse, dict(**common, phase=1, prompt_id=pid, response=m.response, rt_s=max(0.0, m.rt_s)))
+                tl.add(
+                    _ns(base_ns, t0 + m.rt_s),
+                    CalibrationResponse,
+                    dict(**common, phase=1, prompt_id=pid, response=m.response, rt_s=max(0.0, m.rt_s)),
+                )
             last = max(last, _ns(base_ns, end))
             pid += 1
         base2 = last + GAP_NS
@@ -425,17 +507,31 @@ class _Subject:
             end = d.end_s if d.end_s is not None else (d.times[-1] if d.times else t0)
             window = max(0.0, end - t0)
             tl.add(_ns(base2, t0), CalibrationPrompt, dict(**common, phase=2, prompt_id=pid, target=d.intended, window_s=window))
-            tl.add(_ns(base2, end), CalibrationPrompt, dict(**common, phase=2, prompt_id=pid, kind="end", target=d.intended, window_s=window))
+            tl.add(
+                _ns(base2, end), CalibrationPrompt, dict(**common, phase=2, prompt_id=pid, kind="end", target=d.intended, window_s=window)
+            )
             for label, event, ts in zip(d.labels, d.events, d.times):
-                tl.add(_ns(base2, ts), CalibrationResponse, dict(**common, phase=2, prompt_id=pid, response=label, rt_s=max(0.0, ts - t0), event_id=event))
+                tl.add(
+                    _ns(base2, ts),
+                    CalibrationResponse,
+                    dict(**common, phase=2, prompt_id=pid, response=label, rt_s=max(0.0, ts - t0), event_id=event),
+                )
             last = max(last, _ns(base2, end))
             pid += 1
         return last
 
     def announce(self, model: Any, t_ns: int) -> None:
-        self.timeline.add(t_ns, UserModelAnnouncement, dict(
-            participant=self.subject, interface=INTERFACE, version=MODEL_VERSION, digest=model.digest, model_json=model.to_json().decode(),
-        ))  # fmt: skip
+        self.timeline.add(
+            t_ns,
+            UserModelAnnouncement,
+            dict(
+                participant=self.subject,
+                interface=INTERFACE,
+                version=MODEL_VERSION,
+                digest=model.digest,
+                model_json=model.to_json().decode(),
+            ),
+        )
 
 
 def _timeline_order(trials: Iterable[TrialFile]) -> list[TrialFile]:
@@ -450,7 +546,9 @@ def _study_model(path: Path, subject: str, src: Path) -> Any:
     source = dict(model.metadata.source)
     if "file" in source:
         source["file"] = str(path.relative_to(src)) if path.is_relative_to(src) else path.name
-    return replace(model, metadata=msgspec.structs.replace(model.metadata, fitted_at="", source=source)).with_ref(f"{subject}/{INTERFACE}/{MODEL_VERSION}")
+    return replace(model, metadata=msgspec.structs.replace(model.metadata, fitted_at="", source=source)).with_ref(
+        f"{subject}/{INTERFACE}/{MODEL_VERSION}"
+    )
 
 
 def _existing(lake: Path, session: str) -> list[Path]:
@@ -484,7 +582,9 @@ def _subjects(src: Path, report: ImportReport) -> tuple[dict[str, list[TrialFile
     if not calib:
         report.missing.append(f"{src / 'calibration'}: no calibration recordings")
     if not (src / "trial_configs").is_dir():
-        report.missing.append(f"{src / 'trial_configs'}: no trial configurations (trial events carry no configuration, outcomes have no distance to goal)")
+        report.missing.append(
+            f"{src / 'trial_configs'}: no trial configurations (trial events carry no configuration, outcomes have no distance to goal)"
+        )
     return trials, models, calib
 
 
@@ -522,7 +622,9 @@ def import_argallab2020(
     existing = {s: _existing(lake, session_id(s)) for s in subjects}
     clash = [s for s in subjects if existing[s]]
     if clash and not (replace_existing or skip_existing):
-        raise TeleassistError(f"{lake}: session {session_id(clash[0])} is already in the lake ({len(clash)} of {len(subjects)} sessions are); use --replace to re-import or --skip-existing")
+        raise TeleassistError(
+            f"{lake}: session {session_id(clash[0])} is already in the lake ({len(clash)} of {len(subjects)} sessions are); use --replace to re-import or --skip-existing"
+        )
     jobs = [
         _Job(subject, src, lake, trials.get(subject, []), models.get(subject), calib.get(subject), existing[subject])
         for subject in subjects
@@ -568,10 +670,17 @@ def _import_subject(job: _Job) -> SubjectImport:
         assistants = {c: Assistant(model, load_policy(CONDITION_POLICY[c]), epsilon=EPSILON) for c in ("filter", "corrective")}
     work = _Subject(subject, item, model.ref if model else "")
     tl = work.timeline
-    tl.add(EPOCH_NS, SessionEvent, dict(
-        kind="start", participant=subject, interface=INTERFACE, protocol=PROTOCOL,
-        notes=f"imported from the 2020 study's logs by teleassist {__version__}; wall clock synthesised from 2020-03-01T00:00:00Z; block order not recorded",
-    ))  # fmt: skip
+    tl.add(
+        EPOCH_NS,
+        SessionEvent,
+        dict(
+            kind="start",
+            participant=subject,
+            interface=INTERFACE,
+            protocol=PROTOCOL,
+            notes=f"imported from the 2020 study's logs by teleassist {__version__}; wall clock synthesised from 2020-03-01T00:00:00Z; block order not recorded",
+        ),
+    )
     t = EPOCH_NS + 1_000_000_000
     if job.calibration is not None:
         t = work.calibration(job.calibration, t) + GAP_NS

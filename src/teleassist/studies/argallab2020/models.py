@@ -53,7 +53,9 @@ def read_study_model(path: str | Path, *, participant: str | None = None) -> Use
         source={**{f"study_{k}": v for k, v in doc.source.items()}, "file": str(path), "sha256": hashlib.sha256(data).hexdigest()},
         options={"counting": "time-weighted", "deadband": "merge", "smooth_on": "probabilities"},
     )
-    return from_tables(participant or doc.subject, doc.interface, POINT_ROBOT.name, doc.p_ui_given_a, doc.p_um_given_ui, metadata, where=str(path))
+    return from_tables(
+        participant or doc.subject, doc.interface, POINT_ROBOT.name, doc.p_ui_given_a, doc.p_um_given_ui, metadata, where=str(path)
+    )
 
 
 def read_any_model(path: str | Path, *, participant: str | None = None) -> UserModel:

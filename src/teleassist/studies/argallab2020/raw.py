@@ -40,7 +40,7 @@ class LabelRow:
 
 
 def _rows(path: Path) -> Iterator[dict[str, str]]:
-    with (gzip.open(path, "rt", newline="") if path.suffix == ".gz" else open(path, newline="")) as f:
+    with gzip.open(path, "rt", newline="") if path.suffix == ".gz" else open(path, newline="") as f:
         yield from csv.DictReader(f)
 
 
@@ -71,8 +71,10 @@ def read_joy(folder: Path) -> list[JoyRow]:
     """The raw ``/joy`` stream: ``axes`` is ``[p, p]``, buttons ``[puff side, sip side, 0 × 6]``."""
     return [
         JoyRow(
-            float(r["rosbagTimestamp"]), int(r["secs"]) * 1_000_000_000 + int(r["nsecs"]),
-            float(_list(r["axes"])[0]), tuple(int(b) for b in _list(r["buttons"])),
+            float(r["rosbagTimestamp"]),
+            int(r["secs"]) * 1_000_000_000 + int(r["nsecs"]),
+            float(_list(r["axes"])[0]),
+            tuple(int(b) for b in _list(r["buttons"])),
         )
         for r in _rows(folder / "_joy.csv.gz")
     ]

@@ -74,7 +74,7 @@ def load_trial_config(path: Path | str, *, time_limit_s: float = DEFAULT_TIME_LI
     if not isinstance(params, dict):
         raise ConfigError(f"{where}: no env_params object")
     index = doc.get("trial")
-    if not (isinstance(index, int) and not isinstance(index, bool) or index == TRAINING_TRIAL):
+    if not ((isinstance(index, int) and not isinstance(index, bool)) or index == TRAINING_TRIAL):
         raise ConfigError(f"{where}: 'trial' must be an index or {TRAINING_TRIAL!r}")
 
     start, goal = _position(params, "robot_position", where), _position(params, "goal_position", where)

@@ -38,13 +38,29 @@ from teleassist.model.vocabulary import SIP_AND_PUFF
 CONDITION_POLICY = {"no": "none", "filter": "filter", "corrective": "corrective"}
 """The study's condition names and the assistance policies that reproduce them."""
 
-NAME = re.compile(r"^(?P<subject>[A-Za-z0-9.-]+)_(?P<condition>no|filter|corrective)_assistance_(?P<block>\d+)_(?P<trial>\d+)\.csv(?:\.gz)?$")
+NAME = re.compile(
+    r"^(?P<subject>[A-Za-z0-9.-]+)_(?P<condition>no|filter|corrective)_assistance_(?P<block>\d+)_(?P<trial>\d+)\.csv(?:\.gz)?$"
+)
 
 BASE_COLUMNS = (
-    "time", "robot_continuous_position", "robot_continuous_orientation", "robot_linear_velocity", "robot_angular_velocity",
-    "robot_discrete_state", "discrete_location", "discrete_orientation", "robot_state_mode", "sip_puff_frame_id",
-    "sip_puff_axes", "sip_puff_buttons", "mode_frame_id", "mode", "trial_marker", "sip_puff_before_frame_id", "user_vel",
-)  # fmt: skip
+    "time",
+    "robot_continuous_position",
+    "robot_continuous_orientation",
+    "robot_linear_velocity",
+    "robot_angular_velocity",
+    "robot_discrete_state",
+    "discrete_location",
+    "discrete_orientation",
+    "robot_state_mode",
+    "sip_puff_frame_id",
+    "sip_puff_axes",
+    "sip_puff_buttons",
+    "mode_frame_id",
+    "mode",
+    "trial_marker",
+    "sip_puff_before_frame_id",
+    "user_vel",
+)
 INFERENCE_COLUMNS = ("optimal_a", "u_intended", "normalized_h", "u_corrected", "is_corrected_or_filtered", "is_u_intended_equals_um")
 NO_COMMAND = "Zero Band"
 """The study's label for "no command", also its ``u_corrected`` for a filtered sample."""
@@ -167,15 +183,25 @@ def logged_inferences(trial: TrialFile, *, pair_window: float = DEFAULT_PAIR_WIN
         raise DataError(f"{trial.path}: no inference columns: a {trial.condition!r} trial log should have them")
     commands = set(SIP_AND_PUFF.actions)
     try:
-        rows = frame.with_row_index("_row").select(
-            "_row",
-            pl.col("time").cast(pl.Float64),
-            "robot_state_mode", "discrete_location", "sip_puff_before_frame_id", "sip_puff_frame_id",
-            *INFERENCE_COLUMNS[:5],
-        ).filter(
-            pl.col("robot_state_mode").is_not_null() | pl.col("sip_puff_before_frame_id").is_in(commands)
-            | pl.col("optimal_a").is_not_null() | pl.col("sip_puff_frame_id").is_not_null()
-        ).rows()  # fmt: skip
+        rows = (
+            frame.with_row_index("_row")
+            .select(
+                "_row",
+                pl.col("time").cast(pl.Float64),
+                "robot_state_mode",
+                "discrete_location",
+                "sip_puff_before_frame_id",
+                "sip_puff_frame_id",
+                *INFERENCE_COLUMNS[:5],
+            )
+            .filter(
+                pl.col("robot_state_mode").is_not_null()
+                | pl.col("sip_puff_before_frame_id").is_in(commands)
+                | pl.col("optimal_a").is_not_null()
+                | pl.col("sip_puff_frame_id").is_not_null()
+            )
+            .rows()
+        )
     except pl.exceptions.PolarsError as exc:
         raise DataError(f"{trial.path}: column 'time' is not numeric ({exc})") from None
     times, modes, actions, measured, intended, entropy, corrected, flags = [], [], [], [], [], [], [], []
@@ -214,8 +240,18 @@ def logged_inferences(trial: TrialFile, *, pair_window: float = DEFAULT_PAIR_WIN
         flags.append(flag == "True")
     unanswered += [Unanswered(p[0], p[1], location, p[0] > last_output) for p in pending]
     return LoggedInferences(
-        trial, np.array(times), modes, actions, measured, intended, np.array(entropy), corrected, np.array(flags, dtype=bool), unanswered,
-        measured_row=np.array(measured_rows, dtype=np.int64), row=np.array(event_rows, dtype=np.int64),
+        trial,
+        np.array(times),
+        modes,
+        actions,
+        measured,
+        intended,
+        np.array(entropy),
+        corrected,
+        np.array(flags, dtype=bool),
+        unanswered,
+        measured_row=np.array(measured_rows, dtype=np.int64),
+        row=np.array(event_rows, dtype=np.int64),
     )
 
 

@@ -26,10 +26,16 @@ import numpy as np
 from teleassist.model.assistance import NO_COMMAND, PASSED, Assistant
 from teleassist.model.errors import DataError
 from teleassist.model.inference import encode
+from teleassist.model.user_model import UserModel
 from teleassist.plugins.assistance import load_policy
 from teleassist.studies.argallab2020.models import read_any_model
-from teleassist.studies.argallab2020.trials import DEFAULT_PAIR_WINDOW, NO_COMMAND as STUDY_NO_COMMAND, LoggedInferences, find_trials, iter_logged_inferences
-from teleassist.model.user_model import UserModel
+from teleassist.studies.argallab2020.trials import (
+    DEFAULT_PAIR_WINDOW,
+    LoggedInferences,
+    find_trials,
+    iter_logged_inferences,
+)
+from teleassist.studies.argallab2020.trials import NO_COMMAND as STUDY_NO_COMMAND
 
 FIELDS = ("pairing", "u_intended", "normalized_h", "is_corrected_or_filtered", "u_corrected")
 """Mismatch kinds, in report order."""
@@ -81,10 +87,7 @@ class VerifyReport:
     def summary(self) -> str:
         """``matched N of M decisions (P%)``; P is never rounded up to 100."""
         n, m = self.matched, self.decisions
-        if m == 0 or n == m:
-            pct = "100" if m else "0"
-        else:
-            pct = f"{np.floor(10000 * n / m) / 100:.2f}"
+        pct = ("100" if m else "0") if m == 0 or n == m else f"{np.floor(10000 * n / m) / 100:.2f}"
         return f"matched {n} of {m} decisions ({pct}%)"
 
 
@@ -109,7 +112,7 @@ def check_trial(log: LoggedInferences, assistant: Assistant, *, tolerance: float
         raise DataError(f"{where}: {exc}") from None
     inference = tables.known_goal_batch(mode, action, measured)
     decision = table.lookup(mode, action, measured)
-    labels = np.array(tables.measured_labels + (STUDY_NO_COMMAND,))
+    labels = np.array((*tables.measured_labels, STUDY_NO_COMMAND))
     inferred = labels[inference.inferred]
     output = labels[np.where(decision.output == NO_COMMAND, len(labels) - 1, decision.output)]
     bad = {
@@ -128,10 +131,16 @@ def check_trial(log: LoggedInferences, assistant: Assistant, *, tolerance: float
     for k in np.flatnonzero(any_bad)[: max(0, keep - len(report.examples))]:
         fields = tuple(f for f in FIELDS if bad[f][k])
         logged = f"u_intended={log.u_intended[k]} h={log.normalized_h[k]:.6f} flag={log.corrected_or_filtered[k]} u_corrected={log.u_corrected[k]}"
-        ours = "no measured label to pair with" if not paired[k] else (
-            f"u_intended={inferred[k]} h={inference.entropy[k]:.6f} flag={bool(decision.outcome[k] != PASSED)} u_corrected={output[k]}"
+        ours = (
+            "no measured label to pair with"
+            if not paired[k]
+            else (
+                f"u_intended={inferred[k]} h={inference.entropy[k]:.6f} flag={bool(decision.outcome[k] != PASSED)} u_corrected={output[k]}"
+            )
         )
-        report.examples.append(Mismatch(log.trial.path.name, float(log.time[k]), log.mode[k], log.optimal_action[k], log.measured[k], fields, logged, ours))
+        report.examples.append(
+            Mismatch(log.trial.path.name, float(log.time[k]), log.mode[k], log.optimal_action[k], log.measured[k], fields, logged, ours)
+        )
     for u in log.unanswered:
         report.unanswered[f"at {u.location or '?'}" + (", cut off by the end marker" if u.cut_off else "")] += 1
 
