@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint bench install clean
+.PHONY: demo test lint stress bench install clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/pytest
+
+# The whole suite RUNS times in a row with every core kept busy: a flaky test is a bug to find.
+RUNS ?= 20
+stress: $(STAMP)
+	$(BIN)/python tests/stress.py --runs $(RUNS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -23,8 +23,7 @@ import duckdb
 import polars as pl
 
 from teleassist import __version__
-from teleassist.analysis import plots
-from teleassist.analysis import questionnaires as Q
+from teleassist.analysis import plots, questionnaires
 from teleassist.analysis.metrics import CONDITIONS, per_condition, trial_metrics, trials_csv_frame
 from teleassist.analysis.stats import PAIRS, POOLED, TestResult, friedman_conover, kruskal_conover, metric_tests, results_frame, stars
 from teleassist.analysis.views import connect
@@ -185,9 +184,9 @@ def analyze(
     results = metric_tests(trials, pooled=pooled, repeated=repeated)
     summary = per_condition(trials)
     keep = set(trials["session"].to_list())
-    tlx = Q.tlx(con).filter(pl.col("session").is_in(list(keep)))
-    likert = Q.likert(con).filter(pl.col("session").is_in(list(keep)))
-    rankings = Q.rankings(con).filter(pl.col("session").is_in(list(keep)))
+    tlx = questionnaires.tlx(con).filter(pl.col("session").is_in(list(keep)))
+    likert = questionnaires.likert(con).filter(pl.col("session").is_in(list(keep)))
+    rankings = questionnaires.rankings(con).filter(pl.col("session").is_in(list(keep)))
     qtests = [r for r in _questionnaire_tests(tlx, likert) if (pooled and r.unit == "trials") or (repeated and r.unit == "participants")]
     results += qtests
     analysis = Analysis(trials, results, summary, tlx, likert, rankings, checks=_checks(con, trials))
@@ -213,7 +212,7 @@ def analyze(
             tlx_test = next((r for r in qtests if r.metric == "nasa_tlx_raw" and r.test == POOLED), None)
             figs["tlx"] = plots.tlx_figure(tlx, tlx_test, out / "figures" / "tlx.png")
         if likert.drop_nulls("score").height:
-            figs["likert"] = plots.likert_figure(Q.likert_summary(likert), out / "figures" / "likert.png")
+            figs["likert"] = plots.likert_figure(questionnaires.likert_summary(likert), out / "figures" / "likert.png")
         analysis.files += figs.values()
     report = out / "report.md"
     report.write_text(_markdown(lake, analysis, figs), encoding="utf-8")
@@ -270,7 +269,7 @@ def _markdown(lake: Path, a: Analysis, figs: dict[str, Path]) -> str:
         lines += ["The lake has no questionnaire responses for these sessions.", ""]
     if a.tlx.height:
         blanks = a.tlx.filter(pl.col("blanks") > 0).height
-        lines += ["### NASA-TLX", "", markdown_table(Q.tlx_summary(a.tlx)), ""]
+        lines += ["### NASA-TLX", "", markdown_table(questionnaires.tlx_summary(a.tlx)), ""]
         if blanks:
             lines += [
                 f"{blanks} response(s) have blank subscales; they are flagged in `tlx.csv` and not scored (the study's blank-as-0 score is in `raw_tlx_blank_as_zero`).",
@@ -279,11 +278,16 @@ def _markdown(lake: Path, a: Analysis, figs: dict[str, Path]) -> str:
         if "tlx" in figs:
             lines += ["![NASA-TLX](figures/tlx.png)", ""]
     if a.likert.height:
-        lines += ["### Likert statements (+3 strongly agree … −3 strongly disagree)", "", markdown_table(Q.likert_summary(a.likert)), ""]
+        lines += [
+            "### Likert statements (+3 strongly agree … −3 strongly disagree)",
+            "",
+            markdown_table(questionnaires.likert_summary(a.likert)),
+            "",
+        ]
         if "likert" in figs:
             lines += ["![Likert](figures/likert.png)", ""]
     if a.rankings.height:
-        lines += ["### Post-session rankings (1 = first)", "", markdown_table(Q.ranking_summary(a.rankings)), ""]
+        lines += ["### Post-session rankings (1 = first)", "", markdown_table(questionnaires.ranking_summary(a.rankings)), ""]
     lines += [
         "## Definitions",
         "",

@@ -2,13 +2,24 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+STUDY_PACK_ENV = "TELEASSIST_ARGALLAB_2020"
+
+
+def study_pack() -> Path | None:
+    """The 2020 study's fixture pack: ``$TELEASSIST_ARGALLAB_2020``, else ``../shared/fixtures/argallab-2020`` beside the checkout."""
+    env = os.environ.get(STUDY_PACK_ENV)
+    pack = Path(env) if env else Path(__file__).resolve().parents[1].parent / "shared" / "fixtures" / "argallab-2020"
+    return pack if (pack / "README.md").is_file() else None
 
 
 def free_port() -> int:

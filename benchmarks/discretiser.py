@@ -10,21 +10,34 @@ is present, else a synthetic one with the same ramps.
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
-from teleassist.plugins import HeadArraySample, JoystickSample, MeasuredAction, SipPuffSample, load_interface
+from teleassist.plugins import (
+    HeadArraySample,
+    JoystickSample,
+    MeasuredAction,
+    SipPuffSample,
+    load_interface,
+    load_replay_source,
+    validated_config,
+)
 from teleassist.plugins.sip_and_puff import band
-from teleassist.studies.argallab2020 import fixture_pack
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import study_pack
 
 REPEAT = 5
 
 
 def _snp_stream() -> tuple[str, list[SipPuffSample]]:
-    pack = fixture_pack()
-    if pack is not None:
-        from teleassist.plugins import Argallab2020Calibration
-
-        return "argallab-2020:002", list(Argallab2020Calibration(pack, "002").samples())
+    if study_pack() is not None:
+        source = load_replay_source("argallab-2020")
+        recording = source.open(
+            config=validated_config(source.config_type, {"subject": "002"}, "argallab-2020"), instance="snp", lake=Path()
+        )
+        return recording.name, list(recording.samples())
     samples = []
     for blow in range(400):
         peak = (-1) ** blow * (0.2 if blow % 3 else 0.8)

@@ -48,11 +48,10 @@ def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
 
     from teleassist.bus import Node
     from teleassist.bus.node import Publisher, _Subscription
-    from teleassist.schemas import LatencyProbe, Stream, decoder, encode
-    from teleassist.schemas import keys as K
+    from teleassist.schemas import LatencyProbe, Stream, decoder, encode, keys
 
     node = Node(service="relay", session="bench")  # never opened: the checks and the stamp need no session
-    key = K.key("bench", Stream.PROBE, "hop1")
+    key = keys.key("bench", Stream.PROBE, "hop1")
     receive = node._receiver(_Subscription(key, Stream.PROBE, decoder(Stream.PROBE), True, "bench"), lambda event: None)
     decode = decoder(Stream.PROBE).decode
 
@@ -81,7 +80,7 @@ def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
             pass
 
     no_put = NoPut()
-    pub = Publisher(node, Stream.PROBE, K.key("bench", Stream.PROBE, "hop2"), no_put)  # type: ignore[arg-type]
+    pub = Publisher(node, Stream.PROBE, keys.key("bench", Stream.PROBE, "hop2"), no_put)  # type: ignore[arg-type]
     payload = b"x" * 128
 
     def run_receive() -> None:
@@ -105,19 +104,22 @@ def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
 def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
     from teleassist.model.inference import InferenceTables
     from teleassist.model.noise import synthetic_model
-    from teleassist.pipeline import parts
-    from teleassist.pipeline.adapter import AdapterCore
-    from teleassist.pipeline.inference import InferenceCore
-    from teleassist.pipeline.policy import PolicyCore
-    from teleassist.pipeline.schedule import ScheduledTrial
-    from teleassist.pipeline.simulator import SimulatorCore
-    from teleassist.plugins import load_interface
-    from teleassist.plugins._devices.linux import JS_EVENT, JS_EVENT_AXIS, JsDecoder
+    from teleassist.plugins import JsDecoder
+    from teleassist.plugins.devices.linux import JS_EVENT, JS_EVENT_AXIS
     from teleassist.schemas import MeasuredAction, RobotCommand, RobotState, Stream, decoder, encode
-    from teleassist.task import DynamicsParams, make_trial
+    from teleassist.services.adapter.core import AdapterCore
+    from teleassist.services.inference.config import InferenceConfig
+    from teleassist.services.inference.core import InferenceCore
+    from teleassist.services.interfaces import served
+    from teleassist.services.policy.config import PolicyConfig
+    from teleassist.services.policy.core import PolicyCore
+    from teleassist.services.simulator.config import SimulatorConfig
+    from teleassist.services.simulator.core import SimulatorCore
+    from teleassist.services.simulator.schedule import ScheduledTrial
+    from teleassist.task import make_trial
 
-    snp = load_interface("sip_and_puff")
-    cfg = snp.config()
+    interface = served("sip_and_puff")
+    snp, cfg = interface.plugin, interface.config
     model = synthetic_model("paper", 0.3, 0.4, seed=3).with_ref("p/sip_and_puff/1")
 
     def wire(stream: Stream, msgs: list) -> list:  # as a subscriber holds them: decoded from the bus bytes
@@ -150,7 +152,7 @@ def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
 
         return _when_run(run_adapter)
     if stage == "inference":
-        inference = InferenceCore(forms=["known_goal"], beta=1.0, participant="p")
+        inference = InferenceCore(InferenceConfig(participant="p"))
         inference.set_model(model)
         inference.on_state(RobotState(trial_id="t1", x=22.5, y=5.0, theta=0.0, mode="x", optimal_action="move_p", session="bench"))
         ms = wire(Stream.MEASURED, [measured(i) for i in range(n)])
@@ -161,7 +163,7 @@ def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
 
         return _when_run(run_inference)
     if stage == "policy":
-        policy = PolicyCore(policy="filter", epsilon=0.9, mapping=parts.mapping_of(snp, cfg))
+        policy = PolicyCore(PolicyConfig(policy="filter", epsilon=0.9), mapping=interface.mapping)
         tables = InferenceTables.from_model(model)
         ms = [measured(i) for i in range(n)]
         results = wire(
@@ -186,15 +188,9 @@ def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
         return run_policy
     if stage == "simulator":
         sim = SimulatorCore(
-            plugin=snp,
-            interface_config=cfg,
-            instance="sip_and_puff",
+            SimulatorConfig(participant="p", inter_trial_s=0.0),
+            interface=interface,
             schedule=[ScheduledTrial(1, "t1", 0, "filter", make_trial(turns=3, start_mode="t"))],
-            params=DynamicsParams(),
-            participant="p",
-            epsilon=0.9,
-            inter_trial_s=0.0,
-            frame_s=0.02,
             epoch_ns=T0,
         )
         sim.start()

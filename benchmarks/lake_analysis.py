@@ -2,11 +2,10 @@
 
 Figures (issue 6):
 
-- ``lake_import_fixture``: wall time of ``import_argallab2020`` of the whole
-  fixture pack (108 trials, calibration, models) into an empty lake, with its
-  default worker processes. Baseline: reading the same 108 gzipped CSVs into
-  polars frames (``read_trial``), the least any importer must do; ratio =
-  import / baseline.
+- ``lake_import_fixture``: wall time of the ``argallab-2020`` importer plugin on the
+  whole fixture pack (108 trials, calibration, models) into an empty lake, with its
+  default worker processes. Baseline: parsing the same 108 gzipped CSVs with the
+  csv module, the least any importer must do; ratio = import / baseline.
 - ``lake_import_rate``: messages written per second by that import.
 - ``lake_metrics_query``: ``connect`` + ``trial_metrics`` (every trial's time,
   distance, success, mode switches, interventions as samples and rising
@@ -24,13 +23,16 @@ Each import and query runs in this process, after one warm-up of the query.
 from __future__ import annotations
 
 import argparse
+import csv
+import gzip
+import io
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import bench_line
+from _common import STUDY_PACK_ENV, bench_line, study_pack
 
 IMPORT_TARGET = "<=60s for 108 trials"
 QUERY_TARGET = "<=2s"
@@ -45,28 +47,34 @@ def _best(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
     return best
 
 
+def _text(path: Path) -> str:
+    return gzip.decompress(path.read_bytes()).decode() if path.suffix == ".gz" else path.read_text()
+
+
 def run(*, repeat: int = 3, jobs: int | None = None) -> list[str]:
     """Measure, print the figures and their BENCH lines, and return the lines."""
     from teleassist.analysis.metrics import trial_metrics
     from teleassist.analysis.views import connect
-    from teleassist.studies.argallab2020 import fixture_pack
-    from teleassist.studies.argallab2020.importer import import_argallab2020
-    from teleassist.studies.argallab2020.trials import find_trials, read_trial
+    from teleassist.lake.inventory import summarize
+    from teleassist.plugins import load_importer
 
-    pack = fixture_pack()
+    pack = study_pack()
     if pack is None:
-        print("argallab-2020 fixture pack not found (set TELEASSIST_ARGALLAB_2020): nothing to measure")
+        print(f"the argallab-2020 fixture pack was not found (set {STUDY_PACK_ENV}): nothing to measure")
         return []
-    files = [t for trials in find_trials(pack / "trials").values() for t in trials]
-    t_read = _best(lambda: [read_trial(t.path) for t in files], repeat)
+    files = sorted((pack / "trials").glob("*/*.csv*"))
+    t_read = _best(lambda: [list(csv.reader(io.StringIO(_text(f)))) for f in files], repeat)
     lines = []
     with tempfile.TemporaryDirectory() as tmp:
         lake = Path(tmp) / "lake"
         t0 = time.perf_counter()
-        report = import_argallab2020(pack, lake, processes=jobs)
+        for _ in load_importer("argallab-2020").run(
+            pack, lake, participants=None, replace_existing=False, skip_existing=False, processes=jobs
+        ):
+            pass
         t_import = time.perf_counter() - t0
-        messages = sum(sum(s.rows.values()) for s in report.subjects)
-        trials = sum(s.trials for s in report.subjects)
+        messages = sum(d.rows for session in summarize(lake).sessions for d in session.datasets)
+        trials = trial_metrics(connect(lake)).height
         print(
             f"import: {trials} trials, {messages} messages in {t_import:.2f} s ({messages / t_import:,.0f} msg/s); reading the CSVs alone {t_read:.2f} s"
         )
@@ -76,7 +84,6 @@ def run(*, repeat: int = 3, jobs: int | None = None) -> list[str]:
         def query() -> int:
             return trial_metrics(connect(lake)).height
 
-        assert query() == trials
         t_query = _best(query, repeat)
         print(f"metrics query: {trials} trials in {t_query * 1e3:.0f} ms (best of {repeat}); reading the CSVs {t_read * 1e3:.0f} ms")
         lines.append(bench_line("lake_metrics_query", QUERY_TARGET, t_query, "s", t_query / t_read))

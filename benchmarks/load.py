@@ -244,11 +244,11 @@ def scrape(logs: Path) -> dict[str, float]:
 
 
 def store_model(store: Path) -> None:
-    from teleassist.pipeline import parts
-    from teleassist.pipeline.config import SyntheticUserConfig
+    from teleassist.services.adapter.config import SyntheticUserConfig
+    from teleassist.services.adapter.factory import store_user_model, synthetic_user_model
+    from teleassist.services.interfaces import served
 
-    plugin, config = parts.interface("sip_and_puff")
-    parts.store_user_model(parts.synthetic_user_model(SyntheticUserConfig(), plugin, config), store)
+    store_user_model(synthetic_user_model(SyntheticUserConfig(), served("sip_and_puff")), store)
 
 
 def latencies(log: Path, t0_ns: int, t1_ns: int) -> np.ndarray:

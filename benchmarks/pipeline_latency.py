@@ -46,9 +46,9 @@ from bus_latency import bare_key, spawn_relay
 
 from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.model.noise import synthetic_model
-from teleassist.pipeline.parts import store_user_model
-from teleassist.plugins._devices.linux import JS_EVENT_AXIS, JS_EVENT_BUTTON
+from teleassist.plugins.devices.linux import JS_EVENT_AXIS, JS_EVENT_BUTTON
 from teleassist.schemas import Heartbeat, InferenceResult, Stream, encode
+from teleassist.services.adapter.factory import store_user_model
 
 WARMUP = 500
 CONFIG = """

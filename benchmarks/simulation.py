@@ -98,7 +98,7 @@ def main() -> None:
     print(
         f"  teleassist simulate --preset argallab-2020   {full:8.2f} s   (target <= 60 s; scalar loop, extrapolated: {scalar_full:,.0f} s on one core)"
     )
-    print(bench_line("sim_argallab2020_full", "<= 60 s", full, "s", scalar_full / full))
+    print(bench_line("sim_2020_grid_full", "<= 60 s", full, "s", scalar_full / full))
 
 
 if __name__ == "__main__":

@@ -30,9 +30,9 @@ from teleassist.schemas import GenericSample, MeasuredAction, RawSample, RobotCo
 
 if TYPE_CHECKING:  # only for annotations: the modules import this one
     from teleassist.plugins._calibration import CalibrationRecipe
-    from teleassist.plugins._devices import DeviceBackend, DeviceState
     from teleassist.plugins._keyboard import KeyboardEmulation
     from teleassist.plugins._paradigms import MotionParadigm
+    from teleassist.plugins.devices import DeviceBackend, DeviceState
 
 CONTRACT_VERSION = 1
 """Bumped when an optional capability is added; a plugin may state the version it was written for."""
@@ -94,9 +94,6 @@ class InterfaceTraits:
         cls, spec: InterfaceSpec, *, switches: frozenset[str] = frozenset(), proportional: frozenset[str] = frozenset()
     ) -> InterfaceTraits:
         return cls(polarity=cls.polarity_of(spec), switches=frozenset(switches), proportional=frozenset(proportional))
-
-    def same_polarity(self, a: str, b: str) -> bool:
-        return self.polarity.get(a) == self.polarity.get(b)
 
 
 @dataclass(frozen=True)

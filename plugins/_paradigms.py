@@ -44,7 +44,9 @@ import warnings
 from collections import OrderedDict
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Annotated, Literal, Protocol, get_args
+
+import msgspec
 
 from teleassist.model.vocabulary import ControlMapping
 from teleassist.schemas import RobotCommand
@@ -52,6 +54,28 @@ from teleassist.schemas import RobotCommand
 _NS = 1_000_000_000
 DEFAULT_MAX_SILENCE_S = 0.2
 """Hold-until-stale limit, seconds: the simulator watchdog's 200 ms without input."""
+DEFAULT_LATCH_S = 2.0
+"""How long a timed latch holds after the latching event's last motion command, seconds."""
+
+Paradigm = Literal["momentary", "timed_latch", "self_stop_latch", "proportional"]
+"""The motion paradigms by name, as an interface configuration's ``paradigm`` field names them."""
+PARADIGMS: tuple[str, ...] = get_args(Paradigm)
+Silence = Annotated[float, msgspec.Meta(gt=0.0, le=5.0, description="Hold-until-stale limit, seconds (0-5).")]
+"""The type of a ``max_silence_s`` field: an open event silent this long stops."""
+LatchSeconds = Annotated[float, msgspec.Meta(gt=0.0, le=60.0, description="Timed-latch hold, seconds (0-60).")]
+
+
+class MotionSettings(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """The motion-paradigm fields of an interface configuration: inherit them, so every interface offers the same ones."""
+
+    paradigm: Paradigm = "momentary"
+    """How commands become motion in the robot's teleoperation layer."""
+    latch_s: LatchSeconds = DEFAULT_LATCH_S
+    """timed_latch: seconds the latch holds after the latching event's last motion command, whether or not its end arrived."""
+    max_silence_s: Silence = DEFAULT_MAX_SILENCE_S
+    """Every paradigm: an event whose commands stop for this long without an end stops, and stays stopped until it ends."""
+
+
 UNNUMBERED = 0
 """The event id of a producer that does not number its events; a no-command ends its event."""
 _LOCK_MEMORY = 64
@@ -338,7 +362,7 @@ class TimedLatch(SelfStopLatch):
         *,
         switches: frozenset[str] = frozenset(),
         mapping: ControlMapping | None = None,
-        latch_s: float = 2.0,
+        latch_s: float = DEFAULT_LATCH_S,
         max_silence_s: float = DEFAULT_MAX_SILENCE_S,
     ) -> None:
         super().__init__(switches=switches, mapping=mapping, max_silence_s=max_silence_s)
@@ -356,15 +380,12 @@ class TimedLatch(SelfStopLatch):
         return self._drive
 
 
-PARADIGMS = ("momentary", "timed_latch", "self_stop_latch", "proportional")
-
-
 def paradigm(
     name: str,
     *,
     switches: frozenset[str] = frozenset(),
     mapping: ControlMapping | None = None,
-    latch_s: float = 2.0,
+    latch_s: float = DEFAULT_LATCH_S,
     lo: float = 0.0,
     hi: float = 1.0,
     max_silence_s: float = DEFAULT_MAX_SILENCE_S,

@@ -1,8 +1,8 @@
 """The recorded-raw player: a raw device stream fed through an interface's discretiser, offline.
 
 A :class:`RawSource` is anything that yields raw samples in recorded order
-(the 2020 study's calibration recordings today; the lake's raw tables once
-they exist: a source only has to yield the same Structs). :func:`play` runs
+(a replay source plugin opens one: see :mod:`teleassist.plugins._studies`).
+:func:`play` runs
 them through a discretiser exactly as the adapter does live, including the
 clock ticks between samples that time-based rules need, so a recording
 replays deterministically.
@@ -12,11 +12,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Protocol
 
 from teleassist.plugins._contract import Discretiser, sample_time
-from teleassist.schemas import MeasuredAction, RawSample, SipPuffSample
+from teleassist.schemas import MeasuredAction, RawSample
 
 
 class RawSource(Protocol):
@@ -76,29 +75,3 @@ def play(samples: Iterable[RawSample], discretiser: Discretiser) -> Iterator[Pla
     """Feed ``samples`` in order; before each one, deliver the ticks that would have fired during the silence before it."""
     for sample in samples:
         yield Played(sample, step_after_due(discretiser, sample))
-
-
-@dataclass(frozen=True)
-class Argallab2020Calibration:
-    """The raw ``/joy`` stream of one subject's phase-2 calibration in the 2020 study, as sip-and-puff samples."""
-
-    pack: Path
-    subject: str
-    instance: str = "sip_and_puff"
-
-    @property
-    def name(self) -> str:
-        return f"argallab-2020:{self.subject}"
-
-    def samples(self) -> Iterator[SipPuffSample]:
-        from teleassist.studies.argallab2020.raw import read_joy, recording
-
-        for row in read_joy(recording(self.pack, self.subject)):
-            yield SipPuffSample(
-                interface=self.instance,
-                device="breeze",
-                pressure=row.pressure + 0.0,
-                buttons=list(row.buttons[:2]),
-                origin_ns=row.stamp_ns,
-                t_ns=row.stamp_ns,
-            )

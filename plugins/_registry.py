@@ -22,15 +22,23 @@ from typing import Any
 
 import msgspec
 
-from teleassist.errors import ConfigError, PluginError
+from teleassist.errors import PluginError
 from teleassist.model.vocabulary import ControlMapping, InterfaceSpec, TaskSpec
 from teleassist.plugins._contract import Discretiser, Example, InterfacePlugin, InterfaceTraits, bind_accepting, call_accepting
+from teleassist.plugins._studies import Importer, ModelFormat, ReplaySource, TrialSet, validated_config
 from teleassist.schemas import STREAM_TYPES, RawSample, Stream
 
 INTERFACE_GROUP = "teleassist.interfaces"
 ASSISTANCE_GROUP = "teleassist.assistance"
-PLUGIN_GROUPS: Mapping[str, str] = {"interface": INTERFACE_GROUP, "assistance": ASSISTANCE_GROUP}
-"""Plugin kind → entry-point group. A new kind of plugin is one more line here."""
+PLUGIN_GROUPS: Mapping[str, str] = {
+    "interface": INTERFACE_GROUP,
+    "assistance": ASSISTANCE_GROUP,
+    "replay": "teleassist.replay_sources",
+    "trial_set": "teleassist.trial_sets",
+    "model_format": "teleassist.model_formats",
+    "importer": "teleassist.importers",
+}
+"""Plugin kind → entry-point group. A new kind of plugin is one more line here (and its contract's line in :data:`_CONTRACTS`)."""
 
 ALLOW_ENV = "TELEASSIST_PLUGINS"
 """Comma-separated names (``name`` or ``kind:name``) of the third-party plugins allowed to load; unset = all."""
@@ -40,7 +48,7 @@ BUILTIN_DISTRIBUTION = "teleassist"
 # Method name -> keyword arguments the host may pass. An implementation must
 # take them keyword-only and may omit any of them; a name outside the set is
 # a stray argument (pluggy's PluginValidationError).
-_METHODS: Mapping[str, frozenset[str]] = {
+CONTRACT_METHODS: Mapping[str, frozenset[str]] = {
     "default_mapping": frozenset({"task", "config"}),
     "discretiser": frozenset({"config", "instance"}),
     "traits": frozenset({"config"}),
@@ -51,7 +59,14 @@ _METHODS: Mapping[str, frozenset[str]] = {
     "motion": frozenset({"config", "mapping"}),
     "examples": frozenset({"instance"}),
 }
-_NOUN = {"interface": "interface plugin", "assistance": "assistance policy"}
+_NOUN = {
+    "interface": "interface plugin",
+    "assistance": "assistance policy",
+    "replay": "replay source",
+    "trial_set": "trial set",
+    "model_format": "model format",
+    "importer": "importer",
+}
 """What an error calls a plugin of each kind ("no assistance policy 'oracle'")."""
 _POSITIONAL = {"from_device": 1}  # from_device(state, *, ...): the reading is positional, like step(sample)
 _REQUIRED = ("default_mapping", "discretiser")
@@ -149,7 +164,48 @@ def load_plugin(kind: str, name: str) -> Any:
         from teleassist.plugins.assistance import load_policy  # imported here: it builds on the model core
 
         return load_policy(name)
-    return load_plugin_object(kind, name)[1]
+    return load_study_plugin(kind, name)
+
+
+_CONTRACTS: Mapping[str, tuple[type, tuple[str, ...]]] = {
+    "replay": (ReplaySource, ("name", "config_type", "open")),
+    "trial_set": (TrialSet, ("name", "trials")),
+    "model_format": (ModelFormat, ("name", "recognises", "read_model", "read_calibration")),
+    "importer": (Importer, ("name", "run")),
+}
+"""The protocol of each study-side plugin kind and the members it must have (checked at load, every missing one named)."""
+
+
+def load_study_plugin(kind: str, name: str) -> Any:
+    """Load a replay source, trial set, model format or importer by name and check it against its contract."""
+    info, obj = load_plugin_object(kind, name)
+    _, members = _CONTRACTS[kind]
+    missing = [m for m in members if not hasattr(obj, m)]
+    problems = [f"missing {', '.join(missing)}"] if missing else []
+    if getattr(obj, "name", name) != name:
+        problems.append(f"its name attribute is {obj.name!r}, not the entry-point name {name!r}")
+    config_type = getattr(obj, "config_type", None)
+    if kind == "replay" and not (inspect.isclass(config_type) and issubclass(config_type, msgspec.Struct)):
+        problems.append(f"config_type must be a msgspec.Struct subclass, got {config_type!r}")
+    if problems:
+        raise PluginError(f"{_NOUN[kind]} {name!r} ({info.package} {info.version}, {info.value}) is invalid: {'; '.join(problems)}")
+    return obj
+
+
+def load_replay_source(name: str) -> ReplaySource:
+    return load_study_plugin("replay", name)  # type: ignore[no-any-return]
+
+
+def load_trial_set(name: str) -> TrialSet:
+    return load_study_plugin("trial_set", name)  # type: ignore[no-any-return]
+
+
+def load_model_format(name: str) -> ModelFormat:
+    return load_study_plugin("model_format", name)  # type: ignore[no-any-return]
+
+
+def load_importer(name: str) -> Importer:
+    return load_study_plugin("importer", name)  # type: ignore[no-any-return]
 
 
 def load_interface(name: str) -> LoadedInterface:
@@ -175,7 +231,7 @@ def validate_interface(obj: Any, *, info: PluginInfo | None = None) -> LoadedInt
         problems.append(f"config_type must be a msgspec.Struct subclass, got {config_type!r}")
     else:
         try:
-            default_config = _validated(config_type, msgspec.to_builtins(config_type()))
+            default_config = msgspec.convert(msgspec.to_builtins(config_type()), config_type)
             msgspec.json.schema(config_type)
         except Exception as exc:
             problems.append(f"config_type() must build a valid default configuration with a JSON Schema: {exc}")
@@ -189,7 +245,7 @@ def validate_interface(obj: Any, *, info: PluginInfo | None = None) -> LoadedInt
     for method in _REQUIRED:
         if not callable(getattr(obj, method, None)):
             problems.append(f"it has no {method}() method")
-    for method, allowed in _METHODS.items():
+    for method, allowed in CONTRACT_METHODS.items():
         fn = getattr(obj, method, None)
         if callable(fn):
             problems.extend(_signature_problems(method, fn, allowed))
@@ -255,10 +311,6 @@ def _behaviour_problems(loaded: LoadedInterface, config: msgspec.Struct) -> list
     return out
 
 
-def _validated(config_type: type[msgspec.Struct], data: Any) -> msgspec.Struct:
-    return msgspec.convert(data, config_type)
-
-
 @dataclass(frozen=True)
 class LoadedInterface:
     """A validated interface plugin: the host calls these methods, never the plugin object directly."""
@@ -296,16 +348,7 @@ class LoadedInterface:
 
     def config(self, data: Any = None) -> msgspec.Struct:
         """The validated configuration: defaults for None; a Struct, a mapping (from TOML/JSON) or JSON bytes otherwise."""
-        try:
-            if data is None:
-                return self.config_type()
-            if isinstance(data, (bytes, str)):
-                return msgspec.json.decode(data, type=self.config_type)
-            if isinstance(data, msgspec.Struct):
-                data = msgspec.to_builtins(data)
-            return _validated(self.config_type, data)
-        except (msgspec.ValidationError, msgspec.DecodeError) as exc:
-            raise ConfigError(f"interface {self.name!r} configuration: {exc}") from None
+        return validated_config(self.config_type, data, f"interface {self.name!r}")  # type: ignore[no-any-return]
 
     def _cfg(self, config: msgspec.Struct | None) -> msgspec.Struct:
         return self.config_type() if config is None else config

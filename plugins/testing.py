@@ -54,11 +54,11 @@ import msgspec
 
 from teleassist.errors import ConfigError, PluginError
 from teleassist.plugins._contract import Example, command_of, sample_time
-from teleassist.plugins._devices import DeviceState
 from teleassist.plugins._keyboard import KeyEvent
 from teleassist.plugins._paradigms import DEFAULT_MAX_SILENCE_S
 from teleassist.plugins._player import play
 from teleassist.plugins._registry import LoadedInterface, load_interface, validate_interface
+from teleassist.plugins.devices import DeviceState
 from teleassist.schemas import STREAM_TYPES, CalibrationPrompt, MeasuredAction, RobotCommand, Stream, decoder, encode
 
 __all__ = [

@@ -13,10 +13,19 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from teleassist.model.vocabulary import POINT_ROBOT, ControlMapping, InterfaceSpec, TaskSpec
-from teleassist.plugins._calibration import CalibrationRecipe, standard_recipe
-from teleassist.plugins._contract import Example, InterfacePlugin, InterfaceTraits, unknown_task
-from teleassist.plugins._devices import DeviceBackend, DeviceState, all_backends
-from teleassist.plugins._paradigms import MotionParadigm, paradigm
+from teleassist.plugins import (
+    CalibrationRecipe,
+    DeviceBackend,
+    DeviceState,
+    Example,
+    InterfacePlugin,
+    InterfaceTraits,
+    MotionParadigm,
+    all_backends,
+    paradigm,
+    standard_recipe,
+    unknown_task,
+)
 from teleassist.plugins.head_array.config import HeadArrayConfig
 from teleassist.plugins.head_array.discretiser import HeadArrayDiscretiser
 from teleassist.plugins.head_array.keyboard import HeadArrayKeyboard

@@ -6,13 +6,12 @@ from typing import Annotated, Literal
 
 import msgspec
 
-from teleassist.plugins._paradigms import DEFAULT_MAX_SILENCE_S
-from teleassist.plugins.sip_and_puff.config import Paradigm, Silence
+from teleassist.plugins import MotionSettings
 
 Fraction = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
 
 
-class HeadArrayConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+class HeadArrayConfig(MotionSettings, frozen=True, kw_only=True, forbid_unknown_fields=True):
     pads: Literal["switch", "proportional"] = "switch"
     """switch: a pad is on or off; proportional: its proximity sets the magnitude."""
     threshold: Fraction = 0.5
@@ -30,10 +29,6 @@ class HeadArrayConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_
     axis_rest: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """source = axes: each pad axis's reading with nobody near the pad (device units, -1..1); it reads as proximity 0, +1 as 1, and
     anything below rest as 0. The default 0 is safe for pads that rest at 0 or -1 (a centred axis is never a push); set -1 to use the full travel of a pad that rests at -1."""
-    paradigm: Paradigm = "momentary"
-    latch_s: Annotated[float, msgspec.Meta(gt=0.0, le=60.0)] = 2.0
-    max_silence_s: Silence = DEFAULT_MAX_SILENCE_S
-    """Every paradigm: a deflection or activation whose commands stop for this long without an end stops, and stays stopped until it ends."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.threshold < self.full:

@@ -17,7 +17,7 @@ rest (proximity 0) is never a push.
 
 from __future__ import annotations
 
-from teleassist.plugins._contract import finite, measured, sample_time
+from teleassist.plugins import finite, measured, sample_time
 from teleassist.plugins.head_array.config import HeadArrayConfig
 from teleassist.schemas import HeadArraySample, MeasuredAction, RawSample
 

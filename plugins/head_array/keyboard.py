@@ -6,7 +6,7 @@ signal-lost fault while it is down, to rehearse the stop.
 
 from __future__ import annotations
 
-from teleassist.plugins._keyboard import HeldKeys, KeyEvent
+from teleassist.plugins import HeldKeys, KeyEvent
 from teleassist.schemas import HeadArraySample
 
 BINDINGS = {

@@ -6,13 +6,12 @@ from typing import Annotated, Literal
 
 import msgspec
 
-from teleassist.plugins._paradigms import DEFAULT_MAX_SILENCE_S
-from teleassist.plugins.sip_and_puff.config import Paradigm, Silence
+from teleassist.plugins import MotionSettings
 
 Fraction = Annotated[float, msgspec.Meta(ge=0.0, le=1.0, description="A fraction of full deflection, 0-1.")]
 
 
-class JoystickConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+class JoystickConfig(MotionSettings, frozen=True, kw_only=True, forbid_unknown_fields=True):
     inner: Fraction = 0.05
     """Inner deadzone: deflections below it are centre (ROS joy's default 0.05)."""
     outer: Fraction = 1.0
@@ -39,10 +38,6 @@ class JoystickConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
     """Device y is positive toward the user (js and evdev); forward is positive in the sample."""
     device_buttons: tuple[int, int] = (0, 1)
     """Device button indices of Button 1 and Button 2."""
-    paradigm: Paradigm = "momentary"
-    latch_s: Annotated[float, msgspec.Meta(gt=0.0, le=60.0)] = 2.0
-    max_silence_s: Silence = DEFAULT_MAX_SILENCE_S
-    """Every paradigm: a deflection or press whose commands stop for this long without an end stops, and stays stopped until it ends."""
 
     def __post_init__(self) -> None:
         if not self.inner < self.outer:

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 
-from teleassist.plugins._contract import finite, measured, sample_time
+from teleassist.plugins import finite, measured, sample_time
 from teleassist.plugins.joystick.config import JoystickConfig
 from teleassist.schemas import JoystickSample, MeasuredAction, RawSample
 

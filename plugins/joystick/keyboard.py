@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from teleassist.plugins._keyboard import HeldKeys, KeyEvent
+from teleassist.plugins import HeldKeys, KeyEvent
 from teleassist.schemas import JoystickSample
 
 BINDINGS = {

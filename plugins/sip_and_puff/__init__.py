@@ -10,10 +10,19 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from teleassist.model.vocabulary import POINT_ROBOT, SIP_AND_PUFF, SNP_POINT_ROBOT, ControlMapping, TaskSpec
-from teleassist.plugins._calibration import CalibrationRecipe, standard_recipe
-from teleassist.plugins._contract import Example, InterfacePlugin, InterfaceTraits, unknown_task
-from teleassist.plugins._devices import DeviceBackend, DeviceState, all_backends
-from teleassist.plugins._paradigms import MotionParadigm, paradigm
+from teleassist.plugins import (
+    CalibrationRecipe,
+    DeviceBackend,
+    DeviceState,
+    Example,
+    InterfacePlugin,
+    InterfaceTraits,
+    MotionParadigm,
+    all_backends,
+    paradigm,
+    standard_recipe,
+    unknown_task,
+)
 from teleassist.plugins.sip_and_puff.config import SipPuffConfig, Thresholds
 from teleassist.plugins.sip_and_puff.discretiser import SipPuffDiscretiser, band
 from teleassist.plugins.sip_and_puff.keyboard import SipPuffKeyboard

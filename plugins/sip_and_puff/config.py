@@ -12,14 +12,10 @@ from typing import Annotated, Literal
 
 import msgspec
 
-from teleassist.plugins._paradigms import DEFAULT_MAX_SILENCE_S, PARADIGMS
+from teleassist.plugins import MotionSettings
 
 Level = Annotated[float, msgspec.Meta(ge=0.0, description="A pressure level in the configured unit (>= 0).")]
 Window = Annotated[float, msgspec.Meta(ge=0.0, le=5000.0, description="A time window in ms (0-5000; clinical controllers offer 0-2000).")]
-Paradigm = Literal["momentary", "timed_latch", "self_stop_latch", "proportional"]
-assert set(PARADIGMS) == set(Paradigm.__args__)  # type: ignore[attr-defined]
-Silence = Annotated[float, msgspec.Meta(gt=0.0, le=5.0, description="Hold-until-stale limit, seconds (0-5).")]
-"""The motion paradigm's ``max_silence_s``: an open event silent this long stops (default: the watchdog's 0.2 s)."""
 
 NORMALISED_FULL_SCALE = 1.0
 
@@ -42,7 +38,7 @@ class Thresholds(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_field
         return Thresholds(deadband=self.deadband * factor, soft=self.soft * factor, hard=self.hard * factor)
 
 
-class SipPuffConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+class SipPuffConfig(MotionSettings, frozen=True, kw_only=True, forbid_unknown_fields=True):
     """Configuration of one sip-and-puff instance (all fields have the study's defaults)."""
 
     unit: Literal["normalised", "kPa", "cmH2O"] = "normalised"
@@ -64,12 +60,6 @@ class SipPuffConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fi
     """|p| >= this sets the saturated flag (default: the full scale)."""
     lock_after_switch: bool = False
     """True: after the first hard reading of a blow, the rest of the blow carries no command. Off by default: the study locked in the teleoperation node, which every paradigm does too."""
-    paradigm: Paradigm = "momentary"
-    """How commands become motion in the simulator's teleoperation layer."""
-    latch_s: Annotated[float, msgspec.Meta(gt=0.0, le=60.0)] = 2.0
-    """timed_latch: seconds the latch holds after the latching blow's last motion sample, whether or not its end arrived."""
-    max_silence_s: Silence = DEFAULT_MAX_SILENCE_S
-    """Every paradigm: a blow whose commands stop for this long without an end stops, and stays stopped until it ends."""
 
     def __post_init__(self) -> None:
         if self.unit != "normalised" and self.full_scale is None:

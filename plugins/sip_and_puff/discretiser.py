@@ -23,7 +23,7 @@ Soft deadband <= |v| <= soft, Soft-Hard Deadband soft < |v| <= hard, Hard
 
 from __future__ import annotations
 
-from teleassist.plugins._contract import finite, measured, sample_time
+from teleassist.plugins import finite, measured, sample_time
 from teleassist.plugins.sip_and_puff.config import SipPuffConfig, Thresholds
 from teleassist.schemas import MeasuredAction, RawSample, SipPuffSample
 

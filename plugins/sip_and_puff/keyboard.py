@@ -11,7 +11,7 @@ the blow with a release event (both buttons 0).
 
 from __future__ import annotations
 
-from teleassist.plugins._keyboard import HeldKeys, KeyEvent
+from teleassist.plugins import HeldKeys, KeyEvent
 from teleassist.plugins.sip_and_puff.config import SipPuffConfig
 from teleassist.schemas import SipPuffSample
 

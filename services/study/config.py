@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 import msgspec
 
@@ -10,7 +10,8 @@ from teleassist.model.assistance import PAPER_CONDITIONS
 from teleassist.runtime.config import ServiceConfig
 
 Design = Literal["abccba", "abcabc"]
-TrialSource = Literal["generator", "argallab-2020"]
+TrialSource = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9_.\-]{1,64}$")]
+"""generated (the seeded generator) or an installed trial set, e.g. argallab-2020."""
 Cue = Literal["off", "visual", "sound"]
 
 
@@ -65,8 +66,8 @@ class StudyConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """Trials per evaluation block."""
     design: Design = "abccba"
     """Block order: a rotation of the condition permutations per participant, then reversed (abccba) or repeated (abcabc)."""
-    trials: TrialSource = "generator"
-    """Trial configurations: the seeded generator, or the 2020 study's 36 configurations (needs the fixture pack)."""
+    trials: TrialSource = "generated"
+    """Trial configurations: generated (the seeded generator), or an installed trial set (argallab-2020: the 2020 study's 36, needs the fixture pack)."""
     trial_seed: int = 2020
     """Seed of the trial generator (with the participant's index, so participants differ but repeat)."""
     turns: list[int] = msgspec.field(default_factory=lambda: [3])

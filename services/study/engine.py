@@ -46,11 +46,12 @@ from teleassist.schemas import (
     TrialControl,
     TrialEvent,
     UserModelAnnouncement,
+    keys,
 )
-from teleassist.schemas import keys as K
-from teleassist.services.study import requests as R
+from teleassist.services.study import requests
 from teleassist.services.study.config import StudyConfig
-from teleassist.services.study.session import Environment, Session, check_participant_id
+from teleassist.services.study.core import Environment, Session, check_participant_id
+from teleassist.services.study.factory import build_environment
 from teleassist.services.study.state import StateError, StateStore
 from teleassist.task import Trial
 from teleassist.task.trial import WORLD_SIZE
@@ -245,24 +246,24 @@ class StudyApp:
     def submit(self, data: bytes | str, *, role: str, client: Client | None) -> tuple[bool, str]:
         """Validate and apply one request; (False, why) when it was rejected, in which case nothing changed."""
         try:
-            request = R.decode_request(data)
-        except R.RequestError as exc:
+            request = requests.decode_request(data)
+        except requests.RequestError as exc:
             return False, str(exc)
-        if role == "participant" and not isinstance(request, R.PARTICIPANT_REQUESTS):
+        if role == "participant" and not isinstance(request, requests.PARTICIPANT_REQUESTS):
             return False, f"a {type(request).__name__} request can only come from the experimenter console"
         try:
-            if isinstance(request, R.Key):
+            if isinstance(request, requests.Key):
                 if client is not None:
                     self._keys(client, [(request.key, request.down)])
                 return True, ""
-            if isinstance(request, R.ReleaseKeys):
+            if isinstance(request, requests.ReleaseKeys):
                 if client is not None:
                     self._keys(client, [(k, False) for k in sorted(client.held)])
                 return True, ""
-            if isinstance(request, R.CreateParticipant):
+            if isinstance(request, requests.CreateParticipant):
                 self._create(request)
                 return True, ""
-            if isinstance(request, R.SelectParticipant):
+            if isinstance(request, requests.SelectParticipant):
                 self._select(request.participant)
                 return True, ""
             if self.active is None:
@@ -273,7 +274,7 @@ class StudyApp:
         except TeleassistError as exc:
             return False, str(exc)
 
-    def _create(self, request: R.CreateParticipant) -> None:
+    def _create(self, request: requests.CreateParticipant) -> None:
         participant = check_participant_id(request.participant, self.config.participant_pattern)
         if self.store.exists(participant):
             raise TeleassistError(f"participant {participant} already exists; select it to resume the session")
@@ -282,7 +283,7 @@ class StudyApp:
         self._require_idle()
         env = self._env(request.interface)
         instance = self.config.instances.get(request.interface, request.interface)
-        K.check_segment(instance, "interface instance")
+        keys.check_segment(instance, "interface instance")
         session, out = Session.create(env, request, index=len(self.store.participants()), instance=instance, now_ns=time.time_ns())
         self.store.save(session.state)
         self._switch(session)
@@ -314,7 +315,7 @@ class StudyApp:
 
     def _env(self, interface: str) -> Environment:
         if interface not in self._envs:
-            self._envs[interface] = Environment.build(self.config, interface, bus_session=self.bus_session)
+            self._envs[interface] = build_environment(self.config, interface, bus_session=self.bus_session)
         return self._envs[interface]
 
     # --- applying session changes -----------------------------------------------

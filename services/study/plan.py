@@ -7,9 +7,9 @@ with ``abccba`` the second half mirrors the first, which also balances a
 linear practice effect within each participant.
 
 Trials come from the seeded generator (``teleassist.task.sample_trials``,
-seeded by the study seed and the participant index) or from the 2020 study's
-36 configurations, where the configurations recorded under each condition are
-split over that condition's blocks in index order.
+seeded by the study seed and the participant index) or from an installed
+trial set (the 2020 study's 36 configurations), whose configurations recorded
+under each condition are split over that condition's blocks in index order.
 """
 
 from __future__ import annotations
@@ -20,9 +20,8 @@ from collections.abc import Sequence
 import msgspec
 import numpy as np
 
-from teleassist.errors import ConfigError
-from teleassist.task import Trial
-from teleassist.task.trial import DEFAULT_TIME_LIMIT_S, sample_trials
+from teleassist.plugins import load_trial_set, split_into_blocks
+from teleassist.task.trial import DEFAULT_TIME_LIMIT_S, GENERATED, sample_trials
 
 
 class PlannedTrial(msgspec.Struct, frozen=True, kw_only=True):
@@ -58,8 +57,8 @@ def plan_blocks(
     turns: Sequence[int] = (3,),
     time_limit_s: float = DEFAULT_TIME_LIMIT_S,
 ) -> list[Block]:
-    """The trials of every block in ``order``."""
-    if source == "generator":
+    """The trials of every block in ``order``: seeded draws (``source`` "generated"), or an installed trial set's configurations."""
+    if source == GENERATED:
         rng = np.random.default_rng([seed, participant_index])
         return [
             Block(
@@ -70,24 +69,13 @@ def plan_blocks(
             )
             for c in order
         ]
-    if source == "argallab-2020":
-        from teleassist.studies.argallab2020.trial_configs import trial_configs
-
-        by_condition: dict[str, list[tuple[int, Trial]]] = {}
-        for cfg in trial_configs():
-            by_condition.setdefault(cfg.condition, []).append((int(cfg.index), cfg.trial))
-        used: dict[str, int] = {}
-        blocks = []
-        for c in order:
-            pool = by_condition.get(c, [])
-            start = used.get(c, 0)
-            chosen = pool[start : start + trials_per_block]
-            if len(chosen) < trials_per_block:
-                raise ConfigError(
-                    f"the 2020 study has {len(pool)} trial configurations for condition {c!r}; the plan needs {start + trials_per_block}"
-                )
-            used[c] = start + trials_per_block
-            trials = [PlannedTrial(config=msgspec.structs.replace(t, time_limit_s=time_limit_s).to_json(), index=i) for i, t in chosen]
-            blocks.append(Block(condition=c, trials=trials))
-        return blocks
-    raise ConfigError(f"unknown trial source {source!r}; expected generator or argallab-2020")
+    blocks = split_into_blocks(load_trial_set(source), order, trials_per_block)
+    return [
+        Block(
+            condition=c,
+            trials=[
+                PlannedTrial(config=msgspec.structs.replace(t.trial, time_limit_s=time_limit_s).to_json(), index=t.index) for t in block
+            ],
+        )
+        for c, block in zip(order, blocks)
+    ]

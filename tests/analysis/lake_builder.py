@@ -20,9 +20,9 @@ from teleassist.schemas import (
     SessionEvent,
     Stream,
     TrialEvent,
+    keys,
     stream_of,
 )
-from teleassist.schemas import keys as K
 from teleassist.task.trial import make_trial
 
 S = 1_000_000_000
@@ -38,7 +38,7 @@ class LakeBuilder:
 
     def add(self, session: str, msg: Header, t_ns: int, *, origin_ns: int = 0, name: str | None = None) -> Header:
         stream = stream_of(msg)
-        key = K.key(session, stream, name)
+        key = keys.key(session, stream, name)
         msg = msgspec.structs.replace(msg, session=session, source="test", seq=self.seq[key], t_ns=t_ns, origin_ns=origin_ns)
         self.seq[key] += 1
         self.rows.setdefault((session, stream), []).append((key, t_ns, msg))

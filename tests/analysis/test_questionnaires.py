@@ -8,10 +8,10 @@ from pathlib import Path
 import pytest
 from lake_builder import LakeBuilder, close
 
-from teleassist.analysis import questionnaires as Q
+from teleassist.analysis import questionnaires
 from teleassist.analysis.views import connect
 
-ITEMS = list(Q.TLX_ITEMS)
+ITEMS = list(questionnaires.TLX_ITEMS)
 PAIRS = [f"{a}|{b}" for a, b in itertools.combinations(ITEMS, 2)]
 
 
@@ -47,7 +47,7 @@ def lake(tmp_path: Path) -> Path:
         50,
         **common,
         instrument="ranking",
-        items=list(Q.RANKING_ITEMS),
+        items=list(questionnaires.RANKING_ITEMS),
         answers=["corrective>filter>none", "corrective>none>filter", "filter>filter>none", ""],
     )
     b.questionnaire("s2", 10, participant="P2", instrument="nasa_tlx", block=0, condition="filter", items=ITEMS, values=[50.0] * 6)
@@ -58,7 +58,7 @@ def lake(tmp_path: Path) -> Path:
 
 
 def test_raw_tlx_is_the_mean_and_a_blank_is_flagged_not_scored(lake: Path) -> None:
-    rows = {(r["session"], r["block"]): r for r in Q.tlx(connect(lake)).to_dicts()}
+    rows = {(r["session"], r["block"]): r for r in questionnaires.tlx(connect(lake)).to_dicts()}
     full, blank = rows[("s1", 0)], rows[("s1", 1)]
     assert close(full["raw_tlx"], 245 / 6) and full["blanks"] == 0 and full["flags"] == ""
     assert blank["raw_tlx"] is None and blank["weighted_tlx"] is None
@@ -67,7 +67,7 @@ def test_raw_tlx_is_the_mean_and_a_blank_is_flagged_not_scored(lake: Path) -> No
 
 
 def test_weighted_tlx_uses_the_pairwise_comparisons(lake: Path) -> None:
-    full = next(r for r in Q.tlx(connect(lake)).to_dicts() if (r["session"], r["block"]) == ("s1", 0))
+    full = next(r for r in questionnaires.tlx(connect(lake)).to_dicts() if (r["session"], r["block"]) == ("s1", 0))
     weights = {k: 5 - i for i, k in enumerate(ITEMS)}  # mental chosen in all 5 of its pairs, frustration in none
     assert sum(weights.values()) == 15
     expected = sum(weights[k] * v for k, v in zip(ITEMS, [60.0, 30.0, 45.0, 20.0, 50.0, 40.0])) / 15
@@ -75,7 +75,7 @@ def test_weighted_tlx_uses_the_pairwise_comparisons(lake: Path) -> None:
 
 
 def test_incomplete_comparisons_are_flagged_and_not_used(lake: Path) -> None:
-    p2 = next(r for r in Q.tlx(connect(lake)).to_dicts() if r["session"] == "s2")
+    p2 = next(r for r in questionnaires.tlx(connect(lake)).to_dicts() if r["session"] == "s2")
     assert close(p2["raw_tlx"], 50.0) and p2["weighted_tlx"] is None
     assert "weights unusable" in p2["flags"] and "1 of the 15 comparisons are missing" in p2["flags"]
 
@@ -83,25 +83,25 @@ def test_incomplete_comparisons_are_flagged_and_not_used(lake: Path) -> None:
 def test_weights_reject_answers_outside_the_pair() -> None:
     answers = weights_answers(ITEMS)
     answers[0] = "effort"  # the first pair is mental|physical
-    weights, why = Q.tlx_weights({"items": PAIRS, "answers": answers})
+    weights, why = questionnaires.tlx_weights({"items": PAIRS, "answers": answers})
     assert weights is None and "not one of the pair" in why
 
 
 def test_likert_maps_seven_points_to_plus_three_minus_three(lake: Path) -> None:
-    rows = {(r["condition"], r["item"]): r for r in Q.likert(connect(lake)).to_dicts()}
+    rows = {(r["condition"], r["item"]): r for r in questionnaires.likert(connect(lake)).to_dicts()}
     assert [rows[("corrective", i)]["score"] for i in ("helpful", "easy", "trust")] == [3.0, -3.0, 0.0]
     assert rows[("filter", "helpful")]["score"] is None and "not an integer" in rows[("filter", "helpful")]["flag"]
     assert rows[("filter", "easy")]["score"] is None
-    summary = {(r["item"], r["condition"]): r for r in Q.likert_summary(Q.likert(connect(lake))).to_dicts()}
+    summary = {(r["item"], r["condition"]): r for r in questionnaires.likert_summary(questionnaires.likert(connect(lake))).to_dicts()}
     assert summary[("helpful", "corrective")]["mean"] == 3.0 and summary[("helpful", "filter")]["n"] == 0
 
 
 def test_rankings_give_ranks_and_flag_malformed_answers(lake: Path) -> None:
-    ranks = Q.rankings(connect(lake))
+    ranks = questionnaires.rankings(connect(lake))
     pref = {r["condition"]: r["rank"] for r in ranks.filter(ranks["item"] == "preference").to_dicts()}
     assert pref == {"corrective": 1, "filter": 2, "none": 3}
     bad = ranks.filter(ranks["item"] == "helpfulness")
     assert bad["rank"].null_count() == bad.height and "repeats" in bad["flag"][0]
     assert ranks.filter(ranks["item"] == "difficulty")["flag"].to_list() == ["blank"]
-    summary = {(r["item"], r["condition"]): r for r in Q.ranking_summary(ranks).to_dicts()}
+    summary = {(r["item"], r["condition"]): r for r in questionnaires.ranking_summary(ranks).to_dicts()}
     assert summary[("preference", "corrective")]["first"] == 1 and summary[("intuitiveness", "none")]["mean_rank"] == 2.0

@@ -21,8 +21,7 @@ import msgspec
 import numpy as np
 
 from teleassist.bus import MAX_PAYLOAD
-from teleassist.schemas import STREAM_TYPES, AssistanceControl, Heartbeat, RobotCommand, Stream, encode, stream_of
-from teleassist.schemas import keys as K
+from teleassist.schemas import STREAM_TYPES, AssistanceControl, Heartbeat, RobotCommand, Stream, encode, keys, stream_of
 from teleassist.schemas.examples import EXAMPLES
 
 Verdict = Literal["reject", "drop", "accept"]
@@ -90,9 +89,9 @@ def cases(session: str, *, per_key: int = 110, huge_keys: int = 12, seed: int = 
     out: list[Case] = []
     others = {s: [e for e in EXAMPLES if stream_of(e) is not s] for s in STREAM_TYPES}
     boot = 2_000
-    keys = [(s, n) for s in STREAM_TYPES for n in NAMES]
-    for i, (stream, name) in enumerate(keys):
-        key = K.key(session, stream, name)
+    targets = [(s, n) for s in STREAM_TYPES for n in NAMES]
+    for i, (stream, name) in enumerate(targets):
+        key = keys.key(session, stream, name)
         own = _examples(stream)
         n = 0
         if stream in HARMLESS:  # 1 accepted + 3 dropped per round
@@ -107,7 +106,7 @@ def cases(session: str, *, per_key: int = 110, huge_keys: int = 12, seed: int = 
             if stream is Stream.COMMAND:  # a motion command that arrives late must not move the robot either
                 out.append(Case(key, _stamped(forbidden, session, seq=100, boot_ns=boot, age_s=5.0), "reject", "too_old"))
                 n += 1
-        if i % max(1, len(keys) // huge_keys) == 0:
+        if i % max(1, len(targets) // huge_keys) == 0:
             out.append(Case(key, _fixed(rng.bytes(MAX_PAYLOAD + 1)), "reject", "huge"))
             n += 1
         while n < per_key:

@@ -27,8 +27,7 @@ import zenoh
 from deploy_helpers import free_port
 
 from teleassist.bus import BusConfig, wait_until
-from teleassist.schemas import Heartbeat, RobotState, decoder
-from teleassist.schemas import keys as K
+from teleassist.schemas import Heartbeat, RobotState, decoder, keys
 
 INSTANCES = ("logger", "inference", "policy", "simulator", "adapter")
 COMMAND_PATH = ("adapter", "inference", "policy")
@@ -83,13 +82,13 @@ class Recorder:
     def __init__(self, bus: BusConfig, session: str) -> None:
         self._zs = zenoh.open(bus.zenoh())
         self._any = msgspec.msgpack.Decoder(dict[str, Any])
-        self._state = decoder(K.Stream.STATE)
-        self._beat = decoder(K.Stream.HEARTBEAT)
+        self._state = decoder(keys.Stream.STATE)
+        self._beat = decoder(keys.Stream.HEARTBEAT)
         self.headers: list[Header] = []
         self.states: list[RobotState] = []
         self.beats: list[tuple[int, Heartbeat]] = []
         self._lock = threading.Lock()
-        self._sub = self._zs.declare_subscriber(K.pattern(session), zenoh.handlers.FifoChannel(1 << 16))
+        self._sub = self._zs.declare_subscriber(keys.pattern(session), zenoh.handlers.FifoChannel(1 << 16))
         self._thread = threading.Thread(target=self._read, daemon=True)
         self._thread.start()
 

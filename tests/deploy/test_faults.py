@@ -25,8 +25,7 @@ from live_session import COMMAND_PATH, INSTANCES, LiveSession, Recorder, live, s
 from teleassist.bus import wait_until
 from teleassist.lake import layout
 from teleassist.runtime.health import check
-from teleassist.schemas import Stream
-from teleassist.schemas import keys as K
+from teleassist.schemas import Stream, keys
 
 pytestmark = pytest.mark.slow
 
@@ -161,7 +160,7 @@ def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]
 
     # nor its own last heartbeat, sent after it stopped recording
     farewell = {
-        (K.key(s.session, Stream.HEARTBEAT, "logger"), "logger", b.boot_ns, b.seq)
+        (keys.key(s.session, Stream.HEARTBEAT, "logger"), "logger", b.boot_ns, b.seq)
         for _, b in rec.beats
         if b.instance == "logger" and b.state == "stopping"
     }

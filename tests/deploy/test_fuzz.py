@@ -24,7 +24,7 @@ from fuzz_cases import cases
 from live_session import INSTANCES, LiveSession, Recorder, live, sample_value, session_toml
 
 from teleassist.bus import wait_until
-from teleassist.schemas import keys as K
+from teleassist.schemas import keys
 
 pytestmark = pytest.mark.slow
 
@@ -55,7 +55,7 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
     pids = {i: s.pid(i) for i in INSTANCES}
     all_cases = cases(s.session)
     assert len(all_cases) >= 10_000
-    expected: Counter[str] = Counter(K.metric_label(c.key_expr) for c in all_cases if c.verdict != "accept")
+    expected: Counter[str] = Counter(keys.metric_label(c.key_expr) for c in all_cases if c.verdict != "accept")
 
     with zenoh.open(s.bus.zenoh()) as zs:
         # a put before this session has its link to a service is never routed there: wait for every peer

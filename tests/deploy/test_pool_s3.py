@@ -22,8 +22,7 @@ from teleassist.bus import wait_until
 from teleassist.cli import main
 from teleassist.lake import arrow, layout
 from teleassist.lake.pool import PoolUrl, S3Settings, connect, filesystem, push
-from teleassist.schemas import MeasuredAction, Stream, TrialEvent
-from teleassist.schemas import keys as K
+from teleassist.schemas import MeasuredAction, Stream, TrialEvent, keys
 
 pytest.importorskip("moto.server", reason="the S3 pool tests need an S3-compatible test server: pip install -e '.[test]' (moto[server])")
 BUCKET = "teleassist-pool"
@@ -74,7 +73,7 @@ def write_part(lake: Path, stream: Stream, session: str, msgs: list, n: int) -> 
     rows = []
     for i, msg in enumerate(msgs):
         msg.session, msg.source, msg.seq = session, "test", i
-        rows.append((K.key(session, stream, "snp"), time.time_ns(), msg))
+        rows.append((keys.key(session, stream, "snp"), time.time_ns(), msg))
     table = arrow.to_table(stream, rows)
     path = layout.partition_dir(lake, stream, session) / layout.part_name(1_000 + n, "logger", n)
     return layout.write_atomic(path, lambda tmp: pq.write_table(table, tmp))
@@ -114,9 +113,9 @@ def test_two_sites_pool_and_query_together(tmp_path: Path, s3: S3Settings, reade
     a = push(make_lake(tmp_path, "s-north-1", "P01"), url, site="north", settings=s3)
     b = push(make_lake(tmp_path, "s-south-1", "P07"), url, site="south", settings=s3)
     assert len(a.uploaded) == len(b.uploaded) == 3 and not a.unreadable
-    keys = remote_keys(s3, f"two-sites-{reader}")
-    assert all(layout.is_part(Path(k)) for k in keys), keys  # no WAL, no temporary file
-    assert keys[0].startswith(f"{BUCKET}/two-sites-{reader}/site=north/measured/session=s-north-1/part-")
+    objects = remote_keys(s3, f"two-sites-{reader}")
+    assert all(layout.is_part(Path(k)) for k in objects), objects  # no WAL, no temporary file
+    assert objects[0].startswith(f"{BUCKET}/two-sites-{reader}/site=north/measured/session=s-north-1/part-")
     con = connect(url, s3, reader=reader)  # type: ignore[arg-type]
     rows = con.sql("SELECT site, session, count(*), count(DISTINCT action) FROM measured GROUP BY ALL ORDER BY ALL").fetchall()
     assert rows == [("north", "s-north-1", 8, 2), ("south", "s-south-1", 8, 2)]

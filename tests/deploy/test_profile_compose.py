@@ -28,8 +28,7 @@ from deploy_helpers import DEPLOY, free_port
 from teleassist.bus import BusConfig, wait_until
 from teleassist.runtime.config import load_deployment
 from teleassist.runtime.health import check
-from teleassist.schemas import Stream
-from teleassist.schemas import keys as K
+from teleassist.schemas import Stream, keys
 
 
 @dataclass
@@ -138,7 +137,7 @@ def test_up_profile_compose_runs_every_service_as_a_client_of_the_router(up: Up)
     # the session runs: robot states flow through the router
     with (
         zenoh.open(up.bus.zenoh()) as zs,
-        zs.declare_subscriber(K.pattern(up.session, Stream.STATE), zenoh.handlers.FifoChannel(64)) as sub,
+        zs.declare_subscriber(keys.pattern(up.session, Stream.STATE), zenoh.handlers.FifoChannel(64)) as sub,
     ):
         assert wait_until(lambda: sub.try_recv() is not None, 30.0), "no robot state through the router"
 

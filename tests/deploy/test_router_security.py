@@ -20,8 +20,7 @@ import zenoh
 from deploy_helpers import DEPLOY, Certs, RouterProcess, free_port
 
 from teleassist.bus import BusConfig
-from teleassist.schemas import AssistanceControl, Heartbeat, MeasuredAction, RobotCommand, Stream, encode
-from teleassist.schemas import keys as K
+from teleassist.schemas import AssistanceControl, Heartbeat, MeasuredAction, RobotCommand, Stream, encode, keys
 
 PASSWORDS = {"onboard": "onboard-" + uuid.uuid4().hex, "lab": "lab-" + uuid.uuid4().hex, "observer": "obs-" + uuid.uuid4().hex}
 
@@ -77,7 +76,7 @@ class Rig:
     def __init__(self, onboard: Onboard) -> None:
         self.o = onboard
         self.zs = open_session(onboard.bus("onboard", remote=False))
-        self.sub = self.zs.declare_subscriber(K.pattern(onboard.session), zenoh.handlers.FifoChannel(1024))
+        self.sub = self.zs.declare_subscriber(keys.pattern(onboard.session), zenoh.handlers.FifoChannel(1024))
         self.ping_key = f"teleassist/{onboard.session}/probe/ping"
         self.q = self.zs.declare_queryable(self.ping_key, lambda q: q.reply(q.key_expr, b"pong"))
 
@@ -112,8 +111,8 @@ def _msg(session: str, msg):  # type: ignore[no-untyped-def]
 
 def test_lab_receives_onboard_traffic_over_tls(rig: Rig, onboard: Onboard) -> None:
     with open_session(onboard.bus("lab")) as lab:
-        sub = lab.declare_subscriber(K.pattern(onboard.session, Stream.COMMAND), zenoh.handlers.FifoChannel(16))
-        key = K.key(onboard.session, Stream.COMMAND, "snp")
+        sub = lab.declare_subscriber(keys.pattern(onboard.session, Stream.COMMAND), zenoh.handlers.FifoChannel(16))
+        key = keys.key(onboard.session, Stream.COMMAND, "snp")
         deadline = time.monotonic() + 10
         sample = None
         while sample is None and time.monotonic() < deadline:  # the subscription needs a moment to reach the router
@@ -126,15 +125,15 @@ def test_lab_receives_onboard_traffic_over_tls(rig: Rig, onboard: Onboard) -> No
 def test_lab_may_run_a_study_but_never_move_the_robot(rig: Rig, onboard: Onboard) -> None:
     s = onboard.session
     with open_session(onboard.bus("lab")) as lab:
-        control = K.key(s, Stream.CONTROL, "policy")
+        control = keys.key(s, Stream.CONTROL, "policy")
         assert rig.sent_by(lab, control, _msg(s, AssistanceControl(policy="filter"))) == [control]
         for stream, msg in (
             (Stream.COMMAND, RobotCommand(interface="snp", action="Soft Puff")),
             (Stream.MEASURED, MeasuredAction(interface="snp", action="Soft Puff")),
         ):
-            assert rig.sent_by(lab, K.key(s, stream, "snp"), _msg(s, msg)) == [], f"the lab could publish on {stream.value}"
+            assert rig.sent_by(lab, keys.key(s, stream, "snp"), _msg(s, msg)) == [], f"the lab could publish on {stream.value}"
         # its own heartbeat passes; a heartbeat faking an onboard service (which the watchdog trusts) does not
-        own, fake = K.key(s, Stream.HEARTBEAT, "logger"), K.key(s, Stream.HEARTBEAT, "policy")
+        own, fake = keys.key(s, Stream.HEARTBEAT, "logger"), keys.key(s, Stream.HEARTBEAT, "policy")
         assert rig.sent_by(lab, own, _msg(s, Heartbeat(service="logger", instance="logger"))) == [own]
         assert rig.sent_by(lab, fake, _msg(s, Heartbeat(service="policy", instance="policy"))) == []
 
@@ -142,8 +141,8 @@ def test_lab_may_run_a_study_but_never_move_the_robot(rig: Rig, onboard: Onboard
 def test_observer_may_only_receive(rig: Rig, onboard: Onboard) -> None:
     s = onboard.session
     with open_session(onboard.bus("observer")) as observer:
-        assert rig.sent_by(observer, K.key(s, Stream.CONTROL, "policy"), _msg(s, AssistanceControl(policy="none"))) == []
-        assert rig.sent_by(observer, K.key(s, Stream.HEARTBEAT, "logger"), _msg(s, Heartbeat(service="logger", instance="logger"))) == []
+        assert rig.sent_by(observer, keys.key(s, Stream.CONTROL, "policy"), _msg(s, AssistanceControl(policy="none"))) == []
+        assert rig.sent_by(observer, keys.key(s, Stream.HEARTBEAT, "logger"), _msg(s, Heartbeat(service="logger", instance="logger"))) == []
 
 
 REFUSED = {

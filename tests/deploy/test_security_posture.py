@@ -20,8 +20,7 @@ from teleassist.model.user_model import PARTICIPANT_PATTERN
 from teleassist.runtime.config import ServiceConfig, default_config_path
 from teleassist.runtime.router import router_config
 from teleassist.runtime.service import service_classes
-from teleassist.schemas import MESSAGE_TYPES, Stream, TrialEvent
-from teleassist.schemas import keys as K
+from teleassist.schemas import MESSAGE_TYPES, Stream, TrialEvent, keys
 
 SOURCE_DIRS = ("src", "schemas", "services", "plugins", "analysis", "benchmarks")
 
@@ -161,7 +160,7 @@ def _lake_with(tmp_path: Path, participants: list[str]) -> Path:
     rows = []
     for i, p in enumerate(participants):
         msg = TrialEvent(kind="start", trial_id=f"t{i}", participant=p, session="s1", source="test", seq=i)
-        rows.append((K.key("s1", Stream.TRIAL), time.time_ns(), msg))
+        rows.append((keys.key("s1", Stream.TRIAL), time.time_ns(), msg))
     table = arrow.to_table(Stream.TRIAL, rows)
     layout.write_atomic(
         layout.partition_dir(tmp_path, Stream.TRIAL, "s1") / layout.part_name(1, "test", 0), lambda tmp: pq.write_table(table, tmp)

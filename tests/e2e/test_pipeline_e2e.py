@@ -4,7 +4,7 @@ The live session runs the lock-step simulator unpaced (``speed = 0``), so it
 takes a few seconds. Compared per trial marker (start, success/timeout,
 end): trial id, kind, condition, block, trial index, trial time (simulated),
 final distance, success, mode switches and steps (see
-``teleassist.pipeline.session.OUTCOME_FIELDS``). Header fields (wall-clock
+``teleassist.services.inprocess.OUTCOME_FIELDS``). Header fields (wall-clock
 ``t_ns``, sources, sequence numbers) differ by nature and are not compared.
 """
 
@@ -19,9 +19,9 @@ from pathlib import Path
 from pipeline_helpers import collect, deployment_file, session_done
 
 from teleassist.bus import Node
-from teleassist.pipeline.session import outcome_rows, run_in_process
 from teleassist.runtime.config import load_deployment
 from teleassist.schemas import AssistanceDecision, Stream, TrialEvent
+from teleassist.services.inprocess import outcome_rows, run_in_process
 
 SERVICES = """
 [services.inference]

@@ -39,7 +39,9 @@ def test_the_live_adapter_reproduces_every_label_the_study_logged(
     subject: str, argallab_pack: Path, tmp_path: Path, bus: BusConfig, session_id: str, services: Services
 ) -> None:
     n = len(read_joy(recording(argallab_pack, subject)))
-    dep = deployment(bus, session_id, tmp_path / "lake", {"adapter": {"source": "replay", "replay": {"subject": subject, "speed": 0.0}}})
+    dep = deployment(
+        bus, session_id, tmp_path / "lake", {"adapter": {"source": "replay", "replay": {"config": {"subject": subject}, "speed": 0.0}}}
+    )
     with Node(service="probe", session=session_id, bus=bus) as probe:
         probe.subscribe(Stream.RAW)
         probe.subscribe(Stream.MEASURED)

@@ -14,8 +14,7 @@ from pipeline_helpers import collect, deployment_file
 
 from teleassist.bus import Node
 from teleassist.runtime.config import load_deployment
-from teleassist.schemas import Heartbeat, Stream, TrialEvent
-from teleassist.schemas import keys as K
+from teleassist.schemas import Heartbeat, Stream, TrialEvent, keys
 
 SERVICES = """
 [services.inference]
@@ -89,7 +88,7 @@ def test_a_killed_service_is_restarted_and_sigint_stops_everything_cleanly(tmp_p
             assert again != pids["policy"] and not _alive(pids["policy"])
             # the new policy beats, holds its token, and the session goes on: another trial finishes after the restart
             collect(probe, lambda ms: any(isinstance(m, Heartbeat) and m.pid == again for m in ms), timeout_s=20.0)
-            assert probe.alive(K.alive_key(session_id, "policy", "policy"))
+            assert probe.alive(keys.alive_key(session_id, "policy", "policy"))
             collect(probe, lambda ms: any(isinstance(m, TrialEvent) and m.kind == "end" for m in ms), timeout_s=60.0)
         started = time.monotonic()
         proc.send_signal(signal.SIGINT)

@@ -13,10 +13,11 @@ from pathlib import Path
 import polars as pl
 import pytest
 from lake_helpers import read_all
+from pipeline_helpers import collect
 
-from teleassist.bus import BusConfig, Node, Received, wait_until
+from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.runtime.service import service_classes
-from teleassist.schemas import AssistanceDecision, SessionEvent, Stream
+from teleassist.schemas import SessionEvent, Stream
 
 pytestmark = pytest.mark.skipif(
     not {"adapter", "inference", "policy", "simulator"} <= set(service_classes()), reason="the pipeline services are not installed"
@@ -73,9 +74,7 @@ def test_a_no_assistance_session_replayed_through_the_corrective_policy_yields_i
         probe.subscribe(Stream.SESSION)
         proc = up(tmp_path, "logged", LOGGED, bus)
         try:
-            for ev in probe.events(tick_s=0.1):
-                if isinstance(ev, Received) and isinstance(ev.msg, SessionEvent) and ev.msg.kind == "end":
-                    break
+            collect(probe, lambda ms: isinstance(ms[-1], SessionEvent) and ms[-1].kind == "end", timeout_s=120.0)
         finally:
             stop(proc)
     logged = read_all(lake, Stream.DECISION).filter(pl.col("session") == "orig").sort("recv_ns")
@@ -110,12 +109,7 @@ def test_a_no_assistance_session_replayed_through_the_corrective_policy_yields_i
                 timeout=120,
             )
             assert replay.returncode == 0, replay.stderr
-            decisions: list[AssistanceDecision] = []
-            for ev in probe.events(tick_s=0.1):
-                if isinstance(ev, Received):
-                    decisions.append(ev.msg)
-                if len(decisions) >= logged.height:
-                    break  # every logged decision has its counterfactual twin
+            collect(probe, lambda ms: len(ms) >= logged.height, timeout_s=120.0)  # every logged decision has its counterfactual twin
         finally:
             stop(proc)
     cf = read_all(lake, Stream.DECISION).filter(pl.col("session") == "cf").sort("recv_ns")

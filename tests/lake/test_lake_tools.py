@@ -15,8 +15,7 @@ from teleassist.cli import main
 from teleassist.lake import layout
 from teleassist.lake.ingest import SegmentLander, pending_segments
 from teleassist.lake.tables import GAPS
-from teleassist.schemas import InferenceResult, Stream, encode
-from teleassist.schemas import keys as K
+from teleassist.schemas import InferenceResult, Stream, encode, keys
 
 
 @pytest.fixture
@@ -26,7 +25,7 @@ def lake(tmp_path: Path) -> Path:
     lander = SegmentLander(lake, "w")
     inference = [
         (
-            K.key("s", Stream.INFERENCE, "snp"),
+            keys.key("s", Stream.INFERENCE, "snp"),
             encode(
                 InferenceResult(
                     session="s",
@@ -48,7 +47,7 @@ def lake(tmp_path: Path) -> Path:
     lander.land(0, segment(lake, 0, [measured("s", i) for i in seqs[:20]]))
     lander.land(1, segment(lake, 1, [measured("s", i) for i in seqs[20:]] + inference))
     lander.land(2, segment(lake, 2, [measured("t", i) for i in range(5)]))
-    lander.land(3, segment(lake, 3, [(K.key("s", Stream.MEASURED, "snp"), b"\xc1", 9_000)]))
+    lander.land(3, segment(lake, 3, [(keys.key("s", Stream.MEASURED, "snp"), b"\xc1", 9_000)]))
     return lake
 
 

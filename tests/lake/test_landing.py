@@ -14,13 +14,12 @@ from teleassist.lake import layout
 from teleassist.lake.ingest import STATE_FILE, SegmentLander, wal_dir
 from teleassist.lake.tables import GAPS, REJECTED, UNKNOWN_SESSION
 from teleassist.lake.wal import FILE_HEADER, WalWriter
-from teleassist.schemas import SCHEMA_VERSION, MeasuredAction, Stream, encode
-from teleassist.schemas import keys as K
+from teleassist.schemas import SCHEMA_VERSION, MeasuredAction, Stream, encode, keys
 
 
 def measured(session: str, seq: int, *, source: str = "adapter", boot_ns: int = 1, **kw: object) -> tuple[str, bytes, int]:
     msg = MeasuredAction(session=session, source=source, boot_ns=boot_ns, seq=seq, t_ns=10 + seq, interface="snp", action="Soft Puff", **kw)  # type: ignore[arg-type]
-    return K.key(session, Stream.MEASURED, "snp"), encode(msg), 1_000 + seq
+    return keys.key(session, Stream.MEASURED, "snp"), encode(msg), 1_000 + seq
 
 
 def segment(lake: Path, n: int, records: list[tuple[str, bytes, int]], writer: str = "w") -> Path:
@@ -42,10 +41,10 @@ def test_every_payload_lands_as_a_row_or_byte_for_byte_in_rejected(tmp_path: Pat
     records = [
         measured("a", 0),
         measured("b", 0),
-        (K.key("a", Stream.MEASURED, "snp"), garbage, 5),
-        (K.key("a", Stream.MEASURED, "snp"), bad_value, 6),
+        (keys.key("a", Stream.MEASURED, "snp"), garbage, 5),
+        (keys.key("a", Stream.MEASURED, "snp"), bad_value, 6),
         ("teleassist/a/nonsense/x", b"zz", 7),
-        (K.key("a", Stream.MEASURED, "snp"), measured("b", 1)[1], 8),  # header says b, key says a
+        (keys.key("a", Stream.MEASURED, "snp"), measured("b", 1)[1], 8),  # header says b, key says a
         ("teleassist/no session/x", b"q", 9),
     ]
     path = segment(tmp_path, 0, records)
@@ -106,7 +105,7 @@ def test_a_message_of_a_newer_schema_lands_and_keeps_its_unknown_fields_in_rejec
         session="s", source="a", seq=0, interface="snp", action="Soft Puff", pressure_pa=12.5, schema_version=SCHEMA_VERSION + 1
     )
     payload = encode(newer)
-    SegmentLander(tmp_path, "w").land(0, segment(tmp_path, 0, [(K.key("s", Stream.MEASURED, "snp"), payload, 1)]))
+    SegmentLander(tmp_path, "w").land(0, segment(tmp_path, 0, [(keys.key("s", Stream.MEASURED, "snp"), payload, 1)]))
     assert rows(tmp_path, "measured", "s")["action"].to_list() == ["Soft Puff"]
     (kept,) = rows(tmp_path, REJECTED, "s").iter_rows(named=True)
     assert kept["reason"] == "newer_schema"

@@ -51,7 +51,7 @@ def test_no_raw_sample_lies_on_a_band_edge(result) -> None:  # type: ignore[no-u
 
 
 def test_the_cli_prints_the_agreement(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["plugins", "play", "sip_and_puff", "--source", "argallab-2020", "--agreement"]) == 0
+    assert main(["verify-labels"]) == 0
     last = capsys.readouterr().out.splitlines()[-1]
     assert last.startswith("agreement: after 22246 of 22246 labels (100.000%), before ")
 

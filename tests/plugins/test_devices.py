@@ -22,7 +22,7 @@ from teleassist.plugins import (
     find_device,
     load_interface,
 )
-from teleassist.plugins._devices.linux import (
+from teleassist.plugins.devices.linux import (
     EV_ABS,
     EV_KEY,
     EV_SYN,

@@ -8,8 +8,7 @@ from pathlib import Path
 import msgspec
 import pytest
 
-from teleassist.plugins import load_interface
-from teleassist.plugins._registry import _METHODS
+from teleassist.plugins import CONTRACT_METHODS, load_interface
 from teleassist.plugins.testing import RULES, check_interface
 
 README = (Path(__file__).resolve().parents[2] / "plugins" / "README.md").read_text()
@@ -26,7 +25,7 @@ def test_the_worked_example_runs_and_passes_the_contract_kit() -> None:
     assert [r for r in check_interface(namespace["INTERFACE"]) if not r.ok] == []
 
 
-@pytest.mark.parametrize("method", sorted(_METHODS))
+@pytest.mark.parametrize("method", sorted(CONTRACT_METHODS))
 def test_every_contract_method_is_documented(method: str) -> None:
     assert f"`{method}(" in README
 

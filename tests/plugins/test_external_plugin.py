@@ -102,9 +102,9 @@ def test_the_pipeline_runs_with_it_over_the_bus(external: tuple[str, Path], tmp_
     from pipeline_helpers import collect, deployment_file, session_done
 
     from teleassist.bus import Node
-    from teleassist.pipeline.session import outcome_rows, run_in_process
     from teleassist.runtime.config import load_deployment
     from teleassist.schemas import Stream, TrialEvent
+    from teleassist.services.inprocess import outcome_rows, run_in_process
 
     name, _ = external
     config = deployment_file(tmp_path, bus, session_id, PIPELINE.format(name=name))

@@ -80,7 +80,7 @@ def test_play_prints_measured_actions_as_json_lines(capsys: pytest.CaptureFixtur
 
     if fixture_pack() is None:
         pytest.skip("argallab-2020 fixture pack absent")
-    assert main(["plugins", "play", "sip_and_puff", "--source", "argallab-2020:002", "--limit", "2"]) == 0
+    assert main(["plugins", "play", "sip_and_puff", "--source", "argallab-2020", "--set", "subject=002", "--limit", "2"]) == 0
     lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert [(r["type"], r["label"], r["event_id"]) for r in lines] == [("measured_action", "Zero Band", 1)] * 2
 
@@ -88,15 +88,18 @@ def test_play_prints_measured_actions_as_json_lines(capsys: pytest.CaptureFixtur
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--source", "lake:s1"], "unknown raw source 'lake:s1'; known: argallab-2020[:SUBJECT]"),
-        (["--source", "argallab-2020:999"], "no raw calibration recording for subject '999'"),
+        (["--source", "argallab-2020", "--set", "subject=S99"], "argallab-2020: no raw calibration recording for subject 'S99'"),
+        (
+            ["--source", "argallab-2020", "--set", "subjekt=002"],
+            "replay source 'argallab-2020' configuration: Object contains unknown field `subjekt`",
+        ),
         (["--source", "argallab-2020", "--config", "/nonexistent.toml"], "cannot read the configuration /nonexistent.toml"),
     ],
 )
 def test_play_errors_are_one_line(argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
     from teleassist.studies.argallab2020 import fixture_pack
 
-    if fixture_pack() is None and "lake" not in argv[1]:
+    if fixture_pack() is None:
         pytest.skip("argallab-2020 fixture pack absent")
     assert main(["plugins", "play", "sip_and_puff", *argv]) == 2
     err = capsys.readouterr().err

@@ -23,7 +23,6 @@ from pipeline_helpers import Services, deployment, metric
 
 from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.model.noise import synthetic_model
-from teleassist.pipeline.parts import store_user_model
 from teleassist.schemas import (
     AssistanceControl,
     FrameAck,
@@ -35,8 +34,9 @@ from teleassist.schemas import (
     Stream,
     UserModelAnnouncement,
     encode,
+    keys,
 )
-from teleassist.schemas import keys as K
+from teleassist.services.adapter.factory import store_user_model
 
 NAN = math.nan
 REASONS = ("undecodable", "invalid", "oversized", "session_mismatch")
@@ -50,7 +50,7 @@ class Forger:
         self._pubs: dict[str, Any] = {}
 
     def key(self, stream: Stream, name: str | None) -> str:
-        return K.key(self.session, stream, name)
+        return keys.key(self.session, stream, name)
 
     def put(self, key: str, payload: bytes) -> None:
         pub = self._pubs.get(key)
@@ -60,7 +60,7 @@ class Forger:
 
     def reach(self, stream: Stream, name: str | None, harmless: Any, runners: tuple[Any, ...]) -> None:
         """Send a harmless valid message until every subscriber got one: then the routes exist (a put before them would reach nobody)."""
-        label = {"key_expr": K.metric_label(self.key(stream, name))}
+        label = {"key_expr": keys.metric_label(self.key(stream, name))}
         before = [metric(r, "teleassist_bus_messages_received_total", label) for r in runners]
         for seq in range(100):
             self.msg(stream, name, msgspec.structs.replace(harmless), seq=seq, source="reacher")
@@ -85,13 +85,13 @@ class Forger:
 
 
 def rejected(runner: Any, stream: Stream, name: str | None) -> float:
-    label = K.metric_label(K.key("x", stream, name))
+    label = keys.metric_label(keys.key("x", stream, name))
     return sum(metric(runner, "teleassist_bus_decode_errors_total", {"key_expr": label, "reason": r}) for r in REASONS)
 
 
 def dropped(runner: Any, stream: Stream, name: str | None, verdict: str) -> float:
     return metric(
-        runner, "teleassist_bus_sequence_rejected_total", {"key_expr": K.metric_label(K.key("x", stream, name)), "verdict": verdict}
+        runner, "teleassist_bus_sequence_rejected_total", {"key_expr": keys.metric_label(keys.key("x", stream, name)), "verdict": verdict}
     )
 
 
@@ -266,7 +266,7 @@ def test_every_subscriber_of_inference_policy_and_simulator_counts_bad_input_and
         )  # in force before the next
         f.msg(Stream.MEASURED, snp, MeasuredAction(interface=snp, action="Soft Sip", event_id=5), seq=1, source="nonsense")
         assert wait_until(lambda: metric(policy, "teleassist_policy_blocked_total", {"reason": "unknown_policy"}) == 1, 10.0)
-        replies = node.query(K.query_key(session_id, "optimal_action"), b"\xc1 garbage", timeout_s=5.0)
+        replies = node.query(keys.query_key(session_id, "optimal_action"), b"\xc1 garbage", timeout_s=5.0)
         assert len(replies) == 1 and msgspec.msgpack.decode(replies[0])["type"] == "robot_state"
 
     for runner in (inference, policy, simulator):
@@ -320,7 +320,7 @@ def test_the_adapters_state_subscriber_counts_bad_states_and_no_blow_comes_of_no
     assert wait_until(
         lambda: metric(adapter, "teleassist_bus_messages_received_total", {"key_expr": "teleassist/*/state"}) >= 5, 10.0
     )  # reached, 3 nonsense, 1 first
-    assert adapter.service.user.blows == 0 and metric(adapter, "teleassist_adapter_samples_total") == 0
+    assert adapter.service.source.user.blows == 0 and metric(adapter, "teleassist_adapter_samples_total") == 0
     assert metric(adapter, "teleassist_service_errors_total") == 0
 
 

@@ -17,14 +17,6 @@ from teleassist.model.assistance import Assistant
 from teleassist.model.errors import ModelError
 from teleassist.model.inference import InferenceTables
 from teleassist.model.noise import synthetic_model
-from teleassist.pipeline import parts
-from teleassist.pipeline.adapter import AdapterCore
-from teleassist.pipeline.config import SyntheticUserConfig
-from teleassist.pipeline.inference import InferenceCore
-from teleassist.pipeline.policy import PolicyCore
-from teleassist.pipeline.schedule import ScheduleConfig, ScheduledTrial, build_schedule
-from teleassist.pipeline.simulator import SimulatorCore
-from teleassist.pipeline.user import KeyboardSynth, SyntheticUserSource
 from teleassist.plugins import load_interface, play
 from teleassist.plugins.assistance import FILTER
 from teleassist.schemas import (
@@ -36,12 +28,25 @@ from teleassist.schemas import (
     SipPuffSample,
     UserModelAnnouncement,
 )
+from teleassist.services.adapter.config import SyntheticUserConfig
+from teleassist.services.adapter.core import AdapterCore
+from teleassist.services.adapter.factory import synthetic_user_model
+from teleassist.services.adapter.synthetic import KeyboardSynth, SyntheticUserSource
+from teleassist.services.inference.config import InferenceConfig
+from teleassist.services.inference.core import InferenceCore
+from teleassist.services.interfaces import served
+from teleassist.services.policy.config import PolicyConfig
+from teleassist.services.policy.core import PolicyCore
+from teleassist.services.simulator.config import SimulatorConfig
+from teleassist.services.simulator.core import SimulatorCore
+from teleassist.services.simulator.schedule import ScheduleConfig, ScheduledTrial, build_schedule
 from teleassist.synthetic import SyntheticUser
-from teleassist.task import DynamicsParams, make_trial
+from teleassist.task import make_trial
 
 MS = 1_000_000
-SNP = load_interface("sip_and_puff")
-MAPPING = parts.mapping_of(SNP, SNP.config())
+SERVED = served("sip_and_puff")
+SNP = SERVED.plugin
+MAPPING = SERVED.mapping
 MODEL = synthetic_model("paper", 0.3, 0.4, seed=3).with_ref("p/sip_and_puff/1")
 MODEL_TABLES = InferenceTables.from_model(MODEL)
 T0 = 1_700_000_000_000_000_000
@@ -115,7 +120,7 @@ def test_feeding_a_frame_gives_what_the_offline_player_gives() -> None:
 # --- synthetic user ---------------------------------------------------------------------------------
 def user(eta_ui: float = 0.0, eta_um: float = 0.0, seed: int = 7, **cfg: object) -> SyntheticUserSource:
     config = SyntheticUserConfig(eta_ui=eta_ui, eta_um=eta_um, seed=seed, **cfg)  # type: ignore[arg-type]
-    model = parts.synthetic_user_model(config, SNP, SNP.config())
+    model = synthetic_user_model(config, SERVED)
     return SyntheticUserSource.from_config(SyntheticUser.from_model(model, mapping=MAPPING), SNP, SNP.config(), "sip_and_puff", config)
 
 
@@ -168,13 +173,13 @@ def test_other_interfaces_are_driven_through_their_keyboard_emulation() -> None:
 
 # --- inference --------------------------------------------------------------------------------------
 def inference(forms: tuple[str, ...] = ("known_goal",)) -> InferenceCore:
-    core = InferenceCore(forms=list(forms), beta=1.0, participant="p")
+    core = InferenceCore(InferenceConfig(forms=list(forms), participant="p"))
     core.set_model(MODEL)
     return core
 
 
 def test_in_lockstep_a_measured_action_waits_for_its_frames_state_and_uses_that_mode() -> None:
-    core = InferenceCore(forms=["known_goal"], beta=1.0, participant="p")
+    core = InferenceCore(InferenceConfig(participant="p"))
     assert core.on_measured(measured("Soft Puff", seq=5, frame=3), 5) == []
     assert core.on_state(state(3, mode="y", a="mode_r")) == []  # no model yet
     core.on_state(state(2, mode="t"))
@@ -190,7 +195,7 @@ def test_in_lockstep_a_measured_action_waits_for_its_frames_state_and_uses_that_
 
 
 def test_on_the_wall_clock_the_latest_state_is_used_and_nothing_comes_without_model_or_state() -> None:
-    bare = InferenceCore(forms=["known_goal"], beta=1.0, participant="p")
+    bare = InferenceCore(InferenceConfig(participant="p"))
     assert bare.on_measured(measured("Soft Puff"), 0) == [] and bare.dropped == {"no_model": 1}
     core = inference()
     assert core.on_measured(measured("Soft Puff"), 0) == [] and core.dropped == {"no_state": 1}
@@ -239,7 +244,7 @@ def test_announcements_switch_the_model_only_for_the_participant() -> None:
 
 # --- policy -------------------------------------------------------------------------------------------
 def policy(name: str = "filter", **kw: object) -> PolicyCore:
-    return PolicyCore(policy=name, epsilon=0.9, mapping=MAPPING, **kw)  # type: ignore[arg-type]
+    return PolicyCore(PolicyConfig(policy=name, epsilon=0.9, **kw), mapping=MAPPING)  # type: ignore[arg-type]
 
 
 def result(m: MeasuredAction, mode: str = "x", a: str = "move_p") -> InferenceResult:
@@ -393,18 +398,8 @@ TRIAL = make_trial(turns=3, start_mode="t")  # first segment along x, starting i
 def simulator(*trials: ScheduledTrial, inter_trial_s: float = 0.0, **kw: object) -> SimulatorCore:
     schedule = list(trials) or [ScheduledTrial(1, "t1", 0, "filter", TRIAL)]
     return SimulatorCore(
-        plugin=SNP,
-        interface_config=SNP.config(),
-        instance="sip_and_puff",
-        schedule=schedule,
-        params=DynamicsParams(),
-        participant="p",
-        epsilon=0.9,
-        inter_trial_s=inter_trial_s,
-        frame_s=0.02,
-        epoch_ns=T0,
-        **kw,  # type: ignore[arg-type]
-    )
+        SimulatorConfig(participant="p", inter_trial_s=inter_trial_s, **kw), interface=SERVED, schedule=schedule, epoch_ns=T0
+    )  # type: ignore[arg-type]
 
 
 def command(

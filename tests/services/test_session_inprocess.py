@@ -11,7 +11,7 @@ from pipeline_helpers import deployment
 
 from teleassist.bus import BusConfig
 from teleassist.errors import ConfigError
-from teleassist.pipeline.session import outcome_rows, run_in_process
+from teleassist.services.inprocess import outcome_rows, run_in_process
 
 
 def session(tmp_path: Path, *, seed: int = 7, eta_um: float = 0.2, **simulator: Any) -> Any:

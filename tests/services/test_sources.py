@@ -14,12 +14,12 @@ from pipeline_helpers import Services, collect, deployment
 
 from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.errors import ConfigError
-from teleassist.pipeline.config import AdapterConfig, KeyboardSourceConfig
 from teleassist.plugins import RawSample, load_interface
-from teleassist.plugins._devices.linux import JS_EVENT_AXIS, JS_EVENT_BUTTON
+from teleassist.plugins.devices.linux import JS_EVENT_AXIS, JS_EVENT_BUTTON
 from teleassist.runtime.config import service_config
 from teleassist.schemas import MeasuredAction, SipPuffSample, Stream
-from teleassist.services.sources import KeyboardSource, terminal_keys
+from teleassist.services.adapter.config import AdapterConfig, KeyboardSourceConfig
+from teleassist.services.adapter.sources import KeyboardReader, terminal_keys
 
 
 def js(ms: int, value: int, kind: int, number: int) -> bytes:
@@ -27,12 +27,12 @@ def js(ms: int, value: int, kind: int, number: int) -> bytes:
 
 
 def test_nested_fields_come_from_flags_and_the_environment(tmp_path: Path) -> None:
-    dep = deployment(BusConfig(), "s", tmp_path, {"adapter": {"source": "replay", "replay": {"subject": "002", "speed": 2.0}}})
+    dep = deployment(BusConfig(), "s", tmp_path, {"adapter": {"source": "replay", "replay": {"config": {"subject": "002"}, "speed": 2.0}}})
     cfg = service_config(
-        dep, "adapter", AdapterConfig, environ={"TELEASSIST__ADAPTER__REPLAY__SPEED": "0"}, settings=["replay.subject=003"]
+        dep, "adapter", AdapterConfig, environ={"TELEASSIST__ADAPTER__REPLAY__SPEED": "0"}, settings=["replay.config.subject=003"]
     )
-    assert (cfg.replay.subject, cfg.replay.speed, cfg.source) == ("003", 0.0, "replay")
-    assert dep.services["adapter"]["replay"] == {"subject": "002", "speed": 2.0}  # the file's table is left as it was
+    assert (cfg.replay.config, cfg.replay.speed, cfg.source) == ({"subject": "003"}, 0.0, "replay")
+    assert dep.services["adapter"]["replay"] == {"config": {"subject": "002"}, "speed": 2.0}  # the file's table is left as it was
     with pytest.raises(ConfigError, match=r"configuration of service 'adapter': Object contains unknown field `subjekt` - at `\$.replay`"):
         service_config(dep, "adapter", AdapterConfig, environ={}, settings=["replay.subjekt=1"])
 
@@ -51,7 +51,7 @@ def test_the_adapter_reads_a_js_device_and_a_lost_device_ends_the_blow(
         probe.subscribe(Stream.MEASURED)
         probe.subscribe(Stream.RAW)
         adapter = services.start(dep, "adapter")
-        assert adapter.service.source.device == "js0"  # the first device found
+        assert adapter.service.source.reader.device == "js0"  # the first device found
         assert adapter.service.measured.wait_matched(10.0) and adapter.service.raw.wait_matched(10.0)
         os.write(writer, js(1, 1, JS_EVENT_BUTTON, 0) + js(1, 3300, JS_EVENT_AXIS, 0))  # the puff side closes, a soft puff
         got = collect(probe, lambda ms: any(isinstance(m, MeasuredAction) and m.action for m in ms), timeout_s=10.0)
@@ -87,7 +87,7 @@ def test_terminal_bytes_become_key_names() -> None:
 def test_the_keyboard_source_holds_a_repeating_key_and_releases_it_when_the_repeats_stop() -> None:
     master, slave = pty.openpty()
     snp = load_interface("sip_and_puff")
-    source = KeyboardSource(snp, snp.config(), "snp", KeyboardSourceConfig(release_ms=100.0), logging.getLogger("test"), fd=slave)
+    source = KeyboardReader(snp, snp.config(), "snp", KeyboardSourceConfig(release_ms=100.0), logging.getLogger("test"), fd=slave)
     got: list[RawSample] = []
     lock = threading.Lock()
 

@@ -13,7 +13,7 @@ import pytest
 
 from teleassist.bus import BusConfig, Node
 from teleassist.schemas import QuestionnaireResponse, SessionEvent
-from teleassist.services.study import requests as R
+from teleassist.services.study import requests
 
 from .browser import chrome, require_browser, screenshot, shots_dir
 from .conftest import SMALL, StudyProcess, Watcher, deployment
@@ -30,10 +30,10 @@ def at_last_tlx(tmp_path: Path) -> None:
     """A session of P01 waiting for the NASA-TLX of its last block, on disk and marked active."""
     s, clock = start_evaluation(tmp_path)
     for block in range(len(s.state.blocks)):
-        s.handle(R.Advance(step="block"), clock.now)
+        s.handle(requests.Advance(step="block"), clock.now)
         finish_block(s, clock)
         if block < len(s.state.blocks) - 1:
-            s.handle(R.Submit(instrument="nasa_tlx", block=block, values=[20.0] * 6, nonce=nonce()), clock.now)
+            s.handle(requests.Submit(instrument="nasa_tlx", block=block, values=[20.0] * 6, nonce=nonce()), clock.now)
     assert s.state.stage == "tlx" and s.state.block == len(s.state.blocks) - 1
     s.env.store.save(s.state)
     (tmp_path / "state" / "active").write_text("P01\n")

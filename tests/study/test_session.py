@@ -26,11 +26,12 @@ from teleassist.schemas import (
     TrialEvent,
     UserModelAnnouncement,
 )
-from teleassist.services.study import requests as R
+from teleassist.services.study import requests
 from teleassist.services.study.config import StudyConfig
+from teleassist.services.study.core import NS, Session, check_participant_id
+from teleassist.services.study.factory import build_environment
 from teleassist.services.study.plan import block_order
 from teleassist.services.study.questionnaires import SubmissionError
-from teleassist.services.study.session import NS, Environment, Session, check_participant_id
 from teleassist.services.study.state import StateStore
 
 T0 = 1_800_000_000 * NS
@@ -59,8 +60,8 @@ def small(tmp_path: Path, **over: object) -> StudyConfig:
 
 
 def new_session(tmp_path: Path, **over: object) -> tuple[Session, list]:
-    env = Environment.build(small(tmp_path, **over), "sip_and_puff", bus_session="test")
-    req = R.CreateParticipant(participant="P01", interface="sip_and_puff", nonce=nonce())
+    env = build_environment(small(tmp_path, **over), "sip_and_puff", bus_session="test")
+    req = requests.CreateParticipant(participant="P01", interface="sip_and_puff", nonce=nonce())
     return Session.create(env, req, index=0, instance="snp", now_ns=T0)
 
 
@@ -89,7 +90,7 @@ def answer_phase1(s: Session, clock: Clock, *, correct: bool = True) -> list:
         truth = f.phi(p.mode, p.target)
         wrong = next(a for a in f.interface.actions if a != truth)
         clock.now += int(0.8 * NS)
-        out += s.handle(R.Answer(prompt_id=p.prompt_id, response=truth if correct else wrong, rt_s=0.8, nonce=nonce()), clock.now)
+        out += s.handle(requests.Answer(prompt_id=p.prompt_id, response=truth if correct else wrong, rt_s=0.8, nonce=nonce()), clock.now)
     return out
 
 
@@ -124,7 +125,7 @@ def first_prompt(tmp_path: Path) -> tuple[Session, Clock]:
     """A new session with the first phase 1 prompt on screen."""
     s, _ = new_session(tmp_path)
     clock = Clock()
-    s.handle(R.Advance(step="phase1"), clock.now)
+    s.handle(requests.Advance(step="phase1"), clock.now)
     clock.run_until_prompt(s)
     return s, clock
 
@@ -136,9 +137,9 @@ def snapshot(s: Session) -> bytes:
 def to_review(tmp_path: Path, **over: object) -> tuple[Session, Clock]:
     s, _ = new_session(tmp_path, **over)
     clock = Clock()
-    s.handle(R.Advance(step="phase1"), clock.now)
+    s.handle(requests.Advance(step="phase1"), clock.now)
     answer_phase1(s, clock)
-    s.handle(R.Advance(step="phase2"), clock.now)
+    s.handle(requests.Advance(step="phase2"), clock.now)
     do_phase2(s, clock)
     return s, clock
 
@@ -171,7 +172,7 @@ def test_creation_announces_the_session_with_its_counterbalanced_block_order(tmp
 def test_phase1_shows_every_action_in_every_mode_and_passes_with_correct_answers(tmp_path: Path) -> None:
     s, _ = new_session(tmp_path)
     clock = Clock()
-    assert s.handle(R.Advance(step="phase1"), clock.now) == []
+    assert s.handle(requests.Advance(step="phase1"), clock.now) == []
     out = answer_phase1(s, clock)
     shows = [m for m in out if isinstance(m, CalibrationPrompt) and m.kind == "show"]
     ends = [m for m in out if isinstance(m, CalibrationPrompt) and m.kind == "end"]
@@ -187,14 +188,14 @@ def test_phase1_shows_every_action_in_every_mode_and_passes_with_correct_answers
 def test_a_failed_phase1_needs_a_repeat_or_an_explicit_override(tmp_path: Path) -> None:
     s, _ = new_session(tmp_path)
     clock = Clock()
-    s.handle(R.Advance(step="phase1"), clock.now)
+    s.handle(requests.Advance(step="phase1"), clock.now)
     answer_phase1(s, clock, correct=False)
     assert s.state.stage == "phase1_done" and not s.view()["phase1_check"]["passed"]
     before = snapshot(s)
     with pytest.raises(SubmissionError, match="not passed"):
-        s.handle(R.Advance(step="phase2"), clock.now)
+        s.handle(requests.Advance(step="phase2"), clock.now)
     assert snapshot(s) == before
-    s.handle(R.Advance(step="phase1"), clock.now)  # repeat: a second attempt with fresh prompt ids
+    s.handle(requests.Advance(step="phase1"), clock.now)  # repeat: a second attempt with fresh prompt ids
     assert s.state.phase1_attempt == 2 and s.state.stage == "phase1"
     answer_phase1(s, clock, correct=True)
     assert s.view()["phase1_check"]["passed"], "the check uses the latest attempt only"
@@ -207,18 +208,18 @@ def test_phase1_rejects_late_foreign_and_invalid_answers_and_changes_nothing(tmp
     before = snapshot(s)
     journal = s.env.store.journal_path("P01")
     cases = [
-        (R.Answer(prompt_id=p.prompt.prompt_id + 1, response=truth, rt_s=1.0, nonce=nonce()), clock.now, "not the one on screen"),
-        (R.Answer(prompt_id=p.prompt.prompt_id, response="Gentle Puff", rt_s=1.0, nonce=nonce()), clock.now, "not an action"),
-        (R.Answer(prompt_id=p.prompt.prompt_id, response=truth, rt_s=9.0, nonce=nonce()), clock.now, "had closed"),
-        (R.Answer(prompt_id=p.prompt.prompt_id, response=truth, rt_s=1.0, nonce=nonce()), p.closes_ns + int(0.5 * NS), "had closed"),
-        (R.Submit(instrument="nasa_tlx", block=0, values=[50.0] * 6, nonce=nonce()), clock.now, "cannot take a NASA-TLX"),
+        (requests.Answer(prompt_id=p.prompt.prompt_id + 1, response=truth, rt_s=1.0, nonce=nonce()), clock.now, "not the one on screen"),
+        (requests.Answer(prompt_id=p.prompt.prompt_id, response="Gentle Puff", rt_s=1.0, nonce=nonce()), clock.now, "not an action"),
+        (requests.Answer(prompt_id=p.prompt.prompt_id, response=truth, rt_s=9.0, nonce=nonce()), clock.now, "had closed"),
+        (requests.Answer(prompt_id=p.prompt.prompt_id, response=truth, rt_s=1.0, nonce=nonce()), p.closes_ns + int(0.5 * NS), "had closed"),
+        (requests.Submit(instrument="nasa_tlx", block=0, values=[50.0] * 6, nonce=nonce()), clock.now, "cannot take a NASA-TLX"),
     ]
     for request, at, why in cases:
         with pytest.raises(SubmissionError, match=why):
             s.handle(request, at)
         assert snapshot(s) == before
     assert not journal.exists()
-    ok = R.Answer(prompt_id=p.prompt.prompt_id, response=truth, rt_s=1.0, nonce=nonce())
+    ok = requests.Answer(prompt_id=p.prompt.prompt_id, response=truth, rt_s=1.0, nonce=nonce())
     assert any(isinstance(m, CalibrationResponse) for m in s.handle(ok, clock.now + NS))
     after = snapshot(s)
     with pytest.raises(SubmissionError, match="already received"):
@@ -242,9 +243,9 @@ def test_an_unanswered_phase1_prompt_ends_with_its_window(tmp_path: Path) -> Non
 def test_phase2_labels_samples_inside_the_window_and_requeues_unanswered_prompts(tmp_path: Path) -> None:
     s, _ = new_session(tmp_path, phase2_max_requeues=1)
     clock = Clock()
-    s.handle(R.Advance(step="phase1"), clock.now)
+    s.handle(requests.Advance(step="phase1"), clock.now)
     answer_phase1(s, clock)
-    s.handle(R.Advance(step="phase2"), clock.now)
+    s.handle(requests.Advance(step="phase2"), clock.now)
     out = clock.run_until_prompt(s)
     first = s.state.open
     # outside the window (before it opened, after it closed) and of another interface: not counted
@@ -266,9 +267,9 @@ def test_phase2_labels_samples_inside_the_window_and_requeues_unanswered_prompts
 def test_a_prompt_unanswered_too_often_is_dropped(tmp_path: Path) -> None:
     s, _ = new_session(tmp_path, phase2_max_requeues=1)
     clock = Clock()
-    s.handle(R.Advance(step="phase1"), clock.now)
+    s.handle(requests.Advance(step="phase1"), clock.now)
     answer_phase1(s, clock)
-    s.handle(R.Advance(step="phase2"), clock.now)
+    s.handle(requests.Advance(step="phase2"), clock.now)
     do_phase2(s, clock, skip={0, 4})  # the first prompt and its re-queued copy get nothing
     assert "dropped" in s.notice
     assert s.state.stage == "review" and s.review is None and "no usable sample" in s.review_error
@@ -282,10 +283,10 @@ def test_review_fits_saves_and_announces_the_model(tmp_path: Path) -> None:
     view = s.review_view()
     assert view["ok"] and len(view["p_ui_given_a"]) == 3 and len(view["p_um_given_ui"]) == 4 and view["proficiency"]["passed"]
     with pytest.raises(SubmissionError, match="save the personalised model"):
-        s.handle(R.Advance(step="evaluation"), clock.now)
-    s.handle(R.Fit(counting="per-blow"), clock.now)
+        s.handle(requests.Advance(step="evaluation"), clock.now)
+    s.handle(requests.Fit(counting="per-blow"), clock.now)
     assert s.review.model.metadata.method == "per-blow" and s.state.fit.counting == "per-blow"
-    out = s.handle(R.SaveModel(notes="pilot", nonce=nonce()), clock.now)
+    out = s.handle(requests.SaveModel(notes="pilot", nonce=nonce()), clock.now)
     (ann,) = out
     assert isinstance(ann, UserModelAnnouncement) and ann.version == "1" and ann.interface == "sip_and_puff"
     stored = ModelStore(tmp_path / "models").load("P01", "sip_and_puff")
@@ -298,14 +299,14 @@ def test_review_fits_saves_and_announces_the_model(tmp_path: Path) -> None:
 
 def start_evaluation(tmp_path: Path, **over: object) -> tuple[Session, Clock]:
     s, clock = to_review(tmp_path, **over)
-    s.handle(R.SaveModel(nonce=nonce()), clock.now)
-    s.handle(R.Advance(step="evaluation"), clock.now)
+    s.handle(requests.SaveModel(nonce=nonce()), clock.now)
+    s.handle(requests.Advance(step="evaluation"), clock.now)
     return s, clock
 
 
 def test_a_block_sets_the_condition_then_starts_each_trial_and_ends_with_the_tlx(tmp_path: Path) -> None:
     s, clock = start_evaluation(tmp_path)
-    out = s.handle(R.Advance(step="block"), clock.now)
+    out = s.handle(requests.Advance(step="block"), clock.now)
     control, start = out
     assert isinstance(control, AssistanceControl) and isinstance(start, TrialControl) and start.action == "start"
     assert control.policy == start.condition == s.state.block_order[0] and control.trial_id == start.trial_id and control.epsilon == 0.9
@@ -324,27 +325,27 @@ def test_a_block_sets_the_condition_then_starts_each_trial_and_ends_with_the_tlx
 
 def test_an_unconfirmed_start_is_reported_and_can_be_retried(tmp_path: Path) -> None:
     s, clock = start_evaluation(tmp_path)
-    first = s.handle(R.Advance(step="block"), clock.now)[1]
+    first = s.handle(requests.Advance(step="block"), clock.now)[1]
     clock.now = s.deadline()
     assert clock.now == first.t_ns or clock.now - (s.state.running.sent_ns) == 5 * NS
     assert s.tick(clock.now) == [] and "has not confirmed" in s.state.stalled
     assert s.deadline() is None
-    stop, _control, again = s.handle(R.Advance(step="retry_start"), clock.now)
+    stop, _control, again = s.handle(requests.Advance(step="retry_start"), clock.now)
     assert stop.action == "stop" and stop.trial_id == first.trial_id and again.action == "start" and again.trial_id != first.trial_id
     assert again.config == first.config and not s.state.stalled
 
 
 def test_a_trial_stopped_for_a_rerun_is_recorded_as_discarded_and_run_again(tmp_path: Path) -> None:
     s, clock = start_evaluation(tmp_path)
-    first = s.handle(R.Advance(step="block"), clock.now)[1]
+    first = s.handle(requests.Advance(step="block"), clock.now)[1]
     s.on_trial_event(TrialEvent(kind="start", trial_id=first.trial_id), clock.now)
-    (stop,) = s.handle(R.Advance(step="rerun_trial"), clock.now)
+    (stop,) = s.handle(requests.Advance(step="rerun_trial"), clock.now)
     assert stop.action == "stop" and s.state.paused
     with pytest.raises(SubmissionError, match="no trial is running"):
-        s.handle(R.Advance(step="stop_trial"), clock.now)
+        s.handle(requests.Advance(step="stop_trial"), clock.now)
     s.on_trial_event(TrialEvent(kind="end", trial_id=first.trial_id, time_s=3.0), clock.now)
     assert s.state.results[-1].discarded and s.state.slot == 0 and s.deadline() is None
-    s.handle(R.Advance(step="continue"), clock.now)
+    s.handle(requests.Advance(step="continue"), clock.now)
     clock.now = s.deadline()
     again = s.tick(clock.now)[1]
     assert again.config == first.config and again.trial_id != first.trial_id
@@ -364,7 +365,7 @@ def finish_block(s: Session, clock: Clock) -> None:
 
 def test_tlx_keeps_blanks_as_none_refuses_bad_values_and_duplicates(tmp_path: Path) -> None:
     s, clock = start_evaluation(tmp_path)
-    s.handle(R.Advance(step="block"), clock.now)
+    s.handle(requests.Advance(step="block"), clock.now)
     finish_block(s, clock)
     assert s.state.stage == "tlx"
     before = snapshot(s)
@@ -374,41 +375,46 @@ def test_tlx_keeps_blanks_as_none_refuses_bad_values_and_duplicates(tmp_path: Pa
         ([-5, 0, 0, 0, 0, 0], "not a number"),
     ]:
         with pytest.raises(SubmissionError, match=why):
-            s.handle(R.Submit(instrument="nasa_tlx", block=0, values=values, nonce=nonce()), clock.now)
+            s.handle(requests.Submit(instrument="nasa_tlx", block=0, values=values, nonce=nonce()), clock.now)
         assert snapshot(s) == before
     with pytest.raises(SubmissionError, match="for block 1, not block 2"):
-        s.handle(R.Submit(instrument="nasa_tlx", block=1, values=[0.0] * 6, nonce=nonce()), clock.now)
-    (msg,) = s.handle(R.Submit(instrument="nasa_tlx", block=0, values=[40, None, 55, 0, 100, None], nonce=nonce()), clock.now)
+        s.handle(requests.Submit(instrument="nasa_tlx", block=1, values=[0.0] * 6, nonce=nonce()), clock.now)
+    (msg,) = s.handle(requests.Submit(instrument="nasa_tlx", block=0, values=[40, None, 55, 0, 100, None], nonce=nonce()), clock.now)
     assert isinstance(msg, QuestionnaireResponse) and msg.values == [40.0, None, 55.0, 0.0, 100.0, None]
     assert msg.condition == s.state.block_order[0] and msg.block == 0
     assert s.state.stage == "evaluation" and s.state.block == 1
     with pytest.raises(SubmissionError):
-        s.handle(R.Submit(instrument="nasa_tlx", block=0, values=[1.0] * 6, nonce=nonce()), clock.now)
+        s.handle(requests.Submit(instrument="nasa_tlx", block=0, values=[1.0] * 6, nonce=nonce()), clock.now)
 
 
 def test_the_whole_evaluation_ends_with_ranking_and_likert(tmp_path: Path) -> None:
     s, clock = start_evaluation(tmp_path, tlx_weights=True)
     for block in range(3):
-        s.handle(R.Advance(step="block"), clock.now)
+        s.handle(requests.Advance(step="block"), clock.now)
         finish_block(s, clock)
-        s.handle(R.Submit(instrument="nasa_tlx", block=block, values=[10.0] * 6, nonce=nonce()), clock.now)
+        s.handle(requests.Submit(instrument="nasa_tlx", block=block, values=[10.0] * 6, nonce=nonce()), clock.now)
     assert s.state.stage == "tlx_weights"
     with pytest.raises(SubmissionError, match="neither of the two"):
-        s.handle(R.Submit(instrument="nasa_tlx_weights", answers=["effort"] * 15, nonce=nonce()), clock.now)
+        s.handle(requests.Submit(instrument="nasa_tlx_weights", answers=["effort"] * 15, nonce=nonce()), clock.now)
     pairs = s.view()["questionnaire"]["pairs"]
-    (w,) = s.handle(R.Submit(instrument="nasa_tlx_weights", answers=[a["id"] for a, _ in pairs], nonce=nonce()), clock.now)
+    (w,) = s.handle(requests.Submit(instrument="nasa_tlx_weights", answers=[a["id"] for a, _ in pairs], nonce=nonce()), clock.now)
     assert w.instrument == "nasa_tlx_weights" and len(w.answers) == 15
     conditions = ["corrective", "filter", "none"]
     with pytest.raises(SubmissionError, match="exactly once"):
-        s.handle(R.Submit(instrument="ranking", orders=[["corrective", "corrective", "none"]] + [conditions] * 3, nonce=nonce()), clock.now)
-    (rank,) = s.handle(R.Submit(instrument="ranking", orders=[conditions, [], conditions, conditions[::-1]], nonce=nonce()), clock.now)
+        s.handle(
+            requests.Submit(instrument="ranking", orders=[["corrective", "corrective", "none"]] + [conditions] * 3, nonce=nonce()),
+            clock.now,
+        )
+    (rank,) = s.handle(
+        requests.Submit(instrument="ranking", orders=[conditions, [], conditions, conditions[::-1]], nonce=nonce()), clock.now
+    )
     assert rank.answers == ["corrective>filter>none", "", "corrective>filter>none", "none>filter>corrective"]
     n = len(s.view()["questionnaire"]["likert_items"])
     with pytest.raises(SubmissionError, match="whole number from 1 to 7"):
-        s.handle(R.Submit(instrument="likert", values=[8.0] + [4.0] * (n - 1), nonce=nonce()), clock.now)
+        s.handle(requests.Submit(instrument="likert", values=[8.0] + [4.0] * (n - 1), nonce=nonce()), clock.now)
     with pytest.raises(SubmissionError, match="whole number"):
-        s.handle(R.Submit(instrument="likert", values=[2.5] + [4.0] * (n - 1), nonce=nonce()), clock.now)
-    likert, end = s.handle(R.Submit(instrument="likert", values=[None] + [7.0] * (n - 1), nonce=nonce()), clock.now)
+        s.handle(requests.Submit(instrument="likert", values=[2.5] + [4.0] * (n - 1), nonce=nonce()), clock.now)
+    likert, end = s.handle(requests.Submit(instrument="likert", values=[None] + [7.0] * (n - 1), nonce=nonce()), clock.now)
     assert likert.values[0] is None and likert.values[1] == 7.0 and isinstance(end, SessionEvent) and end.kind == "end"
     assert s.state.stage == "done"
 
@@ -428,19 +434,19 @@ def test_resume_reasks_an_interrupted_prompt_under_a_new_id(tmp_path: Path) -> N
     head = restored.state.queue[0]
     assert (head.mode, head.target) == (interrupted.mode, interrupted.target) and head.prompt_id > interrupted.prompt_id
     assert len(restored.state.queue) == queued + 1 and restored.state.paused and restored.deadline() is None
-    restored.handle(R.Advance(step="continue"), clock.now)
+    restored.handle(requests.Advance(step="continue"), clock.now)
     assert restored.deadline() is not None
 
 
 def test_resume_stops_an_interrupted_trial_and_runs_its_slot_again(tmp_path: Path) -> None:
     s, clock = start_evaluation(tmp_path)
-    first = s.handle(R.Advance(step="block"), clock.now)[1]
+    first = s.handle(requests.Advance(step="block"), clock.now)[1]
     s.env.store.save(s.state)
     restored = Session(StateStore(tmp_path / "state").load("P01"), s.env)
     stop, event = restored.resume(clock.now)
     assert isinstance(stop, TrialControl) and stop.action == "stop" and stop.trial_id == first.trial_id and event.kind == "resume"
     assert not restored.state.block_running and restored.state.slot == 0 and restored.state.resumes == 1
-    again = restored.handle(R.Advance(step="block"), clock.now)[1]
+    again = restored.handle(requests.Advance(step="block"), clock.now)[1]
     assert again.config == first.config and again.trial_id != first.trial_id
 
 
@@ -490,7 +496,7 @@ def test_the_2020_configurations_fill_each_condition_s_blocks_in_index_order(arg
     for b in blocks:
         assert all(recorded[t.index] == b.condition for t in b.trials)
         assert [t.index for t in b.trials] == sorted(t.index for t in b.trials)
-    with pytest.raises(ConfigError, match="the plan needs"):
+    with pytest.raises(ConfigError, match="the blocks need"):
         plan_blocks(order, trials_per_block=7, source="argallab-2020", seed=0, participant_index=0)
 
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import msgspec
 
-from teleassist.pipeline import parts
-from teleassist.pipeline.config import SimulatorConfig
 from teleassist.runtime.config import DeploymentConfig
 from teleassist.schemas import RobotState, SessionEvent, TrialControl, TrialEvent
+from teleassist.services.simulator.config import SimulatorConfig
+from teleassist.services.simulator.factory import build_simulator
 from teleassist.task.trial import make_trial
 
 T0 = 1_800_000_000_000_000_000
@@ -15,7 +15,7 @@ T0 = 1_800_000_000_000_000_000
 
 def core():
     cfg = msgspec.convert({"clock": "wall", "inter_trial_s": 0.1, "schedule": {"trials": "study"}}, SimulatorConfig)
-    return parts.simulator(cfg, DeploymentConfig(), epoch_ns=T0)
+    return build_simulator(cfg, DeploymentConfig(), epoch_ns=T0)
 
 
 def run(sim, seconds: float) -> list:

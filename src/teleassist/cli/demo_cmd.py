@@ -37,10 +37,10 @@ def _add(parser: argparse.ArgumentParser) -> None:
 
 def scheduled_trials(deployment: DeploymentConfig) -> int | None:
     """How many trials the deployment's simulator will run (None: no single simulator, or a repeating schedule)."""
-    from teleassist.pipeline.config import SimulatorConfig
-    from teleassist.pipeline.schedule import block_order
-    from teleassist.pipeline.session import instances_of
     from teleassist.runtime.config import service_config
+    from teleassist.services.inprocess import instances_of
+    from teleassist.services.simulator.config import SimulatorConfig
+    from teleassist.services.simulator.schedule import block_order
 
     simulators = instances_of(deployment, "simulator")
     if len(simulators) != 1:

@@ -26,15 +26,14 @@ def _run(args: argparse.Namespace) -> int:
 
     from teleassist.bus import signals
     from teleassist.errors import UsageError
-    from teleassist.schemas import Stream, decoder
-    from teleassist.schemas import keys as K
+    from teleassist.schemas import Stream, decoder, keys
 
     if args.count is not None and args.count <= 0:
         raise UsageError("--count must be positive")
     dep = bus_tool.deployment(args)
     stream = Stream(args.stream)
-    session = "*" if args.all_sessions else K.check_segment(dep.session, "session id")
-    key = f"{K.ROOT}/{session}/{stream.value}/{K.check_segment(args.name, 'name') if args.name else '**'}"
+    session = "*" if args.all_sessions else keys.check_segment(dep.session, "session id")
+    key = f"{keys.ROOT}/{session}/{stream.value}/{keys.check_segment(args.name, 'name') if args.name else '**'}"
     dec = decoder(stream)
     enc = msgspec.json.Encoder()
     done = threading.Event()

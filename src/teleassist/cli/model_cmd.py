@@ -58,6 +58,9 @@ def _fit_flags(p: argparse.ArgumentParser) -> None:
 
 
 def _add(parser: argparse.ArgumentParser) -> None:
+    from teleassist.plugins import available
+
+    formats = available("model_format")
     sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
 
     p = sub.add_parser("list", help="list the participants, interfaces and versions in the store")
@@ -69,16 +72,17 @@ def _add(parser: argparse.ArgumentParser) -> None:
     _store_flag(p)
 
     p = sub.add_parser("import", help="import fitted models of an earlier study into the store")
-    p.add_argument("format", choices=["argallab-2020"], help="source format")
+    p.add_argument("format", choices=formats, help=f"source format, an installed model format: {', '.join(formats)}")
     p.add_argument("src", type=Path, metavar="SRC", help="a model file, a folder of <subject>.json, or a study folder with models/")
     p.add_argument("--participant", metavar="ID", help="store under this id (default: the file's subject id; only for a single file)")
     _store_flag(p)
 
     p = sub.add_parser("fit", help="fit a model from calibration recordings, report data quality and proficiency, and store it")
     fit = p.add_subparsers(dest="format", metavar="FORMAT", required=True)
-    q = fit.add_parser("argallab-2020", help="a 2020-study calibration folder (calibration/<sid>/ with p_ui_given_a/ and p_um_given_ui/)")
-    q.add_argument("src", type=Path, metavar="FOLDER")
-    _fit_flags(q)
+    for name in formats:
+        q = fit.add_parser(name, help=f"a participant's calibration recordings in the {name} format")
+        q.add_argument("src", type=Path, metavar="FOLDER")
+        _fit_flags(q)
     q = fit.add_parser("messages", help="a JSON-lines file of CalibrationPrompt / CalibrationResponse messages")
     q.add_argument("src", type=Path, metavar="FILE")
     q.add_argument("--interface", default="sip_and_puff", help="interface type (default sip_and_puff)")
@@ -100,7 +104,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
     p.add_argument("-f", "--force", action="store_true", help="overwrite files that differ (default: refuse)")
     _store_flag(p)
 
-    p = sub.add_parser("check", help="validate model files (teleassist or 2020-study format)")
+    p = sub.add_parser("check", help="validate model files (teleassist's format or an installed model format)")
     p.add_argument("files", nargs="+", type=Path, metavar="FILE")
 
     p = sub.add_parser("synth", help="store a synthetic model for simulation or demos")
@@ -120,10 +124,10 @@ def _store(args: argparse.Namespace) -> ModelStore:
 
 def _model(ref: str, args: argparse.Namespace) -> tuple[UserModel, str]:
     """A model by file path or store ref, with a label for it."""
-    from teleassist.studies.argallab2020.models import read_any_model
+    from teleassist.plugins import read_model_file
 
     if os.path.isfile(ref):
-        return read_any_model(ref), ref
+        return read_model_file(ref), ref
     stored = _store(args).resolve(ref)
     return _store(args).load(stored.participant, stored.interface, stored.version), stored.ref
 
@@ -225,7 +229,7 @@ def _save(args: argparse.Namespace, model: UserModel, *, make_current: bool = Tr
 def _import(args: argparse.Namespace) -> int:
     from teleassist.errors import UsageError
     from teleassist.model.errors import DataError
-    from teleassist.studies.argallab2020.models import read_study_model
+    from teleassist.plugins import load_model_format
 
     src: Path = args.src
     if src.is_dir():
@@ -237,8 +241,9 @@ def _import(args: argparse.Namespace) -> int:
             raise UsageError("--participant applies to a single model file, not a folder")
     else:
         files = [src]
+    fmt = load_model_format(args.format)
     for path in files:
-        _save(args, read_study_model(path, participant=args.participant))
+        _save(args, fmt.read_model(path, participant=args.participant))
     return 0
 
 
@@ -247,16 +252,13 @@ def _fit(args: argparse.Namespace) -> int:
     from teleassist.model.user_model import compare_models
 
     options = FitOptions(counting=args.counting, deadband=args.deadband, smoothing=args.smoothing, smooth_on=args.smooth_on)
-    if args.format == "argallab-2020":
-        from teleassist.model.vocabulary import SNP_POINT_ROBOT
-        from teleassist.studies.argallab2020.calibration import read_calibration
-
-        recording = read_calibration(args.src)
-        mapping: ControlMapping = SNP_POINT_ROBOT
-        internal, distortion = recording.internal, recording.distortion
-        source = {"recording": str(args.src), **{f"sha256:{k}": v for k, v in recording.files.items()}}
-    else:
+    if args.format == "messages":
         internal, distortion, mapping, source = _read_messages(args)
+    else:
+        from teleassist.plugins import load_model_format
+
+        recording = load_model_format(args.format).read_calibration(args.src)
+        mapping, internal, distortion, source = recording.mapping, recording.internal, recording.distortion, recording.source
     result = fit_model(args.participant, mapping, internal, distortion, options, source=source, threshold=args.threshold, notes=args.notes)
     print("\n".join(result.quality.lines()))
     print(result.proficiency.line())
@@ -356,12 +358,12 @@ def _export(args: argparse.Namespace) -> int:
 
 def _check(args: argparse.Namespace) -> int:
     from teleassist.errors import TeleassistError
-    from teleassist.studies.argallab2020.models import read_any_model
+    from teleassist.plugins import read_model_file
 
     bad = 0
     for path in args.files:
         try:
-            model = read_any_model(path)
+            model = read_model_file(path)
             print(f"{path}: ok ({model.participant}, {model.interface}/{model.task}, {model.metadata.method})")
         except TeleassistError as exc:
             bad += 1

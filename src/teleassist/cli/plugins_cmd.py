@@ -10,13 +10,14 @@ from pathlib import Path
 from typing import Any
 
 from teleassist.cli import Command
-from teleassist.errors import ConfigError, UsageError
+from teleassist.errors import ConfigError
+from teleassist.plugins import PLUGIN_GROUPS
 
 
 def _add(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
     ls = sub.add_parser("list", help="every installed interface and assistance plugin with its package, version and load status")
-    ls.add_argument("--kind", choices=("interface", "assistance"), default=None, help="only this kind (default: all kinds)")
+    ls.add_argument("--kind", choices=tuple(PLUGIN_GROUPS), default=None, help="only this kind (default: all kinds)")
     ls.add_argument("--json", action="store_true", help="one JSON object per plugin instead of a table (default: table)")
     new = sub.add_parser("new", help="scaffold a separate installable package for a new interface")
     new.add_argument("name", metavar="NAME", help="interface name: a-z, 0-9 and _, starting with a letter")
@@ -32,23 +33,26 @@ def _add(parser: argparse.ArgumentParser) -> None:
         "--source",
         required=True,
         metavar="SOURCE",
-        help="argallab-2020[:SUBJECT]: the 2020 study's raw calibration recordings (default subject: all)",
+        help="an installed replay source (`teleassist plugins list --kind replay`), e.g. argallab-2020",
     )
+    play.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="one field of the replay source's configuration, e.g. subject=003 (repeatable; default: its defaults)",
+    )
+    play.add_argument("--lake", type=Path, default=Path("lake"), metavar="DIR", help="the lake, for sources that read one (default ./lake)")
     play.add_argument(
         "--config",
         type=Path,
         metavar="FILE",
         help="interface configuration, TOML or JSON (default: the plugin's defaults, the study's thresholds)",
     )
-    play.add_argument(
-        "--agreement",
-        action="store_true",
-        help="compare with the labels the study logged instead of printing measured actions (default: print JSON lines)",
-    )
     play.add_argument("--limit", type=int, default=0, metavar="N", help="print at most N measured actions (default: 0 = all)")
 
 
-def _read_config(path: Path | None) -> dict[str, Any] | None:
+def read_config(path: Path | None) -> dict[str, Any] | None:
     if path is None:
         return None
     try:
@@ -106,7 +110,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _new(args: argparse.Namespace) -> int:
-    from teleassist.plugins._scaffold import scaffold
+    from teleassist.plugins import scaffold
 
     files = scaffold(args.name, args.dir, force=args.force)
     for f in files:
@@ -127,59 +131,32 @@ def _check(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def _sources(spec: str) -> tuple[Path, list[str]]:
-    from teleassist.studies.argallab2020 import fixture_pack
-    from teleassist.studies.argallab2020.raw import subjects
-
-    kind, _, subject = spec.partition(":")
-    if kind != "argallab-2020":
-        raise UsageError(f"unknown raw source {spec!r}; known: argallab-2020[:SUBJECT] (the lake source is not written yet)")
-    pack = fixture_pack()
-    if pack is None:
-        raise UsageError("the argallab-2020 fixture pack was not found: set TELEASSIST_ARGALLAB_2020 to its folder")
-    found = subjects(pack)
-    if subject and subject not in found:
-        raise UsageError(f"no raw calibration recording for subject {subject!r}; the pack has {', '.join(found) or 'none'}")
-    return pack, [subject] if subject else found
-
-
 def _play(args: argparse.Namespace) -> int:
     import msgspec
 
-    from teleassist.plugins import Argallab2020Calibration, load_interface, play
+    from teleassist.plugins import load_interface, load_replay_source, play, validated_config
+    from teleassist.runtime.config import parse_value
 
-    pack, subjects = _sources(args.source)
-    config = _read_config(args.config)
-    if args.agreement:
-        from teleassist.studies.argallab2020.agreement import subject_agreement
-
-        total = {"after": [0, 0], "before": [0, 0]}
-        print("subject  stream  logged  paired  agreed  percent  slips")
-        for sid in subjects:
-            r = subject_agreement(pack, sid, config=config, interface=args.name)
-            for s in (r.after, r.before):
-                total[s.stream][0] += s.agreed
-                total[s.stream][1] += s.logged
-                print(f"{sid:7}  {s.stream:6}  {s.logged:6}  {s.paired:6}  {s.agreed:6}  {s.percent:7.3f}  {s.slips:5}")
-                for m in s.mismatches[:10]:
-                    print(f"    t={m.t_s:.4f}s logged {m.logged!r} ours {m.ours!r}" + (" (pairing slip)" if m.slip else ""))
-            print(f"    {r.raw} raw samples; {r.on_boundary} on a band edge; the two logged streams differ by {r.recording_gaps} rows")
-        (aa, al), (ba, bl) = total["after"], total["before"]
-        print(
-            f"agreement: after {aa} of {al} labels ({100 * aa / max(al, 1):.3f}%), before {ba} of {bl} labels ({100 * ba / max(bl, 1):.3f}%)"
-        )
-        return 0
+    source = load_replay_source(args.source)
+    settings: dict[str, Any] = {}
+    for setting in args.set:
+        field, sep, raw = setting.partition("=")
+        if not sep or not field.strip():
+            raise ConfigError(f"--set expects FIELD=VALUE, got {setting!r}")
+        settings[field.strip()] = parse_value(raw.strip())
+    recording = source.open(
+        config=validated_config(source.config_type, settings, f"replay source {args.source!r}"), instance=args.name, lake=args.lake
+    )
     plugin = load_interface(args.name)
+    disc = plugin.discretiser(config=plugin.config(read_config(args.config)))
     encoder = msgspec.json.Encoder()
     printed = 0
-    for sid in subjects:
-        disc = plugin.discretiser(config=plugin.config(config))
-        for played in play(Argallab2020Calibration(pack, sid, instance=args.name).samples(), disc):
-            for action in played.actions:
-                sys.stdout.write(encoder.encode(action).decode() + "\n")
-                printed += 1
-                if args.limit and printed >= args.limit:
-                    return 0
+    for played in play(recording.samples(), disc):
+        for action in played.actions:
+            sys.stdout.write(encoder.encode(action).decode() + "\n")
+            printed += 1
+            if args.limit and printed >= args.limit:
+                return 0
     return 0
 
 

@@ -45,12 +45,12 @@ def _run(args: argparse.Namespace) -> int:
     from teleassist.runtime import logs
     from teleassist.runtime.router import router_config, run_router
     from teleassist.runtime.supervisor import die_with_parent
-    from teleassist.schemas import keys as K
+    from teleassist.schemas import keys
 
     die_with_parent()
     for value, what in ((args.session, "session id"), (args.instance, "instance")):
         try:
-            K.check_segment(value, what)
+            keys.check_segment(value, what)
         except ValueError as exc:
             raise UsageError(str(exc)) from None
     conf = router_config(args.config, listen=args.listen)

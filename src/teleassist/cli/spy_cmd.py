@@ -25,7 +25,7 @@ def _run(args: argparse.Namespace) -> int:
 
     from teleassist.bus.spy import Spy, render
     from teleassist.errors import UsageError
-    from teleassist.schemas import keys as K
+    from teleassist.schemas import keys
 
     if args.json and not args.once:
         raise UsageError("--json needs --once")
@@ -36,7 +36,7 @@ def _run(args: argparse.Namespace) -> int:
     spy = Spy()
     lock = threading.Lock()
     with bus_tool.node(args, "spy", dep) as node:
-        sub = node.subscribe_raw(K.pattern(None if args.all_sessions else dep.session))
+        sub = node.subscribe_raw(keys.pattern(None if args.all_sessions else dep.session))
 
         def read() -> None:
             while batch := sub.recv_batch():

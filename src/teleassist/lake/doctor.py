@@ -26,7 +26,7 @@ from teleassist.lake.compact import STAGING_DIR, clean_staging
 from teleassist.lake.ingest import SegmentLander, pending_segments, wal_dir, writers
 from teleassist.lake.locks import WriterLock, partition_lock
 from teleassist.lake.tables import DATASETS, partitions
-from teleassist.schemas import keys as K
+from teleassist.schemas import keys
 
 
 class Finding(msgspec.Struct, kw_only=True):
@@ -146,7 +146,7 @@ def examine(lake: Path, *, dry_run: bool = False) -> DoctorReport:
                 report.findings.append(Finding(path=str(entry), problem="not a session=<id> partition folder", action="none"))
                 continue
             try:
-                K.check_segment(entry.name.split("=", 1)[1], "session id")
+                keys.check_segment(entry.name.split("=", 1)[1], "session id")
             except ValueError as exc:
                 report.findings.append(Finding(path=str(entry), problem=str(exc), action="none"))
                 continue

@@ -38,8 +38,7 @@ from teleassist.lake.compact import compacted_names
 from teleassist.lake.locks import partition_lock
 from teleassist.lake.tables import GAPS, GAPS_SCHEMA, REJECTED, REJECTED_SCHEMA, UNKNOWN_SESSION, partition, table
 from teleassist.lake.wal import SegmentRead, read_segment, segments
-from teleassist.schemas import SCHEMA_VERSION, STREAM_TYPES, Header, Stream, decoder
-from teleassist.schemas import keys as K
+from teleassist.schemas import SCHEMA_VERSION, STREAM_TYPES, Header, Stream, decoder, keys
 
 STATE_FILE = "state.json"
 _CHUNK_ROWS = 10_000
@@ -47,7 +46,7 @@ _CHUNK_ROWS = 10_000
 
 
 def wal_dir(lake: Path, writer: str) -> Path:
-    return Path(lake) / layout.WAL_DIR / K.check_segment(writer, "writer")
+    return Path(lake) / layout.WAL_DIR / keys.check_segment(writer, "writer")
 
 
 @dataclass
@@ -80,7 +79,7 @@ class SegmentLander:
 
     def __init__(self, lake: Path, writer: str, *, compression: str = "zstd") -> None:
         self.lake = Path(lake)
-        self.writer = K.check_segment(writer, "writer")
+        self.writer = keys.check_segment(writer, "writer")
         self.dir = wal_dir(lake, writer)
         self.compression = compression
         self._decoders = {s: decoder(s) for s in Stream}
@@ -108,8 +107,8 @@ class SegmentLander:
         p = self._keys.get(key)
         if p is None:
             try:
-                session, stream, _ = K.parse(key)
-                K.check_segment(session, "session id")
+                session, stream, _ = keys.parse(key)
+                keys.check_segment(session, "session id")
                 p = _Parsed(session, stream, decoder=self._decoders[stream])
             except ValueError as exc:
                 p = _Parsed(_session_guess(key), None, str(exc))
@@ -202,7 +201,7 @@ class SegmentLander:
 def _session_guess(key: str) -> str:
     parts = key.split("/")
     try:
-        return K.check_segment(parts[1], "session id") if len(parts) > 1 else UNKNOWN_SESSION
+        return keys.check_segment(parts[1], "session id") if len(parts) > 1 else UNKNOWN_SESSION
     except ValueError:
         return UNKNOWN_SESSION
 

@@ -22,8 +22,7 @@ import re
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from teleassist.schemas import Stream
-from teleassist.schemas import keys as K
+from teleassist.schemas import Stream, keys
 
 WAL_DIR = "_wal"
 QUARANTINE_DIR = "_quarantine"
@@ -36,7 +35,7 @@ def stream_dir(lake: Path, stream: Stream | str) -> Path:
 
 def partition_name(session: str) -> str:
     """``session=<id>``; an id is a plain segment, never a pattern (an empty or wildcard id is refused)."""
-    return f"session={K.check_segment(session, 'session id')}"
+    return f"session={keys.check_segment(session, 'session id')}"
 
 
 def partition_glob(session: str | None = None) -> str:
@@ -55,7 +54,7 @@ def partition_dir(lake: Path, stream: Stream | str, session: str) -> Path:
 
 def part_name(first_t_ns: int, writer: str, n: int) -> str:
     """File name of one part; sorting names sorts parts by time within a writer."""
-    return f"part-{first_t_ns:019d}-{K.check_segment(writer, 'writer')}-{n:06d}.parquet"
+    return f"part-{first_t_ns:019d}-{keys.check_segment(writer, 'writer')}-{n:06d}.parquet"
 
 
 def glob(lake: Path, stream: Stream | str) -> str:

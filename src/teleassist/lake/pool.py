@@ -38,8 +38,7 @@ from urllib.parse import urlparse
 
 from teleassist.errors import TeleassistError, UsageError
 from teleassist.lake import layout
-from teleassist.schemas import Stream
-from teleassist.schemas import keys as K
+from teleassist.schemas import Stream, keys
 
 if TYPE_CHECKING:
     import duckdb
@@ -134,7 +133,7 @@ def push(lake: Path, url: str, *, site: str, settings: S3Settings, dry_run: bool
     import pyarrow.parquet as pq
     from pyarrow import fs
 
-    K.check_segment(site, "site")
+    keys.check_segment(site, "site")
     if not Path(lake).is_dir():
         raise UsageError(f"lake folder {lake} does not exist")
     pool = PoolUrl.parse(url)
@@ -272,9 +271,9 @@ def _arrow_views(con: duckdb.DuckDBPyConnection, pool: PoolUrl, settings: S3Sett
         paths = [f for f in files if layout.is_part(Path(f)) and _stream_of(f[base:]) == stream.value]
         if not paths:
             continue
-        keys = pa.schema([("site", pa.string()), ("session", pa.string())])
-        schema = pa.unify_schemas([*(pq.read_schema(p, filesystem=s3) for p in paths), keys])
-        partitioning = ds.partitioning(keys, flavor="hive")
+        hive = pa.schema([("site", pa.string()), ("session", pa.string())])
+        schema = pa.unify_schemas([*(pq.read_schema(p, filesystem=s3) for p in paths), hive])
+        partitioning = ds.partitioning(hive, flavor="hive")
         dataset = ds.dataset(
             paths, schema=schema, filesystem=s3, format="parquet", partitioning=partitioning, partition_base_dir=pool.path()
         )

@@ -37,8 +37,7 @@ import msgspec
 from teleassist.bus import Node, Publisher, RawPublisher
 from teleassist.errors import UsageError
 from teleassist.lake import reader
-from teleassist.schemas import STREAM_TYPES, Header, Stream, encode
-from teleassist.schemas import keys as K
+from teleassist.schemas import STREAM_TYPES, Header, Stream, encode, keys
 
 
 class ReplayOptions(msgspec.Struct, kw_only=True, frozen=True):
@@ -72,7 +71,7 @@ class ReplayOptions(msgspec.Struct, kw_only=True, frozen=True):
             raise UsageError("--end must not be before --start")
         if self.as_session is not None:
             try:
-                K.check_segment(self.as_session, "session id")
+                keys.check_segment(self.as_session, "session id")
             except ValueError as exc:
                 raise UsageError(str(exc)) from None
         for stream, name, _ in self.overrides:
@@ -124,16 +123,18 @@ DEFAULT_EXCLUDED = (Stream.HEARTBEAT,)
 class _Sink:
     """Publishes one logged message the configured way, on publishers declared up front."""
 
-    def __init__(self, node: Node, keys: list[str], target: str, restamp: bool, overrides: tuple[tuple[Stream, str, Any], ...]) -> None:
+    def __init__(
+        self, node: Node, key_exprs: list[str], target: str, restamp: bool, overrides: tuple[tuple[Stream, str, Any], ...]
+    ) -> None:
         self.target = target
         self.restamp = restamp
         self.override = _overrider(overrides)
         self.pubs: dict[str, Publisher[Header] | RawPublisher] = {}
         self.streams: dict[str, Stream] = {}
-        for k in keys:
-            _, stream, name = K.parse(k)
+        for k in key_exprs:
+            _, stream, name = keys.parse(k)
             self.streams[k] = stream
-            self.pubs[k] = node.publisher(stream, name, session=target) if restamp else node.raw_publisher(K.key(target, stream, name))
+            self.pubs[k] = node.publisher(stream, name, session=target) if restamp else node.raw_publisher(keys.key(target, stream, name))
 
     def send(self, key: str, msg: Header) -> None:
         msg = self.override(self.streams[key], msg)
@@ -151,9 +152,9 @@ def replay(node: Node, lake: Path, opts: ReplayOptions, *, on_message: Callable[
     first, last = reader.span(lake, opts.session, streams)
     start_ns = first + int(opts.start_s * 1e9)
     end_ns = last if opts.end_s is None else min(last, first + int(opts.end_s * 1e9))
-    keys = sorted({k for s in streams for k in reader.keys(lake, opts.session, s, start_ns, end_ns)})
-    sink = _Sink(node, keys, opts.as_session or opts.session, opts.restamp, opts.overrides)
-    stats = ReplayStats(keys=len(keys))
+    key_exprs = sorted({k for s in streams for k in reader.keys(lake, opts.session, s, start_ns, end_ns)})
+    sink = _Sink(node, key_exprs, opts.as_session or opts.session, opts.restamp, opts.overrides)
+    stats = ReplayStats(keys=len(key_exprs))
     deadline = time.monotonic() + opts.wait_matched_s
     for k, pub in sink.pubs.items():
         if not pub.wait_matched(max(0.0, deadline - time.monotonic())):

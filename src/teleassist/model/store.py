@@ -26,6 +26,7 @@ A file is checked against its folder when it is loaded.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 from collections.abc import Iterator, Mapping
@@ -38,6 +39,7 @@ from teleassist.lake.layout import fsync_path, write_atomic
 from teleassist.model.errors import StoreError
 from teleassist.model.user_model import PARTICIPANT_PATTERN, UserModel, load_model
 from teleassist.model.vocabulary import ControlMapping
+from teleassist.schemas import UserModelAnnouncement
 
 DEFAULT_STORE_ENV = "TELEASSIST_MODEL_STORE"
 DEFAULT_STORE = Path(".teleassist") / "models"
@@ -49,6 +51,14 @@ _NAME = re.compile(PARTICIPANT_PATTERN)
 
 def default_store() -> Path:
     return Path(os.environ.get(DEFAULT_STORE_ENV) or DEFAULT_STORE)
+
+
+def store_beside(lake: Path, configured: str = "") -> Path:
+    """A service's model store: the configured folder, else ``$TELEASSIST_MODEL_STORE``, else ``.teleassist/models`` beside the lake."""
+    if configured:
+        return Path(configured)
+    env = os.environ.get(DEFAULT_STORE_ENV)
+    return Path(env) if env else lake.resolve().parent / DEFAULT_STORE
 
 
 @dataclass(frozen=True)
@@ -63,6 +73,18 @@ class StoredModel:
     @property
     def ref(self) -> str:
         return f"{self.participant}/{self.interface}/{self.version}"
+
+    def announcement(self, *, origin_ns: int = 0) -> UserModelAnnouncement:
+        """The bus message that this version is in use: the file as stored, so every subscriber loads the same bytes."""
+        data = self.path.read_bytes()
+        return UserModelAnnouncement(
+            participant=self.participant,
+            interface=self.interface,
+            version=str(self.version),
+            digest=hashlib.sha256(data).hexdigest(),
+            model_json=data.decode(),
+            origin_ns=origin_ns,
+        )
 
 
 class ModelStore:

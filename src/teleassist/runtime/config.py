@@ -33,11 +33,20 @@ import msgspec
 
 from teleassist.bus.config import BusConfig
 from teleassist.errors import ConfigError
-from teleassist.schemas import keys as K
+from teleassist.schemas import keys
 
 S = TypeVar("S", bound=msgspec.Struct)
 
 ENV_PREFIX = "TELEASSIST_"
+
+Seconds = Annotated[float, msgspec.Meta(ge=0.0, le=3600.0, description="A duration in seconds.")]
+Range = Annotated[tuple[float, float], msgspec.Meta(description="A (low, high) range, drawn uniformly.")]
+Probability = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
+InputAge = Annotated[
+    float,
+    msgspec.Meta(gt=0.0, le=10.0, description="Wall clock: how old (since its raw sample) input may be when it is acted on, seconds."),
+]
+"""Field types the services' configurations share."""
 
 
 class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
@@ -67,9 +76,9 @@ class DeploymentConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True)
 
     def __post_init__(self) -> None:
         try:
-            K.check_segment(self.session, "session id")
+            keys.check_segment(self.session, "session id")
             for name in self.services:
-                K.check_segment(name, "service instance name")
+                keys.check_segment(name, "service instance name")
         except ValueError as exc:
             raise msgspec.ValidationError(str(exc)) from None
 

@@ -24,8 +24,7 @@ import zenoh
 from teleassist.bus.config import BusConfig
 from teleassist.errors import TeleassistError
 from teleassist.runtime.router import ROUTER_KIND, zenoh_reason
-from teleassist.schemas import Heartbeat, Stream, decoder
-from teleassist.schemas import keys as K
+from teleassist.schemas import Heartbeat, Stream, decoder, keys
 
 
 @dataclass(frozen=True)
@@ -57,7 +56,7 @@ class Health:
 def check(bus: BusConfig, session: str, instances: Sequence[str], *, timeout_s: float = 2.0) -> list[Health]:
     """The health of each instance of ``session``, waiting at most ``timeout_s`` for heartbeats."""
     for name in (session, *instances):
-        K.check_segment(name, "session id or instance")
+        keys.check_segment(name, "session id or instance")
     try:
         zs = zenoh.open(bus.zenoh())
     except zenoh.ZError as exc:
@@ -66,7 +65,7 @@ def check(bus: BusConfig, session: str, instances: Sequence[str], *, timeout_s: 
         ) from None
     try:
         kinds: dict[str, str] = {}
-        for reply in zs.liveliness().get(K.alive_pattern(session), timeout=min(timeout_s, 1.0)):
+        for reply in zs.liveliness().get(keys.alive_pattern(session), timeout=min(timeout_s, 1.0)):
             if reply.ok is not None:
                 *_, kind, instance = str(reply.ok.key_expr).split("/")
                 kinds[instance] = kind
@@ -74,7 +73,7 @@ def check(bus: BusConfig, session: str, instances: Sequence[str], *, timeout_s: 
         beats: dict[str, Heartbeat] = {}
         if waiting:
             dec = decoder(Stream.HEARTBEAT)
-            with zs.declare_subscriber(K.pattern(session, Stream.HEARTBEAT), zenoh.handlers.FifoChannel(1024)) as sub:
+            with zs.declare_subscriber(keys.pattern(session, Stream.HEARTBEAT), zenoh.handlers.FifoChannel(1024)) as sub:
                 deadline = time.monotonic() + timeout_s
                 while waiting and time.monotonic() < deadline:
                     sample = sub.try_recv()

@@ -98,14 +98,14 @@ class _ClientProbe:
         import zenoh
 
         from teleassist.bus import Node
-        from teleassist.schemas import keys as K
+        from teleassist.schemas import keys
 
         if self.node is None:
             try:
                 self.node = Node(service="supervisor", session=self._session, bus=self._bus).open()
             except zenoh.ZError:
                 return False  # the router is not accepting yet
-        return bool(self.node.alive(K.alive_key(self._session, spec.kind, spec.instance), timeout_s=0.5))
+        return bool(self.node.alive(keys.alive_key(self._session, spec.kind, spec.instance), timeout_s=0.5))
 
     def close(self) -> None:
         if self.node is not None:

@@ -31,7 +31,7 @@ from prometheus_client import CollectorRegistry, Counter, Gauge, start_http_serv
 from teleassist.bus import signals
 from teleassist.bus.config import DEFAULT_ENDPOINT
 from teleassist.errors import ConfigError
-from teleassist.schemas import keys as K
+from teleassist.schemas import keys
 
 ROUTER_KIND = "router"
 
@@ -123,7 +123,7 @@ def run_router(
         raise ConfigError(f"the router could not start on {', '.join(listen_endpoints(conf))}: {zenoh_reason(exc)}") from None
     server = None
     try:
-        token = zs.liveliness().declare_token(K.alive_key(session, ROUTER_KIND, instance))
+        token = zs.liveliness().declare_token(keys.alive_key(session, ROUTER_KIND, instance))
         transports = _Transports(zs, log, registry)
         if metrics_port >= 0:
             server, _ = start_http_server(metrics_port, addr=metrics_host, registry=registry)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from teleassist.schemas import keys as K
+from teleassist.schemas import keys
 
 PARENT_ENV = "TELEASSIST_SUPERVISOR_PID"
 """Set in every child's environment; the child asks the kernel for SIGTERM when this parent dies."""
@@ -212,7 +212,7 @@ def alive_checker(node_alive: Callable[[str], list[str]], session: str) -> Calla
     """An ``is_alive`` for :class:`Supervisor` from a bus node's liveliness query."""
 
     def is_alive(spec: ChildSpec) -> bool:
-        return bool(node_alive(K.alive_key(session, spec.kind, spec.instance)))
+        return bool(node_alive(keys.alive_key(session, spec.kind, spec.instance)))
 
     return is_alive
 

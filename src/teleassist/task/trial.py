@@ -47,6 +47,8 @@ GOAL_ORIENTATIONS: tuple[float, float] = (math.pi / 2, -math.pi / 2)
 
 DEFAULT_TIME_LIMIT_S = 50.0
 MODES: tuple[str, ...] = ("x", "y", "t")
+GENERATED = "generated"
+"""The name a schedule gives trials drawn by :func:`sample_trials` (beside installed trial sets)."""
 
 
 class TrialError(ConfigError):
@@ -75,7 +77,7 @@ class Trial(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=Tru
     time_limit_s: float = DEFAULT_TIME_LIMIT_S
     """Trial time limit, seconds."""
     name: str = ""
-    """A label for logs, e.g. ``argallab2020/13``."""
+    """A label for logs, e.g. ``argallab-2020/13``."""
 
     def __post_init__(self) -> None:
         where = f"trial {self.name!r}" if self.name else "trial"

@@ -156,7 +156,8 @@ def subject_agreement(
     pack: Path, subject: str, *, config: msgspec.Struct | dict | None = None, interface: str = "sip_and_puff"
 ) -> SubjectAgreement:
     """Play one subject's raw recording through ``interface``'s discretiser (the study's thresholds by default) and compare."""
-    from teleassist.plugins import Argallab2020Calibration, load_interface, play
+    from teleassist.plugins import load_interface, play
+    from teleassist.studies.argallab2020.plugin import Argallab2020Calibration
 
     plugin = load_interface(interface)
     disc = plugin.discretiser(config=plugin.config(config))

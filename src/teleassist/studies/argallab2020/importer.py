@@ -89,9 +89,9 @@ from teleassist.schemas import (
     Stream,
     TrialEvent,
     UserModelAnnouncement,
+    keys,
     stream_of,
 )
-from teleassist.schemas import keys as K
 from teleassist.studies.argallab2020.trial_configs import StudyTrialConfig, load_trial_config
 from teleassist.studies.argallab2020.trials import (
     CONDITION_POLICY,
@@ -132,7 +132,7 @@ _PER_INTERFACE = frozenset({Stream.RAW, Stream.MEASURED, Stream.INFERENCE, Strea
 
 def session_id(subject: str) -> str:
     """The lake session of one subject."""
-    return K.check_segment(f"{SESSION_PREFIX}{subject}", "session id")
+    return keys.check_segment(f"{SESSION_PREFIX}{subject}", "session id")
 
 
 @dataclass
@@ -186,12 +186,12 @@ class _Timeline:
     def messages(self) -> dict[Stream, list[tuple[str, int, Header]]]:
         out: dict[Stream, list[tuple[str, int, Header]]] = {}
         seq: Counter[str] = Counter()
-        keys: dict[type[Header], tuple[Stream, str]] = {}
+        key_of: dict[type[Header], tuple[Stream, str]] = {}
         for t_ns, _, cls, fields in sorted(self._records, key=lambda r: (r[0], r[1])):
-            if cls not in keys:
+            if cls not in key_of:
                 stream = stream_of(cls)
-                keys[cls] = stream, K.key(self.session, stream, INTERFACE if stream in _PER_INTERFACE else None)
-            stream, key = keys[cls]
+                key_of[cls] = stream, keys.key(self.session, stream, INTERFACE if stream in _PER_INTERFACE else None)
+            stream, key = key_of[cls]
             msg = cls(session=self.session, source=SOURCE, boot_ns=EPOCH_NS, seq=seq[key], t_ns=t_ns, **fields)
             seq[key] += 1
             out.setdefault(stream, []).append((key, t_ns, msg))

@@ -5,7 +5,7 @@ instance, the robot state (for the frame → trial map in lock-step) and the
 control stream (``AssistanceControl`` from the simulator or a study
 runner). Decisions go out on ``decision/<name>`` (for measured commands),
 commands on ``command/<name>`` (for every measured action, no command
-included). See :mod:`teleassist.pipeline.policy` for the rules, including
+included). See :mod:`teleassist.services.policy.core` for the rules, including
 how stale input is shed when the service falls behind
 (``teleassist_policy_shed_total``, ``teleassist_policy_blocked_total{reason="stale"}``).
 """
@@ -17,11 +17,11 @@ import time
 from prometheus_client import Counter
 
 from teleassist.bus import Event, Received, Tick
-from teleassist.pipeline import parts
-from teleassist.pipeline.config import PolicyConfig
-from teleassist.pipeline.policy import Output
 from teleassist.runtime.service import CountMirror, Service
 from teleassist.schemas import AssistanceControl, InferenceResult, MeasuredAction, RobotState, Stream
+from teleassist.services.policy.config import PolicyConfig
+from teleassist.services.policy.core import Output
+from teleassist.services.policy.factory import build_policy
 
 
 class Policy(Service[PolicyConfig]):
@@ -32,9 +32,8 @@ class Policy(Service[PolicyConfig]):
 
     def setup(self) -> None:
         cfg = self.config
-        self.core = parts.policy(cfg)
-        plugin, _ = parts.interface(cfg.interface)
-        self.name = cfg.name or plugin.name
+        interface, self.core = build_policy(cfg)
+        self.name = interface.instance
         registry = self.node.metrics.registry
         self.outcomes = Counter(
             "teleassist_policy_decisions_total",

@@ -16,10 +16,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from teleassist.errors import ConfigError
-from teleassist.pipeline import parts
-from teleassist.pipeline.config import AdapterConfig, InferenceConfig, PolicyConfig, SimulatorConfig
 from teleassist.runtime.config import DeploymentConfig, service_config
 from teleassist.schemas import AssistanceControl, AssistanceDecision, Header, RobotCommand, RobotState, SessionEvent, TrialEvent
+from teleassist.services.adapter.config import AdapterConfig
+from teleassist.services.adapter.factory import build_adapter, build_synthetic_user
+from teleassist.services.inference.config import InferenceConfig
+from teleassist.services.inference.factory import build_inference
+from teleassist.services.policy.config import PolicyConfig
+from teleassist.services.policy.factory import build_policy
+from teleassist.services.simulator.config import SimulatorConfig
+from teleassist.services.simulator.factory import build_simulator
 
 OUTCOME_FIELDS = ("trial_id", "kind", "condition", "block", "trial", "time_s", "final_distance", "success", "mode_switches", "steps")
 """The TrialEvent fields a live session and its in-process twin must agree on (everything but the header: times, sources, seqs)."""
@@ -67,12 +73,12 @@ def run_in_process(deployment: DeploymentConfig, *, max_frames: int = 10_000_000
             "the in-process session replays a synthetic user against the lock-step simulator (adapter source = 'synthetic', simulator clock = 'lockstep')"
         )
     lake = Path(deployment.lake)
-    plugin, iface_cfg, adapter = parts.adapter(acfg)
-    user, _, announcement = parts.synthetic_source(acfg, plugin, iface_cfg, lake)
-    inference = parts.inference(icfg, lake)
+    interface, adapter = build_adapter(acfg)
+    user, _, announcement = build_synthetic_user(acfg, interface, lake)
+    _, inference = build_inference(icfg, lake)
     inference.on_announcement(announcement)
-    policy = parts.policy(pcfg)
-    sim = parts.simulator(scfg, deployment, epoch_ns=epoch_ns)
+    _, policy = build_policy(pcfg)
+    sim = build_simulator(scfg, deployment, epoch_ns=epoch_ns)
     run = SessionRun()
     boot, seq = 1, 0
 

@@ -26,9 +26,9 @@ from typing import Protocol
 import numpy as np
 
 from teleassist.errors import ConfigError
-from teleassist.pipeline.config import SyntheticUserConfig
 from teleassist.plugins import KeyEvent, LoadedInterface, RawSample, SipPuffSample
 from teleassist.schemas import RobotState
+from teleassist.services.adapter.config import SyntheticUserConfig
 from teleassist.synthetic import SyntheticUser, blow_trace
 from teleassist.synthetic.pressure import BLOWS
 from teleassist.synthetic.user import cumulative

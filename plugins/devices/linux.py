@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
 
-from teleassist.plugins._devices import DeviceError, DeviceInfo, DeviceState
+from teleassist.plugins.devices import DeviceError, DeviceInfo, DeviceState
 
 DEV_INPUT = Path("/dev/input")
 SYS_INPUT = Path("/sys/class/input")

@@ -4,7 +4,7 @@ The robot state carries what the inference needs (a* and the robot's mode,
 the action costs for the full form's prior), so no query is made per sample.
 The mode used is the robot's mode when the inference runs, as in the 2020
 study (its logs match that mode, not the one at the raw sample; see
-:mod:`teleassist.studies.argallab2020.trials`).
+the 2020 study's trial logs).
 
 On the wall clock the latest state is used, and without a model or a state
 nothing is published (the policy then gives no command). In lock-step a
@@ -29,8 +29,9 @@ import numpy as np
 from teleassist.model.inference import InferenceTables, softmax
 from teleassist.model.user_model import UserModel
 from teleassist.model.vocabulary import ControlMapping
-from teleassist.pipeline.freshness import MAX_INPUT_AGE_S, max_age_ns, too_old
 from teleassist.schemas import InferenceResult, MeasuredAction, RobotState, UserModelAnnouncement
+from teleassist.services.freshness import max_age_ns, too_old
+from teleassist.services.inference.config import InferenceConfig
 
 STATES_KEPT = 64
 """Lock-step: states kept by frame, for measured actions that arrive late."""
@@ -47,17 +48,10 @@ class _Waiting:
 class InferenceCore:
     """The participant's model, the recent robot states, and the measured actions waiting for them."""
 
-    def __init__(
-        self,
-        *,
-        forms: list[str],
-        beta: float,
-        participant: str,
-        mappings: Mapping[tuple[str, str], ControlMapping] | None = None,
-        max_input_age_s: float = MAX_INPUT_AGE_S,
-    ) -> None:
-        self.forms, self.beta, self.participant = list(forms), float(beta), participant
-        self.max_age_ns = max_age_ns(max_input_age_s)
+    def __init__(self, config: InferenceConfig, *, mappings: Mapping[tuple[str, str], ControlMapping] | None = None) -> None:
+        """``mappings``: the control mappings models may name (the served interface's), beside the well-known ones."""
+        self.forms, self.beta, self.participant = list(config.forms), float(config.beta), config.participant
+        self.max_age_ns = max_age_ns(config.max_input_age_s)
         self.mappings = mappings
         self.model: UserModel | None = None
         self.tables: InferenceTables | None = None

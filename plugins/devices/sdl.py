@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
 
-from teleassist.plugins._devices import DeviceError, DeviceInfo, DeviceState
+from teleassist.plugins.devices import DeviceError, DeviceInfo, DeviceState
 
 
 def _pygame() -> ModuleType:

@@ -141,7 +141,7 @@ class Reconnecting:
 
 def all_backends() -> Sequence[DeviceBackend]:
     """Every built-in joystick-class backend, in order of preference."""
-    from teleassist.plugins._devices.linux import EvdevBackend, LinuxJoystickBackend
-    from teleassist.plugins._devices.sdl import SdlBackend
+    from teleassist.plugins.devices.linux import EvdevBackend, LinuxJoystickBackend
+    from teleassist.plugins.devices.sdl import SdlBackend
 
     return (LinuxJoystickBackend(), EvdevBackend(), SdlBackend())

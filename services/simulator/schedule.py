@@ -1,22 +1,27 @@
 """The session's trial schedule: which trials run, in which blocks, under which assistance condition.
 
 A schedule is data the simulator works through: trials drawn by the seeded
-generator (:func:`teleassist.task.sample_trials`) or the 2020 study's own
-configurations, grouped into blocks of one condition each. The block order is
-``conditions`` repeated ``blocks`` times, so a counterbalanced order is just a
-different list (``["corrective", "none", "filter"]``).
+generator (:func:`teleassist.task.sample_trials`) or an installed trial set's
+own configurations (a study's, registered under ``teleassist.trial_sets``),
+grouped into blocks of one condition each. The block order is ``conditions``
+repeated ``blocks`` times, so a counterbalanced order is just a different list
+(``["corrective", "none", "filter"]``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Annotated, Literal
+from typing import Annotated
 
 import msgspec
 
-from teleassist.errors import ConfigError
 from teleassist.model.assistance import PAPER_CONDITIONS
+from teleassist.plugins import load_trial_set, split_into_blocks
 from teleassist.task import Trial, sample_trials
+from teleassist.task.trial import GENERATED
+
+STUDY = "study"
+"""The schedule that is the study app asking for each trial (``control/trial``), beside the generator and installed trial sets."""
 
 Condition = Annotated[
     str, msgspec.Meta(pattern=r"^[A-Za-z0-9_.\-]{1,64}$", description="An installed assistance policy, e.g. none, filter, corrective.")
@@ -26,9 +31,10 @@ Condition = Annotated[
 class ScheduleConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     """Which trials the simulator runs (a table inside the simulator's configuration)."""
 
-    trials: Literal["generated", "argallab-2020", "study"] = "generated"
-    """generated: seeded random trials; argallab-2020: the 2020 study's configurations from the fixture pack, each under its own condition;
-    study: no schedule of its own, each trial is asked for by a TrialControl on ``control/trial`` (the study service's console)."""
+    trials: Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9_.\-]{1,64}$")] = GENERATED
+    """generated: seeded random trials; study: no schedule of its own, each trial is asked for by a TrialControl on
+    ``control/trial`` (the study service's console); any other name: an installed trial set (e.g. argallab-2020, the 2020
+    study's configurations), each configuration under its own condition."""
     conditions: Annotated[list[Condition], msgspec.Meta(min_length=1, max_length=64)] = msgspec.field(
         default_factory=lambda: list(PAPER_CONDITIONS)
     )
@@ -69,38 +75,19 @@ def block_order(config: ScheduleConfig) -> list[str]:
 
 def build_schedule(config: ScheduleConfig, *, participant: str) -> list[ScheduledTrial]:
     """The trials of a session in order; trial ids are ``<participant>-<number>``, the same in every run of the same configuration."""
-    if config.trials == "study":
+    if config.trials == STUDY:
         return []
     order = block_order(config)
     per_block = config.trials_per_block
-    if config.trials == "generated":
+    if config.trials == GENERATED:
         drawn = sample_trials(config.seed, len(order) * per_block, config.turns, time_limit_s=config.time_limit_s)
         picks = [[(t, -1) for t in drawn[b * per_block : (b + 1) * per_block]] for b in range(len(order))]
     else:
-        picks = _study_blocks(order, per_block, config.time_limit_s)
+        blocks = split_into_blocks(load_trial_set(config.trials), order, per_block)
+        picks = [[(msgspec.structs.replace(t.trial, time_limit_s=config.time_limit_s), t.index) for t in block] for block in blocks]
     out = []
     for block, (condition, trials) in enumerate(zip(order, picks)):
         for trial, index in trials:
             n = len(out) + 1
             out.append(ScheduledTrial(n, f"{participant}-{n:03d}", block, condition, trial, index))
     return out
-
-
-def _study_blocks(order: list[str], per_block: int, time_limit_s: float) -> list[list[tuple[Trial, int]]]:
-    from teleassist.studies.argallab2020.trial_configs import trial_configs
-
-    by_condition: dict[str, list[tuple[Trial, int]]] = {}
-    for c in trial_configs():
-        trial = msgspec.structs.replace(c.trial, time_limit_s=time_limit_s)
-        by_condition.setdefault(c.condition, []).append((trial, int(c.index)))
-    blocks = []
-    for condition in order:
-        left = by_condition.get(condition, [])
-        if len(left) < per_block:
-            have = ", ".join(f"{k}: {len(v)}" for k, v in sorted(by_condition.items()))
-            raise ConfigError(
-                f"schedule: the argallab-2020 configurations have too few {condition!r} trials left for a block of {per_block} (left: {have})"
-            )
-        blocks.append(left[:per_block])
-        by_condition[condition] = left[per_block:]
-    return blocks

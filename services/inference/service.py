@@ -20,10 +20,10 @@ from prometheus_client import Counter
 
 from teleassist.bus import Event, Received
 from teleassist.model.errors import ModelError
-from teleassist.pipeline import parts
-from teleassist.pipeline.config import InferenceConfig
 from teleassist.runtime.service import CountMirror, Service
 from teleassist.schemas import InferenceResult, MeasuredAction, RobotState, Stream, UserModelAnnouncement
+from teleassist.services.inference.config import InferenceConfig
+from teleassist.services.inference.factory import build_inference
 
 
 class Inference(Service[InferenceConfig]):
@@ -32,9 +32,8 @@ class Inference(Service[InferenceConfig]):
 
     def setup(self) -> None:
         cfg = self.config
-        self.core = parts.inference(cfg, self.context.lake)
-        plugin, _ = parts.interface(cfg.interface)
-        self.name = cfg.name or plugin.name
+        interface, self.core = build_inference(cfg, self.context.lake)
+        self.name = interface.instance
         registry = self.node.metrics.registry
         self.results_total = Counter(
             "teleassist_inference_results_total", "Inference results published, by form.", ["form"], registry=registry

@@ -26,10 +26,11 @@ import msgspec
 
 from teleassist.errors import ConfigError
 from teleassist.model.vocabulary import POINT_ROBOT, ControlMapping
-from teleassist.pipeline.schedule import ScheduledTrial
-from teleassist.plugins import STOP, Drive, LoadedInterface, MotionParadigm
-from teleassist.plugins._contract import accepting
+from teleassist.plugins import STOP, Drive, MotionParadigm, accepting
 from teleassist.schemas import AssistanceControl, Header, RobotCommand, RobotState, SessionEvent, TrialControl, TrialEvent
+from teleassist.services.interfaces import Served
+from teleassist.services.simulator.config import SimulatorConfig
+from teleassist.services.simulator.schedule import STUDY, ScheduledTrial
 from teleassist.task import DynamicsParams, PointRobot, PointRobotState, RobotInput, Trial
 
 _NS = 1_000_000_000
@@ -129,33 +130,28 @@ class _Running:
 class SimulatorCore:
     """One robot working through a schedule of trials."""
 
-    def __init__(
-        self,
-        *,
-        plugin: LoadedInterface,
-        interface_config: object,
-        instance: str,
-        schedule: list[ScheduledTrial],
-        params: DynamicsParams,
-        participant: str,
-        epsilon: float,
-        inter_trial_s: float,
-        frame_s: float,
-        epoch_ns: int,
-        repeat: bool = False,
-        protocol: str = "",
-    ) -> None:
-        self.plugin, self.instance, self.participant, self.protocol = plugin, instance, participant, protocol
-        self.external = protocol == "study"
+    def __init__(self, config: SimulatorConfig, *, interface: Served, schedule: list[ScheduledTrial], epoch_ns: int) -> None:
+        """``interface``: the served interface (its mapping and motion paradigm); ``epoch_ns``: the session clock at start."""
+        try:
+            params = DynamicsParams(linear_speed=config.linear_speed, angular_speed=config.angular_speed, dt=config.dt_s)
+        except ValueError as exc:
+            raise ConfigError(f"simulator: {exc}") from None
+        self.plugin, self.instance, self.participant, self.protocol = (
+            interface.plugin,
+            interface.instance,
+            config.participant,
+            config.schedule.trials,
+        )
+        self.external = self.protocol == STUDY
         """Trials come one by one as TrialControl requests (the study service runs the protocol, its session events and conditions)."""
-        self.mapping = plugin.default_mapping(task=POINT_ROBOT, config=interface_config)  # type: ignore[arg-type]
-        self.teleop = Teleop(plugin.motion(config=interface_config), self.mapping, instance)  # type: ignore[arg-type]
-        self.schedule, self.params, self.epsilon, self.repeat = schedule, params, epsilon, repeat
+        self.mapping = interface.mapping
+        self.teleop = Teleop(interface.plugin.motion(config=interface.config), self.mapping, self.instance)
+        self.schedule, self.params, self.epsilon, self.repeat = schedule, params, config.epsilon, config.repeat
         self.dt_ns = round(params.dt * _NS)
-        self.frame_ns = round(frame_s * _NS)
+        self.frame_ns = round(config.frame_s * _NS)
         if self.frame_ns % self.dt_ns:
-            raise ConfigError(f"simulator: frame_s = {frame_s} must be a whole number of physics steps dt_s = {params.dt}")
-        self.inter_trial_ns = round(inter_trial_s * _NS)
+            raise ConfigError(f"simulator: frame_s = {config.frame_s} must be a whole number of physics steps dt_s = {params.dt}")
+        self.inter_trial_ns = round(config.inter_trial_s * _NS)
         self.clock_ns = epoch_ns
         self.frame = 0
         self.phase = "idle"

@@ -23,7 +23,7 @@ from __future__ import annotations
 import re
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import msgspec
@@ -32,10 +32,10 @@ import numpy as np
 from teleassist.errors import TeleassistError
 from teleassist.model.errors import FitError
 from teleassist.model.fitting import DistortionTrial, FitOptions, FitResult, MappingTrial, fit_internal_model, fit_model, proficiency
-from teleassist.model.store import ModelStore, default_store
+from teleassist.model.store import ModelStore
 from teleassist.model.user_model import ModelMetadata, UserModel
 from teleassist.model.vocabulary import ControlMapping
-from teleassist.plugins import CalibrationRecipe, load_interface, standard_recipe
+from teleassist.plugins import CalibrationRecipe
 from teleassist.schemas import (
     AssistanceControl,
     CalibrationPrompt,
@@ -45,10 +45,8 @@ from teleassist.schemas import (
     SessionEvent,
     TrialControl,
     TrialEvent,
-    UserModelAnnouncement,
 )
-from teleassist.services.study import questionnaires as Q
-from teleassist.services.study import requests as R
+from teleassist.services.study import questionnaires, requests
 from teleassist.services.study.config import StudyConfig
 from teleassist.services.study.plan import block_order, plan_blocks
 from teleassist.services.study.questionnaires import SubmissionError
@@ -71,31 +69,6 @@ class Environment:
     bus_session: str = ""
     bindings: tuple[tuple[str, str], ...] = ()
     """The interface's keyboard emulation: key → what it does (empty: no emulation)."""
-
-    @classmethod
-    def build(cls, config: StudyConfig, interface: str, *, bus_session: str = "") -> Environment:
-        """The environment for one interface plugin; the recipe's sizes are overridden by the study's config."""
-        loaded = load_interface(interface)
-        task = next((t for t in loaded.tasks if t.name == config.task), None)
-        if task is None:
-            raise SubmissionError(
-                f"interface {interface!r} does not support task {config.task!r}; it supports {', '.join(t.name for t in loaded.tasks)}"
-            )
-        mapping = loaded.default_mapping(task=task)
-        recipe = loaded.calibration(task=task) or standard_recipe(mapping)
-        recipe = replace(
-            recipe,
-            phase1_blocks=config.phase1_blocks,
-            phase1_window_s=config.phase1_window_s,
-            phase2_repeats=config.phase2_repeats,
-            phase2_window_s=config.phase2_window_s or recipe.phase2_window_s,
-            proficiency_l2=config.proficiency_l2,
-        )
-        keyboard = loaded.keyboard()
-        bindings = tuple(dict(keyboard.bindings).items()) if keyboard is not None else ()
-        return cls(
-            config, mapping, recipe, StateStore(config.state_dir), ModelStore(config.model_store or default_store()), bus_session, bindings
-        )
 
 
 def check_participant_id(participant: str, pattern: str) -> str:
@@ -124,7 +97,7 @@ class Session:
 
     @classmethod
     def create(
-        cls, env: Environment, request: R.CreateParticipant, *, index: int, instance: str, now_ns: int
+        cls, env: Environment, request: requests.CreateParticipant, *, index: int, instance: str, now_ns: int
     ) -> tuple[Session, list[Header]]:
         cfg = env.config
         order_index = index if request.order is None else request.order
@@ -185,25 +158,25 @@ class Session:
 
     # --- requests -------------------------------------------------------------------
 
-    def handle(self, request: R.Request, now_ns: int) -> list[Header]:
+    def handle(self, request: requests.Request, now_ns: int) -> list[Header]:
         """Apply one validated request; raises SubmissionError (nothing changed) when it does not fit the session now."""
         nonce = getattr(request, "nonce", None)
         if nonce is not None and nonce in self.state.nonces:
             raise SubmissionError("this submission was already received (duplicate or replayed); nothing changed")
-        if isinstance(request, R.Answer):
+        if isinstance(request, requests.Answer):
             out = self._answer(request, now_ns)
-        elif isinstance(request, R.Submit):
+        elif isinstance(request, requests.Submit):
             out = self._submit(request, now_ns)
-        elif isinstance(request, R.Advance):
+        elif isinstance(request, requests.Advance):
             out = self._advance(request, now_ns)
-        elif isinstance(request, R.Fit):
+        elif isinstance(request, requests.Fit):
             self._require("review", "fit the model")
             out = self.refit(FitChoice(counting=request.counting, deadband=request.deadband, smoothing=request.smoothing))
             if self.review is None:
                 raise SubmissionError(self.review_error)
-        elif isinstance(request, R.SaveModel):
+        elif isinstance(request, requests.SaveModel):
             out = self._save_model(request, now_ns)
-        elif isinstance(request, R.Settings):
+        elif isinstance(request, requests.Settings):
             self.state.cue = request.cue
             out = []
         else:
@@ -217,7 +190,7 @@ class Session:
         if self.state.stage != stage:
             raise SubmissionError(f"cannot {what} now: the session of {self.state.participant} is at {self.state.stage.replace('_', ' ')}")
 
-    def _advance(self, request: R.Advance, now_ns: int) -> list[Header]:
+    def _advance(self, request: requests.Advance, now_ns: int) -> list[Header]:
         s, step = self.state, request.step
         if step == "phase1":
             if s.stage not in ("created", "phase1_done"):
@@ -334,7 +307,7 @@ class Session:
         self._phase2_samples = []
         return [self._prompt_message(p, "show", now_ns)]
 
-    def _answer(self, request: R.Answer, now_ns: int) -> list[Header]:
+    def _answer(self, request: requests.Answer, now_ns: int) -> list[Header]:
         s = self.state
         if s.stage != "phase1":
             raise SubmissionError(f"no phase 1 prompt is on screen (the session is at {s.stage.replace('_', ' ')})")
@@ -515,7 +488,7 @@ class Session:
         self.dirty = True
         return []
 
-    def _save_model(self, request: R.SaveModel, now_ns: int) -> list[Header]:
+    def _save_model(self, request: requests.SaveModel, now_ns: int) -> list[Header]:
         self._require("review", "save the model")
         if self.review is None:
             raise SubmissionError(f"there is no fitted model to save: {self.review_error or 'fit it first'}")
@@ -534,17 +507,7 @@ class Session:
         except TeleassistError as exc:
             raise SubmissionError(f"the model could not be saved: {exc}") from None
         self.state.model_ref = stored.ref
-        data = stored.path.read_bytes()
-        return [
-            UserModelAnnouncement(
-                participant=self.state.participant,
-                interface=self.state.interface,
-                version=str(stored.version),
-                digest=model.digest,
-                model_json=data.decode(),
-                origin_ns=now_ns,
-            )
-        ]
+        return [stored.announcement(origin_ns=now_ns)]
 
     # --- evaluation --------------------------------------------------------------------
 
@@ -620,7 +583,7 @@ class Session:
 
     # --- questionnaires ----------------------------------------------------------------
 
-    def _submit(self, request: R.Submit, now_ns: int) -> list[Header]:
+    def _submit(self, request: requests.Submit, now_ns: int) -> list[Header]:
         s, conditions = self.state, self.env.config.conditions
         inst = request.instrument
         if inst == "nasa_tlx":
@@ -628,20 +591,20 @@ class Session:
             if request.block != s.block:
                 raise SubmissionError(f"this NASA-TLX is for block {s.block + 1}, not block {request.block + 1}")
             key = f"nasa_tlx:{s.block}"
-            msg = Q.tlx(s.participant, s.block, s.blocks[s.block].condition, request.values)
+            msg = questionnaires.tlx(s.participant, s.block, s.blocks[s.block].condition, request.values)
         elif inst == "nasa_tlx_weights":
             self._require("tlx_weights", "take the NASA-TLX comparisons")
             key = "nasa_tlx_weights"
-            msg = Q.tlx_weights(s.participant, request.answers)
+            msg = questionnaires.tlx_weights(s.participant, request.answers)
         elif inst == "ranking":
             self._require("post", "rank the conditions")
             key = "ranking"
-            msg = Q.ranking(s.participant, conditions, request.orders)
+            msg = questionnaires.ranking(s.participant, conditions, request.orders)
         else:
             self._require("post", "answer the post-session questionnaire")
             key = "likert"
             ints = [None if v is None else (int(v) if float(v).is_integer() else v) for v in request.values]
-            msg = Q.likert(s.participant, conditions, ints)  # type: ignore[arg-type]
+            msg = questionnaires.likert(s.participant, conditions, ints)  # type: ignore[arg-type]
         if key in s.submitted:
             raise SubmissionError(f"{inst.replace('_', ' ')} was already submitted; nothing changed")
         s.submitted.append(key)
@@ -783,23 +746,23 @@ class Session:
 
     def _questionnaire_view(self) -> dict[str, Any] | None:
         s, conditions = self.state, self.env.config.conditions
-        titles = [{"id": c, "title": Q.CONDITION_TITLES.get(c, c)} for c in conditions]
+        titles = [{"id": c, "title": questionnaires.CONDITION_TITLES.get(c, c)} for c in conditions]
         if s.stage == "tlx":
-            return {"instrument": "nasa_tlx", "block": s.block, "items": [_item(i) for i in Q.TLX_ITEMS]}
+            return {"instrument": "nasa_tlx", "block": s.block, "items": [_item(i) for i in questionnaires.TLX_ITEMS]}
         if s.stage == "tlx_weights":
-            titles_by_id = {i.id: i.title for i in Q.TLX_ITEMS}
+            titles_by_id = {i.id: i.title for i in questionnaires.TLX_ITEMS}
             return {
                 "instrument": "nasa_tlx_weights",
-                "pairs": [[{"id": a, "title": titles_by_id[a]}, {"id": b, "title": titles_by_id[b]}] for a, b in Q.TLX_PAIRS],
+                "pairs": [[{"id": a, "title": titles_by_id[a]}, {"id": b, "title": titles_by_id[b]}] for a, b in questionnaires.TLX_PAIRS],
             }
         if s.stage == "post":
             return {
                 "instrument": "post",
                 "conditions": titles,
-                "ranking": [_item(i) for i in Q.RANKING_ITEMS],
-                "likert": [_item(i) for i in Q.LIKERT_STATEMENTS],
-                "likert_items": Q.likert_items(conditions),
-                "points": Q.LIKERT_POINTS,
+                "ranking": [_item(i) for i in questionnaires.RANKING_ITEMS],
+                "likert": [_item(i) for i in questionnaires.LIKERT_STATEMENTS],
+                "likert_items": questionnaires.likert_items(conditions),
+                "points": questionnaires.LIKERT_POINTS,
                 "done": [k for k in ("ranking", "likert") if k in s.submitted],
             }
         return None
@@ -838,7 +801,7 @@ class Session:
         }
 
 
-def _item(i: Q.Item) -> dict[str, str]:
+def _item(i: questionnaires.Item) -> dict[str, str]:
     return {"id": i.id, "title": i.title, "prompt": i.prompt, "low": i.low, "high": i.high}
 
 

@@ -39,9 +39,10 @@ from teleassist.errors import PluginError
 from teleassist.model.assistance import Decider, Decision, SafetyOptions
 from teleassist.model.inference import Inference
 from teleassist.model.vocabulary import ControlMapping
-from teleassist.pipeline.freshness import MAX_INPUT_AGE_S, max_age_ns, too_old
 from teleassist.plugins.assistance import load_policy
 from teleassist.schemas import AssistanceControl, AssistanceDecision, InferenceResult, MeasuredAction, RobotCommand, RobotState
+from teleassist.services.freshness import max_age_ns, too_old
+from teleassist.services.policy.config import PolicyConfig
 
 
 class Output:
@@ -49,7 +50,7 @@ class Output:
 
     Unpacks as ``(decision, command)``. A decision message that needs building
     is built when first asked for: the service publishes the command first,
-    so building it (~15 µs on a service's cold path) is not on the way to the robot.
+    so building it is not on the way to the robot.
     """
 
     __slots__ = ("_decision", "_measured", "_verdict", "command")
@@ -80,8 +81,6 @@ class Output:
         return iter((self.decision, self.command))
 
 
-NO_SAFETY_OPTIONS = SafetyOptions()
-"""The study's setting: no safety option on."""
 KEPT = 4096
 """Bound on the inference results, frames and trial settings remembered."""
 _NS = 1_000_000_000
@@ -102,27 +101,19 @@ class _Pending:
 class PolicyCore:
     """The assistance in force, the measured actions in flight, and the inferences that answer them."""
 
-    def __init__(
-        self,
-        *,
-        policy: str,
-        epsilon: float,
-        mapping: ControlMapping,
-        measured_labels: tuple[str, ...] = (),
-        form: str = "known_goal",
-        safety: SafetyOptions = NO_SAFETY_OPTIONS,
-        inference_timeout_s: float = 0.05,
-        lockstep_timeout_s: float = 5.0,
-        max_input_age_s: float = MAX_INPUT_AGE_S,
-    ) -> None:
-        self.mapping, self.form, self.safety = mapping, form, safety
-        self.measured_labels = measured_labels or mapping.interface.actions
+    def __init__(self, config: PolicyConfig, *, mapping: ControlMapping) -> None:
+        """``mapping``: the served interface's control mapping (its Φ is what a measured action may name)."""
+        self.mapping, self.form = mapping, config.form
+        self.safety = SafetyOptions(
+            same_channel=config.same_channel, no_motion_to_switch=config.no_motion_to_switch, max_per_event=config.max_per_event
+        )
+        self.measured_labels = mapping.interface.actions
         self._labels = list(mapping.interface.actions)
         """The labels a result must list (as decoded: a list), in the mapping's order."""
-        self.inference_timeout_ns = round(inference_timeout_s * _NS)
-        self.lockstep_timeout_ns = round(lockstep_timeout_s * _NS)
-        self.max_age_ns = max_age_ns(max_input_age_s)
-        self.control = AssistanceControl(policy=policy, epsilon=epsilon)
+        self.inference_timeout_ns = round(config.inference_timeout_s * _NS)
+        self.lockstep_timeout_ns = round(config.lockstep_timeout_s * _NS)
+        self.max_age_ns = max_age_ns(config.max_input_age_s)
+        self.control = AssistanceControl(policy=config.policy, epsilon=config.epsilon)
         self._deciders: dict[tuple[str, float], Decider | str] = {}
         self._last: tuple[AssistanceControl | None, Decider | str] = (None, "")
         self._by_trial: OrderedDict[str, AssistanceControl] = OrderedDict()

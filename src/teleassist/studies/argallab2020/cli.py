@@ -1,4 +1,7 @@
-"""`teleassist verify-decisions`: recompute the 2020 study's logged assistance decisions and compare."""
+"""The 2020 study's own checks as verbs: ``teleassist verify-decisions`` and ``teleassist verify-labels``.
+
+Registered by the study under ``teleassist.commands``, as any package adds a verb.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +9,7 @@ import argparse
 from pathlib import Path
 
 from teleassist.cli import Command
+from teleassist.errors import ConfigError
 
 DESCRIPTION = """\
 Reads the study's per-trial CSV logs, laid out as TRIALS/<subject>/<subject>_<condition>_assistance_<block>_<trial>.csv
@@ -70,6 +74,62 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if report.decisions and report.matched == report.decisions else 1
 
 
-COMMAND = Command(
+VERIFY_DECISIONS = Command(
     help="recompute the 2020 study's logged assistance decisions and compare", description=DESCRIPTION, add_arguments=_add, run=_run
+)
+
+
+def _add_labels(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--interface",
+        default="sip_and_puff",
+        metavar="NAME",
+        help="the interface whose discretiser reads the recordings (default sip_and_puff)",
+    )
+    parser.add_argument(
+        "--subject", action="append", metavar="ID", help="only this subject (repeatable; default: every subject with a recording)"
+    )
+    parser.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="interface configuration, TOML or JSON (default: the plugin's defaults, the study's thresholds)",
+    )
+    parser.add_argument(
+        "--pack", type=Path, metavar="DIR", help="the fixture pack (default $TELEASSIST_ARGALLAB_2020 or ../shared/fixtures/argallab-2020)"
+    )
+
+
+def _run_labels(args: argparse.Namespace) -> int:
+    from teleassist.cli.plugins_cmd import read_config
+    from teleassist.studies.argallab2020.agreement import subject_agreement
+    from teleassist.studies.argallab2020.plugin import pack_folder
+    from teleassist.studies.argallab2020.raw import subjects
+
+    pack = pack_folder(str(args.pack or ""))
+    found = subjects(pack)
+    unknown = [s for s in args.subject or [] if s not in found]
+    if unknown:
+        raise ConfigError(f"no raw calibration recording for subject {unknown[0]!r}; the pack has {', '.join(found) or 'none'}")
+    config = read_config(args.config)
+    total = {"after": [0, 0], "before": [0, 0]}
+    print("subject  stream  logged  paired  agreed  percent  slips")
+    for sid in args.subject or found:
+        r = subject_agreement(pack, sid, config=config, interface=args.interface)
+        for s in (r.after, r.before):
+            total[s.stream][0] += s.agreed
+            total[s.stream][1] += s.logged
+            print(f"{sid:7}  {s.stream:6}  {s.logged:6}  {s.paired:6}  {s.agreed:6}  {s.percent:7.3f}  {s.slips:5}")
+            for m in s.mismatches[:10]:
+                print(f"    t={m.t_s:.4f}s logged {m.logged!r} ours {m.ours!r}" + (" (pairing slip)" if m.slip else ""))
+        print(f"    {r.raw} raw samples; {r.on_boundary} on a band edge; the two logged streams differ by {r.recording_gaps} rows")
+    (aa, al), (ba, bl) = total["after"], total["before"]
+    print(f"agreement: after {aa} of {al} labels ({100 * aa / max(al, 1):.3f}%), before {ba} of {bl} labels ({100 * ba / max(bl, 1):.3f}%)")
+    return 0
+
+
+VERIFY_LABELS = Command(
+    help="replay the 2020 study's raw calibration recordings through an interface's discretiser and compare with the labels it logged",
+    add_arguments=_add_labels,
+    run=_run_labels,
 )

@@ -38,12 +38,11 @@ from pathlib import Path
 from prometheus_client import Counter, Gauge
 
 from teleassist.bus import Event, QueryReceived, Received, Tick
-from teleassist.pipeline import parts
-from teleassist.pipeline.config import SimulatorConfig
-from teleassist.pipeline.freshness import max_age_ns, too_old
 from teleassist.runtime.service import Service
-from teleassist.schemas import FrameAck, Header, Heartbeat, RobotCommand, RobotState, Stream, TrialControl, decoder, stream_of
-from teleassist.schemas import keys as K
+from teleassist.schemas import FrameAck, Header, Heartbeat, RobotCommand, RobotState, Stream, TrialControl, decoder, keys, stream_of
+from teleassist.services.freshness import max_age_ns, too_old
+from teleassist.services.simulator.config import SimulatorConfig
+from teleassist.services.simulator.factory import build_simulator
 
 _NS = 1_000_000_000
 _LATENCY_MAX = 4_000_000
@@ -56,7 +55,7 @@ class Simulator(Service[SimulatorConfig]):
 
     def setup(self) -> None:
         cfg = self.config
-        self.core = parts.simulator(cfg, self.context.deployment)
+        self.core = build_simulator(cfg, self.context.deployment)
         self.name = self.core.instance
         self.lockstep = cfg.clock == "lockstep"
         self.tick_s = 0.005 if self.lockstep else cfg.dt_s
@@ -71,7 +70,7 @@ class Simulator(Service[SimulatorConfig]):
             node.subscribe(Stream.CONTROL, name="trial")
         if self.lockstep:
             node.subscribe(Stream.SYNC, name=self.name)
-        node.serve(K.query_key(self.context.session, "optimal_action"))
+        node.serve(keys.query_key(self.context.session, "optimal_action"))
         self._state_decoder = decoder(Stream.STATE)
         registry = node.metrics.registry
         self.applied = Counter("teleassist_simulator_commands_applied_total", "Commands fed to the teleoperation layer.", registry=registry)
@@ -244,7 +243,7 @@ class Simulator(Service[SimulatorConfig]):
             try:
                 asked = self._state_decoder.decode(event.payload)
             except Exception:
-                self.node.metrics.decode_errors.labels(K.metric_label(event.key_expr), "invalid").inc()
+                self.node.metrics.decode_errors.labels(keys.metric_label(event.key_expr), "invalid").inc()
                 asked = None
         reply = self.core.query(asked)
         reply.session, reply.source = self.context.session, self.context.instance

@@ -1,0 +1,43 @@
+"""Building the adapter's core and its synthetic participant from ``[services.<adapter>]``.
+
+The adapter service and the in-process composition call the same functions on
+the same table, so both run identical code on identical data.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from teleassist.model.noise import synthetic_model
+from teleassist.model.store import ModelStore, store_beside
+from teleassist.model.user_model import UserModel
+from teleassist.schemas import UserModelAnnouncement
+from teleassist.services.adapter.config import AdapterConfig, SyntheticUserConfig
+from teleassist.services.adapter.core import AdapterCore
+from teleassist.services.adapter.synthetic import SyntheticUserSource
+from teleassist.services.interfaces import Served, served
+from teleassist.synthetic import SyntheticUser
+
+
+def build_adapter(cfg: AdapterConfig) -> tuple[Served, AdapterCore]:
+    """The interface instance the adapter serves and its discretiser core."""
+    interface = served(cfg.interface, cfg.name, cfg.config)
+    return interface, AdapterCore(interface.plugin, interface.config, interface.instance)
+
+
+def synthetic_user_model(cfg: SyntheticUserConfig, interface: Served) -> UserModel:
+    """The synthetic participant's own model: the paper's synthetic noise at the configured levels, seeded."""
+    return synthetic_model(cfg.noise, cfg.eta_ui, cfg.eta_um, seed=cfg.seed, participant=cfg.participant, mapping=interface.mapping)
+
+
+def store_user_model(model: UserModel, store: Path) -> tuple[UserModel, UserModelAnnouncement]:
+    """Save (a no-op when it is the current version but for its time) and announce the version's file as stored."""
+    stored, _ = ModelStore(store).save(model)
+    return model.with_ref(stored.ref), stored.announcement()
+
+
+def build_synthetic_user(cfg: AdapterConfig, interface: Served, lake: Path) -> tuple[SyntheticUserSource, UserModel, UserModelAnnouncement]:
+    """The synthetic user, with its model written into the model store (the calibration a real participant would do)."""
+    model, announcement = store_user_model(synthetic_user_model(cfg.synthetic, interface), store_beside(lake, cfg.synthetic.store))
+    user = SyntheticUser.from_model(model, temperature=cfg.synthetic.temperature, name=cfg.synthetic.participant, mapping=model.mapping)
+    return SyntheticUserSource.from_config(user, interface.plugin, interface.config, interface.instance, cfg.synthetic), model, announcement
