@@ -23,8 +23,10 @@ Runs synthetic users (a = the optimal action, φi ~ p(φi|a), φm ~ p(φm|φi)) 
 each assistance policy, with the policies' own decision tables, for every cell of assistance × noise in p(φi|a) ×
 noise in p(φm|φi). Presets: 'paper' (Table I: turns {1,2,3} crossed, the paper's noise definition, ε 0.9, the other
 trial factors drawn per episode) and 'argallab-2020' (the 2020 study's noise definition with start corner, start
-direction, start mode, goal orientation and ε {.5,...,.9} crossed; the turn corner drawn). --grid FILE reads a grid
-(TOML or JSON, e.g. a previous run's simulation.json); the flags below override single fields of it.
+direction, start mode, goal orientation and ε {.5,...,.9} crossed; the turn corner drawn). --task arm6 runs the 6-DoF
+arm (reach a pose, then grasp, one axis or pair at a time; preset 'arm6': moving axes {2,4,6} crossed, the 2020 noise
+definition) with --interface sip_and_puff, joystick or head_array. --grid FILE reads a grid (TOML or JSON, e.g. a
+previous run's simulation.json); the flags below override single fields of it.
 
 Writes DIR/episodes/part-*.parquet (one row per episode), DIR/summary.csv, DIR/summary_by_turns.csv,
 DIR/summary_by_epsilon.csv (several ε), DIR/comparisons.csv (paired differences), DIR/figure5.png and
@@ -46,7 +48,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
     from teleassist.sim.grid import PRESETS
 
     source = parser.add_mutually_exclusive_group()
-    source.add_argument("--preset", choices=list(PRESETS), default="paper", help="the study grid (default paper)")
+    source.add_argument("--preset", choices=list(PRESETS), help="the study grid (default paper; arm6 with --task arm6)")
     source.add_argument(
         "--grid",
         type=Path,
@@ -65,6 +67,14 @@ def _add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, metavar="DIR", help="output folder (default ./simulations/<grid>-seed<S>)")
     parser.add_argument("--force", action="store_true", help="replace the outputs of an earlier run in DIR (default: refuse)")
     over = parser.add_argument_group("grid overrides (default: the preset's or grid file's value)")
+    over.add_argument(
+        "--task", choices=["point_robot", "arm6"], help="what the episodes run on (preset: point_robot; arm6 picks the arm6 preset)"
+    )
+    over.add_argument(
+        "--interface",
+        metavar="NAME",
+        help="interface whose default mapping drives the task: sip_and_puff, joystick, head_array (preset: sip_and_puff)",
+    )
     over.add_argument("--noise", metavar="NAME", help="noise definition of both distributions: paper or argallab-2020")
     over.add_argument(
         "--noise-ui", type=_levels(float, "--noise-ui"), metavar="LEVELS", help="noise levels in p(φi|a), comma-separated, each in [0, 1]"
@@ -98,9 +108,15 @@ def _add(parser: argparse.ArgumentParser) -> None:
 def _grid(args: argparse.Namespace):
     from teleassist.sim.grid import load_grid, preset, with_levels
 
-    base = load_grid(args.grid) if args.grid else preset(args.preset)
+    base = load_grid(args.grid) if args.grid else preset(args.preset or ("arm6" if args.task == "arm6" else "paper"))
+    if args.task and args.task != base.task:
+        raise UsageError(
+            f"--task {args.task} does not fit grid {base.name!r} (task {base.task}); use --preset arm6 or a grid file of that task"
+        )
     return with_levels(
         base,
+        name=f"{base.name}-{args.interface}" if args.interface and args.interface != base.interface else None,
+        interface=args.interface,
         noise=args.noise,
         noise_ui_a=args.noise_ui,
         noise_um_ui=args.noise_um,

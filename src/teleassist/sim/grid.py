@@ -36,6 +36,12 @@ The two presets:
   its extra factors crossed: turns × start corner (4) × start direction (2) ×
   start mode (the 2 valid ones) × goal orientation (±π/2) × ε {.5, .6, .7, .8,
   .9} = 480 configurations; the turn corner, which it does not list, is drawn.
+
+``task`` names what the episodes run on (:mod:`teleassist.sim.tasks`): the
+point robot by default, or ``arm6``, the 6-DoF arm, with ``interface`` one
+of the built-in interfaces (its default mode set) and its own trial factor
+``moving_axes``; the preset ``arm6`` crosses it with the 2020 study's noise
+definition.
 """
 
 from __future__ import annotations
@@ -52,13 +58,15 @@ import numpy as np
 from teleassist.errors import ConfigError
 from teleassist.model.assistance import DEFAULT_EPSILON, PAPER_CONDITIONS
 from teleassist.model.noise import NOISE_MODELS
+from teleassist.sim.table import EPISODE_SCHEMA
+from teleassist.sim.tasks import ARM6_TASK, POINT_ROBOT_FACTORS, SimTask
 from teleassist.synthetic.episodes import DEFAULT_MAX_STEPS
 from teleassist.task.graph import TaskGraph, build_graph
 from teleassist.task.trial import CORNERS, GOAL_ORIENTATIONS, MODES, Trial, trial_grid
 
-Factor = Literal["turns", "start_corner", "start_direction", "start_mode", "turn_corner", "goal_orientation"]
-FACTORS: tuple[Factor, ...] = ("turns", "start_corner", "start_direction", "start_mode", "turn_corner", "goal_orientation")
-"""The trial factors a grid can cross; the rest are drawn per episode."""
+Factor = Literal["turns", "start_corner", "start_direction", "start_mode", "turn_corner", "goal_orientation", "moving_axes", "axes"]
+FACTORS: tuple[Factor, ...] = POINT_ROBOT_FACTORS  # type: ignore[assignment]
+"""The point robot's trial factors a grid can cross; the rest are drawn per episode (each task's: ``SimTask.factors``)."""
 
 NOISE_LEVELS = (0.1, 0.3, 0.5, 0.7)
 
@@ -91,6 +99,16 @@ class Grid(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True
     """Policy temperature of the synthetic user: 0 = the optimal action every step (the paper's user)."""
     max_steps: int = DEFAULT_MAX_STEPS
     """Step cap of an episode (the paper's 200)."""
+    task: str = "point_robot"
+    """What the episodes run on: ``point_robot`` (the paper's) or ``arm6`` (:mod:`teleassist.sim.tasks`)."""
+    interface: str = "sip_and_puff"
+    """The interface plugin whose default mapping drives the task (the point robot: sip_and_puff only)."""
+    moving_axes: tuple[int, ...] = (2, 4, 6)
+    """arm6: numbers of pose axes a trial's goal differs on, one level each."""
+    arm_trials: int = 16
+    """arm6: trials drawn by the seeded generator per level of ``moving_axes``."""
+    trial_seed: int = 0
+    """arm6: seed of the trial generator (the grid's trials do not depend on the run's seed)."""
 
     def validate(self) -> Grid:
         """Raise :class:`ConfigError` naming the first field that cannot be simulated; returns self."""
@@ -111,13 +129,24 @@ class Grid(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True
                 raise ConfigError(f"{where}: {field} needs at least one level")
             if len(set(values)) != len(values):
                 raise ConfigError(f"{where}: {field} lists a value twice")
+        if self.task not in SIM_TASKS:
+            raise ConfigError(f"{where}: unknown task {self.task!r}; expected one of {', '.join(SIM_TASKS)}")
+        task = SIM_TASKS[self.task]
+        if self.interface not in task.interfaces:
+            raise ConfigError(
+                f"{where}: task {self.task} has no default mapping for interface {self.interface!r}; one of {', '.join(task.interfaces)}"
+            )
+        if not self.moving_axes or len(set(self.moving_axes)) != len(self.moving_axes) or not all(0 <= k <= 6 for k in self.moving_axes):
+            raise ConfigError(f"{where}: moving_axes must be distinct numbers in 0 … 6 (got {list(self.moving_axes)})")
+        if not 1 <= self.arm_trials <= 1000 or self.trial_seed < 0:
+            raise ConfigError(f"{where}: arm_trials must be in 1 … 1000 and trial_seed >= 0 (got {self.arm_trials}, {self.trial_seed})")
         if any(n < 1 for n in self.turns):
             raise ConfigError(f"{where}: turns must be >= 1 (got {list(self.turns)})")
         for field, known in (
             ("start_corners", tuple(CORNERS)),
             ("start_directions", ("x", "y")),
             ("start_modes", MODES),
-            ("crossed", FACTORS),
+            ("crossed", task.factors),
         ):
             unknown = [v for v in getattr(self, field) if v not in known]
             if unknown:
@@ -142,8 +171,9 @@ PRESETS: dict[str, Grid] = {
         epsilon=(0.5, 0.6, 0.7, 0.8, 0.9),
         crossed=("turns", "start_corner", "start_direction", "start_mode", "goal_orientation"),
     ),
+    "arm6": Grid(name="arm6", task="arm6", noise="argallab-2020", crossed=("moving_axes",)),
 }
-"""The two studies by name (see the module docstring)."""
+"""The studies by name (see the module docstring)."""
 
 
 def preset(name: str) -> Grid:
@@ -194,7 +224,7 @@ class Design:
     grid: Grid
     graph: TaskGraph
     trial_columns: dict[str, np.ndarray]
-    """Per trial of the graph: every factor of :data:`FACTORS`, ``trial`` (its name), ``optimal_steps`` and ``optimal_mode_switches``."""
+    """Per trial of the graph: every factor of the task, ``trial`` (its name), ``optimal_steps`` and ``optimal_mode_switches``."""
     configuration_epsilon: np.ndarray
     """(K,) ε of each configuration."""
     configuration_key: tuple[tuple[object, ...], ...]
@@ -203,6 +233,7 @@ class Design:
     offsets: np.ndarray
     noise_cells: tuple[tuple[float, float], ...]
     """(η_ui, η_um) of every noise cell, η_ui outer."""
+    task: SimTask
 
     @property
     def n_configurations(self) -> int:
@@ -215,18 +246,9 @@ class Design:
     @classmethod
     def build(cls, grid: Grid) -> Design:
         grid.validate()
-        trials = [
-            t
-            for t in trial_grid(
-                grid.turns, corners=grid.start_corners, directions=grid.start_directions, goal_orientations=grid.goal_orientations
-            )  # type: ignore[arg-type]
-            if t.start_mode in grid.start_modes
-        ]
-        if not trials:
-            raise ConfigError(f"grid {grid.name!r}: no trial fits its start directions and start modes")
-        factors = [trial_factors(t) for t in trials]
-        graph = build_graph(trials)
-        columns: dict[str, np.ndarray] = {name: np.array([f[name] for f in factors]) for name in FACTORS}
+        task = SIM_TASKS[grid.task]
+        trials, factors, graph = task.compile(grid)
+        columns: dict[str, np.ndarray] = {name: np.array([f[name] for f in factors]) for name in task.factors}
         columns["trial"] = np.array([t.name for t in trials])
         columns["optimal_steps"] = graph.cost_to_go[graph.start_state].astype(np.int16)
         columns["optimal_mode_switches"] = np.array([graph.optimal_mode_switches(i) for i in range(len(trials))], dtype=np.int16)
@@ -247,7 +269,29 @@ class Design:
             candidates=np.concatenate([np.array(m, dtype=np.int32) for m in members]),
             offsets=offsets,
             noise_cells=tuple((a, b) for a in grid.noise_ui_a for b in grid.noise_um_ui),
+            task=task,
         )
+
+
+def _point_robot(grid: Grid) -> tuple[list[Trial], list[dict[str, object]], TaskGraph]:
+    trials = [
+        t
+        for t in trial_grid(
+            grid.turns, corners=grid.start_corners, directions=grid.start_directions, goal_orientations=grid.goal_orientations
+        )  # type: ignore[arg-type]
+        if t.start_mode in grid.start_modes
+    ]
+    if not trials:
+        raise ConfigError(f"grid {grid.name!r}: no trial fits its start directions and start modes")
+    factors: list[dict[str, object]] = [trial_factors(t) for t in trials]  # type: ignore[misc]
+    return trials, factors, build_graph(trials)
+
+
+SIM_TASKS: dict[str, SimTask] = {
+    "point_robot": SimTask("point_robot", POINT_ROBOT_FACTORS, "turns", EPISODE_SCHEMA, _point_robot, ("sip_and_puff",)),
+    ARM6_TASK.name: ARM6_TASK,
+}
+"""Every task a grid can name."""
 
 
 def with_levels(grid: Grid, **overrides: Sequence[object] | str | float | int | None) -> Grid:

@@ -8,7 +8,8 @@ Layout of ``DIR``:
   Read them with ``polars.scan_parquet("DIR/episodes/*.parquet")`` or DuckDB's
   ``read_parquet('DIR/episodes/*.parquet')``.
 - ``summary.csv``: per (assistance, noise_ui_a, noise_um_ui) cell;
-  ``summary_by_turns.csv`` adds ``turns``; ``summary_by_epsilon.csv`` adds
+  ``summary_by_turns.csv`` adds ``turns`` (the arm's ``summary_by_moving_axes.csv``
+  adds ``moving_axes``); ``summary_by_epsilon.csv`` adds
   ``epsilon`` when the grid has more than one ε.
 - ``comparisons.csv``: paired differences between the conditions per noise cell.
 - ``figure5.png``: the paper's Figure 5.
@@ -40,10 +41,12 @@ from teleassist.sim.table import EPISODES_DIR, write_part
 MANIFEST = "simulation.json"
 SUMMARY = "summary.csv"
 SUMMARY_BY_TURNS = "summary_by_turns.csv"
+SUMMARY_BY_MOVING_AXES = "summary_by_moving_axes.csv"
+"""The arm's counterpart of ``summary_by_turns.csv`` (each task's summaries are split by its ``SimTask.by`` factor)."""
 SUMMARY_BY_EPSILON = "summary_by_epsilon.csv"
 COMPARISONS = "comparisons.csv"
 FIGURE = "figure5.png"
-OUTPUTS = (SUMMARY, SUMMARY_BY_TURNS, SUMMARY_BY_EPSILON, COMPARISONS, FIGURE, MANIFEST)
+OUTPUTS = (SUMMARY, SUMMARY_BY_TURNS, SUMMARY_BY_MOVING_AXES, SUMMARY_BY_EPSILON, COMPARISONS, FIGURE, MANIFEST)
 """The files of ``DIR`` a run owns besides ``episodes/``; ``force`` replaces exactly these."""
 FORMAT = "teleassist-simulation/1"
 MAX_SEED = 2**63 - 1
@@ -76,6 +79,7 @@ class StudyResult:
     manifest: Manifest
     summary: pl.DataFrame
     by_turns: pl.DataFrame
+    """Per cell and the task's ``by`` factor (turns on the point robot, moving_axes on the arm)."""
     comparisons: pl.DataFrame
 
     @property
@@ -126,16 +130,17 @@ def simulate(
 
     episodes = scan_episodes(out)
     summary = summarise(episodes, grid.assistance)
-    by_turns = summarise(episodes, grid.assistance, by=("turns",))
+    by = runner.design.task.by
+    by_turns = summarise(episodes, grid.assistance, by=(by,))
     comparisons = compare(episodes, grid.assistance)
     files = {
         "episodes": f"{EPISODES_DIR}/part-*.parquet",
         "summary": SUMMARY,
-        "summary_by_turns": SUMMARY_BY_TURNS,
+        f"summary_by_{by}": f"summary_by_{by}.csv",
         "comparisons": COMPARISONS,
     }
     write_csv(summary, out / SUMMARY)
-    write_csv(by_turns, out / SUMMARY_BY_TURNS)
+    write_csv(by_turns, out / f"summary_by_{by}.csv")
     if len(grid.epsilon) > 1:
         write_csv(summarise(episodes, grid.assistance, by=("epsilon",)), out / SUMMARY_BY_EPSILON)
         files["summary_by_epsilon"] = SUMMARY_BY_EPSILON
@@ -169,4 +174,5 @@ def simulate(
 
 def figure_title(grid: Grid, episodes_per_cell: int) -> str:
     eps = ", ".join(f"{e:g}" for e in grid.epsilon)
-    return f"Simulation study '{grid.name}'\n{grid.noise} noise definition, ε ∈ {{{eps}}}, {episodes_per_cell:,} episodes per cell"
+    task = "" if grid.task == "point_robot" else f", {grid.task} with {grid.interface}"
+    return f"Simulation study '{grid.name}'{task}\n{grid.noise} noise definition, ε ∈ {{{eps}}}, {episodes_per_cell:,} episodes per cell"

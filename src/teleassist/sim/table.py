@@ -89,7 +89,8 @@ def episode_table(
         "mode_switches": np.concatenate([b.mode_switches for b in batches]),
         "interventions": np.concatenate([b.interventions for b in batches]),
     }
-    return pa.Table.from_arrays([pa.array(columns[f.name], f.type) for f in EPISODE_SCHEMA], schema=EPISODE_SCHEMA)
+    schema = design.task.schema
+    return pa.Table.from_arrays([pa.array(columns[f.name], f.type) for f in schema], schema=schema)
 
 
 def to_ipc(table: pa.Table) -> bytes:

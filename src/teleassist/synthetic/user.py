@@ -1,7 +1,7 @@
 """A synthetic user of the paper's generative model (Fig. 2): a ~ p(a|s), φi ~ p(φi|a), φm ~ p(φm|φi).
 
 The user is data: its two distributions as arrays in canonical order (modes
-and actions of :data:`~teleassist.model.vocabulary.POINT_ROBOT`, Φ of the
+and actions of the mapping's task, e.g. :data:`~teleassist.model.vocabulary.POINT_ROBOT`; Φ of the
 interface) and a policy temperature. Temperature 0 is the optimal user of the
 paper's simulation study (a is the greedy optimal action); a temperature
 τ > 0 draws a from a softmax over the negative cost-to-go of each action's
@@ -25,7 +25,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from teleassist.errors import ConfigError
-from teleassist.model.vocabulary import POINT_ROBOT, SNP_POINT_ROBOT, ControlMapping
+from teleassist.model.vocabulary import SNP_POINT_ROBOT, ControlMapping
 from teleassist.task.graph import UNREACHABLE, TaskGraph
 
 ROW_SUM_TOLERANCE = 1e-6
@@ -174,14 +174,14 @@ class UserSampler:
                 raise ConfigError(
                     f"user {user.name!r} uses another control mapping than the task graph's {m.interface.name}->{m.task.name}"
                 )
-        self.n_actions = len(POINT_ROBOT.actions)
+        self.n_actions = len(graph.mapping.task.actions)
         self.n_phi = len(graph.mapping.interface.actions)
         widths = {u.p_um_given_ui.shape[1] for u in self.users}
         if len(widths) > 1:
             raise ConfigError(f"users of one UserSampler must share their measured labels (some have {sorted(widths)} distortion columns)")
         self.n_measured = widths.pop()
         """Measured labels φm is drawn over (|Φ|, or more when the users' distortion has deadband columns, which carry no command)."""
-        self.n_modes = len(POINT_ROBOT.modes)
+        self.n_modes = len(graph.mapping.task.modes)
         temperatures = sorted({u.temperature for u in self.users})
         self._policy = np.concatenate([cumulative(policy_table(graph, t)) for t in temperatures])
         self._policy_block = np.array([temperatures.index(u.temperature) for u in self.users], dtype=np.intp) * graph.n_states

@@ -7,7 +7,18 @@
 """
 
 from teleassist.task.dynamics import NO_INPUT, DynamicsParams, PointRobot, PointRobotState, RobotInput
-from teleassist.task.graph import MODE_L, MODE_R, MOVE_N, MOVE_P, NO_ACTION, UNREACHABLE, DiscreteState, TaskGraph, build_graph
+from teleassist.task.graph import (
+    MODE_L,
+    MODE_R,
+    MOVE_N,
+    MOVE_P,
+    NO_ACTION,
+    UNREACHABLE,
+    DiscreteState,
+    PointRobotGraph,
+    TaskGraph,
+    build_graph,
+)
 from teleassist.task.metrics import SUCCESS_DISTANCE, TrialOutcome, manhattan_distance, trial_outcome
 from teleassist.task.trial import CORNERS, GOAL_ORIENTATIONS, Trial, TrialError, make_trial, sample_trials, trial_grid
 
@@ -25,6 +36,7 @@ __all__ = [
     "DiscreteState",
     "DynamicsParams",
     "PointRobot",
+    "PointRobotGraph",
     "PointRobotState",
     "RobotInput",
     "TaskGraph",

@@ -32,7 +32,7 @@ import numpy as np
 
 from teleassist.model.vocabulary import NO_COMMAND, POINT_ROBOT, SNP_POINT_ROBOT, ControlMapping
 from teleassist.schemas import RobotState
-from teleassist.task.graph import MODE_STEP, MODE_T, MODE_X, MOVE_SIGN, TaskGraph, build_graph
+from teleassist.task.graph import MODE_STEP, MODE_T, MODE_X, MOVE_SIGN, PointRobotGraph, build_graph
 from teleassist.task.metrics import TrialOutcome, trial_outcome
 from teleassist.task.trial import Trial
 
@@ -131,7 +131,7 @@ class PointRobot:
         self.trial = trial
         self.mapping = mapping
         self.params = params or DynamicsParams()
-        self.graph: TaskGraph = build_graph(trial, mapping)
+        self.graph: PointRobotGraph = build_graph(trial, mapping)
         self.waypoints = trial.waypoints
         self._axes = [POINT_ROBOT.mode_index(a) for a in trial.segment_axes]
         self._goal_location = len(self.waypoints) - 1

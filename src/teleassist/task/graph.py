@@ -16,13 +16,18 @@ counts are read off that plan, never hard-coded.
 Several trials stack into one :class:`TaskGraph` (a disjoint union with one
 start state per trial), so a vectorised simulation of episodes on many trials
 at once steps all of them with the same few integer-array lookups.
+
+:class:`TaskGraph` holds what every task's graph has (the episode runner and
+the simulation study use nothing else); :class:`PointRobotGraph` adds the
+point robot's decoded state. Another task builds its transitions and hands
+them to :func:`solve` (see :mod:`teleassist.task.arm6`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -63,7 +68,7 @@ class TaskGraph:
 
     Arrays (all read-only, length ``n_states`` unless noted):
 
-    - ``trial``, ``location``, ``oriented``, ``mode``: the decoded state;
+    - ``trial``, ``mode``: which trial a state belongs to, and its mode index;
     - ``next_state[s, a]``: successor under task action a;
     - ``next_state_by_phi[s, φ]``: successor under interface action φ through f of
       the state's mode; column ``no_command`` (= |Φ|) is the self-loop of a
@@ -71,16 +76,15 @@ class TaskGraph:
     - ``cost_to_go``: steps of the optimal plan to the goal (:data:`UNREACHABLE` if none);
     - ``optimal_action`` / ``optimal_phi``: the greedy action and f of it
       (:data:`NO_ACTION` at the goal);
-    - ``is_goal``; ``distance_to_goal``: Manhattan distance of the state's waypoint to the goal;
+    - ``is_goal``; ``distance_to_goal``: the task's distance of the state to the goal
+      (the point robot: Manhattan distance of the state's waypoint);
     - ``start_state[i]``: the start state of trial i (length ``len(trials)``).
     """
 
-    trials: tuple[Trial, ...]
+    trials: tuple[Any, ...]
     mapping: ControlMapping
     offsets: np.ndarray
     trial: np.ndarray
-    location: np.ndarray
-    oriented: np.ndarray
     mode: np.ndarray
     next_state: np.ndarray
     next_state_by_phi: np.ndarray
@@ -121,27 +125,19 @@ class TaskGraph:
 
     @property
     def is_mode_switch(self) -> np.ndarray:
-        """Per task action: True for mode_r and mode_l."""
-        flags = np.zeros(len(POINT_ROBOT.actions), dtype=bool)
-        flags[[MODE_R, MODE_L]] = True
-        return flags
-
-    def state_index(self, trial: int, location: int, oriented: bool, mode: int | str) -> int:
-        """The global index of a discrete state of trial ``trial``."""
-        m = POINT_ROBOT.mode_index(mode) if isinstance(mode, str) else int(mode)
-        n_locations = self.trials[trial].turns + 2
-        if not (0 <= location < n_locations and 0 <= m < _N_MODES):
-            raise IndexError(f"no state (location {location}, mode {mode}) in trial {trial} with {n_locations} waypoints")
-        return int(self.offsets[trial]) + (location * 2 + int(oriented)) * _N_MODES + m
-
-    def decode(self, state: int) -> DiscreteState:
-        return DiscreteState(int(self.trial[state]), int(self.location[state]), bool(self.oriented[state]), int(self.mode[state]))
+        """Per task action: True for the task's mode switches (mode_r and mode_l on the point robot)."""
+        task = self.mapping.task
+        return np.array([a in task.mode_switches for a in task.actions], dtype=bool)
 
     def action_costs(self) -> np.ndarray:
         """``[s, a]``: 1 + cost-to-go of the successor (inf where the goal is unreachable); the values of a softmax policy."""
         succ = self.cost_to_go[self.next_state].astype(np.float64)
         succ[self.cost_to_go[self.next_state] == UNREACHABLE] = np.inf
         return 1.0 + succ
+
+    def describe(self, state: int) -> object:
+        """A readable form of a state for messages (its index here; a task's graph decodes it)."""
+        return state
 
     def optimal_plan(self, trial: int = 0) -> list[int]:
         """The greedy action sequence from trial ``trial``'s start to its goal."""
@@ -150,7 +146,7 @@ class TaskGraph:
         while not self.is_goal[s]:
             a = int(self.optimal_action[s])
             if a == NO_ACTION:
-                raise ValueError(f"trial {trial} ({self.trials[trial].name!r}): the goal is unreachable from state {self.decode(s)}")
+                raise ValueError(f"trial {trial} ({self.trials[trial].name!r}): the goal is unreachable from state {self.describe(s)}")
             plan.append(a)
             s = int(self.next_state[s, a])
         return plan
@@ -163,6 +159,28 @@ class TaskGraph:
     def optimal_steps(self, trial: int = 0) -> int:
         """Discrete steps in the optimal plan of trial ``trial`` (10 for the study's 3-turn trials)."""
         return int(self.cost_to_go[self.start_state[trial]])
+
+
+@dataclass(frozen=True, eq=False)
+class PointRobotGraph(TaskGraph):
+    """The point robot's graph: a :class:`TaskGraph` with each state's waypoint index (``location``) and ``oriented`` flag."""
+
+    location: np.ndarray
+    oriented: np.ndarray
+
+    def state_index(self, trial: int, location: int, oriented: bool, mode: int | str) -> int:
+        """The global index of a discrete state of trial ``trial``."""
+        m = POINT_ROBOT.mode_index(mode) if isinstance(mode, str) else int(mode)
+        n_locations = self.trials[trial].turns + 2
+        if not (0 <= location < n_locations and 0 <= m < _N_MODES):
+            raise IndexError(f"no state (location {location}, mode {mode}) in trial {trial} with {n_locations} waypoints")
+        return int(self.offsets[trial]) + (location * 2 + int(oriented)) * _N_MODES + m
+
+    def decode(self, state: int) -> DiscreteState:
+        return DiscreteState(int(self.trial[state]), int(self.location[state]), bool(self.oriented[state]), int(self.mode[state]))
+
+    def describe(self, state: int) -> object:
+        return self.decode(state)
 
 
 def _trial_transitions(trial: Trial) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -210,7 +228,33 @@ def _cost_to_go(next_state: np.ndarray, is_goal: np.ndarray) -> np.ndarray:
         cost = new
 
 
-def build_graph(trials: Trial | Sequence[Trial], mapping: ControlMapping = SNP_POINT_ROBOT) -> TaskGraph:
+def solve(mapping: ControlMapping, mode: np.ndarray, next_state: np.ndarray, is_goal: np.ndarray) -> dict[str, np.ndarray]:
+    """What every task's graph derives from its transitions: cost-to-go, the greedy action and φ, and ``next_state_by_phi``."""
+    cost = _cost_to_go(next_state, is_goal)
+    succ = cost[next_state]
+    optimal_action = np.argmin(succ, axis=1).astype(np.int8)  # argmin takes the first of ties: canonical order
+    optimal_action[is_goal | (cost == UNREACHABLE)] = NO_ACTION
+    optimal_phi = np.where(optimal_action == NO_ACTION, NO_ACTION, mapping.phi_of[mode, np.maximum(optimal_action, 0)]).astype(np.int8)
+
+    n_phi = len(mapping.interface.actions)
+    action_of_phi = mapping.action_of[mode]  # [s, φ] → a, or -1 where φ does nothing in that mode
+    idx = np.arange(next_state.shape[0], dtype=np.int32)
+    by_phi = np.empty((next_state.shape[0], n_phi + 1), dtype=np.int32)
+    by_phi[:, :n_phi] = np.where(
+        action_of_phi >= 0, np.take_along_axis(next_state, np.maximum(action_of_phi, 0).astype(np.intp), axis=1), idx[:, None]
+    )
+    by_phi[:, n_phi] = idx
+    return dict(cost_to_go=cost, optimal_action=optimal_action, optimal_phi=optimal_phi, next_state_by_phi=by_phi)
+
+
+def freeze(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The graph's arrays made read-only (a graph is shared by every episode that steps on it)."""
+    for array in arrays.values():
+        array.setflags(write=False)
+    return arrays
+
+
+def build_graph(trials: Trial | Sequence[Trial], mapping: ControlMapping = SNP_POINT_ROBOT) -> PointRobotGraph:
     """The discrete graph of one trial, or of several stacked into one state space."""
     _check_mapping(mapping)
     trials = (trials,) if isinstance(trials, Trial) else tuple(trials)
@@ -226,21 +270,6 @@ def build_graph(trials: Trial | Sequence[Trial], mapping: ControlMapping = SNP_P
     next_state = np.concatenate([p[3] + off for p, off in zip(parts, offsets)]).astype(np.int32)
     is_goal = np.concatenate([p[4] for p in parts])
 
-    cost = _cost_to_go(next_state, is_goal)
-    succ = cost[next_state]
-    optimal_action = np.argmin(succ, axis=1).astype(np.int8)  # argmin takes the first of ties: canonical order
-    optimal_action[is_goal | (cost == UNREACHABLE)] = NO_ACTION
-    optimal_phi = np.where(optimal_action == NO_ACTION, NO_ACTION, mapping.phi_of[mode, np.maximum(optimal_action, 0)]).astype(np.int8)
-
-    n_phi = len(mapping.interface.actions)
-    action_of_phi = mapping.action_of[mode]  # [s, φ] → a, or -1 where φ does nothing in that mode
-    idx = np.arange(next_state.shape[0], dtype=np.int32)
-    by_phi = np.empty((next_state.shape[0], n_phi + 1), dtype=np.int32)
-    by_phi[:, :n_phi] = np.where(
-        action_of_phi >= 0, np.take_along_axis(next_state, np.maximum(action_of_phi, 0).astype(np.intp), axis=1), idx[:, None]
-    )
-    by_phi[:, n_phi] = idx
-
     goals = np.array([t.goal for t in trials])
     points = [np.array(t.waypoints) for t in trials]
     here = np.concatenate([pts[p[0]] for pts, p in zip(points, parts)])
@@ -248,21 +277,18 @@ def build_graph(trials: Trial | Sequence[Trial], mapping: ControlMapping = SNP_P
     start_state = np.array(
         [off + (0 * 2 + 0) * _N_MODES + POINT_ROBOT.mode_index(t.start_mode) for t, off in zip(trials, offsets)], dtype=np.int32
     )
-    arrays = dict(
-        offsets=offsets,
-        trial=trial_of,
-        location=location,
-        oriented=oriented,
-        mode=mode,
-        next_state=next_state,
-        next_state_by_phi=by_phi,
-        cost_to_go=cost,
-        optimal_action=optimal_action,
-        optimal_phi=optimal_phi,
-        is_goal=is_goal,
-        distance_to_goal=distance,
-        start_state=start_state,
+    arrays = freeze(
+        dict(
+            offsets=offsets,
+            trial=trial_of,
+            location=location,
+            oriented=oriented,
+            mode=mode,
+            next_state=next_state,
+            is_goal=is_goal,
+            distance_to_goal=distance,
+            start_state=start_state,
+            **solve(mapping, mode, next_state, is_goal),
+        )
     )
-    for array in arrays.values():
-        array.setflags(write=False)
-    return TaskGraph(trials=trials, mapping=mapping, **arrays)
+    return PointRobotGraph(trials=trials, mapping=mapping, **arrays)

@@ -1,0 +1,220 @@
+"""Continuous kinematics of the 6-DoF arm task: the end effector in velocity mode, one mode at a time (no physics engine).
+
+Each physics step applies the interface action held: f of the current mode
+turns it into a task action (:mod:`teleassist.task.arm6`). A motion action
+moves its degree at constant speed (0.1 m/s, 0.6 rad/s, the gripper from
+open to closed in 1 s by default) for as long as it is held, scaled by the
+input's proportional speed; the pose never leaves the workspace and wrist
+bounds (it stops at them). Moving towards the goal on an axis snaps onto
+the goal value within the tolerance; the gripper grasps when it closes
+fully while every axis is at its goal. Mode switches follow the point
+robot's rule: one switch per blow or press, the switching event locked out
+until its own end (:class:`~teleassist.task.dynamics.RobotInput`).
+
+The state is an immutable value and :meth:`ArmRobot.step` a pure function,
+like :class:`~teleassist.task.dynamics.PointRobot`, so a robot service and
+tests drive the same code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from teleassist.model.vocabulary import ControlMapping
+from teleassist.schemas import RobotState
+from teleassist.task.arm6 import (
+    AXES,
+    CLOSED_EMPTY,
+    GRASPED,
+    GRIPPER,
+    LOWER,
+    OPEN,
+    SNP_ARM6,
+    TOLERANCES,
+    UPPER,
+    ArmGraph,
+    ArmTrial,
+    build_arm_graph,
+    side,
+)
+from teleassist.task.dynamics import _LOCK_MEMORY, MAX_COST, NO_INPUT, UNLOCKED, UNNUMBERED, RobotInput, _locks, _with_locks
+
+_IDLE = RobotInput()
+
+
+@dataclass(frozen=True, slots=True)
+class ArmParams:
+    """Speeds and physics step of the arm."""
+
+    linear_speed: float = 0.1
+    """End-effector translation speed while a motion is held, m/s."""
+    angular_speed: float = 0.6
+    """End-effector rotation speed while a motion is held, rad/s."""
+    gripper_time_s: float = 1.0
+    """Seconds from open to closed at full speed."""
+    dt: float = 0.01
+    """Physics step, seconds."""
+
+    def __post_init__(self) -> None:
+        for name in ("linear_speed", "angular_speed", "gripper_time_s", "dt"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"arm parameter {name} must be a finite number > 0 (got {value!r})")
+
+
+@dataclass(frozen=True, slots=True)
+class ArmState:
+    """The arm's continuous and discrete state during a trial."""
+
+    pose: tuple[float, ...]
+    """x, y, z (m), roll, pitch, yaw (rad)."""
+    mode: int
+    """Index into the task's modes."""
+    gripper: float = 0.0
+    """0 open … 1 closed."""
+    grasped: bool = False
+    velocity: tuple[float, ...] = (0.0,) * 6
+    """The pose rates applied in the last step (m/s, rad/s): what a Twist of the end effector carries."""
+    elapsed_s: float = 0.0
+    locked_event: int = UNLOCKED
+    mode_switches: int = 0
+    steps: int = 0
+    """Discrete transitions made so far (mode switches, axes reaching the goal, gripper closing or opening fully)."""
+    locked_events: tuple[int, ...] = ()
+
+    @property
+    def moving(self) -> bool:
+        return any(v != 0.0 for v in self.velocity)
+
+
+class ArmRobot:
+    """The arm on one trial: ``reset`` gives the start state, ``step`` advances it by one physics step."""
+
+    def __init__(self, trial: ArmTrial, *, mapping: ControlMapping = SNP_ARM6, params: ArmParams | None = None) -> None:
+        self.trial, self.mapping = trial, mapping
+        self.params = params or ArmParams()
+        self.graph: ArmGraph = build_arm_graph(trial, mapping)
+        self._degree, self._sign, self._step = self.graph.modes.arrays()
+        self._n_modes = len(mapping.task.modes)
+        costs = np.minimum(self.graph.action_costs(), MAX_COST)
+        self._costs = [[float(c) for c in row] for row in costs]
+
+    def reset(self) -> ArmState:
+        return ArmState(pose=tuple(self.trial.start), mode=0)
+
+    def step(self, state: ArmState, command: RobotInput = _IDLE, dt: float | None = None) -> ArmState:
+        """Advance one physics step of ``dt`` seconds (default ``params.dt``) with ``command`` held."""
+        dt = self.params.dt if dt is None else dt
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"physics step dt must be a finite number > 0 (got {dt!r})")
+        still = replace(state, velocity=(0.0,) * 6, elapsed_s=state.elapsed_s + dt)
+        locked = _locks(state)
+        if command.end or (command.phi == NO_INPUT and command.event_id == UNNUMBERED):
+            if command.event_id in locked:
+                return _with_locks(still, tuple(e for e in locked if e != command.event_id))
+            return still
+        if command.phi == NO_INPUT or command.event_id in locked:
+            return still
+        if not 0 <= command.phi < len(self.mapping.interface.actions):
+            raise ValueError(
+                f"interface action index {command.phi} is not in {self.mapping.interface.name}'s Φ (0 … {len(self.mapping.interface.actions) - 1})"
+            )
+        action = int(self.mapping.action_of[state.mode, command.phi])
+        if action < 0 or state.grasped:
+            return still
+        if self._step[action]:
+            mode = (state.mode + int(self._step[action])) % self._n_modes
+            switched = replace(still, mode=mode, mode_switches=state.mode_switches + 1, steps=state.steps + 1)
+            return _with_locks(switched, (*locked, command.event_id)[-_LOCK_MEMORY:])
+        degree, sign = int(self._degree[state.mode, action]), int(self._sign[state.mode, action])
+        if degree < 0:
+            return still
+        if not (math.isfinite(command.speed) and 0.0 <= command.speed <= 1.0):
+            raise ValueError(f"motion speed must be in [0, 1] (got {command.speed!r})")
+        if command.speed == 0.0:
+            return still
+        if degree == GRIPPER:
+            return self._grip(still, sign, dt, command.speed)
+        return self._move(still, degree, sign, dt, command.speed)
+
+    def _move(self, state: ArmState, i: int, sign: int, dt: float, speed: float) -> ArmState:
+        p = self.params
+        rate = sign * (p.linear_speed if i < 3 else p.angular_speed) * speed
+        here, goal, tol = state.pose[i], self.trial.goal[i], TOLERANCES[i]
+        moved = min(max(here + rate * dt, LOWER[i]), UPPER[i])
+        steps = state.steps
+        if side(here, goal, tol) == -sign and sign * (goal - moved) <= tol:  # towards the goal and there: snap onto it
+            moved, steps = goal, steps + 1
+        elif side(here, goal, tol) == 0 and side(moved, goal, tol) != 0:  # left the goal: one discrete step away
+            steps += 1
+        pose = tuple(moved if k == i else v for k, v in enumerate(state.pose))
+        velocity = tuple((moved - here) / dt if k == i else 0.0 for k in range(6))
+        return replace(state, pose=pose, velocity=velocity, steps=steps)
+
+    def _grip(self, state: ArmState, sign: int, dt: float, speed: float) -> ArmState:
+        g = min(max(state.gripper + sign * speed * dt / self.params.gripper_time_s, 0.0), 1.0)
+        if g == state.gripper:
+            return state
+        done = (g == 1.0 and sign > 0) or (g == 0.0 and sign < 0)
+        grasped = g == 1.0 and all(s == 0 for s in self.sides(state))
+        return replace(state, gripper=g, grasped=grasped, steps=state.steps + int(done))
+
+    # --- views of a state ----------------------------------------------------
+
+    def sides(self, state: ArmState) -> tuple[int, ...]:
+        return tuple(side(v, g, tol) for v, g, tol in zip(state.pose, self.trial.goal, TOLERANCES))
+
+    def discrete_state(self, state: ArmState) -> int:
+        """The state's index in :attr:`graph` (a partly closed gripper counts as open: it can still close on the object)."""
+        grip = GRASPED if state.grasped else (CLOSED_EMPTY if state.gripper >= 1.0 else OPEN)
+        return self.graph.state_index(0, self.sides(state), grip, state.mode)
+
+    def optimal_action(self, state: ArmState) -> int:
+        return int(self.graph.optimal_action[self.discrete_state(state)])
+
+    def at_goal(self, state: ArmState) -> bool:
+        return state.grasped
+
+    def timed_out(self, state: ArmState) -> bool:
+        return state.elapsed_s > self.trial.time_limit_s
+
+    def time_to_next(self, state: ArmState) -> float:
+        """Seconds at full speed until the optimal motion here reaches its goal value or the gripper closes (0: a* is no motion)."""
+        a = self.optimal_action(state)
+        if a < 0 or self._step[a]:
+            return 0.0
+        i, p = int(self._degree[state.mode, a]), self.params
+        if i == GRIPPER:
+            return (1.0 - state.gripper) * p.gripper_time_s if self._sign[state.mode, a] > 0 else state.gripper * p.gripper_time_s
+        return abs(self.trial.goal[i] - state.pose[i]) / (p.linear_speed if i < 3 else p.angular_speed)
+
+    def message(self, state: ArmState, trial_id: str = "") -> RobotState:
+        """The state as today's :class:`~teleassist.schemas.RobotState`: x, y, θ = yaw and their rates, the mode, a*, action costs.
+
+        ``location`` is the discrete progress ``<axes at goal>/6``; z, roll,
+        pitch and the gripper have no field in RobotState yet (see :attr:`ArmState.pose`).
+        """
+        s = self.discrete_state(state)
+        a = int(self.graph.optimal_action[s])
+        x, y, _, _, _, yaw = state.pose
+        vx, vy, *_, wz = state.velocity
+        return RobotState(
+            trial_id=trial_id,
+            x=x,
+            y=y,
+            theta=yaw,
+            vx=vx,
+            vy=vy,
+            omega=wz,
+            mode=self.mapping.task.modes[state.mode],
+            location=f"{sum(v == 0 for v in self.sides(state))}/{len(AXES)}",
+            orientation=yaw,
+            moving=state.moving,
+            elapsed_s=state.elapsed_s,
+            optimal_action="" if a < 0 else self.mapping.task.actions[a],
+            action_costs=self._costs[s],
+            time_to_next_s=self.time_to_next(state),
+        )
