@@ -169,7 +169,7 @@ def test_the_continuous_arm_stops_at_its_bounds_switches_once_per_event_and_refu
     s = robot.reset()
     for _ in range(20):
         s = robot.step(s, RobotInput(phi=SIP_AND_PUFF.index("Soft Sip"), event_id=1))  # −x, away from the goal
-    assert s.pose[0] == LOWER[0] and robot.step(s, RobotInput(phi=SIP_AND_PUFF.index('Soft Sip'), event_id=1)).velocity == (0.0,) * 6
+    assert s.pose[0] == LOWER[0] and robot.step(s, RobotInput(phi=SIP_AND_PUFF.index("Soft Sip"), event_id=1)).velocity == (0.0,) * 6
     for _ in range(3):
         s = robot.step(s, RobotInput(phi=SIP_AND_PUFF.index("Hard Puff"), event_id=2))
     assert (s.mode, s.mode_switches) == (1, 1)

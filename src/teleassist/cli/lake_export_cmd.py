@@ -46,11 +46,26 @@ def _add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--format", choices=["csv", "mcap"], required=True, help="csv: OUT/<stream>.csv; mcap: one OUT file (required)")
     parser.add_argument("--out", type=Path, required=True, metavar="PATH", help="output folder (csv) or file (mcap) (required)")
     add_stream_arguments(parser)
+    parser.add_argument(
+        "--ros2",
+        choices=["off", "also", "only"],
+        default="also",
+        help="mcap: ROS 2-typed channels (Odometry, Twist, Joy; cdr, ros2msg) besides (also: for Foxglove), instead of "
+        "(only: the ROS 2 profile, for ros2 bag and rosbags) or without (off) teleassist's JSON channels; needs the ros2 extra "
+        "(default also)",
+    )
+    parser.add_argument(
+        "--distro",
+        choices=["humble", "iron", "jazzy", "kilted"],
+        default="jazzy",
+        help="ROS 2 message definitions of --ros2 (default jazzy)",
+    )
 
 
 def _run(args: argparse.Namespace) -> int:
     from teleassist.errors import LakeError
     from teleassist.lake import export, reader
+    from teleassist.ros2.typestore import Ros2Unavailable
 
     lake = lake_path(args)
     streams = selected_streams(args, reader.session_streams(lake, args.session))
@@ -61,7 +76,10 @@ def _run(args: argparse.Namespace) -> int:
         for stream, rows in written.items():
             sys.stdout.write(f"{args.out / (stream.value + '.csv')}: {rows} rows\n")
     else:
-        n = export.to_mcap(lake, args.session, args.out, streams)
+        try:
+            n = export.to_mcap(lake, args.session, args.out, streams, ros2=args.ros2, distro=args.distro)
+        except Ros2Unavailable as exc:
+            raise Ros2Unavailable(f"{exc}, or pass --ros2 off") from None
         sys.stdout.write(f"{args.out}: {n} messages\n")
     return 0
 
