@@ -31,7 +31,7 @@ import datetime as _dt
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -40,6 +40,9 @@ from teleassist.model.errors import FitError
 from teleassist.model.user_model import ModelMetadata, UserModel
 from teleassist.model.vocabulary import ControlMapping, InterfaceSpec
 from teleassist.schemas import CalibrationPrompt, CalibrationResponse
+
+if TYPE_CHECKING:
+    from teleassist.model.priors import PopulationPrior
 
 Counting = Literal["time-weighted", "pooled", "per-blow"]
 DeadbandRule = Literal["merge", "class", "drop"]
@@ -182,7 +185,8 @@ def proficiency(model: UserModel, threshold: float = PROFICIENCY_THRESHOLD) -> P
     return Proficiency(threshold, distances, (task.modes[m], task.actions[a]), float(d.max()))
 
 
-def _smooth(weights: np.ndarray, options: FitOptions) -> np.ndarray:
+def smooth(weights: np.ndarray, options: FitOptions) -> np.ndarray:
+    """Rows of (pseudo-)counts made distributions with the options' additive smoothing (the study's: 0.01 on probabilities)."""
     if options.smooth_on == "probabilities":
         weights = weights / weights.sum(axis=-1, keepdims=True)
     smoothed = weights + options.smoothing
@@ -193,6 +197,14 @@ def fit_internal_model(
     trials: Sequence[MappingTrial], mapping: ControlMapping, options: FitOptions = FitOptions()
 ) -> tuple[np.ndarray, tuple[RowQuality, ...]]:
     """p(φi | a, mode) as (M, A, I) from Phase 1 answers, with the per-row report."""
+    counts, rows = internal_counts(trials, mapping)
+    return smooth(counts, options), rows
+
+
+def internal_counts(
+    trials: Sequence[MappingTrial], mapping: ControlMapping, *, every_row: bool = True
+) -> tuple[np.ndarray, tuple[RowQuality, ...]]:
+    """Phase 1 answers counted per (mode, action) as (M, A, I), with the per-row report; ``every_row`` refuses a row without an answer."""
     task, interface = mapping.task, mapping.interface
     counts = np.zeros((len(task.modes), len(task.actions), len(interface.actions)))
     prompts = np.zeros(counts.shape[:2], dtype=int)
@@ -212,9 +224,9 @@ def fit_internal_model(
         for a, action in enumerate(task.actions)
     )
     empty = [r.row for r in rows if r.answered == 0]
-    if empty:
+    if empty and every_row:
         raise FitError(f"phase 1 has no answered prompt for {', '.join(empty)}: cannot fit p(φi|a) there; run those prompts again")
-    return _smooth(counts, options), rows
+    return counts, rows
 
 
 def measured_labels(interface: InterfaceSpec, options: FitOptions) -> tuple[str, ...]:
@@ -226,6 +238,18 @@ def fit_distortion(
     trials: Sequence[DistortionTrial], interface: InterfaceSpec, options: FitOptions = FitOptions()
 ) -> tuple[np.ndarray, tuple[str, ...], tuple[RowQuality, ...]]:
     """p(φm | φi) as (I, J) from Phase 2 samples, with its measured labels and the per-row report."""
+    weights, labels, rows = distortion_counts(trials, interface, options)
+    return smooth(weights, options), labels, rows
+
+
+def distortion_counts(
+    trials: Sequence[DistortionTrial], interface: InterfaceSpec, options: FitOptions = FitOptions(), *, every_row: bool = True
+) -> tuple[np.ndarray, tuple[str, ...], tuple[RowQuality, ...]]:
+    """Phase 2 evidence counted per intended action as (I, J) in the options' counting, with the measured labels and the per-row report.
+
+    The counts are per-prompt fractions summed (``time-weighted``), samples
+    (``pooled``) or blows (``per-blow``); ``every_row`` refuses a row without a usable sample.
+    """
     labels = measured_labels(interface, options)
     column = {label: j for j, label in enumerate(labels)}
     deadbands = set(interface.deadband_labels)
@@ -265,9 +289,9 @@ def fit_distortion(
         for label, s in stats.items()
     )
     empty = [r.row for r in rows if r.answered == 0]
-    if empty:
+    if empty and every_row:
         raise FitError(f"phase 2 has no usable sample for {', '.join(empty)}: cannot fit p(φm|φi) there; run those prompts again")
-    return _smooth(np.array([weights[label] for label in interface.actions]), options), labels, rows
+    return np.array([weights[label] for label in interface.actions]), labels, rows
 
 
 def _blow_labels(t: DistortionTrial, counted: list[int], n: int) -> list[int]:
@@ -298,10 +322,31 @@ def fit_model(
     source: Mapping[str, str] | None = None,
     threshold: float = PROFICIENCY_THRESHOLD,
     notes: str = "",
+    prior: PopulationPrior | None = None,
 ) -> FitResult:
-    """Fit both distributions, check proficiency and report data quality; the model's metadata records how."""
-    ui, internal_rows = fit_internal_model(internal, mapping, options)
-    um, labels, distortion_rows = fit_distortion(distortion, mapping.interface, options)
+    """Fit both distributions, check proficiency and report data quality; the model's metadata records how.
+
+    With a ``prior`` of one or more members (:mod:`teleassist.model.priors`),
+    every row is the posterior mean of its Dirichlet prior and its counts, a
+    row without data rests on the prior alone, and the model is marked a
+    partial calibration (method ``<counting>+prior``). A prior of no members
+    changes nothing.
+    """
+    with_prior = prior is not None and not prior.empty
+    if with_prior and options.counting == "pooled":
+        raise FitError("a prior needs per-blow or time-weighted counting: the samples of one blow are not independent draws")
+    ui_counts, internal_rows = internal_counts(internal, mapping, every_row=not with_prior)
+    um_counts, labels, distortion_rows = distortion_counts(distortion, mapping.interface, options, every_row=not with_prior)
+    if with_prior:
+        assert prior is not None
+        if prior.mapping != mapping or prior.measured_labels != labels:
+            raise FitError(
+                f"the prior is for {prior.mapping.interface.name}/{prior.mapping.task.name} with measured labels {', '.join(prior.measured_labels)}, "
+                f"the fit for {mapping.interface.name}/{mapping.task.name} with {', '.join(labels)}"
+            )
+        ui_counts = ui_counts + prior.internal.pseudo_counts
+        um_counts = um_counts + prior.distortion.pseudo_counts
+    ui, um = smooth(ui_counts, options), smooth(um_counts, options)
     warnings = [
         f"{r.prompts - r.answered} of {r.prompts} phase 1 prompts for {r.row} have no answer"
         for r in internal_rows
@@ -312,12 +357,13 @@ def fit_model(
         for r in distortion_rows
         if r.answered < r.prompts
     ]
+    warnings += [f"{r.row} has no data: it rests on the prior alone" for r in internal_rows + distortion_rows if r.answered == 0]
     draft = UserModel(participant, mapping, ui, um, ModelMetadata(method=options.counting), measured_labels=labels)
     check = proficiency(draft, threshold)
     if not check.passed:
         warnings.append(check.line())
     metadata = ModelMetadata(
-        method=options.counting,
+        method=f"{options.counting}+prior" if with_prior else options.counting,
         smoothing=options.smoothing,
         fitted_at=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         software=f"teleassist {__version__}",
@@ -329,6 +375,9 @@ def fit_model(
             "unanswered_prompts": float(sum(r.prompts - r.answered for r in internal_rows + distortion_rows)),
         },
         notes=notes,
+        calibration="partial" if with_prior else "full",
+        prompts={r.row: r.answered for r in internal_rows + distortion_rows},
+        prior=prior.record() if with_prior and prior is not None else None,
     )
     model = UserModel(participant, mapping, ui, um, metadata, measured_labels=labels)
     return FitResult(model, QualityReport(internal_rows, distortion_rows, tuple(warnings)), check)

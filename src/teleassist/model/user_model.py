@@ -40,6 +40,44 @@ PARTICIPANT_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$"
 Participant = Annotated[str, msgspec.Meta(pattern=PARTICIPANT_PATTERN)]
 
 
+class PriorRecord(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """A population prior as recorded in a model fitted with it (:mod:`teleassist.model.priors`)."""
+
+    source: str
+    """Where the pool came from, ``store:DIR``, ``folder:DIR`` or ``lake:DIR``."""
+    members: dict[str, str]
+    """The pool's models: ref (store id, file or lake session) -> sha256 of the model file."""
+    estimator: str
+    """How the strengths were estimated."""
+    strength_um: float
+    """Concentration α of the prior on every row of p(φm | φi), in pseudo-prompts."""
+    strength_ui: float
+    """Concentration α of the prior on every row of p(φi | a, mode)."""
+    p_um_given_ui: dict[str, dict[str, float]]
+    """The prior mean of p(φm | φi): intended action -> measured label -> probability."""
+    p_ui_given_a: dict[str, dict[str, dict[str, float]]]
+    """The prior mean of p(φi | a, mode): mode -> task action -> intended action -> probability."""
+
+
+class AdaptationRecord(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """How a model was adapted online (:mod:`teleassist.model.adaptation`)."""
+
+    adapted_from: str
+    """Store id (or participant) of the model adaptation started from."""
+    adapted_from_digest: str
+    """sha256 of that model's file."""
+    updates: int
+    """Pieces of evidence that changed the model."""
+    refused: int
+    """Pieces of evidence refused (corrected samples)."""
+    forgetting: float
+    """Forgetting factor λ (1 = none)."""
+    floor: float
+    """No probability of p(φm | φi) is taken below this by an update."""
+    max_step: float
+    """Largest fraction of a row one update may move."""
+
+
 class ModelMetadata(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     """How a model was made: enough to reproduce or audit it."""
 
@@ -59,6 +97,15 @@ class ModelMetadata(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     """Figures of merit, e.g. ``proficiency_max_l2``."""
     notes: str = ""
     """Free text from the experimenter."""
+    calibration: Literal["full", "partial"] = "full"
+    """``partial`` when the model rests on fewer calibration prompts than a full protocol, completed by a
+    population prior (see :mod:`teleassist.model.calibration_status`): never to be taken for a full calibration."""
+    prompts: dict[str, int] = msgspec.field(default_factory=dict)
+    """Answered prompts behind each fitted row: ``Soft Puff`` for p(φm | φi), ``x/move_p`` for p(φi | a, mode)."""
+    prior: PriorRecord | None = None
+    """The population prior the fit was combined with (None: none)."""
+    adaptation: AdaptationRecord | None = None
+    """How the model was adapted online from another version (None: not adapted)."""
 
 
 class ModelDocument(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):

@@ -534,7 +534,8 @@ class _Subject:
         )
 
 
-def _timeline_order(trials: Iterable[TrialFile]) -> list[TrialFile]:
+def timeline_order(trials: Iterable[TrialFile]) -> list[TrialFile]:
+    """The order the import lays a subject's trials out in (the real order was not recorded): block, then none, filter, corrective, then trial index."""
     return sorted(trials, key=lambda t: (t.block, PAPER_CONDITIONS.index(CONDITION_POLICY[t.condition]), t.trial))
 
 
@@ -694,7 +695,7 @@ def _import_subject(job: _Job) -> SubjectImport:
     if not job.trials:
         item.notes.append(f"no trial logs (trials/{subject}/): skipped")
     configs: dict[int, StudyTrialConfig] = {}
-    for trial in _timeline_order(job.trials):
+    for trial in timeline_order(job.trials):
         config = None
         cpath = src / "trial_configs" / f"{trial.trial}.json"
         if cpath.is_file():
