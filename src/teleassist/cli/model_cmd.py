@@ -11,7 +11,8 @@ from typing import TYPE_CHECKING
 from teleassist.cli import Command
 
 if TYPE_CHECKING:
-    from teleassist.model.fitting import DistortionTrial, MappingTrial
+    from teleassist.model.fitting import DistortionTrial, FitOptions, MappingTrial
+    from teleassist.model.priors import PopulationPrior
     from teleassist.model.store import ModelStore
     from teleassist.model.user_model import UserModel
     from teleassist.model.vocabulary import ControlMapping
@@ -54,6 +55,12 @@ def _fit_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--compare", metavar="REF", help="a reference model to report the entry-wise distance to (file or store ref)")
     p.add_argument("--notes", default="", metavar="TEXT", help="free text stored in the model's metadata (default empty)")
     p.add_argument("--dry-run", action="store_true", help="fit and report, but do not save (default: save)")
+    p.add_argument(
+        "--prior",
+        metavar="POOL",
+        help="combine with a population prior from other participants' models: a model store, a folder of model files or a lake (default: none)",
+    )
+    p.add_argument("--prior-kind", choices=["store", "folder", "lake"], help="what POOL is (default: guessed from its contents)")
     _store_flag(p)
 
 
@@ -129,6 +136,7 @@ def _model(ref: str, args: argparse.Namespace) -> tuple[UserModel, str]:
 
 
 def _print_model(model: UserModel, label: str) -> None:
+    from teleassist.model.calibration_status import calibration_status
     from teleassist.model.fitting import proficiency
 
     meta = model.metadata
@@ -138,8 +146,11 @@ def _print_model(model: UserModel, label: str) -> None:
         + (f", fitted {meta.fitted_at}" if meta.fitted_at else "")
         + (f", by {meta.software}" if meta.software else "")
     )
+    print(calibration_status(model).line())
     for k, v in {**meta.options, **meta.source}.items():
         print(f"  {k}: {v}")
+    if meta.prior:
+        print(f"  prior: {meta.prior.source}, {len(meta.prior.members)} model(s): {', '.join(meta.prior.members)}")
     if meta.notes:
         print(f"  notes: {meta.notes}")
     labels = model.mapping.interface.actions
@@ -171,6 +182,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
+    from teleassist.model.calibration_status import calibration_status
     from teleassist.model.errors import StoreError
     from teleassist.model.fitting import proficiency
     from teleassist.model.user_model import load_model
@@ -193,6 +205,7 @@ def _list(args: argparse.Namespace) -> int:
                 str(len(versions)),
                 in_use,
                 model.metadata.method,
+                calibration_status(model).kind + ("+adapted" if model.metadata.adaptation else ""),
                 model.metadata.fitted_at or "-",
                 f"{p.max_distance:.3f}{'' if p.passed else ' (not proficient)'}",
             )
@@ -200,7 +213,7 @@ def _list(args: argparse.Namespace) -> int:
     if not rows:
         print(f"no models in {store.root}")
         return 0
-    header = ("participant", "interface", "versions", "current", "method", "fitted_at", "proficiency_l2")
+    header = ("participant", "interface", "versions", "current", "method", "calibration", "fitted_at", "proficiency_l2")
     widths = [max(len(h), *(len(r[k]) for r in rows)) for k, h in enumerate(header)]
     for r in (header, *rows):
         print("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
@@ -257,7 +270,12 @@ def _fit(args: argparse.Namespace) -> int:
         source = {"recording": str(args.src), **{f"sha256:{k}": v for k, v in recording.files.items()}}
     else:
         internal, distortion, mapping, source = _read_messages(args)
-    result = fit_model(args.participant, mapping, internal, distortion, options, source=source, threshold=args.threshold, notes=args.notes)
+    prior = _prior(args, mapping, options)
+    result = fit_model(
+        args.participant, mapping, internal, distortion, options, source=source, threshold=args.threshold, notes=args.notes, prior=prior
+    )
+    if prior is not None:
+        print(prior.line())
     print("\n".join(result.quality.lines()))
     print(result.proficiency.line())
     if args.compare:
@@ -268,6 +286,19 @@ def _fit(args: argparse.Namespace) -> int:
         return 0
     _save(args, result.model, make_current=result.proficiency.passed)
     return 0
+
+
+def _prior(args: argparse.Namespace, mapping: ControlMapping, options: FitOptions) -> PopulationPrior | None:
+    """The population prior of ``--prior`` (the participant being fitted left out), or None."""
+    if not args.prior:
+        return None
+    from teleassist.model.fitting import measured_labels
+    from teleassist.model.prior_pool import guess_kind, read_pool
+    from teleassist.model.priors import estimate_prior
+
+    kind = args.prior_kind or guess_kind(args.prior)
+    members = read_pool(args.prior, kind, mapping.interface.name, exclude={args.participant})
+    return estimate_prior(members, mapping, measured_labels(mapping.interface, options), source=f"{kind}:{args.prior}")
 
 
 def _read_messages(args: argparse.Namespace) -> tuple[list[MappingTrial], list[DistortionTrial], ControlMapping, dict[str, str]]:

@@ -11,7 +11,9 @@
   digest checked against the document it carries.
 
 The participant being fitted is always left out (``exclude``): nobody is
-their own population. Models of another interface are left out too; a
+their own population. Only full calibrations are pooled: a partial one
+already holds a prior, and an adapted one drifted away from its
+calibration, so pooling either would count the population twice. Models of another interface are left out too; a
 model of the interface with another task or other measured labels is an
 error when the prior is estimated.
 """
@@ -23,6 +25,7 @@ from collections.abc import Collection
 from pathlib import Path
 from typing import Literal
 
+from teleassist.model.calibration_status import calibration_status
 from teleassist.model.errors import ModelError, StoreError
 from teleassist.model.priors import PoolMember
 from teleassist.model.store import ModelStore
@@ -47,6 +50,8 @@ def pool_from_store(root: str | Path, interface: str, *, exclude: Collection[str
             continue
         data = stored.path.read_bytes()
         model = store.load(participant, iface, stored.version)
+        if not _poolable(model):
+            continue
         members.append(PoolMember(stored.ref, hashlib.sha256(data).hexdigest(), model))
     return members
 
@@ -61,14 +66,14 @@ def pool_from_folder(folder: str | Path, interface: str, *, exclude: Collection[
     members = []
     for path in sorted(folder.glob("*.json")):
         model = read_any_model(path, participant=path.stem)
-        if model.interface != interface or model.participant in exclude or path.stem in exclude:
+        if model.interface != interface or model.participant in exclude or path.stem in exclude or not _poolable(model):
             continue
         members.append(PoolMember(str(path), hashlib.sha256(path.read_bytes()).hexdigest(), model))
     return members
 
 
 def pool_from_lake(lake: str | Path, interface: str, *, exclude: Collection[str] = ()) -> list[PoolMember]:
-    """The latest model announced for every other participant and ``interface`` in the lake's ``model`` stream."""
+    """The latest full-calibration model announced for every other participant and ``interface`` in the lake's ``model`` stream."""
     from teleassist.lake import layout
     from teleassist.lake.reader import read_stream
     from teleassist.schemas import Stream, UserModelAnnouncement
@@ -76,25 +81,28 @@ def pool_from_lake(lake: str | Path, interface: str, *, exclude: Collection[str]
     lake = Path(lake)
     if not lake.is_dir():
         raise ModelError(f"{lake}: no lake there")
-    latest: dict[str, tuple[int, str, UserModelAnnouncement]] = {}
+    latest: dict[str, tuple[int, PoolMember]] = {}
     for session in layout.sessions(lake):
         for recv_ns, _, msg in read_stream(lake, session, Stream.MODEL):
             if not isinstance(msg, UserModelAnnouncement) or msg.interface != interface or msg.participant in exclude:
                 continue
-            if msg.participant not in latest or recv_ns >= latest[msg.participant][0]:
-                latest[msg.participant] = (recv_ns, session, msg)
-    members = []
-    for participant, (_, session, msg) in sorted(latest.items()):
-        where = f"lake {lake}, session {session}, model of {participant} version {msg.version}"
-        if not msg.model_json:
-            raise ModelError(f"{where}: the announcement carries no model document")
-        data = msg.model_json.encode()
-        digest = hashlib.sha256(data).hexdigest()
-        if msg.digest and msg.digest != digest:
-            raise ModelError(f"{where}: the document's sha256 {digest[:12]}… differs from the announced digest {msg.digest[:12]}…")
-        model = UserModel.from_json(data, where=where)
-        members.append(PoolMember(f"{session}:{participant}/{interface}/{msg.version}", digest, model))
-    return members
+            where = f"lake {lake}, session {session}, model of {msg.participant} version {msg.version}"
+            if not msg.model_json:
+                raise ModelError(f"{where}: the announcement carries no model document")
+            data = msg.model_json.encode()
+            digest = hashlib.sha256(data).hexdigest()
+            if msg.digest and msg.digest != digest:
+                raise ModelError(f"{where}: the document's sha256 {digest[:12]}… differs from the announced digest {msg.digest[:12]}…")
+            model = UserModel.from_json(data, where=where)
+            if _poolable(model) and (msg.participant not in latest or recv_ns >= latest[msg.participant][0]):
+                member = PoolMember(f"{session}:{msg.participant}/{interface}/{msg.version}", digest, model)
+                latest[msg.participant] = (recv_ns, member)
+    return [member for _, (_, member) in sorted(latest.items())]
+
+
+def _poolable(model: UserModel) -> bool:
+    status = calibration_status(model)
+    return status.full and not status.adapted
 
 
 def read_pool(location: str | Path, kind: PoolKind, interface: str, *, exclude: Collection[str] = ()) -> list[PoolMember]:

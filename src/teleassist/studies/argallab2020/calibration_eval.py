@@ -205,6 +205,32 @@ def evaluate_calibration(
     return rows
 
 
+def sensitivity(p: Participant, participants: Sequence[Participant], *, epsilon: float = DEFAULT_EPSILON) -> dict[str, float]:
+    """Agreement of reference points that need no calibration at all: the prior alone, and a uniform p(φm | φi).
+
+    Where a uniform distortion already gives every decision of the full
+    model, the decisions do not depend on p(φm | φi) (a proficient internal
+    model decides them), and agreement cannot tell calibrations apart.
+    """
+    policies = {name: load_policy(name) for name in POLICIES}
+    reference = InferenceTables.from_model(p.model)
+    events = p.events.counts(p.model.mapping, p.model.measured_labels)
+    shape = p.model.p_um_given_ui.shape
+    candidates = {"prior alone": short_model(np.zeros(shape), prior_for(p, participants)), "uniform": np.full(shape, 1.0 / shape[-1])}
+    return {
+        name: float(
+            decision_agreement(
+                InferenceTables(p.model.mapping, p.model.p_ui_given_a, um, p.model.measured_labels),
+                reference,
+                events,
+                policies,
+                epsilon=epsilon,
+            )[0]
+        )
+        for name, um in candidates.items()
+    }
+
+
 def smallest_length(rows: Sequence[Row], method: str, goal: float = GOAL) -> tuple[int | None, dict[str, int | None]]:
     """The smallest k whose agreement, averaged over participants, reaches ``goal``; and the smallest k per participant."""
     mine = [r for r in rows if r.method == method]
