@@ -89,6 +89,18 @@ def _add(parser: argparse.ArgumentParser) -> None:
         metavar="T",
         help="policy temperature of the synthetic user, >= 0 (preset: 0, always the optimal action)",
     )
+    over.add_argument(
+        "--drift",
+        metavar="SPEC",
+        help="drift of the users' true p(φm|φi) over an episode: eta:+D@T (noise grows by D over T steps) or shift:A@T "
+        "(a fraction A of soft blows turns hard over T steps) (default: none)",
+    )
+    over.add_argument(
+        "--adapt",
+        choices=["on", "off"],
+        help="adapt each episode's p(φm|φi) online from its own steps (default off); with --drift or --adapt on the episodes "
+        "get a model_error column (mean total-variation distance of the assistance's rows to the truth at the episode's end)",
+    )
     parser.add_argument(
         "--error-bars", choices=list(ERROR_BARS), default="ci95", help="error bars of Figure 5 (default ci95, the 95%% CI of the mean)"
     )
@@ -109,6 +121,8 @@ def _grid(args: argparse.Namespace):
         turns=args.turns,
         max_steps=args.max_steps,
         temperature=args.temperature,
+        drift=args.drift,
+        adapt=None if args.adapt is None else args.adapt == "on",
     )
 
 
@@ -144,6 +158,8 @@ def _run(args: argparse.Namespace) -> int:
         f"simulated {total:,} episodes ({cells} cells × {args.episodes_per_cell:,}) of grid '{grid.name}' in {wall:.1f} s with {args.jobs} job(s)"
     )
     print(table(result.summary))
+    if "mean_model_error" in result.summary.columns:
+        print(table(result.summary, "mean_model_error", "mean model error (TV to the true p(φm|φi) at the episode's end)"))
     finding = paper_finding(result.comparisons)
     if finding is not None:
         print(report(finding))
@@ -151,18 +167,22 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def table(summary: pl.DataFrame) -> str:
-    """Mean total steps (SD) per noise cell, one column per condition."""
+def table(summary: pl.DataFrame, column: str = "mean_total_steps", title: str = "mean total steps (SD)") -> str:
+    """A summary column per noise cell, one column per condition (total steps with their SD)."""
     conditions = list(dict.fromkeys(summary["assistance"].to_list()))
     cells = sorted({(r["noise_ui_a"], r["noise_um_ui"]) for r in summary.iter_rows(named=True)})
     value = {(r["assistance"], r["noise_ui_a"], r["noise_um_ui"]): r for r in summary.iter_rows(named=True)}
-    lines = ["mean total steps (SD)", "η_ui  η_um  " + "".join(f"{c:>17}" for c in conditions)]
+    lines = [title, "η_ui  η_um  " + "".join(f"{c:>17}" for c in conditions)]
+
+    def cell(r: dict | None) -> str:
+        if r is None:
+            return f"{'-':>17}"
+        if column == "mean_total_steps":
+            return f"{r[column]:>9.2f} ({r['sd_total_steps'] or 0:5.2f})"
+        return f"{r[column]:>17.4f}"
+
     for ui, um in cells:
-        row = [value.get((c, ui, um)) for c in conditions]
-        lines.append(
-            f"{ui:<5g} {um:<5g} "
-            + "".join(f"{r['mean_total_steps']:>9.2f} ({r['sd_total_steps'] or 0:5.2f})" if r else f"{'-':>17}" for r in row)
-        )
+        lines.append(f"{ui:<5g} {um:<5g} " + "".join(cell(value.get((c, ui, um))) for c in conditions))
     return "\n".join(lines)
 
 

@@ -52,6 +52,7 @@ import numpy as np
 from teleassist.errors import ConfigError
 from teleassist.model.assistance import DEFAULT_EPSILON, PAPER_CONDITIONS
 from teleassist.model.noise import NOISE_MODELS
+from teleassist.synthetic.drift import Drift
 from teleassist.synthetic.episodes import DEFAULT_MAX_STEPS
 from teleassist.task.graph import TaskGraph, build_graph
 from teleassist.task.trial import CORNERS, GOAL_ORIENTATIONS, MODES, Trial, trial_grid
@@ -91,6 +92,10 @@ class Grid(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True
     """Policy temperature of the synthetic user: 0 = the optimal action every step (the paper's user)."""
     max_steps: int = DEFAULT_MAX_STEPS
     """Step cap of an episode (the paper's 200)."""
+    drift: str = ""
+    """Drift of the users' true p(φm|φi) over an episode's steps, ``eta:+D@T`` or ``shift:A@T`` (:mod:`teleassist.synthetic.drift`); "" = none."""
+    adapt: bool = False
+    """Adapt each episode's p(φm|φi) online from its own steps (:mod:`teleassist.sim.adaptive`) instead of keeping the calibrated one."""
 
     def validate(self) -> Grid:
         """Raise :class:`ConfigError` naming the first field that cannot be simulated; returns self."""
@@ -128,7 +133,17 @@ class Grid(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True
             raise ConfigError(f"{where}: temperature must be a finite number >= 0 (got {self.temperature!r})")
         if not 1 <= self.max_steps <= np.iinfo(np.int16).max:
             raise ConfigError(f"{where}: max_steps must be in 1 … {np.iinfo(np.int16).max} (got {self.max_steps})")
+        if self.drift:
+            try:
+                Drift.parse(self.drift)
+            except ConfigError as exc:
+                raise ConfigError(f"{where}: {exc}") from None
         return self
+
+    @property
+    def tracks_model(self) -> bool:
+        """Whether the episodes carry the assistance model's error against the true distortion (drift or adaptation on)."""
+        return bool(self.drift) or self.adapt
 
     def to_json(self) -> bytes:
         return msgspec.json.encode(self)

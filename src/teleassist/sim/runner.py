@@ -34,18 +34,24 @@ from dataclasses import dataclass
 import numpy as np
 import pyarrow as pa
 
+from teleassist.model.adaptation import AdaptOptions
 from teleassist.model.assistance import NO_COMMAND, DecisionTable
 from teleassist.model.inference import InferenceTables
 from teleassist.model.noise import synthetic_arrays
 from teleassist.plugins.assistance import load_policy
+from teleassist.sim.adaptive import AdaptiveAssist
 from teleassist.sim.grid import Design, Grid
 from teleassist.sim.table import episode_table, from_ipc, to_ipc
+from teleassist.synthetic.drift import Drift
 from teleassist.synthetic.episodes import Assist, EpisodeBatch, run_episodes
 from teleassist.synthetic.user import SyntheticUser, UserSampler
 from teleassist.task.graph import TaskGraph
 
 CHUNK_EPISODES = 2500
 """Largest block of one noise cell's episodes in a chunk (per condition); big enough to vectorise, small enough to share out."""
+
+ADAPT_OPTIONS = AdaptOptions()
+"""Adaptation in the simulation: the service's defaults (each step is one blow)."""
 
 _MODELS, _EPISODES, _ROUNDS = 0, 1, 2
 """Spawn-key roots of the three kinds of streams."""
@@ -155,6 +161,8 @@ class ChunkRunner:
         """Every episode of the chunk under every condition, as rows of the episode table."""
         d, graph = self.design, self.design.graph
         s = self.setup(chunk, seed)
+        if d.grid.tracks_model:
+            return self._run_tracked(chunk, seed, s)
         tables = InferenceTables(graph.mapping, s.p_ui_given_a, s.p_um_given_ui)
         batches: list[EpisodeBatch] = []
         for policy in self.policies:
@@ -172,6 +180,40 @@ class ChunkRunner:
                 )
             )
         return episode_table(d, chunk, seed, s.configuration, s.trial, batches)
+
+    def _run_tracked(self, chunk: Chunk, seed: int, s: ChunkSetup) -> pa.Table:
+        """The chunk with drift and/or adaptation: the same users, trials and streams, and each episode's model error at its end."""
+        d, graph, grid = self.design, self.design.graph, self.design.grid
+        drift = Drift.parse(grid.drift) if grid.drift else None
+        eta_um = d.noise_cells[chunk.cell][1]
+        end = drift.end(s.p_um_given_ui, graph.mapping.interface, eta_um) if drift else s.p_um_given_ui
+        sampler = UserSampler(graph, s.sampler.users, drift_to=end) if drift else s.sampler
+        tables = InferenceTables(graph.mapping, s.p_ui_given_a, s.p_um_given_ui)
+        batches, errors = [], []
+        for policy in self.policies:
+            rng = np.random.default_rng(s.steps)  # the same stream under every condition: paired episodes
+            adaptive = (
+                AdaptiveAssist(graph, policy, s.p_ui_given_a, s.p_um_given_ui, s.configuration, d.configuration_epsilon, ADAPT_OPTIONS)
+                if grid.adapt
+                else None
+            )
+            batch = run_episodes(
+                sampler,
+                s.starts,
+                rng,
+                users=s.configuration,
+                assist=None if adaptive else table_assist(graph, DecisionTable(tables, policy, epsilon=d.configuration_epsilon)),
+                lane_assist=adaptive,
+                max_steps=grid.max_steps,
+                paired=True,
+                drift=drift.weight if drift else None,
+            )
+            final = adaptive.p_um if adaptive else s.p_um_given_ui[s.configuration]
+            start, stop = s.p_um_given_ui[s.configuration], end[s.configuration]
+            truth = drift.truth(start, stop, np.maximum(batch.total_steps.astype(np.int64) - 1, 0)) if drift else start
+            batches.append(batch)
+            errors.append(0.5 * np.abs(final - truth).sum(axis=-1).mean(axis=-1))
+        return episode_table(d, chunk, seed, s.configuration, s.trial, batches, errors)
 
 
 @dataclass(frozen=True, eq=False)

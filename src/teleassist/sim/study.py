@@ -169,4 +169,5 @@ def simulate(
 
 def figure_title(grid: Grid, episodes_per_cell: int) -> str:
     eps = ", ".join(f"{e:g}" for e in grid.epsilon)
-    return f"Simulation study '{grid.name}'\n{grid.noise} noise definition, ε ∈ {{{eps}}}, {episodes_per_cell:,} episodes per cell"
+    extra = (f", drift {grid.drift}" if grid.drift else "") + (", adaptive model" if grid.adapt else "")
+    return f"Simulation study '{grid.name}'\n{grid.noise} noise definition, ε ∈ {{{eps}}}, {episodes_per_cell:,} episodes per cell{extra}"

@@ -46,10 +46,12 @@ def summarise(episodes: pl.LazyFrame | pl.DataFrame, order: Sequence[str], by: S
     """Per cell (and ``by``): episodes, total steps (mean, SD, SEM, 95% CI, median), success rate, mode switches, interventions."""
     keys = [*CELL, *by]
     steps = pl.col("total_steps").cast(pl.Int64)
+    tracked = "model_error" in episodes.lazy().collect_schema().names()
     raw = (
         episodes.lazy()
         .group_by(keys)
         .agg(
+            *([pl.col("model_error").mean().alias("mean_model_error")] if tracked else []),
             episodes=pl.len(),
             _s=steps.sum(),
             _q=(steps * steps).sum(),
@@ -82,6 +84,7 @@ def summarise(episodes: pl.LazyFrame | pl.DataFrame, order: Sequence[str], by: S
         "mean_mode_switches",
         "mean_interventions",
         "mean_optimal_steps",
+        *(["mean_model_error"] if tracked else []),
     ]
     return _order(out.select(columns), order, [*CELL[1:], *by])
 

@@ -63,11 +63,28 @@ EPISODE_SCHEMA = pa.schema(
     metadata={"format": "teleassist-simulation-episodes/1"},
 )
 
+MODEL_ERROR = pa.field(
+    "model_error",
+    pa.float64(),
+    nullable=False,
+    metadata={
+        "doc": "mean total-variation distance of the assistance's p(phi_m|phi_i) rows to the user's true ones at the episode's last step"
+    },
+)
+TRACKED_SCHEMA = EPISODE_SCHEMA.append(MODEL_ERROR)
+"""The episode schema of a run with drift or adaptation: one more column, so a run without either keeps today's files."""
+
 
 def episode_table(
-    design: Design, chunk: Chunk, seed: int, configuration: np.ndarray, trial: np.ndarray, batches: Sequence[EpisodeBatch]
+    design: Design,
+    chunk: Chunk,
+    seed: int,
+    configuration: np.ndarray,
+    trial: np.ndarray,
+    batches: Sequence[EpisodeBatch],
+    model_error: Sequence[np.ndarray] | None = None,
 ) -> pa.Table:
-    """The rows of one chunk: every condition's batch (in grid order), each in episode order."""
+    """The rows of one chunk: every condition's batch (in grid order), each in episode order (``model_error`` per batch, when tracked)."""
     grid = design.grid
     n, k = chunk.episodes, len(batches)
     eta_ui, eta_um = design.noise_cells[chunk.cell]
@@ -89,7 +106,11 @@ def episode_table(
         "mode_switches": np.concatenate([b.mode_switches for b in batches]),
         "interventions": np.concatenate([b.interventions for b in batches]),
     }
-    return pa.Table.from_arrays([pa.array(columns[f.name], f.type) for f in EPISODE_SCHEMA], schema=EPISODE_SCHEMA)
+    schema = EPISODE_SCHEMA
+    if model_error is not None:
+        columns["model_error"] = np.concatenate(model_error)
+        schema = TRACKED_SCHEMA
+    return pa.Table.from_arrays([pa.array(columns[f.name], f.type) for f in schema], schema=schema)
 
 
 def to_ipc(table: pa.Table) -> bytes:

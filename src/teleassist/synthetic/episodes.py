@@ -36,6 +36,8 @@ Assist = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """Vectorised assistance: (states, φm, users) → applied interface action per episode; ``NO_COMMAND`` or ``graph.no_command`` blocks."""
 ScalarAssist = Callable[[int, int, int], int]
 """Scalar assistance: (state, φm, user) → applied interface action."""
+LaneAssist = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""Assistance with state per episode (an adaptive model): (states, φm, users, lanes) → applied action; ``lanes`` index the batch."""
 
 DEFAULT_MAX_STEPS = 200
 PAD = -1
@@ -100,11 +102,17 @@ def run_episodes(
     max_steps: int = DEFAULT_MAX_STEPS,
     record: bool = False,
     paired: bool = False,
+    lane_assist: LaneAssist | None = None,
+    drift: Callable[[int], float] | None = None,
 ) -> EpisodeBatch:
     """Run one episode from each start state in ``starts`` (graph states), each with its user ``users[i]`` (default 0).
 
     ``paired``: give each episode its own row of every step's draws (see the module docstring).
+    ``lane_assist`` replaces ``assist`` by one that is told which episodes it decides for.
+    ``drift``: step t → the drift weight of the sampler's distortion at that step (:mod:`teleassist.synthetic.drift`).
     """
+    if assist is not None and lane_assist is not None:
+        raise ValueError("give assist or lane_assist, not both")
     _check(max_steps)
     graph = sampler.graph
     starts = np.asarray(starts, dtype=np.int32)
@@ -122,8 +130,12 @@ def run_episodes(
         if live.size == 0:
             break
         s, u = state[live], users[live]
-        draw = sampler.draw(s, rng, u, uniforms=rng.random((n, 3))[live] if paired else None)
-        applied = draw.phi_m if assist is None else np.asarray(assist(s, draw.phi_m, u), dtype=np.int8)
+        uniforms = rng.random((n, 3))[live] if paired else None
+        draw = sampler.draw(s, rng, u, uniforms=uniforms) if drift is None else sampler.draw(s, rng, u, uniforms=uniforms, drift=drift(t))
+        if lane_assist is not None:
+            applied = np.asarray(lane_assist(s, draw.phi_m, u, live), dtype=np.int8)
+        else:
+            applied = draw.phi_m if assist is None else np.asarray(assist(s, draw.phi_m, u), dtype=np.int8)
         nxt = graph.next_state_by_phi[s, graph.columns(applied, labels=sampler.n_measured)]
         switches[live] += graph.mode[nxt] != graph.mode[s]
         changed[live] += applied != draw.phi_m

@@ -163,7 +163,8 @@ class UserSampler:
     large graph cost their small distortion tables, not a policy copy each.
     """
 
-    def __init__(self, graph: TaskGraph, users: SyntheticUser | Sequence[SyntheticUser]) -> None:
+    def __init__(self, graph: TaskGraph, users: SyntheticUser | Sequence[SyntheticUser], *, drift_to: np.ndarray | None = None) -> None:
+        """``drift_to`` (users, Φ, measured): each user's distortion at the end of a drift (:mod:`teleassist.synthetic.drift`)."""
         self.graph = graph
         self.users: tuple[SyntheticUser, ...] = (users,) if isinstance(users, SyntheticUser) else tuple(users)
         if not self.users:
@@ -188,16 +189,32 @@ class UserSampler:
         self._ui = np.concatenate([cumulative(u.p_ui_given_a).reshape(-1, self.n_phi) for u in self.users])
         self._um = np.concatenate([cumulative(u.p_um_given_ui) for u in self.users])
         self._mode = graph.mode.astype(np.intp)
+        self._um_end: np.ndarray | None = None
+        if drift_to is not None:
+            end = np.asarray(drift_to, dtype=np.float64)
+            if end.shape != (len(self.users), self.n_phi, self.n_measured):
+                raise ConfigError(f"drift_to has shape {end.shape}, expected {(len(self.users), self.n_phi, self.n_measured)}")
+            self._um_end = np.concatenate([cumulative(_distribution(row, row.shape, "drift end point")) for row in end])
+            self._um_end.setflags(write=False)
         for table in (self._policy, self._policy_block, self._ui, self._um):
             table.setflags(write=False)
 
     def draw(
-        self, states: np.ndarray, rng: np.random.Generator, users: np.ndarray | None = None, *, uniforms: np.ndarray | None = None
+        self,
+        states: np.ndarray,
+        rng: np.random.Generator,
+        users: np.ndarray | None = None,
+        *,
+        uniforms: np.ndarray | None = None,
+        drift: float = 0.0,
     ) -> UserDraw:
         """One step for every episode: ``states`` are graph states, ``users`` indices into :attr:`users` (default all 0).
 
         ``uniforms`` (n, 3) in [0, 1) replaces the draw from ``rng``, for callers
         that hand every episode its own stream (see ``run_episodes(paired=True)``).
+        ``drift`` in [0, 1] draws φm from (1 - drift)·D0 + drift·D1 (D1 the
+        sampler's ``drift_to``) with the same uniform: the mixture's CDF is the
+        mixture of the CDFs.
         """
         states = np.asarray(states, dtype=np.intp)
         u = rng.random((states.shape[0], 3)) if uniforms is None else uniforms
@@ -205,7 +222,14 @@ class UserSampler:
         action = (u[:, 0:1] >= self._policy[self._policy_block[users] + states]).sum(axis=1)
         ui_row = (users * self.n_modes + self._mode[states]) * self.n_actions + action
         phi_i = (u[:, 1:2] >= self._ui[ui_row]).sum(axis=1)
-        phi_m = (u[:, 2:3] >= self._um[users * self.n_phi + phi_i]).sum(axis=1)
+        um_row = users * self.n_phi + phi_i
+        if drift == 0.0:
+            cdf = self._um[um_row]
+        elif self._um_end is None:
+            raise ConfigError("this sampler has no drift end point (drift_to)")
+        else:
+            cdf = (1.0 - drift) * self._um[um_row] + drift * self._um_end[um_row]
+        phi_m = (u[:, 2:3] >= cdf).sum(axis=1)
         return UserDraw(action.astype(np.int8), phi_i.astype(np.int8), phi_m.astype(np.int8))
 
     def draw_one(self, state: int, rng: np.random.Generator, user: int = 0) -> tuple[int, int, int]:

@@ -20,9 +20,10 @@ from teleassist.model.assistance import CORRECTED, FILTERED, PASSED
 from teleassist.model.errors import DataError
 from teleassist.model.inference import encode
 from teleassist.model.vocabulary import NO_COMMAND, ControlMapping
+from teleassist.studies.argallab2020.calibration import END_OF_BLOW
 from teleassist.studies.argallab2020.importer import timeline_order
 from teleassist.studies.argallab2020.trials import NO_COMMAND as STUDY_NO_COMMAND
-from teleassist.studies.argallab2020.trials import TrialFile, iter_logged_inferences
+from teleassist.studies.argallab2020.trials import TrialFile, logged_inferences, read_trial
 
 POLICIES = ("filter", "corrective")
 """The assisted conditions, by policy name; ``policy`` arrays index this tuple."""
@@ -44,6 +45,8 @@ class ReplayEvents:
     """The study's output, index into Φ or NO_COMMAND."""
     trial: np.ndarray
     """Index of the event's trial in session order."""
+    blow: np.ndarray
+    """Blow id, unique over the session: blows end at the log's ``input stopped`` rows."""
     trials: tuple[str, ...]
     """File name of each trial, session order."""
     unpaired: int
@@ -62,11 +65,17 @@ def read_replay_events(
 ) -> ReplayEvents:
     """The events of ``trials`` (a participant's logs; unassisted ones are skipped)."""
     labels = measured_labels or mapping.interface.actions
-    columns: dict[str, list[np.ndarray]] = {k: [] for k in ("policy", "mode", "action", "measured", "outcome", "output", "trial")}
+    columns: dict[str, list[np.ndarray]] = {k: [] for k in ("policy", "mode", "action", "measured", "outcome", "output", "trial", "blow")}
     names: list[str] = []
     unpaired = 0
     ordered = [t for t in timeline_order(trials) if t.assisted]
-    for n, log in enumerate(iter_logged_inferences(ordered)):
+    blows_before = 0
+    for n, trial in enumerate(ordered):
+        frame = read_trial(trial.path)
+        log = logged_inferences(trial, frame=frame)
+        stops = np.flatnonzero((frame["sip_puff_frame_id"] == END_OF_BLOW).fill_null(False).to_numpy())
+        blow = blows_before + np.searchsorted(stops, log.measured_row)
+        blows_before += len(stops) + 1
         names.append(log.trial.path.name)
         keep = np.array([m != "" for m in log.measured], dtype=bool)
         unpaired += int((~keep).sum())
@@ -88,6 +97,7 @@ def read_replay_events(
         columns["outcome"].append(np.where(flag, intervened, PASSED))
         columns["output"].append(np.where(output == len(mapping.interface.actions), NO_COMMAND, output))
         columns["trial"].append(np.full(mode.shape, n))
+        columns["blow"].append(blow[keep])
     if not names:
         raise DataError(f"participant {participant}: no filter or corrective trial log to replay")
     arrays = {k: (np.concatenate(v) if v else np.zeros(0, dtype=np.intp)).astype(np.intp) for k, v in columns.items()}
