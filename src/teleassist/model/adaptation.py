@@ -26,9 +26,9 @@ distribution (a convex combination of two); no update takes an entry below
 ``floor`` (an entry above it stays above, one below it never decreases),
 so no row becomes more confident than the floor allows.
 
-**Units.** The 2020 service decided on every sample of a blow, about 40
-samples per blow, all of one attempt. Counted one by one they would
-adapt 40 times faster than calibration counts a prompt. With ``event_id``
+**Units.** The 2020 service decided on every sample of a blow, dozens to
+hundreds of samples of one attempt. Counted one by one they would adapt
+that many times faster than calibration counts a prompt. With ``event_id``
 (the blow id every measured action carries) the adapter gathers a blow's
 samples and applies them as one piece of evidence when the next blow
 starts (or on :meth:`Adapter.flush`): weight w_i averaged over the samples,
@@ -67,7 +67,7 @@ from teleassist.schemas import Outcome
 
 LEARN_FROM: tuple[Outcome, ...] = ("passed", "filtered")
 FORGETTING = 0.99
-"""λ per piece of evidence (a blow): a window of about 100 blows of each row, some three trials of the 2020 study."""
+"""λ per piece of evidence (a blow): a window of about 100 blows of each row."""
 MAX_STEP = 0.05
 """No update moves more than 5% of a row's mass."""
 ANNOUNCE_CHANGE = 0.1

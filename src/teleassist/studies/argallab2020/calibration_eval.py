@@ -5,7 +5,7 @@ For each participant P and each calibration length k (prompts per command):
 1. p(φm | φi) is fitted from k phase 2 prompts per command: the first k of
    the recording (one repeat) or k drawn without replacement (every further
    repeat); for a participant with no recording, k blows per command drawn
-   from their full model. 48 of 002's 60 prompts and 59 of 003's hold one
+   from their full model. Nearly every prompt of the recordings holds one
    blow, so k prompts are about k blows. Counting is the study's
    (time-weighted, deadbands merged into Hard), like the full model's, so
    the only difference from the full calibration is k.
