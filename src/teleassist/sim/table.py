@@ -63,11 +63,27 @@ EPISODE_SCHEMA = pa.schema(
     metadata={"format": "teleassist-simulation-episodes/1"},
 )
 
+MODEL_ERROR = pa.field(
+    "model_error",
+    pa.float64(),
+    nullable=False,
+    metadata={
+        "doc": "mean total-variation distance of the assistance's p(phi_m|phi_i) rows to the user's true ones at the episode's last step"
+    },
+)
+"""The column a run with drift or adaptation appends to its task's episode schema (a run without either keeps today's files)."""
+
 
 def episode_table(
-    design: Design, chunk: Chunk, seed: int, configuration: np.ndarray, trial: np.ndarray, batches: Sequence[EpisodeBatch]
+    design: Design,
+    chunk: Chunk,
+    seed: int,
+    configuration: np.ndarray,
+    trial: np.ndarray,
+    batches: Sequence[EpisodeBatch],
+    model_error: Sequence[np.ndarray] | None = None,
 ) -> pa.Table:
-    """The rows of one chunk: every condition's batch (in grid order), each in episode order."""
+    """The rows of one chunk: every condition's batch (in grid order), each in episode order (``model_error`` per batch, when tracked)."""
     grid = design.grid
     n, k = chunk.episodes, len(batches)
     eta_ui, eta_um = design.noise_cells[chunk.cell]
@@ -90,6 +106,9 @@ def episode_table(
         "interventions": np.concatenate([b.interventions for b in batches]),
     }
     schema = design.task.schema
+    if model_error is not None:
+        columns["model_error"] = np.concatenate(model_error)
+        schema = schema.append(MODEL_ERROR)
     return pa.Table.from_arrays([pa.array(columns[f.name], f.type) for f in schema], schema=schema)
 
 
