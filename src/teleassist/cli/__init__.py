@@ -32,6 +32,22 @@ class Command:
     description: str | None = None
 
 
+def command_group(group: str, *, help: str) -> Command:
+    """A verb whose actions are Commands found under the entry-point group ``group`` (``teleassist lake ACTION``)."""
+
+    def add(parser: argparse.ArgumentParser) -> None:
+        sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
+        for ep in sorted(entry_points(group=group), key=lambda e: e.name):
+            command = ep.load()
+            if not isinstance(command, Command):
+                continue
+            p = sub.add_parser(ep.name, help=command.help, description=command.description or command.help)
+            command.add_arguments(p)
+            p.set_defaults(_action_run=command.run)
+
+    return Command(help=help, add_arguments=add, run=lambda args: int(args._action_run(args) or 0))
+
+
 class ArgumentParser(argparse.ArgumentParser):
     """An argparse parser whose mistakes are one line, not a usage dump."""
 

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 import os
-from importlib.metadata import entry_points
 from pathlib import Path
 
-from teleassist.cli import Command
+from teleassist.cli import command_group
 from teleassist.errors import LakeError
 
 GROUP = "teleassist.lake_commands"
@@ -25,19 +24,4 @@ def lake_path(args: argparse.Namespace) -> Path:
     return lake
 
 
-def _add(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
-    for ep in sorted(entry_points(group=GROUP), key=lambda e: e.name):
-        command = ep.load()
-        if not isinstance(command, Command):
-            continue
-        p = sub.add_parser(ep.name, help=command.help, description=command.description or command.help)
-        command.add_arguments(p)
-        p.set_defaults(_lake_run=command.run)
-
-
-def _run(args: argparse.Namespace) -> int:
-    return int(args._lake_run(args) or 0)
-
-
-COMMAND = Command(help="inspect, check, compact and export a lake (see `teleassist lake --help`)", add_arguments=_add, run=_run)
+COMMAND = command_group(GROUP, help="inspect, check, compact and export a lake (see `teleassist lake --help`)")

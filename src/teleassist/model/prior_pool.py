@@ -57,15 +57,15 @@ def pool_from_store(root: str | Path, interface: str, *, exclude: Collection[str
 
 
 def pool_from_folder(folder: str | Path, interface: str, *, exclude: Collection[str] = ()) -> list[PoolMember]:
-    """Every model file ``*.json`` of ``folder`` for ``interface`` (teleassist or 2020-study format), but those of ``exclude``."""
-    from teleassist.studies.argallab2020.models import read_any_model
+    """Every model file ``*.json`` of ``folder`` for ``interface`` (teleassist's format or an installed model format), but those of ``exclude``."""
+    from teleassist.plugins import read_model_file  # the installed model formats are plugins
 
     folder = Path(folder)
     if not folder.is_dir():
         raise ModelError(f"{folder}: not a folder of model files")
     members = []
     for path in sorted(folder.glob("*.json")):
-        model = read_any_model(path, participant=path.stem)
+        model = read_model_file(path, participant=path.stem)
         if model.interface != interface or model.participant in exclude or path.stem in exclude or not _poolable(model):
             continue
         members.append(PoolMember(str(path), hashlib.sha256(path.read_bytes()).hexdigest(), model))
