@@ -55,7 +55,7 @@ from teleassist.plugins._paradigms import (
     TimedLatch,
     paradigm,
 )
-from teleassist.plugins._player import Argallab2020Calibration, Played, RawSource, fire_due, play, step_after_due
+from teleassist.plugins._player import Argallab2020Calibration, Played, RawSource, argallab2020_samples, fire_due, play, step_after_due
 from teleassist.plugins._registry import (
     ALLOW_ENV,
     ASSISTANCE_GROUP,
@@ -126,6 +126,7 @@ __all__ = [
     "TaskSpec",
     "TimedLatch",
     "all_backends",
+    "argallab2020_samples",
     "available",
     "command_of",
     "find_device",

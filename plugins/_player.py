@@ -91,14 +91,29 @@ class Argallab2020Calibration:
         return f"argallab-2020:{self.subject}"
 
     def samples(self) -> Iterator[SipPuffSample]:
-        from teleassist.studies.argallab2020.raw import read_joy, recording
+        from teleassist.studies.argallab2020.raw import recording
 
-        for row in read_joy(recording(self.pack, self.subject)):
-            yield SipPuffSample(
-                interface=self.instance,
+        for _, sample in argallab2020_samples(recording(self.pack, self.subject), instance=self.instance):
+            yield sample
+
+
+def argallab2020_samples(folder: Path, *, instance: str = "sip_and_puff") -> Iterator[tuple[float, SipPuffSample]]:
+    """The raw ``/joy`` stream of a 2020-study phase-2 folder as sip-and-puff samples, each with its receive time.
+
+    The receive time (s on the bag's clock) is the clock of the recording's prompts,
+    so a blow can be matched to the prompt window it was made in.
+    """
+    from teleassist.studies.argallab2020.raw import read_joy
+
+    for row in read_joy(folder):
+        yield (
+            row.t_s,
+            SipPuffSample(
+                interface=instance,
                 device="breeze",
                 pressure=row.pressure + 0.0,
                 buttons=list(row.buttons[:2]),
                 origin_ns=row.stamp_ns,
                 t_ns=row.stamp_ns,
-            )
+            ),
+        )
