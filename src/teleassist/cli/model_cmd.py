@@ -103,6 +103,12 @@ def _add(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("check", help="validate model files (teleassist or 2020-study format)")
     p.add_argument("files", nargs="+", type=Path, metavar="FILE")
 
+    p = sub.add_parser("train-interface", help="train an interface-level intent model (GRU or logistic) from raw calibration blows")
+    from teleassist.cli.train_interface import add_arguments as add_train_interface
+
+    add_train_interface(p)
+    _store_flag(p)
+
     p = sub.add_parser("synth", help="store a synthetic model for simulation or demos")
     p.add_argument("noise", choices=["paper", "argallab-2020"], help="noise definition")
     p.add_argument("--eta-ui", type=float, required=True, metavar="ETA", help="noise level in p(φi|a), in [0, 1] (required)")
@@ -167,6 +173,7 @@ def _run(args: argparse.Namespace) -> int:
         "export": _export,
         "check": _check,
         "synth": _synth,
+        "train-interface": _train_interface,
     }[args.action](args)
 
 
@@ -367,6 +374,12 @@ def _check(args: argparse.Namespace) -> int:
             bad += 1
             print(f"{exc}")
     return 1 if bad else 0
+
+
+def _train_interface(args: argparse.Namespace) -> int:
+    from teleassist.cli.train_interface import run
+
+    return run(args, store=None if args.out else _store(args).root)
 
 
 def _synth(args: argparse.Namespace) -> int:
