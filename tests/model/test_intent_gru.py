@@ -62,3 +62,12 @@ def test_fine_tuning_adapts_the_pooled_gru_to_a_few_blows(pooled) -> None:
     assert tuned.features == pooled.features
     assert not np.array_equal(tuned.weights.w_ih, pooled.weights.w_ih)
     assert tuned.weights.hidden == pooled.weights.hidden
+
+
+def test_fine_tuning_with_rehearsal_keeps_the_other_commands(pooled) -> None:
+    rehearsed = _blows("p1", 16, seed=1) + _blows("p2", 16, seed=2)
+    one_command = [b for b in _blows("p9", 8, seed=9) if b.label == "Soft Sip"][:1]
+    tuned = train("gru", one_command, mode="finetune", base=pooled, seed=0, gru=SMALL, rehearsal=rehearsed)
+    assert tuned.training.blows == {"p1": 16, "p2": 16, "p9": 1}  # rehearsed blows are the pooled ones, counted once
+    answers = {tuned.labels[int(np.argmax(tuned.posteriors(b.samples)[-1]))] for b in rehearsed}
+    assert len(answers) >= 3

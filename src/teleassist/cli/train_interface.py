@@ -55,7 +55,7 @@ def run(args: argparse.Namespace, *, store: Path | None) -> int:
                 raise UsageError("--blows must be at least 1")
             own = own[: args.blows]
         pooled = train(args.kind, others, mode="pooled", seed=args.seed, sources=files)
-        model = train(args.kind, own, mode="finetune", base=pooled, seed=args.seed, participant=who, sources=files)
+        model = train(args.kind, own, mode="finetune", base=pooled, seed=args.seed, participant=who, sources=files, rehearsal=others)
     t = model.training
     counts = ", ".join(f"{p} {n}" for p, n in t.blows.items())
     print(

@@ -16,8 +16,9 @@ Methods, for each participant:
 * ``logistic_pooled``, ``gru_pooled``: trained on the other participants
   (leave one participant out).
 * ``gru_pooled_finetuned_k``: ``gru_pooled`` fine-tuned on the participant's
-  first k labelled blows in time (what a short calibration gives), tested
-  on the rest.
+  first k labelled blows in time (what a short calibration gives), with the
+  pooled blows rehearsed alongside (see :func:`~teleassist.model.intent.training.train`),
+  tested on the rest.
 * ``logistic_personal_cv``, ``gru_personal_cv``: cross-validation over the
   participant's own prompts (each fold's blows predicted by a model that
   saw none of that fold's prompts).
@@ -220,7 +221,7 @@ def evaluate(
                     if k >= len(test):
                         continue
                     say(f"{held}: gru_pooled_finetuned_{k}")
-                    tuned = fit(kind, test[:k], mode="finetune", base=pooled)
+                    tuned = fit(kind, test[:k], mode="finetune", base=pooled, rehearsal=others)
                     rest = test[k:]
                     add(held, f"gru_pooled_finetuned_{k}", k, rest, [model_answers(tuned, b) for b in rest])
         groups = prompt_folds(test, folds, rng)

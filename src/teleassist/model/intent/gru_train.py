@@ -47,21 +47,26 @@ def train_gru(
     seed: int,
     init: GruWeights | None = None,
     anchor: float = 0.0,
+    weights: np.ndarray | None = None,
 ) -> tuple[GruWeights, float]:
-    """Train on standardised feature sequences ``xs`` with blow labels ``y``; returns the weights and the final mean loss."""
+    """Train on standardised feature sequences ``xs`` with blow labels ``y``; returns the weights and the final mean loss.
+
+    ``weights`` gives each blow's share of the loss (default: equal).
+    """
     torch = _torch()
     threads = torch.get_num_threads()
     deterministic = torch.are_deterministic_algorithms_enabled()
     torch.set_num_threads(1)
     torch.use_deterministic_algorithms(True)
     try:
-        return _train(torch, xs, y, n_classes, hidden, epochs, lr, weight_decay, clip, seed, init, anchor)
+        share = np.full(len(xs), 1.0 / len(xs)) if weights is None else np.asarray(weights, dtype=np.float64) / np.sum(weights)
+        return _train(torch, xs, y, n_classes, hidden, epochs, lr, weight_decay, clip, seed, init, anchor, share)
     finally:
         torch.set_num_threads(threads)
         torch.use_deterministic_algorithms(deterministic)
 
 
-def _train(torch, xs, y, n_classes, hidden, epochs, lr, weight_decay, clip, seed, init, anchor):  # type: ignore[no-untyped-def]
+def _train(torch, xs, y, n_classes, hidden, epochs, lr, weight_decay, clip, seed, init, anchor, share):  # type: ignore[no-untyped-def]
     from torch import nn
 
     torch.manual_seed(seed)
@@ -79,7 +84,7 @@ def _train(torch, xs, y, n_classes, hidden, epochs, lr, weight_decay, clip, seed
     for i, x in enumerate(xs):
         batch[i, : len(x)] = torch.from_numpy(np.ascontiguousarray(x))
     mask = torch.arange(t_max)[None, :] < lengths[:, None]
-    per_sample = mask.double() / lengths[:, None].double() / len(xs)  # every blow weighs the same
+    per_sample = mask.double() / lengths[:, None].double() * torch.from_numpy(share)[:, None]  # a blow's samples share its weight
     target = torch.from_numpy(np.asarray(y, dtype=np.int64))[:, None].expand(-1, t_max)
     optimiser = torch.optim.Adam(_params(gru, out), lr=lr, weight_decay=weight_decay)
     loss_fn = nn.CrossEntropyLoss(reduction="none")

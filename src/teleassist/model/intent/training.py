@@ -35,6 +35,8 @@ class GruHyper:
     finetune_lr: float = 0.003
     anchor: float = 0.01
     """Fine-tuning: weight of anchor/2 · ||θ - θ_pooled||²."""
+    own_share: float = 0.25
+    """Fine-tuning with rehearsal blows: the share of the loss that the participant's own blows carry."""
 
 
 @dataclass(frozen=True)
@@ -64,13 +66,17 @@ def train(
     gru: GruHyper | None = None,
     logistic: LogisticHyper | None = None,
     options: Mapping[str, object] | None = None,
+    rehearsal: Sequence[Blow] = (),
 ) -> IntentModel:
     """A model of ``kind`` trained on the labelled ``blows`` (unlabelled ones are ignored).
 
     ``mode`` is recorded in the provenance; ``finetune`` needs ``base`` (a
     pooled model of the same kind and interface), keeps its features and
     standardisation, and starts from its weights. ``participant`` defaults
-    to the only participant of the blows, or ``pooled``.
+    to the only participant of the blows, or ``pooled``. ``rehearsal`` (GRU
+    fine-tuning): blows of the pooled participants trained on alongside the
+    own ones, which carry ``own_share`` of the loss, so a handful of blows of
+    one or two commands does not teach the model that nothing else exists.
     """
     data = [b for b in blows if b.label is not None]
     if not data:
@@ -107,9 +113,15 @@ def train(
         init = base.weights if mode == "finetune" and base is not None else None
         if isinstance(init, GruWeights) and init.hidden != h.hidden:
             h = GruHyper(**{**asdict(h), "hidden": init.hidden})
+        extra = [b for b in rehearsal if b.label is not None] if init is not None else []
+        zx = [spec.standardiser(blow_features(ex, b.samples)) for b in extra]
+        yx = [labels.index(b.label) for b in extra]  # type: ignore[arg-type]
+        share = None
+        if extra:
+            share = np.concatenate([np.full(len(zs), h.own_share / len(zs)), np.full(len(zx), (1.0 - h.own_share) / len(zx))])
         weights, loss = train_gru(
-            zs,
-            y,
+            zs + zx,
+            np.concatenate([y, np.array(yx, dtype=int)]),
             len(labels),
             hidden=h.hidden,
             epochs=h.finetune_epochs if init is not None else h.epochs,
@@ -119,6 +131,7 @@ def train(
             seed=seed,
             init=init,
             anchor=h.anchor,
+            weights=share,
         )
         hyper = asdict(h)
     else:
