@@ -127,6 +127,9 @@ class ModelFormat(Protocol):
         """One participant's calibration recordings; a format without recordings raises ConfigError."""
         ...
 
+    # Optional: ``read_raw_calibration(folder, participants) -> list[Recording]``, the raw phase-2 streams of a
+    # folder of participants with their prompts (:class:`teleassist.model.intent.Recording`), for intent models.
+
 
 @runtime_checkable
 class Importer(Protocol):

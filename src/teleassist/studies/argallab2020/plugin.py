@@ -17,6 +17,7 @@ from typing import Any
 import msgspec
 
 from teleassist.errors import ConfigError
+from teleassist.model.intent.blows import Recording
 from teleassist.model.user_model import UserModel
 from teleassist.model.vocabulary import SNP_POINT_ROBOT
 from teleassist.plugins import CalibrationData, StudyTrial
@@ -48,17 +49,32 @@ class Argallab2020Calibration:
         return f"{NAME}:{self.subject}"
 
     def samples(self) -> Iterator[SipPuffSample]:
-        from teleassist.studies.argallab2020.raw import read_joy, recording
+        from teleassist.studies.argallab2020.raw import recording
 
-        for row in read_joy(recording(self.pack, self.subject)):
-            yield SipPuffSample(
-                interface=self.instance,
+        for _, sample in timed_samples(recording(self.pack, self.subject), instance=self.instance):
+            yield sample
+
+
+def timed_samples(folder: Path, *, instance: str = "sip_and_puff") -> Iterator[tuple[float, SipPuffSample]]:
+    """The raw ``/joy`` stream of a phase-2 folder as sip-and-puff samples, each with its receive time.
+
+    The receive time (s on the bag's clock) is the clock of the recording's prompts,
+    so a blow can be matched to the prompt window it was made in.
+    """
+    from teleassist.studies.argallab2020.raw import read_joy
+
+    for row in read_joy(folder):
+        yield (
+            row.t_s,
+            SipPuffSample(
+                interface=instance,
                 device="breeze",
                 pressure=row.pressure + 0.0,
                 buttons=list(row.buttons[:2]),
                 origin_ns=row.stamp_ns,
                 t_ns=row.stamp_ns,
-            )
+            ),
+        )
 
 
 class RecordingConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
@@ -129,6 +145,11 @@ class ModelFiles:
         recording = read_calibration(folder)
         source = {"recording": str(folder), **{f"sha256:{k}": v for k, v in recording.files.items()}}
         return CalibrationData(SNP_POINT_ROBOT, recording.internal, recording.distortion, source)
+
+    def read_raw_calibration(self, folder: Path, participants: Sequence[str] | None = None) -> list[Recording]:
+        from teleassist.studies.argallab2020.phase2 import read_raw_calibration
+
+        return read_raw_calibration(folder, participants)
 
 
 class TrialLogs:
