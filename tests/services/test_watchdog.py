@@ -62,10 +62,22 @@ def rig(tmp_path: Path, bus: BusConfig, session_id: str, services: Services) -> 
     sim = services.start(dep, "simulator")
     with Node(service="policy-cmd", session=session_id, bus=bus) as node:
         pub = node.publisher(Stream.COMMAND, SNP)
-        assert pub.wait_matched(10.0) and wait_until(lambda: sim.service.core.running is not None, 10.0)
+        assert pub.wait_matched(10.0) and wait_until(lambda: ready(sim), 10.0)
         yield {"sim": sim, "pub": pub, "upstream": upstream}
     for u in upstream.values():
         u.close()
+
+
+def ready(sim: Any) -> bool:
+    """The trial runs and the simulator has heard every watched upstream: only then does it keep a motion going.
+
+    A matched command publisher says nothing of the heartbeats: each pair of
+    peers meshes on its own, so the simulator may hear the commands first, and
+    until then the watchdog takes the silent upstream as dead and stops the
+    motion on its next tick (see the test below).
+    """
+    service = sim.service
+    return service.core.running is not None and all(w in service.heartbeats for w in service.watch)
 
 
 def hold_a_motion(sim: Any, pub: Any) -> None:
@@ -99,6 +111,35 @@ def test_a_held_motion_continues_while_upstream_beats_and_stops_when_one_goes_si
     stopped = core.state()
     assert wait_until(lambda: core.running.state.elapsed_s > stopped.elapsed_s + 0.1, 5.0)  # time goes on ...
     assert (core.state().x, core.state().y) == (stopped.x, stopped.y)  # ... and the robot stays where it stopped
+
+
+def test_a_motion_commanded_before_a_watched_upstream_was_ever_heard_is_stopped_at_once(
+    tmp_path: Path, bus: BusConfig, session_id: str, services: Services
+) -> None:
+    """Never heard is silent: the motion stops on the watchdog's next tick, and the blow stays locked until its end."""
+    dep = deployment(
+        bus,
+        session_id,
+        tmp_path / "lake",
+        {"simulator": {"clock": "wall", "inter_trial_s": 0.0, "watch": ["adapter", "policy"], "watchdog_s": 0.2}},
+    )
+    adapter = Upstream(bus, session_id, "adapter")  # the policy never beats
+    sim = services.start(dep, "simulator")
+    core = sim.service.core
+    try:
+        with Node(service="policy-cmd", session=session_id, bus=bus) as node:
+            pub = node.publisher(Stream.COMMAND, SNP)
+            assert pub.wait_matched(10.0)
+            assert wait_until(lambda: core.running is not None and "adapter" in sim.service.heartbeats, 10.0)
+            state = core.state()
+            pub.publish(RobotCommand(interface=SNP, event_id=1, action=core.mapping.phi(state.mode, "move_p")))
+            assert wait_until(lambda: metric(sim, "teleassist_simulator_watchdog_stops_total") == 1, 5.0)
+            assert metric(sim, "teleassist_simulator_commands_applied_total") == 1 and not core.teleop.moving
+            pub.publish(RobotCommand(interface=SNP, event_id=1, action=core.mapping.phi(state.mode, "move_p")))  # the same blow, held
+            assert wait_until(lambda: metric(sim, "teleassist_simulator_commands_applied_total") == 2, 5.0)
+            assert not core.teleop.moving and (core.state().x, core.state().y) == (state.x, state.y)
+    finally:
+        adapter.close()
 
 
 def test_a_command_older_than_the_input_age_limit_stops_a_held_motion_instead_of_being_applied(rig: dict[str, Any]) -> None:
