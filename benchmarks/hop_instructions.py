@@ -10,7 +10,7 @@ running the stage over them, and the difference over N is its instructions
 per message.
 
 Stages: the runtime's receive of one message (decode, session, age,
-sequence, counters, the event handed to the handler under the node's lock)
+sequence, counters, the event handed to the handler in the node's turn)
 and the decode alone; a publish (header stamp,
 encode; the put is a no-op) and the codec floor's build-and-encode; and the
 pipeline's cores per event: the adapter (js bytes -> raw sample -> measured
@@ -46,14 +46,15 @@ def _when_run(work: Callable[[], None]) -> Callable[[bool], None]:
 def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
     from bus_latency import codec_probe
 
-    from teleassist.bus import Node
-    from teleassist.bus.node import Publisher, _Subscription
-    from teleassist.schemas import LatencyProbe, Stream, decoder, encode
-    from teleassist.schemas import keys as K
+    from teleassist.bus import Node, Publisher
+    from teleassist.bus.subscription import Subscription
+    from teleassist.bus.turn import Turn
+    from teleassist.schemas import LatencyProbe, Stream, decoder, encode, keys
 
     node = Node(service="relay", session="bench")  # never opened: the checks and the stamp need no session
-    key = K.key("bench", Stream.PROBE, "hop1")
-    receive = node._receiver(_Subscription(key, Stream.PROBE, decoder(Stream.PROBE), True, "bench"), lambda event: None)
+    key = keys.key("bench", Stream.PROBE, "hop1")
+    sub = Subscription(key, Stream.PROBE, decoder(Stream.PROBE), session="bench", metrics=node.metrics, log=node.log)
+    turn = Turn()
     decode = decoder(Stream.PROBE).decode
 
     class Payload:  # what a Zenoh sample carries: bytes on request
@@ -81,11 +82,11 @@ def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
             pass
 
     no_put = NoPut()
-    pub = Publisher(node, Stream.PROBE, K.key("bench", Stream.PROBE, "hop2"), no_put)  # type: ignore[arg-type]
+    pub = Publisher(node, Stream.PROBE, keys.key("bench", Stream.PROBE, "hop2"), no_put)  # type: ignore[arg-type]
     payload = b"x" * 128
 
     def run_receive() -> None:
-        receive(samples)
+        sub.read(samples, lambda event: None, turn)
 
     def run_decode() -> None:
         for s in samples:
@@ -224,7 +225,7 @@ def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
 
 
 STAGES = {
-    "bus_receive": "runtime receive: the checks (incl. decode), counters, the event handed over under the node's lock",
+    "bus_receive": "runtime receive: the checks (incl. decode), counters, the event handed over in the node's turn",
     "bus_decode": "msgspec decode alone (of the sample's bytes, as the codec floor)",
     "bus_publish": "runtime publish (stamp + encode; no-op put)",
     "codec_build_encode": "codec floor: build + encode (no-op put)",

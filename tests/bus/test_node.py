@@ -18,10 +18,12 @@ import msgspec
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from prometheus_client import CollectorRegistry
 
-from teleassist.bus import MAX_PAYLOAD, Node, Received, Tick, Verdict, wait_until
-from teleassist.schemas import MeasuredAction, Stream, encode, stream_of, tag_of
-from teleassist.schemas import keys as K
+from teleassist.bus import MAX_PAYLOAD, BusMetrics, Node, Received, Tick, Verdict, wait_until
+from teleassist.bus.subscription import Subscription
+from teleassist.bus.turn import Turn
+from teleassist.schemas import MeasuredAction, Stream, encode, keys, stream_of, tag_of
 from teleassist.schemas.examples import EXAMPLES
 
 
@@ -74,7 +76,7 @@ class BadInputRig:
 
     def __init__(self, a: Node, b: Node) -> None:
         self.a, self.b = a, b
-        self.key = K.key(a.session_id, Stream.MEASURED, "snp")
+        self.key = keys.key(a.session_id, Stream.MEASURED, "snp")
         b.subscribe(Stream.MEASURED)
         self.pub = a.publisher(Stream.MEASURED, "snp")
         assert self.pub.wait_matched(5.0)
@@ -189,7 +191,7 @@ def test_ticks_arrive_without_traffic(node_pair: tuple[Node, Node]) -> None:
 
 def test_liveliness_tokens_come_and_go(node_pair: tuple[Node, Node], bus, session_id: str) -> None:
     a, _ = node_pair
-    token = K.alive_key(session_id, "extra", "extra-1")
+    token = keys.alive_key(session_id, "extra", "extra-1")
     with Node(service="extra", instance="extra-1", session=session_id, bus=bus):
         assert wait_until(lambda: token in a.alive(), 5.0)
     assert wait_until(lambda: token not in a.alive(), 5.0)
@@ -249,6 +251,27 @@ class _Sample(NamedTuple):
     payload: _Payload
 
 
+_HEADERS = st.lists(
+    st.tuples(st.sampled_from(["a", "b"]), st.sampled_from([5, 10]), st.integers(0, 6), st.sampled_from(["one", "two"])), max_size=40
+)
+"""(source, boot_ns, seq, name) of messages from few publishers: in order, gaps, repeats, reordering, restarts and interleaving."""
+
+
+@settings(max_examples=300, deadline=None)
+@given(_HEADERS)
+def test_the_trackers_in_order_shortcut_gives_the_verdicts_of_its_lookup(msgs: list[tuple[str, int, int, str]]) -> None:
+    """``observe`` takes the last publisher's next message without the (key, source) lookup; each verdict and state must be the lookup's."""
+    from teleassist.bus import SequenceTracker
+
+    tracker = SequenceTracker()
+    for source, boot, seq, name in msgs:
+        looked_up = SequenceTracker()
+        looked_up.restore(tracker.snapshot())  # a restored tracker knows no last publisher: it looks every message up
+        key = keys.key("s1", Stream.PROBE, name)
+        assert tracker.observe(key, source, boot, seq) == looked_up.observe(key, source, boot, seq)
+        assert tracker.snapshot() == looked_up.snapshot()
+
+
 class _Collect(logging.Handler):
     """Keeps the records of ERROR and above."""
 
@@ -260,33 +283,33 @@ class _Collect(logging.Handler):
         self.into.append(record)
 
 
+def _subscription(key_expr: str, decoder: object, log: logging.Logger | None = None) -> Subscription:
+    """A subscription of session s1 that is never declared: its reader's checks need no Zenoh session."""
+    log = log or logging.getLogger("test.reader")
+    return Subscription(key_expr, Stream.PROBE, decoder, session="s1", metrics=BusMetrics(CollectorRegistry(), "check"), log=log)  # type: ignore[arg-type]
+
+
 @settings(max_examples=300, deadline=None)
-@given(
-    st.lists(
-        st.tuples(st.sampled_from(["a", "b"]), st.sampled_from([5, 10]), st.integers(0, 6), st.sampled_from(["one", "two"])), max_size=40
-    )
-)
-def test_the_readers_in_order_shortcut_gives_the_trackers_verdicts(msgs: list[tuple[str, int, int, str]]) -> None:
-    """A subscription's reader takes in-order messages without calling the tracker; every verdict must still be the tracker's."""
+@given(_HEADERS)
+def test_the_reader_hands_over_what_the_tracker_accepts_and_drops_the_rest(msgs: list[tuple[str, int, int, str]]) -> None:
+    """One reader loop over a subscription's samples: every event carries a fresh tracker's verdict, and a rejected verdict is no event."""
     from teleassist.bus import SequenceTracker
-    from teleassist.bus.node import _Subscription
     from teleassist.schemas import LatencyProbe, decoder
 
     errors: list[logging.LogRecord] = []
     log = logging.getLogger("test.reader")
     log.addHandler(handler := _Collect(errors))
-    node = Node(service="check", session="s1", log=log)  # never opened: the reader's checks need no session
-    sub = _Subscription(K.pattern("s1", Stream.PROBE), Stream.PROBE, decoder(Stream.PROBE), True, "s1")
+    sub = _subscription(keys.pattern("s1", Stream.PROBE), decoder(Stream.PROBE), log)
     reference, samples, want = SequenceTracker(), [], []
     for source, boot, seq, name in msgs:
-        key = K.key("s1", Stream.PROBE, name)
+        key = keys.key("s1", Stream.PROBE, name)
         samples.append(_Sample(key, _Payload(encode(LatencyProbe(session="s1", source=source, boot_ns=boot, seq=seq, t_ns=1)))))
         verdict = reference.observe(key, source, boot, seq).verdict
-        if verdict.accepted:  # the others are dropped: no event
+        if verdict.accepted:
             want.append((key, source, boot, seq, verdict))
     got: list[Received] = []
     try:
-        node._receiver(sub, got.append)(samples)  # one reader loop over all of them, as over a subscription's channel
+        sub.read(samples, got.append, Turn())  # as over a subscription's channel
     finally:
         log.removeHandler(handler)
     assert [(e.key_expr, e.msg.source, e.msg.boot_ns, e.msg.seq, e.observation.verdict) for e in got] == want
@@ -300,11 +323,8 @@ class _Watched:
         self.__dict__.update(fields)
 
 
-@pytest.mark.parametrize("checked", [True, False], ids=["decoded", "bytes"])
-def test_the_reader_frees_a_handled_message_before_it_waits_for_the_next(checked: bool) -> None:
+def test_the_reader_frees_a_handled_message_before_it_waits_for_the_next() -> None:
     """Freed only by the next sample's assignment, a message's objects would be released after the wake, on that sample's path."""
-    from teleassist.bus.node import _Subscription
-
     watched: list[weakref.ref[_Watched]] = []
     alive_while_waiting: list[bool] = []
 
@@ -315,7 +335,7 @@ def test_the_reader_frees_a_handled_message_before_it_waits_for_the_next(checked
             watched.append(weakref.ref(msg))
             return msg
 
-    key = K.key("s1", Stream.PROBE, "x")
+    key = keys.key("s1", Stream.PROBE, "x")
 
     def samples() -> Iterator[_Watched]:  # the channel: asked for the next sample only when the reader waits for it
         for payload in (b"s1:0", b"other:1", b"s1:2"):  # the second names another session: rejected, and freed all the same
@@ -326,11 +346,9 @@ def test_the_reader_frees_a_handled_message_before_it_waits_for_the_next(checked
             alive_while_waiting.append(any(ref() is not None for ref in watched))
 
     handled: list[object] = []  # what the handler read, never the event itself
-    node = Node(service="check", session="s1")  # never opened: the reader's checks need no session
-    sub = _Subscription(key, Stream.PROBE, Decoder() if checked else None, True, "s1")
-    node._receiver(sub, lambda event: handled.append(event.msg.seq if checked else event.msg))(samples())
-    assert handled == ([0, 2] if checked else [b"s1:0", b"other:1", b"s1:2"])
-    assert len(watched) == (6 if checked else 3)  # the samples, and the messages decoded from them
+    _subscription(key, Decoder()).read(samples(), lambda event: handled.append(event.msg.seq), Turn())
+    assert handled == [0, 2]
+    assert len(watched) == 6  # the samples, and the messages decoded from them
     assert alive_while_waiting == [False, False, False]  # at each wait, nothing is left of the messages before it
 
 
@@ -361,7 +379,7 @@ def test_commands_that_waited_too_long_are_dropped(node_pair: tuple[Node, Node])
 
     a, b = node_pair
     b.subscribe(Stream.COMMAND)
-    key = K.key(a.session_id, Stream.COMMAND, "snp")
+    key = keys.key(a.session_id, Stream.COMMAND, "snp")
     pub = a.publisher(Stream.COMMAND, "snp")
     assert pub.wait_matched(5.0)
     old = RobotCommand(session=a.session_id, source="forged", interface="snp", action="Soft Puff", t_ns=time.time_ns() - 600_000_000)

@@ -5,13 +5,12 @@ from __future__ import annotations
 import threading
 
 from teleassist.bus import Node, Received, SequenceTracker, Verdict
-from teleassist.schemas import MeasuredAction, Stream, decoder, encode
-from teleassist.schemas import keys as K
+from teleassist.schemas import MeasuredAction, Stream, decoder, encode, keys
 
 
 def test_raw_subscription_delivers_batches_in_order_and_ends_when_closed(node_pair: tuple[Node, Node]) -> None:
     a, b = node_pair
-    sub = b.subscribe_raw(K.pattern(a.session_id))
+    sub = b.subscribe_raw(keys.pattern(a.session_id))
     pub = a.publisher(Stream.MEASURED, "snp")
     assert pub.wait_matched(5.0)
     for i in range(500):
@@ -40,7 +39,7 @@ def test_raw_subscription_delivers_batches_in_order_and_ends_when_closed(node_pa
 def test_raw_publisher_puts_bytes_verbatim(node_pair: tuple[Node, Node]) -> None:
     a, b = node_pair
     b.subscribe(Stream.MEASURED)
-    key = K.key(a.session_id, Stream.MEASURED, "snp")
+    key = keys.key(a.session_id, Stream.MEASURED, "snp")
     raw = a.raw_publisher(key)
     assert raw.wait_matched(5.0) and raw.matched
     original = MeasuredAction(session=a.session_id, source="elsewhere", boot_ns=7, seq=41, t_ns=5, interface="snp", action="Hard Puff")

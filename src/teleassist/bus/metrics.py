@@ -7,8 +7,8 @@ id, sequence number or participant.
 The per-message counters and the latency histogram are plain integers kept
 by the node and read by a collector when ``/metrics`` is scraped: every
 message passes through them, and prometheus_client's own Counter and
-Histogram take a lock and check observability on each call (several µs per
-message, a noticeable share of a hop). The exposition is the same.
+Histogram take a lock and check observability on each call, a noticeable
+share of a hop. The exposition is the same.
 """
 
 from __future__ import annotations
@@ -62,8 +62,8 @@ class _Family:
 class CounterFamily(_Family):
     def labels(self, *values: str) -> CounterChild:
         child = self.children.get(values)
-        if child is None:
-            child = self.children[values] = CounterChild()
+        if child is None:  # setdefault: two readers that meet a new label at once share one child
+            child = self.children.setdefault(values, CounterChild())
         return child  # type: ignore[return-value]
 
     def metric(self) -> Metric:
@@ -81,7 +81,7 @@ class HistogramFamily(_Family):
     def labels(self, *values: str) -> HistogramChild:
         child = self.children.get(values)
         if child is None:
-            child = self.children[values] = HistogramChild(self.buckets)
+            child = self.children.setdefault(values, HistogramChild(self.buckets))
         return child  # type: ignore[return-value]
 
     def metric(self) -> Metric:

@@ -39,8 +39,7 @@ class Observation(msgspec.Struct, frozen=True, gc=False):
 
 FIRST = Observation(Verdict.FIRST)
 IN_ORDER = Observation(Verdict.IN_ORDER)
-"""The verdicts of almost every message: callers test ``obs is IN_ORDER`` before looking at the verdict
-(an enum member or property lookup costs ~0.5 µs on Python 3.11, a noticeable share of a hop)."""
+"""The verdicts of almost every message: a caller on the hot path tests ``obs is IN_ORDER`` before looking at the verdict."""
 _DUPLICATE = Observation(Verdict.DUPLICATE)
 _OUT_OF_ORDER = Observation(Verdict.OUT_OF_ORDER)
 _STALE = Observation(Verdict.STALE)
@@ -55,39 +54,50 @@ class Track:
 
 
 class SequenceTracker:
-    """Classifies each (key, source, boot_ns, seq) against what was seen before. Pure state, no I/O."""
+    """Classifies each (key, source, boot_ns, seq) against what was seen before. Pure state, no I/O.
 
-    __slots__ = ("_tracks",)
+    Almost every message is the next one of the previous message's publisher,
+    so :meth:`observe` asks that publisher's track first and looks the
+    (key, source) up only for any other message (:meth:`_classify`).
+    """
+
+    __slots__ = ("_last", "_last_key", "_last_source", "_tracks")
 
     def __init__(self) -> None:
         self._tracks: dict[tuple[str, str], Track] = {}
+        self._forget_last()
 
     def observe(self, key_expr: str, source: str, boot_ns: int, seq: int) -> Observation:
+        """The verdict on one message, which is then remembered (a reader calls this once per message)."""
+        last = self._last
+        if seq == last.last_seq + 1 and boot_ns == last.boot_ns and source == self._last_source and key_expr == self._last_key:
+            last.last_seq = seq
+            return IN_ORDER
+        return self._classify(key_expr, source, boot_ns, seq)
+
+    def _classify(self, key_expr: str, source: str, boot_ns: int, seq: int) -> Observation:
+        """The verdict from the (key, source)'s track, which becomes the last publisher's."""
         track = self._tracks.get((key_expr, source))
         # a newer incarnation, or one that starts at seq 0 after the wall clock stepped back
         if track is None or boot_ns > track.boot_ns or (boot_ns != track.boot_ns and seq == 0):
-            self._tracks[(key_expr, source)] = Track(boot_ns, seq)
-            # a first message with seq > 0 means we joined late: that is not a loss we caused
-            return FIRST
-        if boot_ns < track.boot_ns:
-            return _STALE
-        expected = track.last_seq + 1
-        if seq == expected:
+            track = self._tracks[(key_expr, source)] = Track(boot_ns, seq)
+            verdict = FIRST  # a first message with seq > 0 means we joined late: that is not a loss we caused
+        elif boot_ns < track.boot_ns:
+            verdict = _STALE
+        elif seq == track.last_seq + 1:
             track.last_seq = seq
-            return IN_ORDER
-        if seq > expected:
+            verdict = IN_ORDER
+        elif seq > track.last_seq:
+            verdict = Observation(Verdict.GAP, missing=seq - track.last_seq - 1)
             track.last_seq = seq
-            return Observation(Verdict.GAP, missing=seq - expected)
-        return _DUPLICATE if seq == track.last_seq else _OUT_OF_ORDER
+        else:
+            verdict = _DUPLICATE if seq == track.last_seq else _OUT_OF_ORDER
+        self._last, self._last_key, self._last_source = track, key_expr, source
+        return verdict
 
-    def track(self, key_expr: str, source: str) -> Track | None:
-        """The state :meth:`observe` keeps for one publisher (None before its first message).
-
-        For a reader's in-order fast path: while ``boot_ns`` is the track's and
-        ``seq`` is ``last_seq + 1``, the verdict is IN_ORDER and the reader may
-        set ``last_seq`` itself (observe replaces a track only for a new incarnation).
-        """
-        return self._tracks.get((key_expr, source))
+    def _forget_last(self) -> None:
+        """No last publisher: the next message is looked up (a key of None matches none)."""
+        self._last, self._last_key, self._last_source = Track(0, 0), None, None
 
     def snapshot(self) -> list[tuple[str, str, int, int]]:
         """``(key_expr, source, boot_ns, last_seq)`` per tracked publisher: what a restarted
@@ -97,3 +107,4 @@ class SequenceTracker:
     def restore(self, tracks: list[tuple[str, str, int, int]]) -> None:
         """Continue from a :meth:`snapshot`."""
         self._tracks = {(k, src): Track(boot_ns, last_seq) for k, src, boot_ns, last_seq in tracks}
+        self._forget_last()

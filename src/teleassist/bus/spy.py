@@ -13,10 +13,9 @@ from dataclasses import dataclass
 
 import msgspec
 
-from teleassist.bus.node import RawRecord
 from teleassist.bus.sequence import SequenceTracker, Verdict
-from teleassist.schemas import Stream, decoder
-from teleassist.schemas import keys as K
+from teleassist.bus.subscription import RawRecord
+from teleassist.schemas import Stream, decoder, keys
 
 
 @dataclass(slots=True)
@@ -64,7 +63,7 @@ class Spy:
             k = self._keys.get(key)
             if k is None:
                 try:
-                    stream: Stream | None = K.parse(key)[1]
+                    stream: Stream | None = keys.parse(key)[1]
                 except ValueError:
                     stream = None
                 k = self._keys[key] = _Key(stream)

@@ -1,0 +1,82 @@
+"""Publishers of one key: typed messages with their header stamped (:class:`Publisher`), or encoded bytes (:class:`RawPublisher`)."""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING, Generic, TypeVar
+
+import zenoh
+
+from teleassist.bus.waiting import wait_until
+from teleassist.schemas import STREAM_TYPES, Header, Stream, encode, keys
+
+if TYPE_CHECKING:
+    from teleassist.bus.node import Node
+
+M = TypeVar("M", bound=Header)
+
+
+class _DeclaredPublisher:
+    """A Zenoh publisher a node declared on one key: whether anyone listens, and its undeclaration."""
+
+    __slots__ = ("_node", "_pub", "key_expr")
+
+    def __init__(self, node: Node, key_expr: str, pub: zenoh.Publisher) -> None:
+        self._node = node
+        self._pub = pub
+        self.key_expr = key_expr
+
+    @property
+    def matched(self) -> bool:
+        """True when at least one subscriber matches this publisher."""
+        return bool(self._pub.matching_status.matching)
+
+    def wait_matched(self, timeout_s: float) -> bool:
+        """Wait (polling, bounded) until a subscriber matches; False on timeout or when the node stops."""
+        node = self._node
+        return wait_until(lambda: self.matched or node.stopping, timeout_s, 0.005) and self.matched
+
+    def undeclare(self) -> None:
+        self._pub.undeclare()
+
+
+class Publisher(_DeclaredPublisher, Generic[M]):
+    """Publishes one stream's messages on one key, stamping the header (session, source, boot, seq, time)."""
+
+    __slots__ = ("_allowed", "_boot_ns", "_published", "_put", "_seq", "_source", "session", "stream")
+
+    def __init__(self, node: Node, stream: Stream, key_expr: str, pub: zenoh.Publisher) -> None:
+        super().__init__(node, key_expr, pub)
+        self.session = keys.parse(key_expr)[0]
+        """The session of the key, stamped in every header (subscribers reject a mismatch)."""
+        self.stream = stream
+        self._source, self._boot_ns = node.source, node.boot_ns
+        self._put = pub.put
+        self._seq = 0
+        self._allowed = STREAM_TYPES[stream]
+        self._published = node.metrics.published.labels(keys.metric_label(key_expr))
+
+    def publish(self, msg: M, *, origin_ns: int | None = None) -> M:
+        """Stamp and send ``msg``; ``origin_ns`` carries the raw sample's time end to end. Returns msg."""
+        if type(msg) not in self._allowed:
+            raise TypeError(f"{type(msg).__name__} cannot be published on stream {self.stream.value!r}")
+        msg.session = self.session
+        msg.source = self._source
+        msg.boot_ns = self._boot_ns
+        msg.seq = self._seq
+        msg.t_ns = time.time_ns()
+        if origin_ns is not None:
+            msg.origin_ns = origin_ns
+        self._put(encode(msg))
+        self._seq += 1
+        self._published.value += 1
+        return msg
+
+
+class RawPublisher(_DeclaredPublisher):
+    """Puts already-encoded bytes on one key (replay keeps logged headers byte for byte)."""
+
+    __slots__ = ()
+
+    def put(self, payload: bytes) -> None:
+        self._pub.put(payload)
