@@ -8,8 +8,9 @@ This runner starts each script (``benchmarks/*.py`` except this file and
 ``_``-prefixed helpers) in its own process, one after another so that they do
 not compete for the two cores, shows its output as it goes, and writes the
 table (figure, target, measured, ratio) to stdout and to
-``benchmarks/summary.md``. A script that fails, times out or prints no BENCH
-line is listed under the table and makes the exit code 1.
+``benchmarks/summary.md``, followed by ``benchmarks/notes.md`` (figures behind
+design choices, kept by hand). A script that fails, times out or prints no
+BENCH line is listed under the table and makes the exit code 1.
 
     python benchmarks/run_all.py [--only NAME ...] [--timeout SECONDS] [--out FILE]
 """
@@ -28,6 +29,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+NOTES = HERE / "notes.md"
+"""Appended to every summary: the measured figures behind design choices, which no script re-measures."""
 _FIELD = re.compile(r"(\w+)=(\S+)")
 
 
@@ -142,7 +145,8 @@ def main() -> int:
     summary = table(runs)
     when = time.strftime("%Y-%m-%d %H:%M", time.localtime())
     header = f"# Benchmark summary\n\n{when}, commit {_git_commit()}, {platform.python_implementation()} {platform.python_version()}, {os.cpu_count()} cores, {platform.machine()}.\nRegenerate with `make bench`.\n\n"
-    args.out.write_text(header + summary + "\n", encoding="utf-8")
+    notes = "\n" + NOTES.read_text(encoding="utf-8") if NOTES.exists() else ""
+    args.out.write_text(header + summary + "\n" + notes, encoding="utf-8")
     print("\n" + summary)
     print(f"\n[bench] summary written to {args.out}")
     return 1 if any(r.problem for r in runs) else 0

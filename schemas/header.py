@@ -20,9 +20,9 @@ class Header(msgspec.Struct, kw_only=True, tag_field="type", gc=False):
 
     ``gc=False`` (inherited by every message): a message holds only data and
     never takes part in a reference cycle, so the cyclic collector need not
-    track it. That makes each decode, header stamp and release cheaper (about
-    10% of their time) on every hop, and keeps a busy service's messages from
-    driving collections. It does not touch the wire format.
+    track it. That makes each decode, header stamp and release cheaper on
+    every hop, and keeps a busy service's messages from driving collections.
+    It does not touch the wire format.
     """
 
     schema_version: Count = SCHEMA_VERSION

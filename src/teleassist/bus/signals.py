@@ -13,8 +13,8 @@ own, a subscription reader), and then CPython's C-level handler only marks
 it pending: the Python handler runs when the main thread next executes
 bytecode. A main thread blocked in one unbounded ``Event.wait()`` never
 does, and sleeps through SIGTERM until it is killed (a benchmark relay did,
-in ``Event.wait``, 5 s after its SIGTERM). :func:`wait` waits in slices so a
-pending stop is acted on within :data:`SIGNAL_SLICE_S`.
+in ``Event.wait``). :func:`wait` waits in slices so a pending stop is acted
+on within :data:`SIGNAL_SLICE_S`.
 """
 
 from __future__ import annotations
