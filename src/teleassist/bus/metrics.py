@@ -27,7 +27,7 @@ LATENCY_BUCKETS = (5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0
 
 
 class CounterChild:
-    """One labelled counter: an integer. Each is incremented by one thread (its subscription's reader, or under the node's lock)."""
+    """One labelled counter: an integer. Each is incremented by one thread (its subscription's reader, or in the node's turn)."""
 
     __slots__ = ("value",)
 
