@@ -6,7 +6,7 @@ import queue
 
 
 class Turn(queue.SimpleQueue):  # type: ignore[type-arg]
-    """Holds one token: whoever hands the service an event :meth:`take`\\ s it first and :meth:`give`\\ s it back after.
+    """Holds one token: whoever hands the service an event takes it first and gives it back after.
 
     A lock in all but its calls, which run on every event: SimpleQueue's get
     and put take their arguments by fast call, where ``Lock.acquire`` parses
