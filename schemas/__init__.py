@@ -8,7 +8,7 @@ renamed or retyped, and a tag never changes. New message types may be added.
 Structs.
 """
 
-from teleassist.schemas.assist import AssistanceControl, AssistanceDecision, InferenceResult, Outcome, RobotCommand
+from teleassist.schemas.assist import AdaptationControl, AssistanceControl, AssistanceDecision, InferenceResult, Outcome, RobotCommand
 from teleassist.schemas.device import GenericSample, HeadArraySample, JoystickSample, MeasuredAction, SipPuffSample
 from teleassist.schemas.header import SCHEMA_VERSION, Header
 from teleassist.schemas.keys import Stream
@@ -32,6 +32,7 @@ __all__ = [
     "MESSAGE_TYPES",
     "SCHEMA_VERSION",
     "STREAM_TYPES",
+    "AdaptationControl",
     "AssistanceControl",
     "AssistanceDecision",
     "CalibrationMessage",

@@ -34,14 +34,14 @@ class InferenceResult(Header, tag="inference", kw_only=True):
     """The robot mode the inference used."""
     optimal_action: Name = ""
     """a* supplied by the task in the known-goal form; empty otherwise."""
-    form: Literal["known_goal", "full"] = "known_goal"
-    """Which form of the inference produced the posterior."""
+    form: Literal["known_goal", "full", "interface"] = "known_goal"
+    """Which form of the inference produced the posterior: known_goal and full from p(φm | φi) and the task, interface from the blow's raw samples alone."""
     model: Name = ""
     """Id of the user model used (participant/interface/version)."""
     measured_seq: Count = 0
     """``seq`` of the :class:`~teleassist.schemas.MeasuredAction` this result answers (same interface instance): the policy joins on it."""
     evidence: Unit = 1.0
-    """p(φm | a*, mode) (full form: Σ_a p(a) p(φm | a, mode)); 0 means the model deems φm impossible, and no policy intervenes."""
+    """p(φm | a*, mode) (full form: Σ_a p(a) p(φm | a, mode); interface form: 1); 0 means the model deems φm impossible, and no policy intervenes."""
 
 
 Outcome = Literal["passed", "filtered", "corrected"]
@@ -104,3 +104,16 @@ class AssistanceControl(Header, tag="assistance_control", kw_only=True):
     """Entropy threshold ε."""
     trial_id: Name = ""
     """The trial this setting is for ("" = until changed)."""
+
+
+class AdaptationControl(Header, tag="adaptation_control", kw_only=True):
+    """Freeze (or resume) the online adaptation of a participant's model in the inference service, e.g. from the study console."""
+
+    participant: Name
+    """Whose adaptation (the inference service serving another participant ignores it)."""
+    interface: Name
+    """The interface plugin the model is for."""
+    frozen: bool = True
+    """True: stop adapting, the model in use stays as it is; False: adapt again (where the service's configuration allows it)."""
+    reason: Text = ""
+    """Why, for the log (e.g. "frozen from the console")."""

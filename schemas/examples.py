@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 
-from teleassist.schemas.assist import AssistanceControl, AssistanceDecision, InferenceResult, RobotCommand
+from teleassist.schemas.assist import AdaptationControl, AssistanceControl, AssistanceDecision, InferenceResult, RobotCommand
 from teleassist.schemas.device import GenericSample, HeadArraySample, JoystickSample, MeasuredAction, SipPuffSample
 from teleassist.schemas.header import Header
 from teleassist.schemas.robot import RobotState, TrialControl, TrialEvent
@@ -65,6 +65,7 @@ EXAMPLES: tuple[Header, ...] = (
     ),
     RobotCommand(**_H, interface="sip_and_puff", event_id=12, action="Soft Puff", magnitude=1.0, end=False, outcome="corrected", frame=412),
     AssistanceControl(**_H, policy="filter", epsilon=0.8, trial_id="t3"),
+    AdaptationControl(**_H, participant="p01", interface="sip_and_puff", frozen=True, reason="frozen from the console"),
     RobotState(
         **_H,
         trial_id="t3",

@@ -11,7 +11,7 @@ import msgspec
 
 from teleassist.schemas.types import Count, Name
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 """Bumped when a field is appended; a reader accepts every version <= its own."""
 
 

@@ -13,7 +13,7 @@ from typing import Any, Union
 
 import msgspec
 
-from teleassist.schemas.assist import AssistanceControl, AssistanceDecision, InferenceResult, RobotCommand
+from teleassist.schemas.assist import AdaptationControl, AssistanceControl, AssistanceDecision, InferenceResult, RobotCommand
 from teleassist.schemas.device import GenericSample, HeadArraySample, JoystickSample, MeasuredAction, SipPuffSample
 from teleassist.schemas.header import Header
 from teleassist.schemas.keys import Stream
@@ -30,7 +30,7 @@ STREAM_TYPES: Mapping[Stream, tuple[type[Header], ...]] = MappingProxyType(
         Stream.COMMAND: (RobotCommand,),
         Stream.STATE: (RobotState,),
         Stream.TRIAL: (TrialEvent,),
-        Stream.CONTROL: (AssistanceControl, TrialControl),
+        Stream.CONTROL: (AssistanceControl, TrialControl, AdaptationControl),
         Stream.CALIBRATION: (CalibrationPrompt, CalibrationResponse),
         Stream.SESSION: (SessionEvent,),
         Stream.QUESTIONNAIRE: (QuestionnaireResponse,),

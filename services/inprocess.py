@@ -2,9 +2,11 @@
 
 For every lock-step frame the simulator's state goes to the inference and
 policy cores and to the synthetic user; the user's raw samples go through
-the adapter core; every measured action goes to the inference and the
-policy, every inference result to the policy, and the commands back into
-the simulator's frame. The messages are the same Structs the services
+the adapter core and to the inference (its interface form reads them); every
+measured action goes to the inference and the policy, every inference result
+to the policy, every decision back to the inference (online adaptation's
+evidence; an adapted model is stored and announced as the live service does),
+and the commands back into the simulator's frame. The messages are the same Structs the services
 publish, with the sequence numbers a publisher would give them. Given the
 seed, a live lock-step session produces the same trial outcomes: the e2e
 tests compare the two.
@@ -16,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from teleassist.errors import ConfigError
+from teleassist.model.store import ModelStore, store_beside
 from teleassist.runtime.config import DeploymentConfig, service_config
 from teleassist.schemas import AssistanceControl, AssistanceDecision, Header, RobotCommand, RobotState, SessionEvent, TrialEvent
 from teleassist.services.adapter.config import AdapterConfig
@@ -78,6 +81,7 @@ def run_in_process(deployment: DeploymentConfig, *, max_frames: int = 10_000_000
     _, inference = build_inference(icfg, lake)
     inference.on_announcement(announcement)
     _, policy = build_policy(pcfg)
+    store = ModelStore(store_beside(lake, icfg.store))
     sim = build_simulator(scfg, deployment, epoch_ns=epoch_ns)
     run = SessionRun()
     boot, seq = 1, 0
@@ -97,7 +101,11 @@ def run_in_process(deployment: DeploymentConfig, *, max_frames: int = 10_000_000
         run.frames += 1
         inference.on_state(state)
         outs = policy.on_state(state, now_ns=0)
-        for m in adapter.feed(user.respond(state), until_ns=state.sim_ns, frame=state.frame):
+        samples = user.respond(state)
+        for sample in samples:
+            for r in inference.on_raw(sample):
+                outs += policy.on_inference(r, now_ns=0)
+        for m in adapter.feed(samples, until_ns=state.sim_ns, frame=state.frame):
             m.seq, seq = seq, seq + 1
             run.measured += 1
             results = inference.on_measured(m, m.seq)
@@ -106,7 +114,13 @@ def run_in_process(deployment: DeploymentConfig, *, max_frames: int = 10_000_000
                 outs += policy.on_inference(r, now_ns=0)
         commands = [c for _, c in outs]
         run.commands += commands
-        run.decisions += [d for d, _ in outs if d is not None]
+        decisions = [d for d, _ in outs if d is not None]
+        run.decisions += decisions
+        for d in decisions:
+            adapted = inference.on_decision(d)
+            if adapted is not None:
+                stored, _ = store.save(adapted)
+                inference.on_announcement(stored.announcement())
         return commands
 
     route(sim.start())

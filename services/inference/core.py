@@ -15,6 +15,12 @@ first.
 A result with ``inferred == ""`` says that nothing could be inferred; with
 ``optimal_action == ""`` in the known-goal form it says the task has no
 optimal action (the robot is at the goal): the policy gives no command.
+
+The interface form (:mod:`.intent`) needs no robot state and no user model:
+an intent model infers φi from the raw samples of the blow so far, so it
+works with any robot plugin and any task. Online adaptation of p(φm | φi)
+(:mod:`.adapting`) learns from the known-goal results and the decisions the
+policy made on them.
 """
 
 from __future__ import annotations
@@ -27,11 +33,22 @@ import msgspec
 import numpy as np
 
 from teleassist.model.inference import InferenceTables, softmax
+from teleassist.model.intent import IntentModel
 from teleassist.model.user_model import UserModel
 from teleassist.model.vocabulary import ControlMapping
-from teleassist.schemas import InferenceResult, MeasuredAction, RobotState, UserModelAnnouncement
+from teleassist.schemas import (
+    AdaptationControl,
+    AssistanceDecision,
+    InferenceResult,
+    MeasuredAction,
+    RawSample,
+    RobotState,
+    UserModelAnnouncement,
+)
 from teleassist.services.freshness import max_age_ns, too_old
+from teleassist.services.inference.adapting import OnlineAdaptation, adapt_options
 from teleassist.services.inference.config import InferenceConfig
+from teleassist.services.inference.intent import IntentStream
 
 STATES_KEPT = 64
 """Lock-step: states kept by frame, for measured actions that arrive late."""
@@ -48,9 +65,19 @@ class _Waiting:
 class InferenceCore:
     """The participant's model, the recent robot states, and the measured actions waiting for them."""
 
-    def __init__(self, config: InferenceConfig, *, mappings: Mapping[tuple[str, str], ControlMapping] | None = None) -> None:
-        """``mappings``: the control mappings models may name (the served interface's), beside the well-known ones."""
+    def __init__(
+        self,
+        config: InferenceConfig,
+        *,
+        mappings: Mapping[tuple[str, str], ControlMapping] | None = None,
+        intent: IntentModel | None = None,
+    ) -> None:
+        """``mappings``: the control mappings models may name (the served interface's), beside the well-known ones;
+        ``intent``: the intent model of the interface form (required when ``config.forms`` has it)."""
         self.forms, self.beta, self.participant = list(config.forms), float(config.beta), config.participant
+        self.task_forms = [f for f in self.forms if f != "interface"]
+        if "interface" in self.forms and intent is None:
+            raise ValueError("the interface form needs an intent model")
         self.max_age_ns = max_age_ns(config.max_input_age_s)
         self.mappings = mappings
         self.model: UserModel | None = None
@@ -62,14 +89,47 @@ class InferenceCore:
         """Known-goal results by (mode, a*, φm) for the model in use: a finite table, so each is built once and copied per message."""
         self.dropped: dict[str, int] = {}
         """Measured commands that got no result, by reason (exported as a counter)."""
+        self.adapt, self.adapt_options = config.adaptation.enabled, config.adaptation
+        self.name = config.name or config.interface
+        self.adaptation: OnlineAdaptation | None = None
+        """Online adaptation of the model in use (with ``[services.inference.adaptation] enabled``), from its first model on."""
+        self.interface = config.interface
+        self.intent = (
+            IntentStream(intent, raw_wait_ns=round(config.raw_wait_s * 1e9), dropped=self.dropped)
+            if "interface" in self.forms and intent is not None
+            else None
+        )
 
     # --- inputs -------------------------------------------------------------
     def set_model(self, model: UserModel) -> list[InferenceResult]:
-        """Use ``model`` from now on (and answer what waited for one)."""
+        """Use ``model`` from now on (and answer what waited for one); adaptation restarts from it unless it is adaptation's own."""
         if self.model is None or model.ref != self.model.ref or model.digest != self.model.digest:
             self.model, self.tables = model, InferenceTables.from_model(model)
             self._messages.clear()
+            if self.adapt:
+                if self.adaptation is None:
+                    self.adaptation = OnlineAdaptation(model, adapt_options(self.adapt_options))
+                elif model.digest != self.adaptation.announced:
+                    self.adaptation.restart(model)
         return self._release()
+
+    # --- adaptation -------------------------------------------------------------
+    def on_decision(self, decision: AssistanceDecision) -> UserModel | None:
+        """The policy's decision on a measured command (adaptation's evidence); an adapted model to store and announce, or None."""
+        if self.adaptation is None or decision.interface != self.name:
+            return None
+        return self._adapted(self.adaptation.on_decision(decision))
+
+    def on_adaptation_control(self, control: AdaptationControl) -> UserModel | None:
+        """Freeze or resume adaptation (the console's switch); freezing returns the final model when it moved since the last version."""
+        if self.adaptation is None or control.participant != self.participant or control.interface != self.interface:
+            return None
+        return self._adapted(self.adaptation.freeze(control.frozen))
+
+    def _adapted(self, model: UserModel | None) -> UserModel | None:
+        if model is not None and self.adaptation is not None:
+            self.adaptation.announced = model.digest
+        return model
 
     def on_announcement(self, ann: UserModelAnnouncement, *, pinned: int | None = None) -> list[InferenceResult]:
         """A new model of our participant was stored: load it from the message (a model_json that fails validation raises ModelError)."""
@@ -82,16 +142,46 @@ class InferenceCore:
 
     def on_state(self, state: RobotState) -> list[InferenceResult]:
         self.latest = state
+        if self.intent is not None:
+            self.intent.mode = state.mode
         if state.frame and state.frame not in self._states:  # the state that opened the frame, not a trial's final pose after it
             self._states[state.frame] = state
             while len(self._states) > STATES_KEPT:
                 self._states.popitem(last=False)
         return self._release()
 
+    def on_raw(self, sample: RawSample, *, now_ns: int = 0) -> list[InferenceResult]:
+        """A raw sample of the served interface: the interface form's results that waited for it."""
+        if self.intent is None:
+            return []
+        return self._intent_results(self.intent.on_raw(sample, now_ns=now_ns), now_ns)
+
+    def tick(self, now_ns: int) -> list[InferenceResult]:
+        """Wall clock: give up on measured actions whose raw sample did not come in time (no result)."""
+        if self.intent is None:
+            return []
+        return self._intent_results(self.intent.drain(now_ns), now_ns)
+
     def on_measured(self, measured: MeasuredAction, seq: int, *, now_ns: int = 0) -> list[InferenceResult]:
         """Results for one measured action (none for one without a command, or a wall-clock one older than the limit at ``now_ns``)."""
-        if not measured.action:
-            return []
+        out = self._intent_results(self.intent.on_measured(measured, seq, now_ns=now_ns), now_ns) if self.intent is not None else []
+        if not measured.action or not self.task_forms:
+            return out
+        return out + self._task_forms(measured, seq, now_ns)
+
+    def _intent_results(self, answered: list[tuple[MeasuredAction, int, InferenceResult | None]], now_ns: int) -> list[InferenceResult]:
+        out = []
+        for m, _, result in answered:
+            if result is None:
+                continue
+            if now_ns and too_old(m.origin_ns, m.frame, now_ns, self.max_age_ns):
+                self._drop("stale")
+                continue
+            out.append(result)
+        return out
+
+    def _task_forms(self, measured: MeasuredAction, seq: int, now_ns: int) -> list[InferenceResult]:
+        """The known-goal and full forms, from the user model and the robot state."""
         if now_ns and too_old(measured.origin_ns, measured.frame, now_ns, self.max_age_ns):
             return self._drop("stale")  # the policy stops the robot for it: no work on input it will not act on
         if measured.frame:
@@ -128,7 +218,7 @@ class InferenceCore:
         if m.action not in tables.measured_labels or state.mode not in tables.mapping.task.modes:
             return [self._nothing(m, seq, state, "known_goal")]
         out = []
-        for form in self.forms:
+        for form in self.task_forms:
             if form == "known_goal":
                 if not state.optimal_action or state.optimal_action not in tables.mapping.task.actions:
                     out.append(self._nothing(m, seq, state, form))
@@ -143,6 +233,9 @@ class InferenceCore:
             else:
                 inference = tables.full(state.mode, m.action, self._prior(state, tables))
                 out.append(inference.to_message(interface=m.interface, event_id=m.event_id, measured_seq=seq, origin_ns=m.origin_ns))
+        if self.adaptation is not None:
+            for r in out:
+                self.adaptation.on_result(r)
         return out
 
     def _prior(self, state: RobotState, tables: InferenceTables) -> np.ndarray:

@@ -308,8 +308,8 @@ def _command(m: MeasuredAction, action: str, outcome: str) -> RobotCommand:
 def _inference(r: InferenceResult, mapping: ControlMapping) -> Inference | None:
     """The inference a result message describes, or None when it describes none (its labels were checked by the caller)."""
     labels = mapping.interface.actions
-    if not r.inferred or r.inferred not in labels or r.mode not in mapping.task.modes:
-        return None
+    if not r.inferred or r.inferred not in labels or (r.mode not in mapping.task.modes and not (r.form == "interface" and not r.mode)):
+        return None  # the interface form needs no mode (a robot that publishes none); the others always name one
     return Inference(
         form=r.form,
         mode=r.mode,

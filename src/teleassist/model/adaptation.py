@@ -41,6 +41,21 @@ sample is one the model already overruled, and learning from the model's
 own correction would confirm it (a feedback loop). ``filtered`` and
 ``passed`` samples are used by default (:attr:`AdaptOptions.learn_from`).
 
+**Which evidence.** The known-goal posterior reads every φm ≠ f(a*) as
+distortion, but many of them are plan deviations: the person meant another
+action than the task's optimal one (on the 2020 logs about a quarter of the
+events), and learning from them pulls the rows away from the person's true
+distortion even when nothing drifts. So evidence is gated
+(:func:`usable_evidence`): by default only when a* is a motion
+(:attr:`AdaptOptions.motion_only`: at a mode switch the plan is least
+certain, the person may switch either way or keep moving); optionally only
+from posteriors whose normalised entropy is at most
+:attr:`AdaptOptions.max_entropy` and only when φm is on the channel of f(a*)
+(:attr:`AdaptOptions.same_channel`). A gated-out sample is no evidence, but
+counts as a sample of its blow (a blow's weight is its usable share).
+The defaults are chosen on synthetic users (``teleassist simulate --drift
+... --adapt on``), never on the 2020 participants.
+
 **Announcing.** A version per sample would flood the lake and the decisions'
 model ids. :meth:`Adapter.should_announce` says when the largest total-
 variation change of a row since the last announced version reaches
@@ -72,6 +87,13 @@ MAX_STEP = 0.05
 """No update moves more than 5% of a row's mass."""
 ANNOUNCE_CHANGE = 0.1
 """Total-variation change of a row since the last announced version that makes a new version worth announcing."""
+MAX_ENTROPY = 1.0
+"""Evidence only from a known-goal posterior whose normalised entropy is at most this (1: no entropy gate, the default)."""
+MOTION_ONLY = True
+"""Evidence only when a* is a motion, not a mode switch."""
+SAME_CHANNEL = False
+"""Evidence only when φm is on the channel of f(a*) (sip-and-puff: a sip when the plan says sip), reading a blow on the other
+channel as a change of plan; off by default, since it also hides true cross-channel distortion."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +108,12 @@ class AdaptOptions:
     """Effective prompts per row at the start; None: from the model's metadata (prompts + the prior's α), else 15."""
     announce_change: float = ANNOUNCE_CHANGE
     learn_from: tuple[Outcome, ...] = LEARN_FROM
+    max_entropy: float = MAX_ENTROPY
+    """Gate: evidence only from posteriors with normalised entropy <= this (1: every posterior)."""
+    motion_only: bool = MOTION_ONLY
+    """Gate: evidence only when a* is a motion (False: mode switches too)."""
+    same_channel: bool = SAME_CHANNEL
+    """Gate: evidence only when φm is on the channel of f(a*) (no effect on an interface without channels)."""
 
     def __post_init__(self) -> None:
         if not (0.0 < self.forgetting <= 1.0):
@@ -96,6 +124,8 @@ class AdaptOptions:
             raise ValueError(f"max_step must be in (0, 1], not {self.max_step!r}")
         if self.initial_strength is not None and not (self.initial_strength > 0 and math.isfinite(self.initial_strength)):
             raise ValueError(f"initial_strength must be a positive number, not {self.initial_strength!r}")
+        if not (0.0 <= self.max_entropy <= 1.0):
+            raise ValueError(f"max_entropy must be in [0, 1], not {self.max_entropy!r}")
         if not self.announce_change > 0:
             raise ValueError("announce_change must be > 0")
         unknown = [o for o in self.learn_from if o not in OUTCOMES]
@@ -103,6 +133,19 @@ class AdaptOptions:
             raise ValueError(f"unknown outcome {unknown[0]!r} in learn_from; expected some of {', '.join(OUTCOMES)}")
         if "corrected" in self.learn_from:
             raise ValueError("adaptation never learns from corrected samples (the model's own correction would confirm itself)")
+
+
+def usable_evidence(
+    options: AdaptOptions, entropy: np.ndarray | float, switch: np.ndarray | bool, crosses: np.ndarray | bool = False
+) -> np.ndarray:
+    """Where a known-goal posterior is evidence: entropy at most ``max_entropy``, a* not a mode switch (``motion_only``)
+    and φm not on another channel than f(a*) (``same_channel``; ``crosses`` says where it is)."""
+    ok = np.asarray(entropy, dtype=np.float64) <= options.max_entropy
+    if options.motion_only:
+        ok = ok & ~np.asarray(switch, dtype=bool)
+    if options.same_channel:
+        ok = ok & ~np.asarray(crosses, dtype=bool)
+    return ok
 
 
 def smoothing_floor(model: UserModel) -> float:
@@ -205,10 +248,30 @@ class Adapter:
         return changed
 
     def observe_inference(self, inference: Inference, outcome: Outcome, *, event_id: int | None = None) -> bool:
-        """:meth:`observe` from a known-goal :class:`~teleassist.model.inference.Inference` (a full-form one carries no p(φi | φm, a*): ignored)."""
-        if inference.form != "known_goal":
-            return False
+        """:meth:`observe` from a known-goal :class:`~teleassist.model.inference.Inference`, through the evidence gate.
+
+        Another form carries no p(φi | φm, a*), and a gated-out inference
+        (:func:`usable_evidence`) is no evidence: both are ignored, except
+        that a new ``event_id`` still closes the previous blow.
+        """
+        if inference.form != "known_goal" or inference.evidence <= 0.0 or inference.measured not in self.base.measured_labels:
+            return self._next_event(event_id)
+        mapping = self.base.mapping
+        switch = inference.optimal_action in mapping.task.mode_switches
+        planned = mapping.phi(inference.mode, inference.optimal_action) if inference.optimal_action else ""
+        crosses = bool(planned) and mapping.interface.channel(inference.measured) != mapping.interface.channel(planned)
+        if not bool(usable_evidence(self.options, inference.entropy, switch, crosses)):
+            changed = self._next_event(event_id)
+            self._pending_samples += event_id is not None and not self.frozen  # a sample of the blow, with no weight
+            return changed
         return self.observe(inference.measured, inference.posterior, outcome, event_id=event_id)
+
+    def _next_event(self, event_id: int | None) -> bool:
+        if event_id is None or event_id == self._event:
+            return False
+        changed = self.flush()
+        self._event = event_id
+        return changed
 
     def flush(self) -> bool:
         """Apply the gathered samples of the current blow as one piece of evidence; True when the model changed."""

@@ -402,9 +402,12 @@ class Decider:
         j = self.measured_labels.index(inference.measured)
         rule = 0
         if self.rules.needed(outcome, j):
-            m = self.mapping.task.mode_index(inference.mode)
-            outcomes, outputs, rules = self.rules.apply(np.array([outcome]), np.array([output]), np.array([m]), np.array([j]))
-            outcome, output, rule = int(outcomes[0]), int(outputs[0]), int(rules[0])
+            modes = self.mapping.task.modes
+            # no mode (the interface form on a robot that publishes none): the rules in every mode, the strictest outcome wins
+            m = np.array([modes.index(inference.mode)]) if inference.mode in modes else np.arange(len(modes))
+            outcomes, outputs, rules = self.rules.apply(np.array([outcome]), np.array([output]), m, np.array([j]))
+            k = int(np.argmax(rules > 0)) if (rules > 0).any() else 0
+            outcome, output, rule = int(outcomes[k]), int(outputs[k]), int(rules[k])
         reason = verdict.reason
         if rule:
             spec = self.mapping.interface

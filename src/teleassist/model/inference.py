@@ -41,7 +41,7 @@ from teleassist.schemas import InferenceResult
 TINY = float(np.finfo(np.float64).tiny)
 """Added to p inside the logarithm so that 0 · log 0 counts as 0."""
 
-Form = Literal["known_goal", "full"]
+Form = Literal["known_goal", "full", "interface"]
 
 _CHUNK = 8192
 """Models per chunk when building tables for large stacks (bounds the temporary joint array)."""

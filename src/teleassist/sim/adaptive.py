@@ -8,7 +8,8 @@ first label, zero evidence leaves φm standing, as
 :class:`~teleassist.model.inference.InferenceTables` does), decides with the
 policy's own ``decide_arrays`` and the safety rules, and updates the rows
 with :func:`~teleassist.model.adaptation.update_rows` from the posterior,
-never from a corrected step. One step is one blow: one piece of evidence.
+never from a corrected step nor from evidence the gate refuses
+(:func:`~teleassist.model.adaptation.usable_evidence`). One step is one blow: one piece of evidence.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from teleassist.errors import ConfigError
-from teleassist.model.adaptation import AdaptOptions, update_rows
+from teleassist.model.adaptation import AdaptOptions, update_rows, usable_evidence
 from teleassist.model.assistance import FILTERED, NO_COMMAND, OUTCOMES, PASSED, AssistancePolicy, SafetyOptions, SafetyRules
 from teleassist.model.inference import normalized_entropy
 from teleassist.model.priors import PROTOCOL_PROMPTS
@@ -53,6 +54,9 @@ class AdaptiveAssist:
         labels = spec.actions + spec.deadband_labels[: self.p_um.shape[2] - n_phi]
         self.rules = SafetyRules(graph.mapping, labels, SafetyOptions())
         self.learn = np.isin(np.arange(len(OUTCOMES)), [OUTCOMES.index(o) for o in options.learn_from])
+        self.channel = np.array([spec.channel(label) for label in labels])
+        """Per measured label (deadbands by the action they merge into): its channel ("" everywhere without channels)."""
+        self.is_switch = np.array([a in graph.mapping.task.mode_switches for a in graph.mapping.task.actions])
         self._fallback = np.where(np.arange(self.p_um.shape[2]) < n_phi, np.arange(self.p_um.shape[2]), 0)
 
     def __call__(self, states: np.ndarray, measured: np.ndarray, users: np.ndarray, lanes: np.ndarray) -> np.ndarray:
@@ -67,8 +71,9 @@ class AdaptiveAssist:
         impossible = evidence <= 0.0
         posterior = np.where(impossible[:, None], 1.0 / joint.shape[1], joint / np.where(impossible, 1.0, evidence)[:, None])
         inferred = np.where(impossible, self._fallback[measured], np.argmax(posterior, axis=-1))
+        entropy = normalized_entropy(posterior)
         outcome, output = self.policy.decide_arrays(  # type: ignore[attr-defined]
-            measured, inferred, normalized_entropy(posterior), evidence, epsilon=self.epsilon[users]
+            measured, inferred, entropy, evidence, epsilon=self.epsilon[users]
         )
         outcome, output, _ = self.rules.apply(np.asarray(outcome), np.asarray(output), mode, measured)
         if self.policy.uses_inference:  # no optimal action (the robot cannot reach the goal from here): no command
@@ -76,7 +81,10 @@ class AdaptiveAssist:
             output = np.where(has_goal, output, NO_COMMAND)
         else:
             outcome = np.where(has_goal, outcome, PASSED)
-        weight = posterior * (self.learn[outcome] & has_goal & ~impossible)[:, None]
+        planned = g.mapping.phi_of[mode, np.where(has_goal, optimal, 0)]
+        crosses = self.channel[measured] != self.channel[planned]
+        usable = usable_evidence(self.options, entropy, self.is_switch[np.where(has_goal, optimal, 0)], crosses)
+        weight = posterior * (self.learn[outcome] & has_goal & ~impossible & usable)[:, None]
         target = np.broadcast_to(np.eye(rows.shape[2])[measured][:, None, :], rows.shape)
         o = self.options
         self.p_um[lanes], self.strength[lanes] = update_rows(

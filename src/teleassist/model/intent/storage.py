@@ -21,7 +21,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -349,11 +349,18 @@ class IntentStore:
                 return v
         raise StoreError(f"{pointer}: names version {text!r}, which is not in the store")
 
-    def load(self, participant: str, interface: str) -> IntentModel:
-        stored = self.current(participant, interface)
+    def load(self, participant: str, interface: str, version: int | None = None) -> IntentModel:
+        """The current version (or ``version``), with the store id as its ``ref``."""
+        if version is None:
+            stored = self.current(participant, interface)
+        else:
+            found = [v for v in self.versions(participant, interface) if v.version == version]
+            if not found:
+                raise StoreError(f"no intent model {participant}/{interface}/intent-{version} in {self.root}")
+            stored = found[0]
         model = load_intent_model(stored.path)
         if (model.participant, model.interface) != (participant, interface):
             raise StoreError(
                 f"{stored.path}: the file is the intent model of {model.participant}/{model.interface}, not of its folder ({participant}/{interface})"
             )
-        return model
+        return replace(model, ref=stored.ref)

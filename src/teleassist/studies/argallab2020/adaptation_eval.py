@@ -13,7 +13,8 @@ Each participant's filter and corrective events run in session order
 At every event the known-goal inference of the current model decides with
 the trial's policy (ε 0.9); that decision is compared with the one the study
 logged, and the event (grouped by blow) is evidence for the adapter unless
-the decision corrected it. The report: agreement with the logged decisions
+the decision corrected it or the evidence gate refuses it
+(:func:`~teleassist.model.adaptation.usable_evidence`, the service's rule). The report: agreement with the logged decisions
 (adaptive, and the start model kept static), and how far the rows end from
 the full calibration (total-variation distance per row), with the number of
 versions the announcement rule would have published.
@@ -31,7 +32,7 @@ import numpy as np
 
 from teleassist.model.adaptation import Adapter, AdaptOptions
 from teleassist.model.assistance import DEFAULT_EPSILON, OUTCOMES, DecisionTable
-from teleassist.model.inference import InferenceTables
+from teleassist.model.inference import Inference, InferenceTables, normalized_entropy
 from teleassist.model.user_model import ModelMetadata, UserModel
 from teleassist.plugins.assistance import load_policy
 from teleassist.studies.argallab2020.calibration_eval import Participant, prior_for, short_model
@@ -87,6 +88,7 @@ def replay(p: Participant, base: UserModel, options: AdaptOptions, *, epsilon: f
     table lookup; the events are then fed to the adapter one by one.
     """
     policies = [load_policy(name) for name in POLICIES]
+    task = base.mapping.task
     adapter = Adapter(base, options)
     e = p.events
     static = [DecisionTable(InferenceTables.from_model(base), policy, epsilon=epsilon) for policy in policies]
@@ -104,8 +106,20 @@ def replay(p: Participant, base: UserModel, options: AdaptOptions, *, epsilon: f
         joint = base.p_ui_given_a[m, a] * tables.p_um_given_ui[0][:, j].T
         total = joint.sum(axis=-1, keepdims=True)
         posterior = np.where(total > 0, joint / np.where(total > 0, total, 1.0), 1.0 / joint.shape[1])
+        entropy = normalized_entropy(posterior)
         for n in range(hi - lo):
-            adapter.observe(base.measured_labels[int(j[n])], posterior[n], OUTCOMES[int(ours.outcome[n])], event_id=int(e.blow[lo]))
+            evidence = Inference(
+                form="known_goal",
+                mode=task.modes[int(m[n])],
+                measured=base.measured_labels[int(j[n])],
+                inferred="",
+                entropy=float(entropy[n]),
+                labels=base.mapping.interface.actions,
+                posterior=tuple(posterior[n].tolist()),
+                evidence=float(total[n, 0]),
+                optimal_action=task.actions[int(a[n])],
+            )
+            adapter.observe_inference(evidence, OUTCOMES[int(ours.outcome[n])], event_id=int(e.blow[lo]))
         if adapter.should_announce():
             adapter.announce(fitted_at="")
             versions += 1

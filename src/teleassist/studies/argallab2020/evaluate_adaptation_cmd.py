@@ -14,6 +14,8 @@ their full model's). Reports the agreement with the study's logged decisions (ad
 total-variation distance of the rows from the full calibration at the start and the end. Writes
 OUT/adaptation.csv. Counterfactual: the person's later blows reacted to the study's decisions."""
 
+GATES = ("none", "motion", "motion+channel")
+
 
 def _add(parser: argparse.ArgumentParser) -> None:
     from teleassist.model.adaptation import ANNOUNCE_CHANGE, FORGETTING, MAX_STEP
@@ -33,6 +35,13 @@ def _add(parser: argparse.ArgumentParser) -> None:
         metavar="TV",
         help=f"row change that makes a new version (default {ANNOUNCE_CHANGE})",
     )
+    parser.add_argument(
+        "--gate",
+        choices=GATES,
+        default="motion",
+        help="which known-goal evidence adapts the model: none (every sample but corrected ones), motion (only when a* is a motion), "
+        "motion+channel (and only when φm is on the channel of f(a*)) (default motion)",
+    )
     parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder, created if missing (required)")
 
 
@@ -46,7 +55,13 @@ def _run(args: argparse.Namespace) -> int:
     from teleassist.studies.argallab2020.calibration_eval import load_participants
 
     try:
-        options = AdaptOptions(forgetting=args.forgetting, max_step=args.max_step, announce_change=args.announce)
+        options = AdaptOptions(
+            forgetting=args.forgetting,
+            max_step=args.max_step,
+            announce_change=args.announce,
+            motion_only=args.gate != "none",
+            same_channel=args.gate == "motion+channel",
+        )
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     rows = evaluate_adaptation(load_participants(None, args.trials, args.models), options)
