@@ -7,6 +7,7 @@ from typing import Annotated, Literal
 import msgspec
 
 from teleassist.model.assistance import PAPER_CONDITIONS
+from teleassist.model.stopping import DEFAULT_STOP_THRESHOLD
 from teleassist.runtime.config import ServiceConfig
 
 Design = Literal["abccba", "abcabc"]
@@ -49,6 +50,14 @@ class StudyConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """Phase 2: prompts per interface action."""
     phase2_window_s: float = 0.0
     """Phase 2: seconds per prompt window; 0 = the interface's calibration recipe (sip-and-puff: 4 s)."""
+    prior: str = ""
+    """Offer phase 2 with a population prior of other participants' models: "store" (this study's model store), or a model store,
+    a folder of model files or a lake; "" = phase 2 is always the full calibration. A model fitted with it is a partial calibration."""
+    prior_prompts: int = 3
+    """Phase 2 with the prior: prompts per command first; then the stopping rule prompts the command whose row would still move most,
+    until every command's expected change is below ``stop_threshold`` (at most ``phase2_repeats`` prompts per command)."""
+    stop_threshold: float = DEFAULT_STOP_THRESHOLD
+    """The stopping rule: expected L1 change of a row from one more prompt below which that command needs no more prompts."""
     phase2_max_requeues: int = 3
     """Phase 2: how often one unanswered prompt is asked again before it is dropped."""
     grace_s: float = 0.3
@@ -90,12 +99,15 @@ class StudyConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
             "phase1_blocks": self.phase1_blocks,
             "phase1_max_attempts": self.phase1_max_attempts,
             "phase2_repeats": self.phase2_repeats,
+            "prior_prompts": self.prior_prompts,
             "blocks_per_condition": self.blocks_per_condition,
             "trials_per_block": self.trials_per_block,
         }
         for name, value in positive.items():
             if value < 1:
                 raise msgspec.ValidationError(f"{name} must be >= 1, got {value}")
+        if not 0.0 < self.stop_threshold <= 2.0:
+            raise msgspec.ValidationError(f"stop_threshold must be in (0, 2] (an L1 change), got {self.stop_threshold}")
         for name, value in {
             "phase1_window_s": self.phase1_window_s,
             "start_timeout_s": self.start_timeout_s,

@@ -12,7 +12,8 @@ changing anything, so a rejected request changes nothing.
 
 Stages (paper section VII): ``created`` → ``phase1`` (internal-model test,
 blocks of prompts) → ``phase1_done`` (proficiency check; repeat or go on) →
-``phase2`` (prompted commands; unanswered prompts re-queued) → ``review``
+``phase2`` (prompted commands; unanswered prompts re-queued; with the
+population prior: a few prompts per command, then the stopping rule) → ``review``
 (fit, inspect, save to the model store) → ``evaluation`` (blocks of trials run
 by the simulator) ⇄ ``tlx`` (after every block) → [``tlx_weights``] → ``post``
 (ranking and Likert) → ``done``.
@@ -30,13 +31,26 @@ import msgspec
 import numpy as np
 
 from teleassist.errors import TeleassistError
-from teleassist.model.errors import FitError
-from teleassist.model.fitting import DistortionTrial, FitOptions, FitResult, MappingTrial, fit_internal_model, fit_model, proficiency
+from teleassist.model.calibration_status import calibration_status
+from teleassist.model.errors import FitError, ModelError
+from teleassist.model.fitting import (
+    DistortionTrial,
+    FitOptions,
+    FitResult,
+    MappingTrial,
+    fit_internal_model,
+    fit_model,
+    measured_labels,
+    proficiency,
+)
+from teleassist.model.priors import PopulationPrior, estimate_prior
+from teleassist.model.stopping import StopCheck, stopping_check
 from teleassist.model.store import ModelStore
 from teleassist.model.user_model import ModelMetadata, UserModel
 from teleassist.model.vocabulary import ControlMapping
 from teleassist.plugins import CalibrationRecipe
 from teleassist.schemas import (
+    AdaptationControl,
     AssistanceControl,
     CalibrationPrompt,
     CalibrationResponse,
@@ -92,6 +106,7 @@ class Session:
         self.notice = ""
         self.dirty = False
         self._phase2_samples: list[tuple[str, int, float]] = []
+        self._priors: dict[tuple[str, ...], PopulationPrior] = {}
 
     # --- creation and resumption -----------------------------------------------------
 
@@ -179,6 +194,8 @@ class Session:
         elif isinstance(request, requests.Settings):
             self.state.cue = request.cue
             out = []
+        elif isinstance(request, requests.Adaptation):
+            out = self._adaptation(request, now_ns)
         else:
             raise SubmissionError(f"{type(request).__name__} requests are not handled by a session")
         if nonce is not None:
@@ -202,7 +219,13 @@ class Session:
             self._require("phase1_done", "begin phase 2")
             if not self._phase1_passed() and not request.override:
                 raise SubmissionError(f"phase 1 is not passed ({self._phase1_line()}); repeat it, or confirm to go on anyway")
-            return self._begin_phase2(now_ns)
+            return self._begin_phase2(now_ns, prior=request.prior)
+        if step == "stop_phase2":
+            self._require("phase2", "end phase 2")
+            if not s.prior:
+                raise SubmissionError("phase 2 without the prior is the full calibration: it ends when every prompt was shown")
+            s.queue, s.phase2_stopped = [], True
+            return self._phase_finished(now_ns) if s.open is None else []
         if step == "evaluation":
             self._require("review", "begin the evaluation")
             if not s.model_ref:
@@ -258,12 +281,74 @@ class Session:
         s.queue = [self._renumbered(self._queued(p)) for p in prompts]
         return []
 
-    def _begin_phase2(self, now_ns: int) -> list[Header]:
+    def _begin_phase2(self, now_ns: int, *, prior: bool = False) -> list[Header]:
         s = self.state
-        prompts = self.env.recipe.prompts(phase=2, participant=s.participant, interface=s.instance, seed=self._seed(2))
-        s.queue = [self._renumbered(self._queued(p)) for p in prompts]
+        prompts = [self._queued(p) for p in self._phase2_prompts()]
+        if prior:
+            self.prior(FitOptions(counting=s.fit.counting, deadband=s.fit.deadband, smoothing=s.fit.smoothing))  # type: ignore[arg-type]
+            kept: list[Prompt] = []
+            for p in prompts:  # the first k prompts of every command, in the recipe's order
+                if sum(q.target == p.target for q in kept) < self.env.config.prior_prompts:
+                    kept.append(p)
+            prompts = kept
+        s.queue = [self._renumbered(p) for p in prompts]
+        s.prior, s.phase2_stopped = prior, False
         s.stage, s.paused, s.wait_until_ns = "phase2", False, now_ns + int(self.env.config.pause_s * NS)
         return []
+
+    def _phase2_prompts(self) -> list[CalibrationPrompt]:
+        s = self.state
+        return self.env.recipe.prompts(phase=2, participant=s.participant, interface=s.instance, seed=self._seed(2))
+
+    def prior(self, options: FitOptions) -> PopulationPrior:
+        """The population prior of the other participants' models (the configured pool, this participant left out), per deadband rule."""
+        cfg, s = self.env.config, self.state
+        labels = measured_labels(self.env.mapping.interface, options)
+        hit = self._priors.get(labels)
+        if hit is not None:
+            return hit
+        if not cfg.prior:
+            raise SubmissionError("no population prior is configured ([services.study] prior): phase 2 is the full calibration")
+        from teleassist.model.prior_pool import guess_kind, read_pool
+
+        location = str(self.env.models.root) if cfg.prior == "store" else cfg.prior
+        try:
+            kind = "store" if cfg.prior == "store" else guess_kind(location)
+            members = read_pool(location, kind, self.env.mapping.interface.name, exclude={s.participant})
+            hit = estimate_prior(members, self.env.mapping, labels, source=f"{kind}:{location}")
+        except (TeleassistError, OSError) as exc:
+            raise SubmissionError(f"the population prior could not be read from {location}: {exc}") from None
+        if hit.empty:
+            raise SubmissionError(
+                f"the population prior in {location} has no model of another participant for {self.env.mapping.interface.name}"
+            )
+        self._priors[labels] = hit
+        return hit
+
+    def stopping(self) -> StopCheck | None:
+        """Phase 2 with the prior: how much one more prompt of each command would still move its row (None without the prior)."""
+        s = self.state
+        if not s.prior:
+            return None
+        options = FitOptions(counting=s.fit.counting, deadband=s.fit.deadband, smoothing=s.fit.smoothing)  # type: ignore[arg-type]
+        return stopping_check(
+            self.distortion_trials(), self.env.mapping.interface, options, self.prior(options), self.env.config.stop_threshold
+        )
+
+    def _adaptation(self, request: requests.Adaptation, now_ns: int) -> list[Header]:
+        s = self.state
+        if s.stage not in ("evaluation", "tlx", "tlx_weights"):
+            raise SubmissionError(f"online adaptation runs during the evaluation, not at {s.stage.replace('_', ' ')}")
+        s.adaptation_frozen = request.frozen
+        return [
+            AdaptationControl(
+                participant=s.participant,
+                interface=s.interface,
+                frozen=request.frozen,
+                reason="frozen from the console" if request.frozen else "resumed from the console",
+                origin_ns=now_ns,  # type: ignore[arg-type]
+            )
+        ]
 
     def _seed(self, phase: int) -> int:
         return self.env.config.trial_seed * 1000 + self.state.index * 10 + phase + 100 * self.state.phase1_attempt
@@ -385,7 +470,7 @@ class Session:
         s.open = None
         self._phase2_samples = []
         s.wait_until_ns = now_ns + int(self.env.config.pause_s * NS)
-        if p.phase == 2 and not self._counted(entry.labels):
+        if p.phase == 2 and not self._counted(entry.labels) and not s.phase2_stopped:
             if p.requeues < self.env.config.phase2_max_requeues:
                 again = self._renumbered(p)
                 again.requeues = p.requeues + 1
@@ -422,6 +507,11 @@ class Session:
             s.phase1_max_l2, s.phase1_worst = check.max_distance, "/".join(check.worst)
             s.stage = "phase1_done"
         elif s.stage == "phase2":
+            check = None if s.phase2_stopped else self.stopping()
+            if check is not None and not check.stop and check.prompts.get(check.next_command, 0) < self.env.config.phase2_repeats:
+                template = next(self._queued(p) for p in self._phase2_prompts() if p.target == check.next_command)
+                s.queue.append(self._renumbered(template))  # the stopping rule: one more prompt of the row that would move most
+                return []
             s.stage = "review"
             self.refit(s.fit)
         return []
@@ -479,8 +569,9 @@ class Session:
                 source={"study_state": str(self.env.store.state_path(self.state.participant)), "bus_session": self.env.bus_session},
                 threshold=self.env.config.proficiency_l2,
                 notes=self.state.notes,
+                prior=self.prior(options) if self.state.prior else None,
             )
-        except FitError as exc:
+        except (FitError, ModelError, SubmissionError) as exc:
             self.review, self.review_error = None, str(exc)
             return []
         self.review, self.review_error = result, ""
@@ -742,6 +833,27 @@ class Session:
             "notice": self.notice,
             "resumes": s.resumes,
             "questionnaire": self._questionnaire_view(),
+            "prior_offered": bool(self.env.config.prior),
+            "prior": s.prior,
+            "stopping": self._stopping_view() if s.stage in ("phase2", "review") else None,
+            "adaptation_frozen": s.adaptation_frozen,
+        }
+
+    def _stopping_view(self) -> dict[str, Any] | None:
+        """The stopping rule as the console shows it: the expected change of one more prompt per command, and the verdict."""
+        try:
+            check = self.stopping()
+        except SubmissionError as exc:
+            return {"error": str(exc)}
+        if check is None:
+            return None
+        return {
+            "expected": {k: (None if v == float("inf") else v) for k, v in check.expected.items()},
+            "prompts": check.prompts,
+            "threshold": check.threshold,
+            "stop": check.stop,
+            "next": check.next_command,
+            "line": check.line(),
         }
 
     def _questionnaire_view(self) -> dict[str, Any] | None:
@@ -798,6 +910,7 @@ class Session:
             },
             "model_ref": self.state.model_ref,
             "digest": m.digest,
+            "calibration": {"kind": calibration_status(m).kind, "line": calibration_status(m).line()},
         }
 
 

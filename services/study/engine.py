@@ -10,8 +10,9 @@ Bus conventions (documented in the README's "Running a study"):
 - calibration prompts and responses on ``calibration/<instance>``, the user
   model on ``model/<instance>``, where ``<instance>`` is the adapter instance
   of the participant's interface;
-- the condition of each trial on ``control/policy`` (AssistanceControl) and
-  the trial itself on ``control/trial`` (TrialControl);
+- the condition of each trial on ``control/policy`` (AssistanceControl),
+  the trial itself on ``control/trial`` (TrialControl), and the console's
+  freeze of online adaptation on ``control/adaptation`` (AdaptationControl);
 - session events and questionnaires on ``session/<study>`` and
   ``questionnaire/<study>``;
 - keys pressed on the participant page go through the interface plugin's
@@ -35,6 +36,7 @@ from teleassist.errors import TeleassistError
 from teleassist.lake.layout import write_atomic
 from teleassist.plugins import KeyEvent, available, load_interface
 from teleassist.schemas import (
+    AdaptationControl,
     AssistanceControl,
     AssistanceDecision,
     CalibrationPrompt,
@@ -344,6 +346,8 @@ class StudyApp:
             name: str | None = "policy"
         elif isinstance(msg, TrialControl):
             name = "trial"
+        elif isinstance(msg, AdaptationControl):
+            name = "adaptation"
         elif isinstance(msg, (CalibrationPrompt, CalibrationResponse, UserModelAnnouncement)):
             name = instance
         else:

@@ -73,7 +73,20 @@ class SelectParticipant(_Request, kw_only=True, tag="select_participant"):
     participant: Short
 
 
-Step = Literal["phase1", "phase2", "review", "evaluation", "block", "pause", "continue", "stop_trial", "rerun_trial", "retry_start", "post"]
+Step = Literal[
+    "phase1",
+    "phase2",
+    "stop_phase2",
+    "review",
+    "evaluation",
+    "block",
+    "pause",
+    "continue",
+    "stop_trial",
+    "rerun_trial",
+    "retry_start",
+    "post",
+]
 
 
 class Advance(_Request, kw_only=True, tag="advance"):
@@ -82,6 +95,8 @@ class Advance(_Request, kw_only=True, tag="advance"):
     step: Step
     override: bool = False
     """Proceed although the proficiency check failed (the console asks first)."""
+    prior: bool = False
+    """Phase 2: calibrate with the population prior (a few prompts per command, then the stopping rule)."""
 
 
 class Fit(_Request, kw_only=True, tag="fit"):
@@ -99,7 +114,13 @@ class Settings(_Request, kw_only=True, tag="settings"):
     cue: Literal["off", "visual", "sound"]
 
 
-Request = Key | ReleaseKeys | Answer | Submit | CreateParticipant | SelectParticipant | Advance | Fit | SaveModel | Settings
+class Adaptation(_Request, kw_only=True, tag="adaptation"):
+    """Freeze (or resume) the online adaptation of the participant's model in the inference service."""
+
+    frozen: bool = True
+
+
+Request = Key | ReleaseKeys | Answer | Submit | CreateParticipant | SelectParticipant | Advance | Fit | SaveModel | Settings | Adaptation
 PARTICIPANT_REQUESTS = (Key, ReleaseKeys, Answer, Submit)
 """What the participant page may send; everything else needs the console."""
 

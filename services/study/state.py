@@ -123,6 +123,12 @@ class SessionState(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     """Recent submission ids, so a replayed or double-clicked submission is refused."""
     cue: str = "off"
     resumes: int = 0
+    prior: bool = False
+    """Phase 2 runs with the population prior and the stopping rule (the fitted model is a partial calibration)."""
+    phase2_stopped: bool = False
+    """The experimenter ended phase 2 with the prior: no more prompts from the stopping rule."""
+    adaptation_frozen: bool = False
+    """The experimenter froze the online adaptation of the participant's model."""
 
 
 class JournalEntry(msgspec.Struct, kw_only=True):

@@ -8,7 +8,22 @@
   const ORDER = ["created", "phase1", "phase2", "review", "evaluation", "post", "done"];
   const STEP_OF = { phase1_done: "phase1", tlx: "evaluation", tlx_weights: "evaluation" };
 
-  function advance(step, override) { return Study.api({ type: "advance", step, override: !!override }); }
+  function advance(step, override, prior) { return Study.api({ type: "advance", step, override: !!override, prior: !!prior }); }
+
+  function stoppingRule(st) {
+    // The stopping rule of phase 2 with the prior: the expected change of one more prompt per command, and its verdict.
+    if (!st) return null;
+    if (st.error) return el("p", { class: "stalled", id: "stopping" }, st.error);
+    const rows = Object.keys(st.expected).map((k) => {
+      const v = st.expected[k];
+      return el("tr", { class: v !== null && v < st.threshold ? "" : "warn" }, el("td", {}, k), el("td", {}, String(st.prompts[k] || 0)),
+        el("td", {}, v === null ? "no data yet" : v.toFixed(3)));
+    });
+    return el("div", { id: "stopping" },
+      el("p", {}, el("span", { class: "badge " + (st.stop ? "ok" : "warn") }, st.stop ? "Stop: one more prompt would change the model little" : `Go on: next ${st.next}`),
+        ` threshold ${st.threshold} (expected change of a row from one more prompt)`),
+      el("table", {}, el("thead", {}, el("tr", {}, el("th", {}, "command"), el("th", {}, "prompts"), el("th", {}, "expected change"))), el("tbody", {}, ...rows)));
+  }
 
   function button(text, onclick, cls, id) { return el("button", { type: "button", class: cls || "", id: id || null, onclick }, text); }
 
@@ -54,7 +69,12 @@
       case "phase2": {
         const done = s.phase_total - s.queue - (p ? 1 : 0);
         body.append(el("p", { class: "big" }, `${Study.STAGE_NAMES[s.stage]}${s.stage === "phase1" ? ` · attempt ${s.phase1_attempt}` : ""}`),
-          el("p", {}, `Prompt ${Math.max(0, done) + (p ? 1 : 0)} of ${Math.max(s.phase_total, done + s.queue + (p ? 1 : 0))}` + (p ? ` · showing: ${p.mode ? p.mode + " / " : ""}${p.target}` : "")));
+          el("p", {}, s.prior ? `With the population prior · ${s.queue} prompt(s) queued` + (p ? ` · showing: ${p.target}` : "")
+            : `Prompt ${Math.max(0, done) + (p ? 1 : 0)} of ${Math.max(s.phase_total, done + s.queue + (p ? 1 : 0))}` + (p ? ` · showing: ${p.mode ? p.mode + " / " : ""}${p.target}` : "")));
+        if (s.stage === "phase2" && s.prior) {
+          body.append(stoppingRule(s.stopping));
+          acts.append(button("End phase 2 now", () => advance("stop_phase2"), s.stopping && s.stopping.stop ? "" : "secondary", "stop-phase2"));
+        }
         acts.append(pause());
         break;
       }
@@ -65,9 +85,13 @@
         acts.append(button("Repeat phase 1", () => advance("phase1"), c.passed ? "secondary" : "", "repeat-phase1"));
         if (c.passed) acts.append(button("Continue to phase 2", () => advance("phase2"), "", "begin-phase2"));
         else acts.append(button("Continue anyway…", () => { if (confirm("Phase 1 is not passed. Continue to phase 2 anyway?")) advance("phase2", true); }, "danger", "begin-phase2"));
+        if (s.prior_offered) acts.append(button("Phase 2 with the prior (short)", () => {
+          if (c.passed || confirm("Phase 1 is not passed. Continue to phase 2 anyway?")) advance("phase2", !c.passed, true);
+        }, "secondary", "begin-phase2-prior"));
         break;
       }
       case "review":
+        if (s.prior) body.append(el("p", {}, el("span", { class: "badge warn", id: "partial" }, "Partial calibration"), " fitted with the population prior: the model says so in its metadata."));
         body.append(el("p", {}, "Check the fitted model on the review page, then save it to the model store."),
           el("p", {}, s.model_ref ? el("span", { class: "badge ok" }, `Saved as ${s.model_ref}`) : el("span", { class: "badge warn" }, "Not saved yet")));
         acts.append(el("a", { href: "/review", target: "review", class: "big", id: "open-review" }, "Open the model review ↗"));
@@ -84,6 +108,10 @@
           if (s.running) acts.append(button("Stop trial", () => advance("stop_trial"), "danger"), button("Stop and re-run trial", () => advance("rerun_trial"), "secondary"));
           if (s.stalled) acts.append(button("Retry the start", () => advance("retry_start")));
         }
+        acts.append(s.adaptation_frozen
+          ? button("Resume adaptation", () => Study.api({ type: "adaptation", frozen: false }), "secondary", "adaptation")
+          : button("Freeze adaptation", () => Study.api({ type: "adaptation", frozen: true }), "secondary", "adaptation"));
+        if (s.adaptation_frozen) body.append(el("p", {}, el("span", { class: "badge warn" }, "Adaptation frozen"), " the model in use stays as it is."));
         break;
       case "tlx":
         body.append(el("p", { class: "big" }, `Block ${s.block + 1} done: NASA-TLX on the participant display.`));

@@ -61,7 +61,9 @@
     $("prof").append(el("p", {}, el("span", { class: "badge " + (p.passed ? "ok" : "bad") }, p.passed ? "Proficient" : "Not proficient")),
       el("p", {}, `Largest L2 distance to the true mapping: ${p.max_l2.toFixed(3)} at ${p.worst} (threshold ${p.threshold}).`));
     $("saved").textContent = "";
-    $("saved").append(el("p", {}, r.model_ref ? el("span", { class: "badge ok" }, `Saved as ${r.model_ref}`) : el("span", { class: "badge warn" }, "Not saved")),
+    $("saved").append(el("p", { id: "calibration" }, el("span", { class: "badge " + (r.calibration.kind === "full" ? "ok" : "warn") },
+      r.calibration.kind === "full" ? "Full calibration" : "Partial calibration"), " " + r.calibration.line),
+      el("p", {}, r.model_ref ? el("span", { class: "badge ok" }, `Saved as ${r.model_ref}`) : el("span", { class: "badge warn" }, "Not saved")),
       el("p", { class: "muted" }, `sha256 ${r.digest.slice(0, 16)}…`));
     const ui = $("ui-maps"); ui.textContent = "";
     r.modes.forEach((m, mi) => ui.append(heatmap(`Mode ${Study.MODE_NAMES[m] || m}`, r.actions, r.phi, r.p_ui_given_a[mi], (i, j) => r.truth[m][r.actions[i]] === r.phi[j])));
