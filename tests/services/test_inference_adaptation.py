@@ -6,7 +6,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 from pipeline_helpers import Services, collect, deployment
 
 from teleassist.bus import BusConfig, Node
