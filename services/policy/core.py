@@ -261,7 +261,7 @@ class PolicyCore:
         hit = self._judged.get(key, _UNSEEN)
         if hit is not _UNSEEN:
             return hit  # type: ignore[return-value]
-        inference = _inference(r, self.mapping)
+        inference = inference_of(r, self.mapping)
         judged = None if inference is None else decider.judge(inference)
         _remember(self._judged, key, judged)
         return judged
@@ -305,7 +305,7 @@ def _command(m: MeasuredAction, action: str, outcome: str) -> RobotCommand:
     )
 
 
-def _inference(r: InferenceResult, mapping: ControlMapping) -> Inference | None:
+def inference_of(r: InferenceResult, mapping: ControlMapping) -> Inference | None:
     """The inference a result message describes, or None when it describes none (its labels were checked by the caller)."""
     labels = mapping.interface.actions
     if not r.inferred or r.inferred not in labels or (r.mode not in mapping.task.modes and not (r.form == "interface" and not r.mode)):

@@ -660,6 +660,24 @@ class _Job:
 
 def _import_subject(job: _Job) -> SubjectImport:
     """Convert and write one subject's session."""
+    item, messages = subject_messages(job)
+    written = _write(job.lake, item.session, messages)
+    if job.existing:
+        item.status = "replaced"
+        for stale in set(job.existing) - written:
+            os.unlink(stale)
+    return item
+
+
+def subject_job(src: str | Path, subject: str) -> _Job:
+    """The inputs of one subject of ``src`` (laid out like the fixture pack), for :func:`subject_messages`."""
+    src = Path(src)
+    trials, models, calib = _subjects(src, ImportReport(Path(), []))
+    return _Job(subject, src, Path(), trials.get(subject, []), models.get(subject), calib.get(subject), [])
+
+
+def subject_messages(job: _Job) -> tuple[SubjectImport, dict[Stream, list[tuple[str, int, Header]]]]:
+    """One subject's session as the messages an import writes, by stream, in time order (nothing is written)."""
     from teleassist.model.assistance import Assistant
     from teleassist.plugins.assistance import load_policy
 
@@ -709,9 +727,4 @@ def _import_subject(job: _Job) -> SubjectImport:
     tl.add(tl.last_ns + 1_000_000_000, SessionEvent, dict(kind="end", participant=subject, interface=INTERFACE, protocol=PROTOCOL))
     messages = tl.messages()
     item.rows.update({s.value: len(rows) for s, rows in messages.items()})
-    written = _write(job.lake, item.session, messages)
-    if job.existing:
-        item.status = "replaced"
-        for stale in set(job.existing) - written:
-            os.unlink(stale)
-    return item
+    return item, messages
