@@ -1,4 +1,4 @@
-"""Per-sample cost of interface-level intent inference: the tracker's step, numpy GRU and logistic baseline.
+"""Per-sample cost of interface-level intent inference: the tracker's step, numpy GRU and logistic baseline, and the inference stage's.
 
 The inference service would call ``tracker.step`` for every raw sample at the
 device's rate (about 250 Hz while blowing), so the budget is 200 µs per sample
@@ -11,7 +11,10 @@ The raw p99 of every timing is printed too. Baseline, in the same run:
 the sip-and-puff discretiser's step on the same samples, so the ratio (tracker
 p50 / discretiser p50) does not depend on how loaded the machine is. The
 weights are random (the cost does not depend on their values); the GRU has
-the default hidden size.
+the default hidden size. ``core`` is what the inference service does per raw
+sample in the interface form (:class:`~teleassist.services.inference.core.InferenceCore`:
+the sample's measured actions, then the raw sample that releases their
+results, each result built as the message it publishes), bus decoding aside.
 
     .venv/bin/python benchmarks/intent_inference.py [--hidden H] [--repeat R]
 """
@@ -31,6 +34,8 @@ from teleassist.model.intent.logistic import SUMMARY, LogisticWeights
 from teleassist.model.intent.model import FeatureSpec, IntentModel, Training
 from teleassist.model.intent.training import GruHyper
 from teleassist.plugins import SipPuffSample, load_interface, load_replay_source, validated_config
+from teleassist.services.inference.config import InferenceConfig
+from teleassist.services.inference.core import InferenceCore
 
 TARGET_US = 200.0
 
@@ -81,6 +86,23 @@ def _time_tracker(model: IntentModel, played: list[tuple[SipPuffSample, list]], 
     return costs
 
 
+def _time_core(model: IntentModel, played: list[tuple[SipPuffSample, list]], repeat: int) -> np.ndarray:
+    """(repeat, samples) ns of the inference core's interface form: the sample's measured actions, then the sample, one fresh core per pass."""
+    costs = np.empty((repeat, len(played)), dtype=np.int64)
+    clock = time.perf_counter_ns
+    for r in range(repeat):
+        core = InferenceCore(InferenceConfig(forms=["interface"]), intent=model)
+        seq = 0
+        for i, (sample, actions) in enumerate(played):
+            t0 = clock()
+            for a in actions:
+                core.on_measured(a, seq)
+                seq += 1
+            core.on_raw(sample)
+            costs[r, i] = clock() - t0
+    return costs
+
+
 def _time_discretiser(samples: list[SipPuffSample], repeat: int) -> np.ndarray:
     costs = np.empty((repeat, len(samples)), dtype=np.int64)
     clock = time.perf_counter_ns
@@ -114,6 +136,9 @@ def main() -> None:
         )
         print(bench_line(f"intent_{label}_step_p50", f"<={TARGET_US:g}us/sample", p["p50"], "us", p["p50"] / base["p50"]))
         print(bench_line(f"intent_{label}_step_p99", f"<={TARGET_US:g}us/sample", p["p99"], "us"))
+        core = percentiles_us(_time_core(model, played, args.repeat).min(axis=0))
+        print(f"{label}: inference core, interface form, per raw sample p50 {core['p50']:.1f} us, p99 {core['p99']:.1f} us")
+        print(bench_line(f"intent_{label}_core_p50", f"<={TARGET_US:g}us/sample", core["p50"], "us", core["p50"] / base["p50"]))
 
 
 if __name__ == "__main__":
