@@ -20,7 +20,13 @@ each of ``--repeat`` whole runs (the ratio of one run moves by ±0.1 with
 what else this shared host runs, so one run proves little), then their medians.
 Targets: p99 <= 2 ms, overhead ratio <= 1.5 (at p50).
 
-    python benchmarks/pipeline_latency.py [--events 10000] [--rate 250] [--policy filter] [--repeat 3]
+``--form interface`` decides on the interface form instead: the inference
+also reads ``raw/<if>`` and answers a measured action once the raw sample it
+descends from arrived (an intent model trained on a synthetic phase 2 is
+stored for the participant), so the critical path holds the raw sample's
+publication and the tracker's step too.
+
+    python benchmarks/pipeline_latency.py [--events 10000] [--rate 250] [--policy filter] [--form known_goal] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -45,10 +51,14 @@ from _common import bench_line, free_port, percentiles_us, stop_processes
 from bus_latency import bare_key, spawn_relay
 
 from teleassist.bus import BusConfig, Node, wait_until
+from teleassist.model.intent import IntentStore
 from teleassist.model.noise import synthetic_model
 from teleassist.plugins.devices.linux import JS_EVENT_AXIS, JS_EVENT_BUTTON
 from teleassist.schemas import Heartbeat, InferenceResult, Stream, encode
 from teleassist.services.adapter.factory import store_user_model
+from teleassist.services.adapter.synthetic import raw_synth
+from teleassist.services.interfaces import served
+from teleassist.sim.interface_form import train_synthetic_intent
 
 WARMUP = 500
 CONFIG = """
@@ -58,7 +68,9 @@ lake = "{lake}"
 rendezvous = "{rendezvous}"
 [services.inference]
 participant = "bench"
+forms = ["{form}"]
 [services.policy]
+form = "{form}"
 [services.simulator]
 clock = "wall"
 inter_trial_s = 0.0
@@ -110,9 +122,13 @@ def measure(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray]:
     device = os.open(fifo, os.O_RDWR)  # held open, so the adapter never reads an end of file (an unplug)
     bus = BusConfig(rendezvous=f"tcp/127.0.0.1:{free_port()}")
     log = work / "latency.bin"
-    store_user_model(synthetic_model("paper", 0.1, 0.2, participant="bench"), work / ".teleassist" / "models")
+    user, _ = store_user_model(synthetic_model("paper", 0.1, 0.2, participant="bench"), work / ".teleassist" / "models")
+    if args.form == "interface":
+        interface = served("sip_and_puff")
+        synth = raw_synth(interface.plugin, interface.config, interface.instance)
+        IntentStore(work / ".teleassist" / "models").save(train_synthetic_intent(user, synth, interface, prompts_per_command=8))
     config = work / "bench.toml"
-    config.write_text(CONFIG.format(lake=work / "lake", rendezvous=bus.rendezvous, log=log, policy=args.policy, dev=dev))
+    config.write_text(CONFIG.format(lake=work / "lake", rendezvous=bus.rendezvous, log=log, policy=args.policy, dev=dev, form=args.form))
     up = subprocess.Popen(
         [sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
@@ -190,11 +206,16 @@ def main() -> int:
     ap.add_argument("--rate", type=float, default=250.0, help="readings per second, Hz (default 250)")
     ap.add_argument("--policy", default="filter", help="assistance in force: filter or corrective use the inference (default filter)")
     ap.add_argument(
+        "--form", choices=["known_goal", "interface"], default="known_goal", help="inference form decided on (default known_goal)"
+    )
+    ap.add_argument(
         "--repeat", type=int, default=3, help="whole runs, each against its own bare chain; the figures are their medians (default 3)"
     )
     args = ap.parse_args()
 
-    print(f"raw sample -> applied command, {args.rate:g} Hz, policy {args.policy}, 3 hops   p50      p99      p99.9   (µs)")
+    print(
+        f"raw sample -> applied command, {args.rate:g} Hz, policy {args.policy}, form {args.form}, 3 hops   p50      p99      p99.9   (µs)"
+    )
     runs = []
     for run in range(1, args.repeat + 1):
         pipeline, bare = measure(args)
