@@ -142,8 +142,6 @@ class InferenceCore:
 
     def on_state(self, state: RobotState) -> list[InferenceResult]:
         self.latest = state
-        if self.intent is not None:
-            self.intent.mode = state.mode
         if state.frame and state.frame not in self._states:  # the state that opened the frame, not a trial's final pose after it
             self._states[state.frame] = state
             while len(self._states) > STATES_KEPT:

@@ -58,8 +58,6 @@ class IntentStream:
         self._stepped = -1
         """Time of the last raw sample stepped into the tracker in the open blow (-1: none yet)."""
         self.dropped = {} if dropped is None else dropped
-        self.mode = ""
-        """The robot's latest mode, carried into the results when a robot publishes one (the inference does not need it)."""
 
     def on_raw(self, sample: RawSample, *, now_ns: int = 0) -> list[tuple[MeasuredAction, int, InferenceResult | None]]:
         t = sample_time(sample)
@@ -130,7 +128,7 @@ class IntentStream:
             labels=labels,
             posterior=[min(1.0, max(0.0, p)) for p in post.posterior] if seen else [],
             entropy=min(1.0, max(0.0, post.entropy)) if seen else 1.0,
-            mode=self.mode,
+            mode="",  # no robot state at all: the policy's safety rules then hold in every mode
             form="interface",
             model=self.model.ref,
             measured_seq=seq,

@@ -67,7 +67,8 @@ class Inference(Service[InferenceConfig]):
         self.models_total = Counter("teleassist_inference_model_loads_total", "User models taken into use.", registry=registry)
         self.out = self.node.publisher(Stream.INFERENCE, self.name)
         self.node.subscribe(Stream.MEASURED, name=self.name)
-        self.node.subscribe(Stream.STATE)
+        if self.core.task_forms:  # the interface form needs no robot state
+            self.node.subscribe(Stream.STATE)
         self.node.subscribe(Stream.MODEL)
         if "interface" in cfg.forms:
             self.node.subscribe(Stream.RAW, name=self.name)

@@ -76,6 +76,6 @@ def test_a_live_session_on_the_interface_form_equals_the_in_process_one(tmp_path
     decisions = [(d.policy, d.outcome, d.measured, d.inferred, d.output, d.reason) for d in got if isinstance(d, AssistanceDecision)]
     assert decisions == [(d.policy, d.outcome, d.measured, d.inferred, d.output, d.reason) for d in twin.decisions]
     results = [r for r in got if isinstance(r, InferenceResult)]
-    assert results and {r.form for r in results} == {"interface"} and all(r.optimal_action == "" for r in results)
+    assert results and {r.form for r in results} == {"interface"} and all((r.optimal_action, r.mode) == ("", "") for r in results)
     assert {r.model for r in results} == {"syn/sip_and_puff/intent-1"}
     assert "exited with" not in out

@@ -166,3 +166,26 @@ def test_a_session_in_process_runs_on_the_interface_form_alone(intent: IntentMod
     decided = [d for d in first.decisions if d.policy != "none"]
     assert decided and all(d.inferred or "safety" in d.reason for d in decided)
     assert [(c.action, c.outcome, c.frame) for c in first.commands] == [(c.action, c.outcome, c.frame) for c in again.commands]
+
+
+def test_the_intent_model_comes_from_a_file_a_store_id_or_the_participants_store_else_a_clear_error(
+    intent: IntentModel, tmp_path: Path
+) -> None:
+    from teleassist.errors import ConfigError
+    from teleassist.model.intent.storage import write_intent_model
+    from teleassist.services.inference.factory import load_intent
+
+    store = tmp_path / "models"
+    with pytest.raises(ConfigError, match="forms has 'interface', but its intent model cannot be loaded: no intent model for pooled"):
+        load_intent(InferenceConfig(forms=["interface"], participant="p"), store, "sip_and_puff")
+    IntentStore(store).save(intent)
+    IntentStore(store).save(intent)
+    assert load_intent(InferenceConfig(forms=["interface"], participant="p"), store, "sip_and_puff").ref == "p/sip_and_puff/intent-2"
+    pinned = InferenceConfig(forms=["interface"], participant="q", intent_model="p/sip_and_puff/1")
+    assert load_intent(pinned, store, "sip_and_puff").ref == "p/sip_and_puff/intent-1"
+    path = write_intent_model(intent, tmp_path / "m.json")
+    assert load_intent(InferenceConfig(forms=["interface"], intent_model=str(path)), store, "sip_and_puff").ref == str(path)
+    with pytest.raises(ConfigError, match="is for sip_and_puff, not for the served interface joystick"):
+        load_intent(InferenceConfig(forms=["interface"], intent_model=str(path)), store, "joystick")
+    with pytest.raises(ConfigError, match="expected a file"):
+        load_intent(InferenceConfig(forms=["interface"], intent_model="p/sip_and_puff/x"), store, "sip_and_puff")
