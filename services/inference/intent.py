@@ -1,4 +1,4 @@
-"""The interface form of the inference: p(φi | the raw samples of the blow so far), from an intent model, with no task state.
+"""The interface form of the inference: p(φi | the raw samples of the blow so far), from an intent model, with no robot or task state.
 
 The adapter publishes every raw sample (``raw/<name>``) and the measured
 actions the discretiser made of it (``measured/<name>``, the same
