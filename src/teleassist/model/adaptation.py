@@ -252,7 +252,8 @@ class Adapter:
 
         Another form carries no p(φi | φm, a*), and a gated-out inference
         (:func:`usable_evidence`) is no evidence: both are ignored, except
-        that a new ``event_id`` still closes the previous blow.
+        that a new ``event_id`` still closes the previous blow. A corrected
+        one is refused (and counted) whatever the gate says.
         """
         if inference.form != "known_goal" or inference.evidence <= 0.0 or inference.measured not in self.base.measured_labels:
             return self._next_event(event_id)
@@ -260,7 +261,7 @@ class Adapter:
         switch = inference.optimal_action in mapping.task.mode_switches
         planned = mapping.phi(inference.mode, inference.optimal_action) if inference.optimal_action else ""
         crosses = bool(planned) and mapping.interface.channel(inference.measured) != mapping.interface.channel(planned)
-        if not bool(usable_evidence(self.options, inference.entropy, switch, crosses)):
+        if outcome in self.options.learn_from and not bool(usable_evidence(self.options, inference.entropy, switch, crosses)):
             changed = self._next_event(event_id)
             self._pending_samples += event_id is not None and not self.frozen  # a sample of the blow, with no weight
             return changed
