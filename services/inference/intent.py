@@ -21,6 +21,7 @@ gets a result with ``inferred == ""`` (nothing inferred).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -119,6 +120,9 @@ class IntentStream:
     def _result(self, m: MeasuredAction, seq: int) -> InferenceResult:
         post: IntentPosterior = self.tracker.current
         seen = self._open is not None and m.event_id == self._open and post.event_id == m.event_id and post.samples > 0
+        if seen and not math.isfinite(post.entropy):  # a corrupt sample upstream: nothing inferred, never a guess
+            self._count("bad_posterior")
+            seen = False
         labels = list(self.model.labels)
         return InferenceResult(
             interface=m.interface,

@@ -189,3 +189,17 @@ def test_the_intent_model_comes_from_a_file_a_store_id_or_the_participants_store
         load_intent(InferenceConfig(forms=["interface"], intent_model=str(path)), store, "joystick")
     with pytest.raises(ConfigError, match="expected a file"):
         load_intent(InferenceConfig(forms=["interface"], intent_model="p/sip_and_puff/x"), store, "sip_and_puff")
+
+
+def test_a_sample_that_makes_the_posterior_non_finite_gives_nothing_inferred(intent: IntentModel) -> None:
+    pairs = [(s, a) for s, a in stream(1, seed=21) if any(x.action for x in a)]
+    c = core(intent)
+    first, acts = pairs[0]
+    c.on_raw(first)
+    [good] = [r for a in acts for r in c.on_measured(a, 0)]
+    assert good.inferred
+    broken, acts = pairs[1]
+    broken.pressure = float("nan")  # what a decoder never lets through, built in process
+    c.on_raw(broken)
+    [bad] = [r for a in acts for r in c.on_measured(a, 1)]
+    assert (bad.inferred, bad.posterior, bad.evidence) == ("", [], 0.0) and c.dropped == {"bad_posterior": 1}
