@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
 from pipeline_helpers import Services, collect, deployment
 
-from teleassist.bus import BusConfig, Node
+from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.model.noise import synthetic_model
 from teleassist.model.store import ModelStore
 from teleassist.model.user_model import UserModel
@@ -146,7 +145,7 @@ def test_the_service_stores_and_announces_each_adapted_version_and_stops_when_fr
         tmp_path / "lake",
         {"inference": {"participant": "p", "store": str(store), "adaptation": {"enabled": True, "announce_change": 0.05}}},
     )
-    services.start(dep, "inference")
+    inference = services.start(dep, "inference")
     with Node(service="probe", session=session_id, bus=bus) as node:
         node.subscribe(Stream.MODEL)
         node.subscribe(Stream.INFERENCE)
@@ -154,6 +153,8 @@ def test_the_service_stores_and_announces_each_adapted_version_and_stops_when_fr
         states, control = node.publisher(Stream.STATE, "simulator"), node.publisher(Stream.CONTROL, "adaptation")
         assert all(p.wait_matched(10) for p in (measured, decisions, states, control))
         states.publish(state())
+        # each stream has its own reader: the state may arrive after a measured action sent after it, which then gets no result
+        assert wait_until(lambda: inference.service.core.latest is not None, 10.0)
 
         def one_blow(event: int) -> list[object]:
             """A measured Hard Puff while the plan says Soft Puff, its result, and the policy's decision passing it."""
@@ -187,8 +188,10 @@ def test_the_service_stores_and_announces_each_adapted_version_and_stops_when_fr
         assert announced and announced[0].version == "2"
         assert ModelStore(store).load("p", "sip_and_puff").metadata.adaptation is not None
         control.publish(AdaptationControl(participant="p", interface="sip_and_puff", frozen=True))
-        time.sleep(0.5)
+        adaptation = inference.service.core.adaptation
+        assert wait_until(lambda: adaptation is not None and adaptation.frozen, 10.0)
+        one_blow(event + 1)  # handled after the freeze's handler (the service takes one event at a time), so its version is stored
         before = len(ModelStore(store).versions("p", "sip_and_puff"))
-        for k in range(event + 1, event + 120):
+        for k in range(event + 2, event + 120):
             one_blow(k)
         assert len(ModelStore(store).versions("p", "sip_and_puff")) == before  # frozen: no version more
