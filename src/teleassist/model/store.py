@@ -45,7 +45,6 @@ DEFAULT_STORE_ENV = "TELEASSIST_MODEL_STORE"
 DEFAULT_STORE = Path(".teleassist") / "models"
 """Used when neither ``--store`` nor ``$TELEASSIST_MODEL_STORE`` is given."""
 
-_VERSION_FILE = re.compile(r"^v(\d{4,})\.json$")
 _NAME = re.compile(PARTICIPANT_PATTERN)
 
 
@@ -59,6 +58,65 @@ def store_beside(lake: Path, configured: str = "") -> Path:
         return Path(configured)
     env = os.environ.get(DEFAULT_STORE_ENV)
     return Path(env) if env else lake.resolve().parent / DEFAULT_STORE
+
+
+def store_folder(root: Path, participant: str, interface: str) -> Path:
+    """``root/participant/interface``, both checked as store keys (no path characters, no leading dot)."""
+    for value, what in ((participant, "participant"), (interface, "interface")):
+        if not _NAME.match(value):
+            raise StoreError(f"{what} {value!r} is not a valid store key (letters, digits, '.', '_', '-'; not starting with '.')")
+    return root / participant / interface
+
+
+@dataclass(frozen=True)
+class VersionedFiles:
+    """One kind of immutable, numbered file in a store folder, ``<prefix>NNNN.json``, and the pointer to the one in use.
+
+    User models are ``vNNNN.json`` with ``current``; other kinds (intent models) take their own prefix and pointer
+    in the same folders, so they never collide.
+    """
+
+    prefix: str
+    pointer: str
+
+    def numbers(self, folder: Path) -> list[tuple[int, Path]]:
+        """Every version in ``folder``, oldest first."""
+        pattern = re.compile(rf"^{re.escape(self.prefix)}(\d{{4,}})\.json$")
+        found = [(int(m[1]), p) for p in folder.iterdir() if (m := pattern.match(p.name))] if folder.is_dir() else []
+        return sorted(found)
+
+    def write_next(self, folder: Path, data: bytes) -> tuple[int, Path]:
+        """Write ``data`` as the next free version: atomic and exclusive, so two writers never share a number."""
+        folder.mkdir(parents=True, exist_ok=True)
+        existing = self.numbers(folder)
+        version = existing[-1][0] + 1 if existing else 1
+        tmp = folder / f".{self.prefix}-{os.getpid()}-{id(data)}.tmp"
+        tmp.write_bytes(data)
+        fsync_path(tmp)
+        try:
+            while True:
+                path = folder / f"{self.prefix}{version:04d}.json"
+                try:
+                    os.link(tmp, path)  # atomic and exclusive: the whole file appears under a free name, or nothing
+                    break
+                except FileExistsError:
+                    version += 1
+        finally:
+            tmp.unlink()
+        fsync_path(folder)
+        return version, path
+
+    def in_use(self, folder: Path) -> str | None:
+        """What the pointer names (None without a pointer)."""
+        pointer = folder / self.pointer
+        return pointer.read_text().strip() if pointer.is_file() else None
+
+    def use(self, folder: Path, version: int) -> None:
+        """Point at ``version`` (written atomically)."""
+        write_atomic(folder / self.pointer, lambda tmp: tmp.write_text(f"{version}\n"))
+
+
+USER_MODELS = VersionedFiles("v", "current")
 
 
 @dataclass(frozen=True)
@@ -94,21 +152,11 @@ class ModelStore:
         self.root = Path(root)
 
     def _folder(self, participant: str, interface: str) -> Path:
-        for value, what in ((participant, "participant"), (interface, "interface")):
-            if not _NAME.match(value):
-                raise StoreError(f"{what} {value!r} is not a valid store key (letters, digits, '.', '_', '-'; not starting with '.')")
-        return self.root / participant / interface
+        return store_folder(self.root, participant, interface)
 
     def versions(self, participant: str, interface: str) -> list[StoredModel]:
         """Every version, oldest first."""
-        folder = self._folder(participant, interface)
-        found = []
-        if folder.is_dir():
-            for p in folder.iterdir():
-                m = _VERSION_FILE.match(p.name)
-                if m:
-                    found.append(StoredModel(participant, interface, int(m[1]), p))
-        return sorted(found, key=lambda s: s.version)
+        return [StoredModel(participant, interface, n, p) for n, p in USER_MODELS.numbers(self._folder(participant, interface))]
 
     def current(self, participant: str, interface: str) -> StoredModel | None:
         """The version in use, named by the ``current`` pointer; None when nothing is stored.
@@ -119,17 +167,17 @@ class ModelStore:
         versions = self.versions(participant, interface)
         if not versions:
             return None
-        pointer = self._folder(participant, interface) / "current"
-        if not pointer.is_file():
+        folder = self._folder(participant, interface)
+        text = USER_MODELS.in_use(folder)
+        if text is None:
             have = ", ".join(str(v.version) for v in versions)
             raise StoreError(
                 f"no version of {participant}/{interface} in {self.root} is in use: version(s) {have} were saved as not current "
                 f"(e.g. a fit that failed proficiency); choose one with `teleassist model use {participant}/{interface}/<version>`"
             )
-        text = pointer.read_text().strip()
         chosen = [v for v in versions if str(v.version) == text]
         if not chosen:
-            raise StoreError(f"{pointer}: names version {text!r}, which is not in the store")
+            raise StoreError(f"{folder / USER_MODELS.pointer}: names version {text!r}, which is not in the store")
         return chosen[0]
 
     def _in_use(self, participant: str, interface: str) -> StoredModel | None:
@@ -156,23 +204,7 @@ class ModelStore:
         latest = self._in_use(model.participant, model.interface)
         if latest is not None and _alike(latest.path.read_bytes(), data):
             return latest, False
-        folder.mkdir(parents=True, exist_ok=True)
-        versions = self.versions(model.participant, model.interface)
-        version = versions[-1].version + 1 if versions else 1
-        tmp = folder / f".v-{os.getpid()}-{id(data)}.tmp"
-        tmp.write_bytes(data)
-        fsync_path(tmp)
-        try:
-            while True:
-                path = folder / f"v{version:04d}.json"
-                try:
-                    os.link(tmp, path)  # atomic and exclusive: the whole file appears under a free name, or nothing
-                    break
-                except FileExistsError:
-                    version += 1
-        finally:
-            tmp.unlink()
-        fsync_path(folder)
+        version, path = USER_MODELS.write_next(folder, data)
         stored = StoredModel(model.participant, model.interface, version, path)
         if make_current:
             self.set_current(stored)
@@ -180,8 +212,7 @@ class ModelStore:
 
     def set_current(self, stored: StoredModel) -> None:
         """Make ``stored`` the version in use (written atomically)."""
-        folder = self._folder(stored.participant, stored.interface)
-        write_atomic(folder / "current", lambda tmp: tmp.write_text(f"{stored.version}\n"))
+        USER_MODELS.use(self._folder(stored.participant, stored.interface), stored.version)
 
     def find(self, participant: str, interface: str, version: int | None = None) -> StoredModel:
         """A version (default: the current one); the error lists what exists."""

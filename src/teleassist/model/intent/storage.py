@@ -19,7 +19,6 @@ Writes are atomic and exclusive, as there.
 from __future__ import annotations
 
 import hashlib
-import os
 import re
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -29,12 +28,13 @@ import msgspec
 import numpy as np
 
 from teleassist.errors import TeleassistError
-from teleassist.lake.layout import fsync_path, write_atomic
+from teleassist.lake.layout import write_atomic
 from teleassist.model.errors import ModelError, StoreError
 from teleassist.model.intent.features import Standardiser, extractor
 from teleassist.model.intent.gru import GruWeights
 from teleassist.model.intent.logistic import SUMMARY, LogisticWeights
 from teleassist.model.intent.model import FeatureSpec, IntentModel, Training
+from teleassist.model.store import VersionedFiles, store_folder
 from teleassist.model.user_model import PARTICIPANT_PATTERN, Participant
 
 FORMAT: Literal["teleassist.intent_model"] = "teleassist.intent_model"
@@ -270,9 +270,7 @@ def write_intent_model(model: IntentModel, path: Path) -> Path:
 
 # --- Store --------------------------------------------------------------------
 
-_VERSION_FILE = re.compile(r"^intent-v(\d{4,})\.json$")
-_NAME = re.compile(PARTICIPANT_PATTERN)
-POINTER = "intent-current"
+INTENT_MODELS = VersionedFiles("intent-v", "intent-current")
 
 
 @dataclass(frozen=True)
@@ -294,56 +292,28 @@ class IntentStore:
         self.root = Path(root)
 
     def _folder(self, participant: str, interface: str) -> Path:
-        for value, what in ((participant, "participant"), (interface, "interface")):
-            if not _NAME.match(value):
-                raise StoreError(f"{what} {value!r} is not a valid store key (letters, digits, '.', '_', '-'; not starting with '.')")
-        return self.root / participant / interface
+        return store_folder(self.root, participant, interface)
 
     def versions(self, participant: str, interface: str) -> list[StoredIntentModel]:
-        folder = self._folder(participant, interface)
-        found = []
-        if folder.is_dir():
-            for p in folder.iterdir():
-                m = _VERSION_FILE.match(p.name)
-                if m:
-                    found.append(StoredIntentModel(participant, interface, int(m[1]), p))
-        return sorted(found, key=lambda s: s.version)
+        return [StoredIntentModel(participant, interface, n, p) for n, p in INTENT_MODELS.numbers(self._folder(participant, interface))]
 
     def save(self, model: IntentModel, *, make_current: bool = True) -> StoredIntentModel:
         """Store ``model`` as the next version (created exclusively) and, by default, make it current."""
         folder = self._folder(model.participant, model.interface)
-        folder.mkdir(parents=True, exist_ok=True)
-        data = to_json(model)
-        versions = self.versions(model.participant, model.interface)
-        version = versions[-1].version + 1 if versions else 1
-        tmp = folder / f".intent-{os.getpid()}-{id(data)}.tmp"
-        tmp.write_bytes(data)
-        fsync_path(tmp)
-        try:
-            while True:
-                path = folder / f"intent-v{version:04d}.json"
-                try:
-                    os.link(tmp, path)
-                    break
-                except FileExistsError:
-                    version += 1
-        finally:
-            tmp.unlink()
-        fsync_path(folder)
-        stored = StoredIntentModel(model.participant, model.interface, version, path)
+        version, path = INTENT_MODELS.write_next(folder, to_json(model))
         if make_current:
-            write_atomic(folder / POINTER, lambda t: t.write_text(f"{version}\n"))
-        return stored
+            INTENT_MODELS.use(folder, version)
+        return StoredIntentModel(model.participant, model.interface, version, path)
 
     def current(self, participant: str, interface: str) -> StoredIntentModel:
         """The version named by ``intent-current``; StoreError says what is stored instead."""
         versions = self.versions(participant, interface)
-        pointer = self._folder(participant, interface) / POINTER
+        pointer = self._folder(participant, interface) / INTENT_MODELS.pointer
         if not versions:
             raise StoreError(f"no intent model for {participant}/{interface} in {self.root}")
-        if not pointer.is_file():
+        text = INTENT_MODELS.in_use(pointer.parent)
+        if text is None:
             raise StoreError(f"no intent model of {participant}/{interface} in {self.root} is in use ({pointer} is missing)")
-        text = pointer.read_text().strip()
         for v in versions:
             if str(v.version) == text:
                 return v
