@@ -8,10 +8,11 @@ entry-point group ``teleassist.interfaces`` (see ``plugins/README.md``)::
     chin_switch = "teleassist_chin_switch:INTERFACE"
 
 Every plugin kind is one entry-point group in :data:`PLUGIN_GROUPS`
-(interfaces here, assistance policies under ``teleassist.assistance``);
+(interfaces here, assistance policies under ``teleassist.assistance``,
+robots under ``teleassist.robots``);
 :func:`installed` lists them all, :func:`available` gives the names that may
 load under the ``TELEASSIST_PLUGINS`` allow-list, and :func:`load_interface`
-loads and validates one interface by name. ``teleassist.plugins.testing`` is
+loads and validates one interface by name (:func:`load_robot` one robot). ``teleassist.plugins.testing`` is
 the contract kit a plugin package runs against itself.
 """
 
@@ -68,8 +69,23 @@ from teleassist.plugins._registry import (
     load_plugin,
     load_plugin_object,
     load_replay_source,
+    load_robot,
     load_trial_set,
     validate_interface,
+)
+from teleassist.plugins._robot import (
+    DEFAULT_ROBOT,
+    NO_WIRING,
+    ROBOT_GROUP,
+    ROBOT_METHODS,
+    LoadedRobot,
+    NoConfig,
+    Put,
+    Robot,
+    RobotPlugin,
+    SimulatedRobot,
+    Wiring,
+    validate_robot,
 )
 from teleassist.plugins._scaffold import scaffold
 from teleassist.plugins._studies import (
@@ -95,7 +111,17 @@ from teleassist.plugins.devices import (
 )
 from teleassist.plugins.devices.linux import EvdevBackend, EvdevDecoder, JsDecoder, LinuxJoystickBackend
 from teleassist.plugins.devices.sdl import SdlBackend
-from teleassist.schemas import GenericSample, HeadArraySample, JoystickSample, MeasuredAction, RawSample, RobotCommand, SipPuffSample
+from teleassist.schemas import (
+    GenericSample,
+    HeadArraySample,
+    JoystickSample,
+    MeasuredAction,
+    RawSample,
+    RobotCommand,
+    RobotState,
+    SipPuffSample,
+)
+from teleassist.task import NO_INPUT, RobotInput, Trial, TrialOutcome
 
 __all__ = [
     "ALLOW_ENV",
@@ -104,10 +130,15 @@ __all__ = [
     "CONTRACT_VERSION",
     "DEFAULT_LATCH_S",
     "DEFAULT_MAX_SILENCE_S",
+    "DEFAULT_ROBOT",
     "INTERFACE_GROUP",
+    "NO_INPUT",
+    "NO_WIRING",
     "PARADIGMS",
     "PLUGIN_GROUPS",
     "POINT_ROBOT",
+    "ROBOT_GROUP",
+    "ROBOT_METHODS",
     "STOP",
     "CalibrationData",
     "CalibrationRecipe",
@@ -138,30 +169,41 @@ __all__ = [
     "LatchSeconds",
     "LinuxJoystickBackend",
     "LoadedInterface",
+    "LoadedRobot",
     "MeasuredAction",
     "ModelFormat",
     "Momentary",
     "MotionParadigm",
     "MotionSettings",
+    "NoConfig",
     "Paradigm",
     "Phase1Item",
     "Played",
     "PluginError",
     "PluginInfo",
     "Proportional",
+    "Put",
     "RawSample",
     "RawSource",
     "Reconnecting",
     "ReplaySource",
+    "Robot",
     "RobotCommand",
+    "RobotInput",
+    "RobotPlugin",
+    "RobotState",
     "SdlBackend",
     "SelfStopLatch",
     "Silence",
+    "SimulatedRobot",
     "SipPuffSample",
     "StudyTrial",
     "TaskSpec",
     "TimedLatch",
+    "Trial",
+    "TrialOutcome",
     "TrialSet",
+    "Wiring",
     "accepting",
     "all_backends",
     "available",
@@ -177,6 +219,7 @@ __all__ = [
     "load_plugin",
     "load_plugin_object",
     "load_replay_source",
+    "load_robot",
     "load_trial_set",
     "measured",
     "paradigm",
@@ -189,5 +232,6 @@ __all__ = [
     "step_after_due",
     "unknown_task",
     "validate_interface",
+    "validate_robot",
     "validated_config",
 ]

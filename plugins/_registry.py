@@ -25,6 +25,7 @@ import msgspec
 from teleassist.errors import PluginError
 from teleassist.model.vocabulary import ControlMapping, InterfaceSpec, TaskSpec
 from teleassist.plugins._contract import Discretiser, Example, InterfacePlugin, InterfaceTraits, bind_accepting, call_accepting
+from teleassist.plugins._robot import ROBOT_GROUP, LoadedRobot, validate_robot
 from teleassist.plugins._studies import Importer, ModelFormat, ReplaySource, TrialSet, validated_config
 from teleassist.schemas import STREAM_TYPES, RawSample, Stream
 
@@ -37,6 +38,7 @@ PLUGIN_GROUPS: Mapping[str, str] = {
     "trial_set": "teleassist.trial_sets",
     "model_format": "teleassist.model_formats",
     "importer": "teleassist.importers",
+    "robot": ROBOT_GROUP,
 }
 """Plugin kind → entry-point group. A new kind of plugin is one more line here (and its contract's line in :data:`_CONTRACTS`)."""
 
@@ -66,6 +68,7 @@ _NOUN = {
     "trial_set": "trial set",
     "model_format": "model format",
     "importer": "importer",
+    "robot": "robot plugin",
 }
 """What an error calls a plugin of each kind ("no assistance policy 'oracle'")."""
 _POSITIONAL = {"from_device": 1}  # from_device(state, *, ...): the reading is positional, like step(sample)
@@ -164,6 +167,8 @@ def load_plugin(kind: str, name: str) -> Any:
         from teleassist.plugins.assistance import load_policy  # imported here: it builds on the model core
 
         return load_policy(name)
+    if kind == "robot":
+        return load_robot(name)
     return load_study_plugin(kind, name)
 
 
@@ -208,6 +213,12 @@ def load_importer(name: str) -> Importer:
     return load_study_plugin("importer", name)  # type: ignore[no-any-return]
 
 
+def load_robot(name: str) -> LoadedRobot:
+    """Load and validate the robot plugin ``name``; :class:`PluginError` names it and says what is wrong."""
+    info, obj = load_plugin_object("robot", name)
+    return validate_robot(obj, info=info)
+
+
 def load_interface(name: str) -> LoadedInterface:
     """Load and validate the interface plugin ``name``; :class:`PluginError` names it and says what is wrong."""
     info, obj = load_plugin_object("interface", name)
@@ -248,7 +259,7 @@ def validate_interface(obj: Any, *, info: PluginInfo | None = None) -> LoadedInt
     for method, allowed in CONTRACT_METHODS.items():
         fn = getattr(obj, method, None)
         if callable(fn):
-            problems.extend(_signature_problems(method, fn, allowed))
+            problems.extend(signature_problems(method, fn, allowed))
     if problems or default_config is None or not isinstance(spec, InterfaceSpec):
         raise PluginError(f"{who} is invalid: {'; '.join(problems)}")
     loaded = LoadedInterface(info=info, plugin=obj, spec=spec, config_type=config_type, raw_type=raw_type, tasks=tasks)  # type: ignore[arg-type]
@@ -258,7 +269,8 @@ def validate_interface(obj: Any, *, info: PluginInfo | None = None) -> LoadedInt
     return loaded
 
 
-def _signature_problems(method: str, fn: Callable[..., Any], allowed: frozenset[str]) -> list[str]:
+def signature_problems(method: str, fn: Callable[..., Any], allowed: frozenset[str]) -> list[str]:
+    """What is wrong with the signature of a plugin's ``method`` (keyword-only, no stray arguments), for every plugin kind."""
     try:
         params = list(inspect.signature(fn).parameters.values())
     except (TypeError, ValueError):

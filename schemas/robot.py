@@ -11,7 +11,7 @@ from teleassist.schemas.types import Count, Document, Finite, Name, NonNegative,
 
 
 class RobotState(Header, tag="robot_state", kw_only=True):
-    """The point robot's continuous and discrete state, published at a fixed rate."""
+    """The robot's continuous and discrete state, published at a fixed rate (a planar robot fills x, y, θ; an arm the whole pose and its gripper)."""
 
     trial_id: Name = ""
     """The running trial ("" between trials)."""
@@ -47,6 +47,27 @@ class RobotState(Header, tag="robot_state", kw_only=True):
     """Per task action (in the task's order): 1 + the optimal cost-to-go after it, the values of the full inference's prior p(a|s)."""
     time_to_next_s: NonNegative = 0.0
     """Seconds at full speed until the next waypoint (or the goal heading) along the motion the task allows here; 0 when none is allowed."""
+    robot: Name = ""
+    """The robot plugin that published this state (point_robot, arm6, ros2, ...); "" from a publisher that predates robot plugins (the point robot)."""
+    z: Finite = 0.0
+    """Position z (an arm's end effector: height, m); 0 on a planar robot."""
+    roll: Finite = 0.0
+    """Rotation about x, radians (an arm's end effector); 0 on a planar robot, whose heading is ``theta`` (= yaw)."""
+    pitch: Finite = 0.0
+    """Rotation about y, radians (an arm's end effector); 0 on a planar robot."""
+    vz: Finite = 0.0
+    """Velocity along z, units/s."""
+    wx: Finite = 0.0
+    """Angular velocity about x, rad/s (``omega`` is the rate about z)."""
+    wy: Finite = 0.0
+    """Angular velocity about y, rad/s."""
+    gripper: Annotated[float, msgspec.Meta(ge=0.0, le=1.0)] = 0.0
+    """Gripper closure, 0 open … 1 closed (an arm); 0 on a robot without one."""
+    grasped: bool = False
+    """True once the gripper holds the goal object (an arm's reach-and-grasp goal)."""
+    optimal_known: bool = True
+    """False when the robot cannot tell where it is on the task (a real robot without a state topic): a* and the action costs are unknown, so
+    assistance that needs them gives no command."""
 
 
 TrialEventKind = Literal["start", "end", "restart", "timeout", "success"]

@@ -22,6 +22,7 @@ from teleassist.services.adapter.config import AdapterConfig
 from teleassist.services.adapter.factory import build_adapter, build_synthetic_user
 from teleassist.services.inference.config import InferenceConfig
 from teleassist.services.inference.factory import build_inference
+from teleassist.services.interfaces import session_robot
 from teleassist.services.policy.config import PolicyConfig
 from teleassist.services.policy.factory import build_policy
 from teleassist.services.simulator.config import SimulatorConfig
@@ -73,11 +74,12 @@ def run_in_process(deployment: DeploymentConfig, *, max_frames: int = 10_000_000
             "the in-process session replays a synthetic user against the lock-step simulator (adapter source = 'synthetic', simulator clock = 'lockstep')"
         )
     lake = Path(deployment.lake)
-    interface, adapter = build_adapter(acfg)
+    robot = session_robot(deployment, acfg.name or acfg.interface)
+    interface, adapter = build_adapter(acfg, robot=robot)
     user, _, announcement = build_synthetic_user(acfg, interface, lake)
-    _, inference = build_inference(icfg, lake)
+    _, inference = build_inference(icfg, lake, robot=session_robot(deployment, icfg.name or icfg.interface))
     inference.on_announcement(announcement)
-    _, policy = build_policy(pcfg)
+    _, policy = build_policy(pcfg, robot=session_robot(deployment, pcfg.name or pcfg.interface))
     sim = build_simulator(scfg, deployment, epoch_ns=epoch_ns)
     run = SessionRun()
     boot, seq = 1, 0

@@ -15,13 +15,13 @@ from teleassist.schemas import UserModelAnnouncement
 from teleassist.services.adapter.config import AdapterConfig, SyntheticUserConfig
 from teleassist.services.adapter.core import AdapterCore
 from teleassist.services.adapter.synthetic import SyntheticUserSource
-from teleassist.services.interfaces import Served, served
+from teleassist.services.interfaces import Served, SessionRobot, served
 from teleassist.synthetic import SyntheticUser
 
 
-def build_adapter(cfg: AdapterConfig) -> tuple[Served, AdapterCore]:
-    """The interface instance the adapter serves and its discretiser core."""
-    interface = served(cfg.interface, cfg.name, cfg.config)
+def build_adapter(cfg: AdapterConfig, *, robot: SessionRobot | None = None) -> tuple[Served, AdapterCore]:
+    """The interface instance the adapter serves (mapped onto the session's ``robot``; None: the point robot) and its discretiser core."""
+    interface = served(cfg.interface, cfg.name, cfg.config, robot=robot)
     return interface, AdapterCore(interface.plugin, interface.config, interface.instance)
 
 

@@ -27,6 +27,7 @@ from teleassist.schemas import Stream
 from teleassist.services.adapter.config import AdapterConfig
 from teleassist.services.adapter.factory import build_adapter
 from teleassist.services.adapter.sources import Source, build_source
+from teleassist.services.interfaces import session_robot
 
 
 class Adapter(Service[AdapterConfig]):
@@ -36,7 +37,9 @@ class Adapter(Service[AdapterConfig]):
     """Ramp windows and the wall-clock synthetic user are resolved to 2 ms."""
 
     def setup(self) -> None:
-        self.interface, self.core = build_adapter(self.config)
+        self.interface, self.core = build_adapter(
+            self.config, robot=session_robot(self.context.deployment, self.config.name or self.config.interface)
+        )
         self.name = self.interface.instance
         node = self.node
         self.raw = node.publisher(Stream.RAW, self.name)

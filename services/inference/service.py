@@ -24,6 +24,7 @@ from teleassist.runtime.service import CountMirror, Service
 from teleassist.schemas import InferenceResult, MeasuredAction, RobotState, Stream, UserModelAnnouncement
 from teleassist.services.inference.config import InferenceConfig
 from teleassist.services.inference.factory import build_inference
+from teleassist.services.interfaces import session_robot
 
 
 class Inference(Service[InferenceConfig]):
@@ -32,7 +33,9 @@ class Inference(Service[InferenceConfig]):
 
     def setup(self) -> None:
         cfg = self.config
-        interface, self.core = build_inference(cfg, self.context.lake)
+        interface, self.core = build_inference(
+            cfg, self.context.lake, robot=session_robot(self.context.deployment, cfg.name or cfg.interface)
+        )
         self.name = interface.instance
         registry = self.node.metrics.registry
         self.results_total = Counter(

@@ -19,6 +19,7 @@ from prometheus_client import Counter
 from teleassist.bus import Event, Received, Tick
 from teleassist.runtime.service import CountMirror, Service
 from teleassist.schemas import AssistanceControl, InferenceResult, MeasuredAction, RobotState, Stream
+from teleassist.services.interfaces import session_robot
 from teleassist.services.policy.config import PolicyConfig
 from teleassist.services.policy.core import Output
 from teleassist.services.policy.factory import build_policy
@@ -32,7 +33,7 @@ class Policy(Service[PolicyConfig]):
 
     def setup(self) -> None:
         cfg = self.config
-        interface, self.core = build_policy(cfg)
+        interface, self.core = build_policy(cfg, robot=session_robot(self.context.deployment, cfg.name or cfg.interface))
         self.name = interface.instance
         registry = self.node.metrics.registry
         self.outcomes = Counter(

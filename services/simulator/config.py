@@ -1,4 +1,4 @@
-"""``[services.simulator]``: the point robot, its clock, the trial schedule and the watchdog."""
+"""``[services.simulator]``: the robot service: the robot plugin it hosts, its clock, the trial schedule and the watchdog."""
 
 from __future__ import annotations
 
@@ -7,19 +7,25 @@ from typing import Annotated, Any, Literal
 import msgspec
 
 from teleassist.model.assistance import DEFAULT_EPSILON
+from teleassist.plugins import DEFAULT_ROBOT
 from teleassist.runtime.config import InputAge, Probability, Seconds, ServiceConfig
 from teleassist.services.freshness import MAX_INPUT_AGE_S
 from teleassist.services.simulator.schedule import ScheduleConfig
 
 
 class SimulatorConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
-    """The point robot, its teleoperation layer, the trial lifecycle and the watchdog."""
+    """The robot (a robot plugin), its teleoperation layer, the trial lifecycle and the watchdog."""
 
+    robot: Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9_.\-]{1,64}$")] = DEFAULT_ROBOT
+    """The robot plugin hosted (``teleassist plugins list --kind robot``): point_robot (the 2020 study's, simulated), arm6 (a simulated
+    6-DoF arm), ros2 (a ROS 2 robot over Zenoh), or a third-party one. Every stage of the interface instance takes its task from it."""
+    robot_config: dict[str, Any] = {}
+    """The robot plugin's own configuration (its config_type's fields), e.g. ``{ linear_speed = 3.9 }`` for point_robot."""
     interface: str = "sip_and_puff"
     """The interface plugin whose commands drive the robot (its mapping and motion paradigm)."""
     name: str = ""
     """Interface instance whose commands are applied; "" = the plugin name."""
-    interface_config: dict[str, Any] | None = None
+    config: dict[str, Any] | None = None
     """The interface's configuration for its motion paradigm; None = the ``config`` of the deployment's adapter for this instance."""
     clock: Literal["lockstep", "wall"] = "lockstep"
     """lockstep: simulated time, each frame waits for the pipeline's answer (deterministic); wall: real time with the watchdog."""
@@ -28,11 +34,7 @@ class SimulatorConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     frame_s: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] = 0.02
     """Robot state period, seconds (lockstep: simulated)."""
     dt_s: Annotated[float, msgspec.Meta(gt=0.0, le=0.1)] = 0.01
-    """Physics step, seconds."""
-    linear_speed: Annotated[float, msgspec.Meta(gt=0.0, le=100.0)] = 3.9
-    """Translation speed while a motion command is held, world units/s."""
-    angular_speed: Annotated[float, msgspec.Meta(gt=0.0, le=100.0)] = 1.56
-    """Rotation speed while a motion command is held, rad/s."""
+    """Physics step, seconds (a real robot's command step: its input is stepped, and its command sent, at this period)."""
     participant: str = "synthetic"
     """Participant id written into the trial events."""
     schedule: ScheduleConfig = msgspec.field(default_factory=ScheduleConfig)

@@ -25,13 +25,13 @@ from dataclasses import dataclass
 import msgspec
 
 from teleassist.errors import ConfigError
-from teleassist.model.vocabulary import POINT_ROBOT, ControlMapping
-from teleassist.plugins import STOP, Drive, MotionParadigm, accepting
+from teleassist.model.vocabulary import ControlMapping
+from teleassist.plugins import STOP, Drive, MotionParadigm, Robot, accepting
 from teleassist.schemas import AssistanceControl, Header, RobotCommand, RobotState, SessionEvent, TrialControl, TrialEvent
 from teleassist.services.interfaces import Served
 from teleassist.services.simulator.config import SimulatorConfig
 from teleassist.services.simulator.schedule import STUDY, ScheduledTrial
-from teleassist.task import DynamicsParams, PointRobot, PointRobotState, RobotInput, Trial
+from teleassist.task import RobotInput
 
 _NS = 1_000_000_000
 
@@ -121,21 +121,16 @@ class Teleop:
 @dataclass
 class _Running:
     scheduled: ScheduledTrial
-    robot: PointRobot
-    state: PointRobotState
     trial_id: str
     """The schedule's id, with the round appended when a repeating schedule comes round again (ids stay unique in a session)."""
 
 
 class SimulatorCore:
-    """One robot working through a schedule of trials."""
+    """One robot (a robot plugin's :class:`~teleassist.plugins.Robot`) working through a schedule of trials."""
 
     def __init__(self, config: SimulatorConfig, *, interface: Served, schedule: list[ScheduledTrial], epoch_ns: int) -> None:
-        """``interface``: the served interface (its mapping and motion paradigm); ``epoch_ns``: the session clock at start."""
-        try:
-            params = DynamicsParams(linear_speed=config.linear_speed, angular_speed=config.angular_speed, dt=config.dt_s)
-        except ValueError as exc:
-            raise ConfigError(f"simulator: {exc}") from None
+        """``interface``: the served interface (its robot, its mapping onto that robot and its motion paradigm); ``epoch_ns``: the
+        session clock at start."""
         self.plugin, self.instance, self.participant, self.protocol = (
             interface.plugin,
             interface.instance,
@@ -145,12 +140,15 @@ class SimulatorCore:
         self.external = self.protocol == STUDY
         """Trials come one by one as TrialControl requests (the study service runs the protocol, its session events and conditions)."""
         self.mapping = interface.mapping
-        self.teleop = Teleop(interface.plugin.motion(config=interface.config), self.mapping, self.instance)
-        self.schedule, self.params, self.epsilon, self.repeat = schedule, params, config.epsilon, config.repeat
-        self.dt_ns = round(params.dt * _NS)
+        self.teleop = Teleop(interface.plugin.motion(config=interface.config, mapping=self.mapping), self.mapping, self.instance)
+        self.schedule, self.epsilon, self.repeat = schedule, config.epsilon, config.repeat
+        self.robot_plugin, self.robot_config = interface.robot.plugin, interface.robot.config
+        self.robot: Robot = self.robot_plugin.open(config=self.robot_config, mapping=self.mapping, dt=config.dt_s)
+        self.dt_s = config.dt_s
+        self.dt_ns = round(config.dt_s * _NS)
         self.frame_ns = round(config.frame_s * _NS)
         if self.frame_ns % self.dt_ns:
-            raise ConfigError(f"simulator: frame_s = {config.frame_s} must be a whole number of physics steps dt_s = {params.dt}")
+            raise ConfigError(f"simulator: frame_s = {config.frame_s} must be a whole number of physics steps dt_s = {config.dt_s}")
         self.inter_trial_ns = round(config.inter_trial_s * _NS)
         self.clock_ns = epoch_ns
         self.frame = 0
@@ -201,9 +199,9 @@ class SimulatorCore:
             return [SessionEvent(kind="end", participant=self.participant, interface=self.instance, protocol=self.protocol)]
         scheduled = self.schedule[self._next]
         self._next += 1
-        robot = PointRobot(scheduled.trial, mapping=self.mapping, params=self.params)
+        self.robot.begin(scheduled.trial)
         trial_id = scheduled.trial_id if self._round == 0 else f"{scheduled.trial_id}.{self._round}"
-        self._run = _Running(scheduled, robot, robot.reset(), trial_id)
+        self._run = _Running(scheduled, trial_id)
         self.teleop.stop()
         self.phase, self._gap_left_ns = "gap", self.inter_trial_ns
         self.control = AssistanceControl(policy=scheduled.condition, epsilon=self.epsilon, trial_id=trial_id)
@@ -222,14 +220,14 @@ class SimulatorCore:
                 return []
             return self._abort()
         try:
-            trial = msgspec.json.decode(msg.config, type=Trial)
+            trial = self.robot_plugin.decode_trial(msg.config, config=self.robot_config)
         except (msgspec.DecodeError, msgspec.ValidationError, ConfigError):
             return []
         out = self._abort() if self.phase in ("gap", "running") else []
         scheduled = ScheduledTrial(self.trials_done + 1, msg.trial_id, msg.block, msg.condition, trial, msg.trial)
-        robot = PointRobot(trial, mapping=self.mapping, params=self.params)
+        self.robot.begin(trial)
         self.participant = msg.participant or self.participant
-        self._run = _Running(scheduled, robot, robot.reset(), msg.trial_id)
+        self._run = _Running(scheduled, msg.trial_id)
         self.teleop.stop()
         self.phase, self._gap_left_ns = "gap", self.inter_trial_ns
         return out
@@ -239,7 +237,7 @@ class SimulatorCore:
         assert self._run is not None
         out: list[Header] = [] if self.phase == "running" else [self._event("start")]
         self.phase = "running"
-        outcome = self._run.robot.outcome(self._run.state).event_fields()
+        outcome = self.robot.outcome().event_fields()
         out += [self.state(), self._event("end", **outcome)]
         self.trials_done += 1
         return out + self._next_trial()
@@ -263,12 +261,13 @@ class SimulatorCore:
     def apply(self, command: RobotCommand, *, t_ns: int) -> bool:
         """One command into the teleoperation layer (noted but not acted on between trials); False when refused (the robot stops)."""
         run = self.running
-        mode = POINT_ROBOT.modes[run.state.mode] if run is not None else None
+        mode = self.robot.mode() if run is not None else None
         return self.teleop.apply(command, t_ns=t_ns, active=run is not None, mode=mode)
 
     def stop(self) -> None:
-        """Stop the robot now (the watchdog)."""
+        """Stop the robot now (the watchdog, a stale command, the service stopping): no input held, and the robot's own safety stop."""
         self.teleop.stop()
+        self.robot.stop(t_ns=self.clock_ns)
 
     def step(self, *, now_ns: int | None = None) -> list[Header]:
         """One physics step of ``dt``; ``now_ns`` sets the clock (wall), else it advances by ``dt`` (simulated)."""
@@ -283,17 +282,17 @@ class SimulatorCore:
         run = self.running
         if run is None:
             return []
-        run.state = run.robot.step(run.state, self.teleop.input(), self.params.dt)
+        self.robot.step(self.teleop.input(), dt=self.dt_s, t_ns=self.clock_ns)
         self.teleop.tick(t_ns=self.clock_ns)
-        if run.robot.at_goal(run.state):
+        if self.robot.at_goal():
             return self._finish("success")
-        if run.robot.timed_out(run.state):
+        if self.robot.timed_out():
             return self._finish("timeout")
         return []
 
     def _finish(self, why: str) -> list[Header]:
         assert self._run is not None
-        outcome = self._run.robot.outcome(self._run.state).event_fields()
+        outcome = self.robot.outcome().event_fields()
         # the final pose goes to the lake before the markers: the next state is already the next trial's start
         out: list[Header] = [self.state(), self._event(why, **outcome), self._event("end", **outcome)]
         self.trials_done += 1
@@ -324,30 +323,19 @@ class SimulatorCore:
     def state(self, *, sim_ns: int | None = None) -> RobotState:
         """The robot state to publish (``sim_ns`` overrides the clock, e.g. with the wall clock)."""
         run = self._run
-        clock = self.clock_ns if sim_ns is None else sim_ns
-        if run is None:
-            return RobotState(x=0.0, y=0.0, theta=0.0, mode=POINT_ROBOT.modes[0], frame=self.frame, sim_ns=clock)
-        msg = run.robot.message(run.state, run.trial_id if self.phase == "running" else "")
-        msg.frame, msg.sim_ns = self.frame, clock
+        msg = self.robot.message(run.trial_id if run is not None and self.phase == "running" else "")
+        msg.frame, msg.sim_ns = self.frame, self.clock_ns if sim_ns is None else sim_ns
         if self.phase != "running":
             msg.optimal_action, msg.time_to_next_s = "", 0.0
         return msg
 
     def query(self, asked: RobotState | None) -> RobotState:
-        """Answer an optimal-action query: the current state, or ``asked``'s discrete state (location, orientation, mode) in the current trial."""
+        """Answer an optimal-action query: the current state, or the robot's a* and action costs for ``asked``'s discrete state in the current trial."""
         current = self.state()
-        run = self._run
-        if asked is None or run is None:
+        if asked is None or self._run is None:
             return current
         reply = msgspec.structs.replace(asked, optimal_action="", action_costs=[], time_to_next_s=0.0)
-        trial = run.robot.trial
-        try:
-            location = int(asked.location.removeprefix("p"))
-            oriented = abs(asked.orientation - trial.goal_orientation) <= self.params.orientation_tolerance
-            mode = POINT_ROBOT.mode_index(asked.mode)
-            probe = PointRobotState(x=asked.x, y=asked.y, theta=asked.theta, mode=mode, location=location, oriented=oriented)
-            found = run.robot.message(probe, asked.trial_id)
-        except (ValueError, IndexError):
-            return reply
-        reply.optimal_action, reply.action_costs = found.optimal_action, found.action_costs
+        found = self.robot.probe(asked)
+        if found is not None:
+            reply.optimal_action, reply.action_costs = found.optimal_action, found.action_costs
         return reply

@@ -1,7 +1,7 @@
 """The session's trial schedule: which trials run, in which blocks, under which assistance condition.
 
-A schedule is data the simulator works through: trials drawn by the seeded
-generator (:func:`teleassist.task.sample_trials`) or an installed trial set's
+A schedule is data the simulator works through: trials drawn by the robot
+plugin's seeded generator (the point robot's is :func:`teleassist.task.sample_trials`) or an installed trial set's
 own configurations (a study's, registered under ``teleassist.trial_sets``),
 grouped into blocks of one condition each. The block order is ``conditions``
 repeated ``blocks`` times, so a counterbalanced order is just a different list
@@ -11,14 +11,17 @@ repeated ``blocks`` times, so a counterbalanced order is just a different list
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import msgspec
 
+from teleassist.errors import ConfigError
 from teleassist.model.assistance import PAPER_CONDITIONS
 from teleassist.plugins import load_trial_set, split_into_blocks
-from teleassist.task import Trial, sample_trials
 from teleassist.task.trial import GENERATED
+
+if TYPE_CHECKING:
+    from teleassist.services.interfaces import SessionRobot
 
 STUDY = "study"
 """The schedule that is the study app asking for each trial (``control/trial``), beside the generator and installed trial sets."""
@@ -46,7 +49,7 @@ class ScheduleConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
     turns: Annotated[list[Annotated[int, msgspec.Meta(ge=1, le=20)]], msgspec.Meta(min_length=1)] = msgspec.field(
         default_factory=lambda: [3]
     )
-    """generated: the numbers of turns to draw from (the study's paths have 3)."""
+    """generated, on the point robot: the numbers of turns to draw from (the study's paths have 3); other robots draw by their own settings."""
     seed: int = 0
     """generated: seed of the trial generator."""
     time_limit_s: Annotated[float, msgspec.Meta(gt=0.0, le=3600.0)] = 50.0
@@ -63,7 +66,8 @@ class ScheduledTrial:
     block: int
     """Block index, from 0."""
     condition: str
-    trial: Trial
+    trial: Any
+    """The robot's trial configuration (a :class:`teleassist.task.Trial` on the point robot)."""
     index: int = -1
     """The study's configuration index (0-35), or -1 for a generated trial."""
 
@@ -73,18 +77,32 @@ def block_order(config: ScheduleConfig) -> list[str]:
     return list(config.conditions) * config.blocks
 
 
-def build_schedule(config: ScheduleConfig, *, participant: str) -> list[ScheduledTrial]:
-    """The trials of a session in order; trial ids are ``<participant>-<number>``, the same in every run of the same configuration."""
+def build_schedule(config: ScheduleConfig, *, participant: str, robot: SessionRobot | None = None) -> list[ScheduledTrial]:
+    """The trials of a session in order; trial ids are ``<participant>-<number>``, the same in every run of the same configuration.
+
+    Generated trials are the ``robot``'s (None: the point robot's); a trial set's must be trials of that robot.
+    """
     if config.trials == STUDY:
         return []
+    if robot is None:
+        from teleassist.services.interfaces import SessionRobot
+
+        robot = SessionRobot.load()
     order = block_order(config)
     per_block = config.trials_per_block
     if config.trials == GENERATED:
-        drawn = sample_trials(config.seed, len(order) * per_block, config.turns, time_limit_s=config.time_limit_s)
+        drawn = robot.plugin.trials(
+            n=len(order) * per_block, seed=config.seed, time_limit_s=config.time_limit_s, turns=config.turns, config=robot.config
+        )
         picks = [[(t, -1) for t in drawn[b * per_block : (b + 1) * per_block]] for b in range(len(order))]
     else:
         blocks = split_into_blocks(load_trial_set(config.trials), order, per_block)
         picks = [[(msgspec.structs.replace(t.trial, time_limit_s=config.time_limit_s), t.index) for t in block] for block in blocks]
+        wrong = {type(t).__name__ for block in picks for t, _ in block if not robot.plugin.accepts(t, config=robot.config)}
+        if wrong:
+            raise ConfigError(
+                f"schedule: trial set {config.trials!r} holds {', '.join(sorted(wrong))} trials, which robot {robot.plugin.name!r} does not run"
+            )
     out = []
     for block, (condition, trials) in enumerate(zip(order, picks)):
         for trial, index in trials:

@@ -138,7 +138,7 @@ def pipeline(tmp_path: Path, bus: BusConfig, session_id: str, services: Services
     runners = {name: services.start(dep, name) for name in ("inference", "policy", "simulator")}
     sim = runners["simulator"].service
     assert wait_until(lambda: sim.core.running is not None, 10.0)
-    return {**runners, "start": sim.core.running.robot.reset()}
+    return {**runners, "start": sim.core.robot.body.reset()}
 
 
 def test_every_subscriber_of_inference_policy_and_simulator_counts_bad_input_and_nothing_moves(
@@ -275,13 +275,13 @@ def test_every_subscriber_of_inference_policy_and_simulator_counts_bad_input_and
     assert inference.service.core.model.ref == "synthetic/sip_and_puff/1"  # the broken announcement changed nothing
     core = simulator.service.core
     start = pipeline["start"]
-    assert (core.running.state.x, core.running.state.y, core.running.state.theta, core.running.state.mode) == (
+    assert (core.robot.state.x, core.robot.state.y, core.robot.state.theta, core.robot.state.mode) == (
         start.x,
         start.y,
         start.theta,
         start.mode,
     )
-    assert not core.teleop.moving and core.running.state.mode_switches == 0
+    assert not core.teleop.moving and core.robot.state.mode_switches == 0
 
 
 def test_the_adapters_state_subscriber_counts_bad_states_and_no_blow_comes_of_nonsense(

@@ -421,7 +421,7 @@ def test_the_lifecycle_sets_the_condition_waits_starts_and_ends_the_session() ->
     assert core.state().trial_id == "a" and core.state().optimal_action == "mode_r"  # t → x is one switch right
     run = core.running
     assert run is not None
-    run.state = dataclasses.replace(run.state, location=4, oriented=True, x=7.5, y=15.0)  # at the goal
+    core.robot.state = dataclasses.replace(core.robot.state, location=4, oriented=True, x=7.5, y=15.0)  # at the goal
     final, *done = core.step()
     assert (type(final).__name__, final.trial_id, final.x, final.y) == ("RobotState", "a", 7.5, 15.0)  # the final pose reaches the lake
     assert [type(m).__name__ for m in done] == ["TrialEvent", "TrialEvent", "AssistanceControl"]
@@ -431,7 +431,7 @@ def test_the_lifecycle_sets_the_condition_waits_starts_and_ends_the_session() ->
     assert [e.kind for _ in range(6) for e in core.step()] == ["start"]
     run = core.running
     assert run is not None
-    run.state = dataclasses.replace(run.state, elapsed_s=60.0)
+    core.robot.state = dataclasses.replace(core.robot.state, elapsed_s=60.0)
     _, *last = core.step()
     assert [(type(m).__name__, m.kind) for m in last] == [("TrialEvent", "timeout"), ("TrialEvent", "end"), ("SessionEvent", "end")]
     assert core.done and not last[1].success
@@ -443,7 +443,7 @@ def test_a_repeating_schedule_comes_round_again_with_fresh_trial_ids() -> None:
     for _ in range(2):
         core.step()  # the pause (0 s) ends: the trial starts
         assert core.running is not None
-        core.running.state = dataclasses.replace(core.running.state, location=4, oriented=True, x=7.5, y=15.0)
+        core.robot.state = dataclasses.replace(core.robot.state, location=4, oriented=True, x=7.5, y=15.0)
         controls += [m for m in core.step() if isinstance(m, AssistanceControl)]
     assert [c.trial_id for c in controls] == ["a", "a.1", "a.2"] and not core.done
 
@@ -456,7 +456,7 @@ def test_a_held_hard_puff_switches_once_and_a_soft_puff_moves_while_held() -> No
         core.apply(command("Hard Puff", 1), t_ns=T0)
         core.step()
     core.apply(command("", 1, end=True), t_ns=T0)
-    assert core.state().mode == "x" and core.running.state.mode_switches == 1
+    assert core.state().mode == "x" and core.robot.state.mode_switches == 1
     x0 = core.state().x
     core.apply(command("Soft Sip", 2), t_ns=T0)  # move_n in mode x: towards the goal at x = 7.5
     for _ in range(10):

@@ -97,7 +97,7 @@ def test_a_held_motion_continues_while_upstream_beats_and_stops_when_one_goes_si
     assert wait_until(lambda: metric(sim, "teleassist_simulator_watchdog_stops_total") == 1, 5.0)
     assert not core.teleop.moving
     stopped = core.state()
-    assert wait_until(lambda: core.running.state.elapsed_s > stopped.elapsed_s + 0.1, 5.0)  # time goes on ...
+    assert wait_until(lambda: core.robot.state.elapsed_s > stopped.elapsed_s + 0.1, 5.0)  # time goes on ...
     assert (core.state().x, core.state().y) == (stopped.x, stopped.y)  # ... and the robot stays where it stopped
 
 
@@ -121,8 +121,8 @@ def test_a_lockstep_frame_nobody_answers_is_closed_by_the_timeout_without_motion
     sim = services.start(dep, "simulator")
     assert wait_until(lambda: metric(sim, "teleassist_simulator_frames_unanswered_total") >= 2, 10.0)
     core = sim.service.core
-    start = core.running.robot.reset()
-    assert (core.running.state.x, core.running.state.y, core.running.state.mode) == (
+    start = core.robot.body.reset()
+    assert (core.robot.state.x, core.robot.state.y, core.robot.state.mode) == (
         start.x,
         start.y,
         start.mode,

@@ -41,6 +41,7 @@ from teleassist.task.arm6 import (
     side,
 )
 from teleassist.task.dynamics import _LOCK_MEMORY, MAX_COST, NO_INPUT, UNLOCKED, UNNUMBERED, RobotInput, _locks, _with_locks
+from teleassist.task.metrics import TrialOutcome
 
 _IDLE = RobotInput()
 
@@ -191,16 +192,39 @@ class ArmRobot:
             return (1.0 - state.gripper) * p.gripper_time_s if self._sign[state.mode, a] > 0 else state.gripper * p.gripper_time_s
         return abs(self.trial.goal[i] - state.pose[i]) / (p.linear_speed if i < 3 else p.angular_speed)
 
-    def message(self, state: ArmState, trial_id: str = "") -> RobotState:
-        """The state as today's :class:`~teleassist.schemas.RobotState`: x, y, θ = yaw and their rates, the mode, a*, action costs.
+    def distance(self, state: ArmState) -> float:
+        """Σ |pose − goal| over the six axes (metres and radians added as numbers): the arm's final distance of a trial."""
+        return float(sum(abs(v - g) for v, g in zip(state.pose, self.trial.goal)))
 
-        ``location`` is the discrete progress ``<axes at goal>/6``; z, roll,
-        pitch and the gripper have no field in RobotState yet (see :attr:`ArmState.pose`).
+    def outcome(self, state: ArmState) -> TrialOutcome:
+        """Success is the grasp (every axis at its goal, the gripper closed) within the time limit."""
+        return TrialOutcome(
+            time_s=state.elapsed_s,
+            final_distance=self.distance(state),
+            success=state.grasped and state.elapsed_s <= self.trial.time_limit_s,
+            mode_switches=state.mode_switches,
+            steps=state.steps,
+        )
+
+    def probe(self, asked: RobotState) -> RobotState | None:
+        """The state message of ``asked``'s pose, gripper and mode in this trial, for an optimal-action query; None when unreadable."""
+        try:
+            mode = self.mapping.task.mode_index(asked.mode)
+            pose = (asked.x, asked.y, asked.z, asked.roll, asked.pitch, asked.theta)
+            probe = ArmState(pose=pose, mode=mode, gripper=asked.gripper, grasped=asked.grasped)
+            return self.message(probe, asked.trial_id)
+        except (ValueError, IndexError):
+            return None
+
+    def message(self, state: ArmState, trial_id: str = "") -> RobotState:
+        """The state as a :class:`~teleassist.schemas.RobotState`: the pose (θ = yaw), its rates, the gripper, the mode, a* and the action costs.
+
+        ``location`` is the discrete progress ``<axes at goal>/6``.
         """
         s = self.discrete_state(state)
         a = int(self.graph.optimal_action[s])
-        x, y, _, _, _, yaw = state.pose
-        vx, vy, *_, wz = state.velocity
+        x, y, z, roll, pitch, yaw = state.pose
+        vx, vy, vz, wx, wy, wz = state.velocity
         return RobotState(
             trial_id=trial_id,
             x=x,
@@ -217,4 +241,12 @@ class ArmRobot:
             optimal_action="" if a < 0 else self.mapping.task.actions[a],
             action_costs=self._costs[s],
             time_to_next_s=self.time_to_next(state),
+            z=z,
+            roll=roll,
+            pitch=pitch,
+            vz=vz,
+            wx=wx,
+            wy=wy,
+            gripper=state.gripper,
+            grasped=state.grasped,
         )

@@ -230,6 +230,17 @@ class PointRobot:
     def outcome(self, state: PointRobotState) -> TrialOutcome:
         return trial_outcome(self.trial, x=state.x, y=state.y, time_s=state.elapsed_s, mode_switches=state.mode_switches, steps=state.steps)
 
+    def probe(self, asked: RobotState) -> RobotState | None:
+        """The state message of ``asked``'s discrete state (location, orientation, mode) in this trial, for an optimal-action query; None when unreadable."""
+        try:
+            location = int(asked.location.removeprefix("p"))
+            oriented = abs(asked.orientation - self.trial.goal_orientation) <= self.params.orientation_tolerance
+            mode = POINT_ROBOT.mode_index(asked.mode)
+            probe = PointRobotState(x=asked.x, y=asked.y, theta=asked.theta, mode=mode, location=location, oriented=oriented)
+            return self.message(probe, asked.trial_id)
+        except (ValueError, IndexError):
+            return None
+
     def message(self, state: PointRobotState, trial_id: str = "") -> RobotState:
         """The state as the bus message the simulator service publishes (header fields left to the bus runtime).
 
