@@ -40,7 +40,7 @@ from teleassist.ros2.typestore import DEFAULT_DISTRO, Distro
 from teleassist.task.arm6 import ArmTrial
 from teleassist.task.trial import Trial
 
-RosName = Annotated[str, msgspec.Meta(pattern=r"^(/?[A-Za-z_][A-Za-z0-9_]*)*$", max_length=256)]
+RosName = Annotated[str, msgspec.Meta(pattern=r"^/?([A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*)?$", max_length=256)]
 Speed = Annotated[float, msgspec.Meta(gt=0.0, le=10.0)]
 
 

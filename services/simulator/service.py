@@ -1,5 +1,10 @@
-"""The simulator service: the point robot, the trial lifecycle, optimal-action queries and the watchdog.
+"""The simulator service, the robot service: the robot plugin it hosts, the trial lifecycle, optimal-action queries and the watchdog.
 
+It hosts one robot plugin (``robot``: the point robot by default, ``arm6``,
+``ros2`` or a third-party one) and does the robot's I/O for it: the
+liveliness tokens and subscriptions its wiring names, every sample that
+arrives on them into :meth:`~teleassist.plugins.Robot.receive`, and its
+outbox put on the bus after every event (a step, a stop, a state).
 It applies the commands of its interface instance through the interface's
 motion paradigm, publishes the robot state at a fixed rate (with a*, the
 action costs and the time to the next waypoint, so the inference never has
@@ -35,9 +40,10 @@ import time
 from array import array
 from pathlib import Path
 
+import zenoh
 from prometheus_client import Counter, Gauge
 
-from teleassist.bus import Event, QueryReceived, Received, Tick
+from teleassist.bus import Event, Node, QueryReceived, Received, Tick
 from teleassist.runtime.service import Service
 from teleassist.schemas import FrameAck, Header, Heartbeat, RobotCommand, RobotState, Stream, TrialControl, decoder, keys, stream_of
 from teleassist.services.freshness import max_age_ns, too_old
@@ -71,6 +77,7 @@ class Simulator(Service[SimulatorConfig]):
         if self.lockstep:
             node.subscribe(Stream.SYNC, name=self.name)
         node.serve(keys.query_key(self.context.session, "optimal_action"))
+        self._wire(node)
         self._state_decoder = decoder(Stream.STATE)
         registry = node.metrics.registry
         self.applied = Counter("teleassist_simulator_commands_applied_total", "Commands fed to the teleoperation layer.", registry=registry)
@@ -92,6 +99,14 @@ class Simulator(Service[SimulatorConfig]):
             "teleassist_simulator_frames_unanswered_total", "Lock-step frames closed by the timeout (the robot stopped).", registry=registry
         )
         self.trials = Gauge("teleassist_simulator_trials_done", "Trials finished in this session.", registry=registry)
+        self.robot_rejected = Gauge(
+            "teleassist_robot_samples_rejected",
+            "Samples the robot refused on its own subscriptions (they do not decode).",
+            registry=registry,
+        )
+        self.robot_puts = Counter(
+            "teleassist_robot_puts_total", "Samples the robot put on its own keys (e.g. ROS 2 twists).", registry=registry
+        )
         self.watch = set(cfg.watch)
         self.heartbeats: dict[str, int] = {}
         self.latencies = array("q")
@@ -110,11 +125,44 @@ class Simulator(Service[SimulatorConfig]):
         self._sim0 = 0
 
     # --- events ---------------------------------------------------------------------
+    def _wire(self, node: Node) -> None:
+        """The robot's own bus: its liveliness tokens and subscriptions, declared here (a robot plugin never sees the session)."""
+        zs = node.zenoh_session
+        wiring = self.core.robot.wiring(zid=str(zs.zid()))
+        self._tokens = [zs.liveliness().declare_token(token) for token in wiring.tokens]
+        self._robot_keys = set(wiring.subscriptions)
+        for key in wiring.subscriptions:
+            node.subscribe_bytes(key)
+        self._robot_pubs: dict[str, zenoh.Publisher] = {}
+        if wiring.tokens or wiring.subscriptions:
+            self.log.info(
+                "robot wired",
+                extra={"fields": {"robot": self.config.robot, "tokens": len(wiring.tokens), "keys": ",".join(wiring.subscriptions)}},
+            )
+
+    def _flush(self) -> None:
+        """Make the robot's puts (after every event: a step, a stop, a received state)."""
+        for put in self.core.robot.outbox():
+            pub = self._robot_pubs.get(put.key)
+            if pub is None:
+                pub = self._robot_pubs[put.key] = self.node.zenoh_session.declare_publisher(
+                    put.key, congestion_control=zenoh.CongestionControl.DROP, express=True
+                )
+            pub.put(put.payload, attachment=put.attachment)
+            self.robot_puts.inc()
+
     def handle(self, event: Event) -> None:
+        self._handle(event)
+        self._flush()
+
+    def _handle(self, event: Event) -> None:
         now = time.time_ns()
         if isinstance(event, Received):
             msg = event.msg
-            if isinstance(msg, RobotCommand):
+            if event.key_expr in self._robot_keys and isinstance(msg, bytes):
+                self.core.robot.receive(event.key_expr, msg, t_ns=now)
+                self.robot_rejected.set(self.core.robot.rejected)
+            elif isinstance(msg, RobotCommand):
                 self._on_command(msg, now)
             elif isinstance(msg, FrameAck):
                 if self.frame is not None and msg.frame == self.frame.frame and msg.interface == self.name:
@@ -251,6 +299,9 @@ class Simulator(Service[SimulatorConfig]):
 
     def teardown(self) -> None:
         self.core.stop()
+        self._flush()  # a robot of its own (ROS 2) gets its zero command before the session closes
+        for token in self._tokens:
+            token.undeclare()
         if not self.lockstep:  # the robot as it stopped (in lock-step the last frame said it)
             self.pubs[Stream.STATE].publish(self.core.state(sim_ns=time.time_ns()))
         if self.config.latency_log:

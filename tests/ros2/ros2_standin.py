@@ -9,6 +9,8 @@ independent code.
 
 from __future__ import annotations
 
+import math
+import threading
 import time
 from dataclasses import dataclass
 
@@ -101,3 +103,70 @@ class FakeOdometry:
 
     def close(self) -> None:
         self._pub.undeclare()
+
+
+class StandInBase:
+    """A holonomic base that does what rmw_zenoh's /cmd_vel subscribers do: decodes each Twist with rosbags and follows it.
+
+    The pose integrates the last twist received over the time until the next one
+    (x, y in the odometry frame, yaw about z). A thread publishes the pose as
+    ``nav_msgs/msg/Odometry`` on the rmw_zenoh key every ``period_s``. Every
+    twist is kept with its receive time, sequence number and gid.
+    """
+
+    def __init__(self, session: zenoh.Session, *, cmd_topic: str = "/cmd_vel", odom_topic: str = "/odom", period_s: float = 0.01) -> None:
+        self.key = rmw_zenoh_key(cmd_topic, "geometry_msgs/msg/Twist")
+        self.odom = FakeOdometry(session, odom_topic)
+        self.twists: list[tuple[int, tuple[float, float, float], int | None]] = []
+        """(receive ns, (vx, vy, wz), sequence number) of every twist."""
+        self.poses: list[tuple[int, tuple[float, float, float]]] = []
+        """(ns, (x, y, yaw)) of every odometry sample published."""
+        self._lock = threading.Lock()
+        self._pose = [3.0, -2.0, 0.4]
+        self._twist = (0.0, 0.0, 0.0)
+        self._since = time.time_ns()
+        self._sub = session.declare_subscriber(self.key, self._on_twist)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._publish, args=(period_s,), daemon=True)
+        self._thread.start()
+
+    def _advance(self, now: int) -> None:
+        dt = (now - self._since) / 1e9
+        vx, vy, wz = self._twist
+        self._pose[0] += vx * dt
+        self._pose[1] += vy * dt
+        self._pose[2] += wz * dt
+        self._since = now
+
+    def _on_twist(self, sample: zenoh.Sample) -> None:
+        now = time.time_ns()
+        msg = JAZZY.deserialize_cdr(sample.payload.to_bytes(), "geometry_msgs/msg/Twist")
+        seq = z_deserialize(tuple[Int64, Int64, bytes], sample.attachment)[0] if sample.attachment is not None else None
+        with self._lock:
+            self._advance(now)
+            self._twist = (msg.linear.x, msg.linear.y, msg.angular.z)
+            self.twists.append((now, self._twist, seq))
+
+    def _publish(self, period_s: float) -> None:
+        while not self._stop.wait(period_s):
+            now = time.time_ns()
+            with self._lock:
+                self._advance(now)
+                x, y, yaw = self._pose
+                self.poses.append((now, (x, y, yaw)))
+            self.odom.publish(self.odom.message(x, y, math.sin(yaw / 2), math.cos(yaw / 2), self._twist[0], self._twist[2], now))
+
+    def pose_at(self, t_ns: int) -> tuple[float, float, float]:
+        """The last published pose at or before ``t_ns``."""
+        with self._lock:
+            return next((p for t, p in reversed(self.poses) if t <= t_ns), self.poses[0][1] if self.poses else tuple(self._pose))  # type: ignore[return-value]
+
+    def twists_after(self, t_ns: int) -> list[tuple[int, tuple[float, float, float], int | None]]:
+        with self._lock:
+            return [t for t in self.twists if t[0] >= t_ns]
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+        self._sub.undeclare()
+        self.odom.close()

@@ -1,10 +1,11 @@
 """teleassist's bus messages as their ROS 2 equivalents: a robot state as Odometry and as the Twist it applied, a raw sample as Joy.
 
 - :class:`~teleassist.schemas.RobotState` → ``nav_msgs/msg/Odometry``: pose
-  (x, y, 0) with yaw θ, twist (vx, vy, 0; 0, 0, ω), frame ``odom`` →
-  ``base_link``, in the task's world units.
+  (x, y, z) with roll, pitch and yaw θ, twist (vx, vy, vz; wx, wy, ω), frame
+  ``odom`` → ``base_link``, in the task's units (a planar robot's z, roll,
+  pitch and their rates are 0; an arm's pose is its end effector's).
 - :class:`~teleassist.schemas.RobotState` → ``geometry_msgs/msg/Twist``: the
-  motion the robot applied under the command it was acting on (vx, vy, ω).
+  motion the robot applied under the command it was acting on.
   A :class:`~teleassist.schemas.RobotCommand` is an interface action, not a
   velocity: its twist needs the robot's mode, speeds and path constraints at
   that instant, and the state's velocity fields already carry exactly that,
@@ -35,7 +36,7 @@ def odometry_of(state: RobotState) -> Odometry:
         stamp_ns=stamp_of(state),
         frame_id=ODOM_FRAME,
         child_frame_id=BASE_FRAME,
-        pose=Pose.from_rpy(state.x, state.y, 0.0, yaw=state.theta),
+        pose=Pose.from_rpy(state.x, state.y, state.z, state.roll, state.pitch, state.theta),
         linear=linear,
         angular=angular,
     )
@@ -43,7 +44,7 @@ def odometry_of(state: RobotState) -> Odometry:
 
 def twist_of(state: RobotState) -> tuple[Vector, Vector]:
     """(linear, angular) the robot applied in this state."""
-    return (state.vx, state.vy, 0.0), (0.0, 0.0, state.omega)
+    return (state.vx, state.vy, state.vz), (state.wx, state.wy, state.omega)
 
 
 def joy_of(sample: SipPuffSample | JoystickSample | HeadArraySample | GenericSample) -> tuple[list[float], list[int]]:
