@@ -1,4 +1,8 @@
-"""The interface contract kit: conformance rules any interface plugin package runs against itself.
+"""The contract kits: conformance rules any interface plugin package (and, below, any robot plugin) runs against itself.
+
+A robot plugin's kit is :class:`RobotContract` (``plugin = "<robot name>"``),
+:func:`check_robot` and :func:`assert_robot_conforms`, rules R1-R8
+(:data:`ROBOT_RULES`, documented in ``plugins/README.md``); the interface's is below.
 
 Use it from a plugin's own tests::
 
@@ -62,12 +66,17 @@ from teleassist.plugins.devices import DeviceState
 from teleassist.schemas import STREAM_TYPES, CalibrationPrompt, MeasuredAction, RobotCommand, Stream, decoder, encode
 
 __all__ = [
+    "ROBOT_RULES",
     "RULES",
     "ContractViolation",
     "InterfaceContract",
+    "RobotContract",
+    "RobotContractViolation",
     "RuleResult",
     "assert_conforms",
+    "assert_robot_conforms",
     "check_interface",
+    "check_robot",
     "corruptions",
     "keyboard_streams",
 ]
@@ -529,3 +538,12 @@ for _rule, _title, _fn in RULES:  # one test per rule, so pytest reports each by
     setattr(
         InterfaceContract, f"test_{_rule.lower()}_{_title}", _rule_test(_rule, _title, f"{_rule} {_title}: see teleassist.plugins.testing.")
     )
+
+
+from teleassist.plugins._robot_kit import (  # noqa: E402  (after RuleResult, which the robot kit reports with)
+    ROBOT_RULES,
+    RobotContract,
+    RobotContractViolation,
+    assert_robot_conforms,
+    check_robot,
+)

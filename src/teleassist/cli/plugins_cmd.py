@@ -25,8 +25,11 @@ def _add(parser: argparse.ArgumentParser) -> None:
         "--dir", type=Path, default=Path("."), metavar="DIR", help="parent folder of the new package (default: the current folder)"
     )
     new.add_argument("--force", action="store_true", help="overwrite a non-empty package folder (default: refuse)")
-    check = sub.add_parser("check", help="run the interface contract kit (rules C1-C12) against an installed interface")
-    check.add_argument("name", metavar="NAME", help="installed interface name")
+    check = sub.add_parser("check", help="run the contract kit against an installed interface (rules C1-C12) or robot (R1-R8)")
+    check.add_argument("name", metavar="NAME", help="installed interface or robot name")
+    check.add_argument(
+        "--kind", choices=("interface", "robot"), default=None, help="which kit (default: interface, else robot when NAME is only a robot)"
+    )
     play = sub.add_parser("play", help="feed a recorded raw stream through an interface's discretiser")
     play.add_argument("name", metavar="NAME", help="installed interface name, e.g. sip_and_puff")
     play.add_argument(
@@ -121,9 +124,14 @@ def _new(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from teleassist.plugins.testing import check_interface
+    from teleassist.plugins import installed
+    from teleassist.plugins.testing import check_interface, check_robot
 
-    results = check_interface(args.name)
+    kind = args.kind
+    if kind is None:
+        robot_only = any(p.name == args.name for p in installed("robot")) and not any(p.name == args.name for p in installed("interface"))
+        kind = "robot" if robot_only else "interface"
+    results = check_robot(args.name) if kind == "robot" else check_interface(args.name)
     for r in results:
         print(f"{'PASS' if r.ok else 'FAIL'}  {r.rule:4} {r.title}" + (f": {r.detail}" if r.detail else ""))
     failed = sum(not r.ok for r in results)
