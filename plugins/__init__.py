@@ -88,6 +88,7 @@ from teleassist.plugins._robot import (
     validate_robot,
 )
 from teleassist.plugins._scaffold import scaffold
+from teleassist.plugins._scaffold_robot import scaffold_robot
 from teleassist.plugins._studies import (
     CalibrationData,
     Importer,
@@ -121,7 +122,7 @@ from teleassist.schemas import (
     RobotState,
     SipPuffSample,
 )
-from teleassist.task import NO_INPUT, RobotInput, Trial, TrialOutcome
+from teleassist.task import NO_INPUT, RobotInput, Trial, TrialOutcome, sample_trials
 
 __all__ = [
     "ALLOW_ENV",
@@ -226,7 +227,9 @@ __all__ = [
     "play",
     "read_model_file",
     "sample_time",
+    "sample_trials",
     "scaffold",
+    "scaffold_robot",
     "split_into_blocks",
     "standard_recipe",
     "step_after_due",

@@ -25,6 +25,12 @@ def _add(parser: argparse.ArgumentParser) -> None:
         "--dir", type=Path, default=Path("."), metavar="DIR", help="parent folder of the new package (default: the current folder)"
     )
     new.add_argument("--force", action="store_true", help="overwrite a non-empty package folder (default: refuse)")
+    new.add_argument(
+        "--kind",
+        choices=("interface", "robot"),
+        default="interface",
+        help="what the package adds: an interface or a robot (default interface)",
+    )
     check = sub.add_parser("check", help="run the contract kit against an installed interface (rules C1-C12) or robot (R1-R8)")
     check.add_argument("name", metavar="NAME", help="installed interface or robot name")
     check.add_argument(
@@ -113,9 +119,9 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _new(args: argparse.Namespace) -> int:
-    from teleassist.plugins import scaffold
+    from teleassist.plugins import scaffold, scaffold_robot
 
-    files = scaffold(args.name, args.dir, force=args.force)
+    files = (scaffold_robot if args.kind == "robot" else scaffold)(args.name, args.dir, force=args.force)
     for f in files:
         print(f)
     root = files[0].parent
