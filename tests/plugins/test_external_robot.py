@@ -8,7 +8,6 @@ uninstalled afterwards.
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
