@@ -8,8 +8,10 @@ belongs to it. Per finished trial:
   (``time_limit_s`` of its configuration, 50 s by default); ``duration_s`` is
   the uncapped value.
 - ``final_distance``: Manhattan distance from the last robot state in the
-  window to the goal of the configuration, world units.
-- ``success``: ``final_distance <= 0.1`` and the uncapped time within the limit.
+  window to the goal of the configuration, world units; on an arm (a goal
+  pose of six values) the sum over the six axes, metres and radians.
+- ``success``: ``final_distance <= 0.1`` and the uncapped time within the
+  limit; on an arm, the object grasped within the limit (``task`` says which).
 - ``mode_switches``: mode changes between consecutive robot states in the
   window (the user's switches: the start mode is set before the start
   marker). The statistics use successful trials only, against
@@ -53,13 +55,15 @@ with tm as materialized (
 ), td as materialized (
     select session, trial_id, t_ns, seq, origin_ns, interface, outcome from trial_decisions
 ), st as (
-    select session, trial_id, t_ns, seq, x, y, mode,
+    select session, trial_id, t_ns, seq, x, y, mode, z, roll, pitch, theta, grasped,
            lag(mode) over (partition by session, trial_id order by t_ns, seq) as prev_mode
     from trial_states
 ), states as (
     select session, trial_id, count(*) as states,
            count(*) filter (where prev_mode is not null and mode <> prev_mode) as mode_switches,
-           arg_max(x, t_ns) as final_x, arg_max(y, t_ns) as final_y
+           arg_max(x, t_ns) as final_x, arg_max(y, t_ns) as final_y, arg_max(coalesce(z, 0), t_ns) as final_z,
+           arg_max(coalesce(roll, 0), t_ns) as final_roll, arg_max(coalesce(pitch, 0), t_ns) as final_pitch,
+           arg_max(theta, t_ns) as final_theta, coalesce(bool_or(grasped), false) as grasped
     from st group by all
 ), dec as (
     select session, trial_id, count(*) as decisions,
@@ -92,8 +96,12 @@ with tm as materialized (
 select t.session, t.participant, t.condition, t.block, t.trial, t.trial_id,
        least(t.duration_s, t.time_limit_s) as time_s,
        t.duration_s, t.time_limit_s,
-       abs(s.final_x - t.goal_x) + abs(s.final_y - t.goal_y) as final_distance,
-       final_distance <= {SUCCESS_DISTANCE!r} and t.duration_s <= t.time_limit_s as success,
+       case when t.arm then 'arm6' else 'point_robot' end as task,
+       abs(s.final_x - t.goal_x) + abs(s.final_y - t.goal_y) + case when t.arm
+           then abs(s.final_z - t.goal_z) + abs(s.final_roll - t.goal_roll) + abs(s.final_pitch - t.goal_pitch) + abs(s.final_theta - t.goal_yaw)
+           else 0 end as final_distance,
+       case when t.arm then coalesce(s.grasped, false) else final_distance <= {SUCCESS_DISTANCE!r} end
+           and t.duration_s <= t.time_limit_s as success,
        coalesce(s.mode_switches, 0) as mode_switches,
        coalesce(d.interventions_samples, 0) as interventions_samples,
        coalesce(e.interventions_events, 0) as interventions_events,
@@ -139,17 +147,31 @@ COLUMNS = (
 
 
 @cache
-def optimal_mode_switches(config: str) -> int | None:
-    """Mode switches of the optimal plan of a trial configuration (the JSON of a :class:`~teleassist.task.Trial`); None when it is not one."""
+def optimal_mode_switches(config: str, interface: str = "") -> int | None:
+    """Mode switches of the optimal plan of a trial configuration: a point-robot :class:`~teleassist.task.Trial`, or an arm trial
+    driven by ``interface`` (its mode set decides the plan); None when it is neither, or the interface is not known."""
     from teleassist.task.graph import build_graph
 
     try:
         trial = msgspec.json.decode(config, type=Trial)
     except (msgspec.DecodeError, msgspec.ValidationError, ValueError):
-        return None
+        return _arm_optimal_mode_switches(config, interface)
     try:
         return build_graph(trial).optimal_mode_switches(0)
     except ValueError:
+        return None
+
+
+def _arm_optimal_mode_switches(config: str, interface: str) -> int | None:
+    from teleassist.errors import PluginError
+    from teleassist.plugins import load_interface, load_robot
+    from teleassist.task.arm6 import ArmTrial, build_arm_graph
+
+    try:
+        trial = msgspec.json.decode(config, type=ArmTrial)
+        mapping = load_robot("arm6").mapping(interface=load_interface(interface))
+        return build_arm_graph(trial, mapping).optimal_mode_switches(0)
+    except (msgspec.DecodeError, msgspec.ValidationError, ValueError, PluginError):
         return None
 
 
@@ -175,8 +197,14 @@ def trial_metrics(
     """One row per finished trial (the ``trial_metrics`` view plus the optimum), in participant, condition, block, trial order."""
     where, params = _where(participants, sessions, conditions)
     frame = con.sql(f"select * from trial_metrics{where}", params=params).pl()
+    interface = dict(con.sql("select session, interface from sessions where interface is not null").fetchall())
     optimum = pl.Series(
-        "optimal_mode_switches", [optimal_mode_switches(c) if c else None for c in frame["config"].to_list()], dtype=pl.Int64
+        "optimal_mode_switches",
+        [
+            optimal_mode_switches(c, interface.get(s) or "") if c else None
+            for c, s in zip(frame["config"].to_list(), frame["session"].to_list())
+        ],
+        dtype=pl.Int64,
     )
     order = {c: k for k, c in enumerate(CONDITIONS)}
     return (

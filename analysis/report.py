@@ -83,7 +83,7 @@ def condition_table(summary: pl.DataFrame, results: Sequence[TestResult]) -> pl.
             {
                 "condition": r["condition"],
                 "trials": str(r["trials"]),
-                "time (s)": f"{r['time_mean']:.1f} ± {r['time_sd']:.1f}",
+                "time (s)": f"{r['time_mean']:.1f} ± {(r['time_sd'] or 0):.1f}",  # one trial has no SD
                 "success": f"{r['success_pct']:.1f}% ({r['successful']}/{r['trials']})",
                 "final distance": f"{r['distance_mean']:.2f}",
                 "mode switches (successful)": "–"

@@ -20,7 +20,7 @@ user_models        user-model announcements (``model``)
 heartbeats         service heartbeats (``heartbeat``)
 probes             latency probes (``probe``)
 sessions           one row per session: participant, protocol, time span, trial count
-trials             one row per trial run: who, condition, block, configuration, start / end
+trials             one row per trial run: who, condition, block, configuration, start / end, its goal (``arm``: a 6-DoF pose)
 trial_windows      start and end time of every finished trial
 trial_states, …    robot states, measured actions, decisions, commands and inferences inside a trial, with its ``trial_id``
 trial_metrics      one row per finished trial: the paper's metrics (see :mod:`.metrics`)
@@ -112,6 +112,11 @@ select s.session, s.trial_id, s.participant, s.condition, s.block, s.trial, s.co
        coalesce(try_cast(json_extract(s.doc, '$.time_limit_s') as double), {default_limit}) as time_limit_s,
        try_cast(json_extract(s.doc, '$.goal[0]') as double) as goal_x,
        try_cast(json_extract(s.doc, '$.goal[1]') as double) as goal_y,
+       coalesce(json_array_length(s.doc, '$.goal'), 0) = 6 as arm,
+       try_cast(json_extract(s.doc, '$.goal[2]') as double) as goal_z,
+       try_cast(json_extract(s.doc, '$.goal[3]') as double) as goal_roll,
+       try_cast(json_extract(s.doc, '$.goal[4]') as double) as goal_pitch,
+       try_cast(json_extract(s.doc, '$.goal[5]') as double) as goal_yaw,
        coalesce(r.timed_out, false) as timed_out, coalesce(r.restarted, false) as restarted,
        e.time_s as reported_time_s, e.final_distance as reported_final_distance, e.success as reported_success,
        e.mode_switches as reported_mode_switches, e.steps as reported_steps
