@@ -93,9 +93,9 @@ class TrialEvent(Header, tag="trial_event", kw_only=True):
     time_s: NonNegative = 0.0
     """Trial time so far (end: end marker - start marker), seconds."""
     final_distance: NonNegative = 0.0
-    """Manhattan distance to the goal at the end, world units."""
+    """Distance to the goal at the end: Manhattan in world units on the point robot; on an arm, Σ |pose − goal| over its six axes (m, rad)."""
     success: bool = False
-    """Distance <= 0.1 and time <= the limit."""
+    """Distance <= 0.1 and time <= the limit (on an arm: the goal grasped within the limit)."""
     mode_switches: Count = 0
     """Mode switches made by the user in this trial."""
     steps: Count = 0
@@ -130,6 +130,6 @@ class TrialControl(Header, tag="trial_control", kw_only=True):
     trial: int = -1
     """Index of the trial configuration (the study's 0-35), or -1 for generated trials."""
     config: Document = ""
-    """start: the :class:`teleassist.task.Trial` as JSON (the same document TrialEvent carries)."""
+    """start: the robot's trial as JSON (a :class:`teleassist.task.Trial` on the point robot; the same document TrialEvent carries)."""
     reason: Text = ""
     """stop: why the experimenter stopped it."""

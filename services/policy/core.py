@@ -129,6 +129,8 @@ class PolicyCore:
         self.shed = 0
         """Stale measured actions dropped without a command (a counter): the run's first one stopped the robot already."""
         self._stale_run = False
+        self._optimal_known = True
+        """False while the robot says it cannot tell a* (a real robot without a state input): assistance that needs it gives no command."""
         self.decider_for(self.control)  # an uninstalled default policy fails at start, not at the first command
 
     # --- inputs -----------------------------------------------------------------
@@ -139,6 +141,7 @@ class PolicyCore:
         return self.drain(now_ns)
 
     def on_state(self, state: RobotState, *, now_ns: int) -> list[Output]:
+        self._optimal_known = state.optimal_known
         if state.frame:
             _remember(self._trial_of_frame, state.frame, state.trial_id)
         return self.drain(now_ns)
@@ -232,6 +235,8 @@ class PolicyCore:
             return self._no_command(p, f"{m.action!r} is not an action of {self.mapping.interface.name}", "unknown_action", decider)
         if not decider.policy.uses_inference:
             return self._out(m, decider.passed(m.action))
+        if not self._optimal_known:
+            return self._no_command(p, "the robot cannot tell where it is on the task, so a* is unknown", "no_optimal_action", decider)
         result = self._results.pop(p.seq, None)
         if result is not None and (result.measured, result.event_id, result.interface, result.origin_ns) != (
             m.action,

@@ -20,7 +20,7 @@ def core():
 
 def run(sim, seconds: float) -> list:
     out = []
-    for _ in range(round(seconds / sim.params.dt)):
+    for _ in range(round(seconds / sim.dt_s)):
         out += sim.step()
     return out
 
