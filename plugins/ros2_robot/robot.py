@@ -1,7 +1,8 @@
 """The ``ros2`` robot's session object: the task's model stepped on the measured pose, the twist it commands, the puts and tokens as data.
 
 Each physics step the measured pose (the newest state sample, moved into the
-task frame anchored at the trial's start) replaces the model's, the task's
+task frame anchored at the trial's start and carried forward by the commanded
+motion over the time since it arrived) replaces the model's, the task's
 model (:class:`~teleassist.task.PointRobot` or
 :class:`~teleassist.task.arm6_robot.ArmRobot`) steps with the held input,
 and its velocity (path constraints and snapping included) is the command.
@@ -118,7 +119,13 @@ class Ros2Robot:
             )
             self._body_of: Any = lambda trial: ArmRobot(trial, mapping=mapping, params=params)
         else:
-            dyn = DynamicsParams(linear_speed=config.linear_speed, angular_speed=config.angular_speed, dt=dt)
+            dyn = DynamicsParams(
+                linear_speed=config.linear_speed,
+                angular_speed=config.angular_speed,
+                dt=dt,
+                position_tolerance=config.position_tolerance,
+                orientation_tolerance=config.orientation_tolerance,
+            )
             self._body_of = lambda trial: PointRobot(trial, mapping=mapping, params=dyn)
         self.knows = bool(config.state_topic)
         self.command_type = TWIST_STAMPED if config.command_type == "twist_stamped" else TWIST
@@ -207,6 +214,12 @@ class Ros2Robot:
         at, start = self._anchor
         return tuple(s + (m - a if i < 3 else _wrap(m - a)) for i, (m, a, s) in enumerate(zip(measured, at, start)))  # type: ignore[return-value]
 
+    def _predicted(self, pose: Pose6, t_ns: int) -> Pose6:
+        """The measured pose carried forward by the motion commanded over its age (received before this step): the robot's pose now."""
+        age = max(t_ns - self._measured_ns, 0) / _NS
+        linear, angular = self._sent
+        return tuple(p + v * age for p, v in zip(pose, (*linear, *angular)))  # type: ignore[return-value]
+
     def _fresh(self, t_ns: int) -> bool:
         return self._measured is not None and t_ns - self._measured_ns <= self._max_age_ns
 
@@ -222,7 +235,7 @@ class Ros2Robot:
                 if self._anchor is None:
                     self._anchor = (self._measured, self._track.start(self.body.trial))  # type: ignore[assignment]
                 if self._measured_ns > self._used_ns:
-                    self.state = self._track.with_pose(self.state, self._task_pose(self._measured))  # type: ignore[arg-type]
+                    self.state = self._track.with_pose(self.state, self._predicted(self._task_pose(self._measured), t_ns))  # type: ignore[arg-type]
                     self._used_ns = self._measured_ns
         if self.arm and self._gripper is not None:
             self.state = self._with_gripper(self.state, self._gripper)

@@ -1,4 +1,4 @@
-"""The simulator stage: the point robot, its teleoperation layer, the trial schedule and the watchdog.
+"""The simulator stage, the robot service: the robot plugin it hosts, its teleoperation layer, the trial schedule and the watchdog.
 
 - :mod:`.core`: :class:`~.core.SimulatorCore` and :class:`~.core.Teleop` (pure); :mod:`.schedule`: the trials of a session;
 - :mod:`.config`: ``[services.simulator]``; :mod:`.factory`: the core built from it;

@@ -1,4 +1,4 @@
-"""The simulator's core: the point robot, its teleoperation layer and the trial lifecycle, as a pure state machine.
+"""The simulator's core: the robot (a robot plugin's session object), its teleoperation layer and the trial lifecycle, as a pure state machine.
 
 - :class:`Teleop` turns robot commands (after assistance) into robot inputs
   through the interface's motion paradigm (``plugin.motion()``): a mode

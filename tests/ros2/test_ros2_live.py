@@ -33,7 +33,7 @@ from ros2_standin import JAZZY, StandInBase
 from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.schemas import TrialEvent
 from teleassist.schemas import keys as K
-from teleassist.task import Trial
+from teleassist.task import SUCCESS_DISTANCE, Trial
 
 pytestmark = pytest.mark.slow
 WATCHDOG_MS = 200.0
@@ -157,9 +157,9 @@ def test_a_synthetic_session_drives_the_stand_in_robot_to_the_goal_under_every_c
         x0, y0, yaw0 = live.standin.pose_at(start.t_ns)
         x1, y1, yaw1 = live.standin.pose_at(end.t_ns + 200_000_000)  # after its last zero twist, before the next trial starts
         dx, dy = trial.goal[0] - trial.start[0], trial.goal[1] - trial.start[1]
-        assert abs((x1 - x0) - dx) + abs((y1 - y0) - dy) <= 0.25, (end.condition, (x1 - x0, y1 - y0), (dx, dy))
+        assert abs((x1 - x0) - dx) + abs((y1 - y0) - dy) <= SUCCESS_DISTANCE, (end.condition, (x1 - x0, y1 - y0), (dx, dy))
         turn = math.atan2(math.sin(yaw1 - yaw0), math.cos(yaw1 - yaw0))
-        assert abs(turn - (trial.goal_orientation - trial.start_orientation)) <= 0.15
+        assert abs(turn - (trial.goal_orientation - trial.start_orientation)) <= 0.05
 
 
 def test_the_robot_gets_rmw_zenoh_twists_and_tokens(live: Live) -> None:
