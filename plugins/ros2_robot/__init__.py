@@ -83,9 +83,9 @@ class Ros2RobotConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_
     """Rotation speed of a full-speed motion command, rad/s."""
     gripper_time_s: Annotated[float, msgspec.Meta(gt=0.0, le=60.0)] = 1.0
     """arm6: seconds from open to closed."""
-    position_tolerance: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] = 0.02
+    position_tolerance: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] = 0.01
     """point_robot: a waypoint counts as reached within this distance per axis, m (the simulated robot's 0.1 is coarse for a real one)."""
-    orientation_tolerance: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] = 0.02
+    orientation_tolerance: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] = 0.01
     """point_robot: the goal heading counts as reached within this angle, rad."""
     publish_s: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] = 0.05
     """While moving, the command is sent again at least this often (under the robot's command timeout, e.g. MoveIt Servo's 0.1 s)."""

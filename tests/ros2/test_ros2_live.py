@@ -48,7 +48,7 @@ robot = "ros2"
 clock = "wall"
 repeat = true
 inter_trial_s = 0.5
-robot_config = { linear_speed = 4.0, angular_speed = 1.5 }
+robot_config = { linear_speed = 2.5, angular_speed = 1.0 }
 [services.simulator.schedule]
 conditions = ["none", "filter", "corrective"]
 trials_per_block = 1
