@@ -72,6 +72,10 @@ class Live:
     kill_ns: int = 0
     zero_after_kill: tuple[int, tuple[float, float, float], int | None] | None = None
     moving_at_kill: bool = False
+    stop_ns: int = 0
+    """When teleassist up was told to stop (SIGINT) in the middle of a motion."""
+    after_stop: list[tuple[int, tuple[float, float, float], int | None]] = field(default_factory=list)
+    """Every twist the robot got after that."""
     tokens: list[str] = field(default_factory=list)
     output: str = ""
 
@@ -116,9 +120,13 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
             )
             result.tokens = sorted(str(r.ok.key_expr) for r in ros.liveliness().get("@ros2_lv/0/**", timeout=2.0) if r.ok is not None)
             _kill_the_policy_while_moving(result, lines)
+            _wait_moving(result.standin, time.time_ns())
+            result.stop_ns = time.time_ns()
         finally:
             proc.send_signal(signal.SIGINT)
             out, _ = proc.communicate(timeout=60)
+            time.sleep(0.2)  # anything still in flight arrives
+            result.after_stop = standin.twists_after(result.stop_ns) if result.stop_ns else []
             standin.close()
         result.output = "".join(lines) + (out or "")
         assert proc.returncode == 0, result.output
@@ -129,19 +137,22 @@ def _moving(twist: tuple[int, tuple[float, float, float], int | None]) -> bool:
     return any(v != 0.0 for v in twist[1])
 
 
+def _wait_moving(standin: StandInBase, since: int) -> None:
+    """Until the robot is moving (its last twist, received within 20 ms, is not zero)."""
+    deadline = time.monotonic() + 90.0
+    while time.monotonic() < deadline:
+        twists = standin.twists_after(since)
+        if twists and _moving(twists[-1]) and time.time_ns() - twists[-1][0] < 20_000_000:
+            return
+        time.sleep(0.005)
+    raise AssertionError("the robot did not move again")
+
+
 def _kill_the_policy_while_moving(live: Live, lines: list[str]) -> None:
     """SIGKILL the policy in the middle of a motion; note when, and the first zero twist the robot got after it."""
     pids = [int(p) for p in re.findall(r"\[up\] policy \(policy\) started, pid (\d+)", "".join(lines))]
     assert pids, "".join(lines)
-    since = time.time_ns()
-    deadline = time.monotonic() + 90.0
-    while time.monotonic() < deadline:
-        twists = live.standin.twists_after(since)
-        if twists and _moving(twists[-1]) and time.time_ns() - twists[-1][0] < 20_000_000:
-            break
-        time.sleep(0.005)
-    else:
-        raise AssertionError("the robot never moved after the third trial")
+    _wait_moving(live.standin, time.time_ns())
     live.kill_ns = time.time_ns()
     os.kill(pids[-1], signal.SIGKILL)
     live.moving_at_kill = _moving(live.standin.twists_after(0)[-1])
@@ -192,3 +203,8 @@ def test_the_sessions_mcap_reads_back_with_mcap_and_rosbags_channel_for_channel(
     assert Counter({k: v for k, v in counts.items() if k.endswith("/joy")}) == Counter(
         {"/teleassist/sip_and_puff/joy": counts["/teleassist/sip_and_puff/joy"]}
     )
+
+
+def test_a_stopped_teleassist_sends_one_zero_twist_and_then_nothing(live: Live) -> None:
+    assert live.stop_ns and live.after_stop, "no twist after teleassist was stopped in the middle of a motion"
+    assert not _moving(live.after_stop[-1])  # the robot's last word from teleassist is a zero twist; then nothing (it has exited)
