@@ -225,3 +225,60 @@ def test_the_ros2_robot_runs_the_arm_task_with_twist_stamped() -> None:
     assert mapping.task.name == "arm6" and loaded.trial_type_of(config=cfg).__name__ == "ArmTrial"
     (trial,) = loaded.trials(n=1, seed=3, time_limit_s=60.0, config=cfg)
     assert loaded.decode_trial(trial.to_json(), config=cfg) == trial
+
+
+def pose_stamped(pose: tuple[float, float, float, float, float, float], stamp_ns: int = 0) -> bytes:
+    from teleassist.ros2 import quaternion_from_rpy
+
+    t = JAZZY.types
+    msg = t["geometry_msgs/msg/PoseStamped"](
+        header=t["std_msgs/msg/Header"](
+            stamp=t["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id="base"
+        ),
+        pose=t["geometry_msgs/msg/Pose"](
+            position=t["geometry_msgs/msg/Point"](*pose[:3]), orientation=t["geometry_msgs/msg/Quaternion"](*quaternion_from_rpy(*pose[3:]))
+        ),
+    )
+    return bytes(JAZZY.serialize_cdr(msg, "geometry_msgs/msg/PoseStamped"))
+
+
+def test_an_arm_on_moveit_servo_gets_the_mode_s_axis_as_a_twist_stamped_from_its_measured_pose() -> None:
+    loaded = SessionRobot.load(
+        "ros2",
+        {
+            "task": "arm6",
+            "command_type": "twist_stamped",
+            "command_topic": "/servo_node/delta_twist_cmds",
+            "state_topic": "/ee_pose",
+            "state_type": "pose_stamped",
+            "frame_id": "base",
+            "angular_speed": 0.4,
+        },
+    )
+    mapping = loaded.plugin.mapping(interface=SNP, config=loaded.config)
+    r = loaded.plugin.open(config=loaded.config, mapping=mapping, dt=0.01)
+    (trial,) = loaded.plugin.trials(n=1, seed=5, time_limit_s=60.0, config=loaded.config)
+    here = (0.4, 0.1, 0.3, 0.2, -0.1, 1.0)
+    r.receive(r.state_key, pose_stamped(here), t_ns=T0)
+    r.begin(trial)
+    t, event = T0, 0
+    while True:  # switch modes as a* says until a* is a motion
+        msg = r.message("t")
+        if msg.optimal_action not in mapping.task.mode_switches:
+            break
+        event += 1
+        t += 10 * MS
+        r.receive(r.state_key, pose_stamped(here), t_ns=t)
+        r.step(optimal_input(r, event), dt=0.01, t_ns=t)
+        r.step(RobotInput(phi=NO_INPUT, event_id=event, end=True), dt=0.01, t_ns=t + MS)
+    assert msg.robot == "ros2" and msg.optimal_known and (msg.x, msg.y, msg.z) == pytest.approx(trial.start[:3])
+    axis = mapping.task.modes.index(msg.mode)  # one degree per mode: the mode's index is the pose axis
+    t += 10 * MS
+    r.receive(r.state_key, pose_stamped(here), t_ns=t)
+    r.outbox()
+    r.step(optimal_input(r, event + 1), dt=0.01, t_ns=t)
+    (put,) = r.outbox()
+    twist = twist_of(put.payload, "geometry_msgs/msg/TwistStamped")
+    speed = 0.3 if axis < 3 else 0.4  # this robot's linear (its default) and angular speed
+    assert [i for i, v in enumerate(twist) if v != 0.0] == [axis] and abs(twist[axis]) == pytest.approx(speed)
+    assert JAZZY.deserialize_cdr(put.payload, "geometry_msgs/msg/TwistStamped").header.frame_id == "base"
