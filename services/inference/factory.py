@@ -11,11 +11,12 @@ from teleassist.model.intent.model import POOLED
 from teleassist.model.store import ModelStore, store_beside
 from teleassist.services.inference.config import InferenceConfig
 from teleassist.services.inference.core import InferenceCore
-from teleassist.services.interfaces import Served, served
+from teleassist.services.interfaces import Served, SessionRobot, served
 
 
-def build_inference(cfg: InferenceConfig, lake: Path) -> tuple[Served, InferenceCore]:
-    interface = served(cfg.interface, cfg.name)
+def build_inference(cfg: InferenceConfig, lake: Path, *, robot: SessionRobot | None = None) -> tuple[Served, InferenceCore]:
+    """``robot``: the session's robot, whose task the model maps onto (None: the point robot)."""
+    interface = served(cfg.interface, cfg.name, robot=robot)
     root = store_beside(lake, cfg.store)
     intent = load_intent(cfg, root, interface.plugin.spec.name) if "interface" in cfg.forms else None
     core = InferenceCore(cfg, mappings=interface.model_mappings, intent=intent)

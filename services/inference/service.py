@@ -41,6 +41,7 @@ from teleassist.schemas import (
 )
 from teleassist.services.inference.config import InferenceConfig
 from teleassist.services.inference.factory import build_inference
+from teleassist.services.interfaces import session_robot
 
 
 class Inference(Service[InferenceConfig]):
@@ -49,7 +50,9 @@ class Inference(Service[InferenceConfig]):
 
     def setup(self) -> None:
         cfg = self.config
-        interface, self.core = build_inference(cfg, self.context.lake)
+        interface, self.core = build_inference(
+            cfg, self.context.lake, robot=session_robot(self.context.deployment, cfg.name or cfg.interface)
+        )
         self.name = interface.instance
         if "interface" in cfg.forms:
             self.tick_s = cfg.raw_wait_s / 4  # a measured command that waits for its raw sample gives up within a quarter of the wait
