@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 
 import msgspec
+import numpy as np
 
 from teleassist.model.vocabulary import POINT_ROBOT, ControlMapping, InterfaceSpec, TaskSpec
 from teleassist.schemas import GenericSample, MeasuredAction, RawSample, RobotCommand
@@ -34,8 +35,8 @@ if TYPE_CHECKING:  # only for annotations: the modules import this one
     from teleassist.plugins._paradigms import MotionParadigm
     from teleassist.plugins.devices import DeviceBackend, DeviceState
 
-CONTRACT_VERSION = 1
-"""Bumped when an optional capability is added; a plugin may state the version it was written for."""
+CONTRACT_VERSION = 2
+"""Bumped when an optional capability is added (2: ``generative``); a plugin may state the version it was written for."""
 
 
 @runtime_checkable
@@ -64,6 +65,29 @@ class Discretiser(Protocol):
     def deadline(self) -> int | None: ...
 
     def reset(self, *, t_ns: int) -> list[MeasuredAction]: ...
+
+
+@runtime_checkable
+class GenerativeModel(Protocol):
+    """A person at the interface: the raw samples one attempt at an intended action produces.
+
+    The interface's input distortion p(φm | φi) made physical: the attempt is
+    what the person's body does when meaning ``intended`` (with the
+    impairment the model was built with), and the interface's own discretiser
+    decides what was measured. The synthetic participant drives an interface
+    through it, and the simulation study derives the interface's p(φm | φi)
+    from it by Monte Carlo (:func:`teleassist.synthetic.distortion.interface_distortion`).
+
+    ``attempt`` returns the samples in time order, stamped from ``t0_ns`` on
+    (``origin_ns`` and ``t_ns``), ending at neutral (released, centred, zero
+    band), so nothing is left in force. ``hold_s`` is how long a motion
+    command should be held once it starts (None: the model's own short
+    hold). Every random draw comes from ``rng``, so a seed repeats it. The
+    model may keep state between attempts (a head array's auto-toggle
+    window), as a person remembers what they just did.
+    """
+
+    def attempt(self, intended: str, *, t0_ns: int, hold_s: float | None, rng: np.random.Generator) -> list[RawSample]: ...
 
 
 @dataclass(frozen=True)
@@ -147,8 +171,9 @@ class InterfacePlugin:
         raise NotImplementedError
 
     def traits(self, *, config: msgspec.Struct) -> InterfaceTraits:
-        """Default: polarity from the spec's channels, no switches, nothing proportional."""
-        return InterfaceTraits.from_spec(self.spec)
+        """Default: polarity from the spec's channels, the actions the first task's default mapping switches modes with, nothing proportional."""
+        mapping = call_accepting(self.default_mapping, task=self.tasks[0], config=config)
+        return InterfaceTraits.from_spec(self.spec, switches=mapping_switches(mapping))
 
     def backends(self) -> Sequence[DeviceBackend]:
         """Device backends that can read this interface's hardware (default: none)."""
@@ -184,6 +209,20 @@ class InterfacePlugin:
     def examples(self, *, instance: str) -> Sequence[Example]:
         """Raw streams with the actions they must produce; the contract kit runs them (default: none)."""
         return ()
+
+    def generative(self, *, config: msgspec.Struct, instance: str, impairment: float) -> GenerativeModel | None:
+        """A person's raw signal for an intended action, at ``impairment`` in [0, 1] (0: clean, 1: as impaired as the model goes).
+
+        Without one (the default) the synthetic participant cannot drive the
+        interface and the simulation study cannot derive its p(φm | φi).
+        """
+        return None
+
+
+def mapping_switches(mapping: ControlMapping) -> frozenset[str]:
+    """The interface actions ``mapping`` switches modes with, in any mode (what ``traits().switches`` must list)."""
+    task = mapping.task
+    return frozenset(mapping.phi(mode, a) for mode in task.modes for a in task.mode_switches)
 
 
 def unknown_task(interface: str, task: TaskSpec, known: Sequence[TaskSpec]) -> Exception:
@@ -269,6 +308,27 @@ def sample_time(sample: RawSample) -> int:
 
 def _int_or_zero(value: object) -> int:
     return value if isinstance(value, int) and value > 0 else 0
+
+
+def attempt_action(actions: Sequence[MeasuredAction]) -> str:
+    """What one attempt measured: the command of its strongest measured sample, ties to the command held longest, then the first.
+
+    One attempt at an intended action (a :class:`GenerativeModel` attempt, a
+    calibration prompt's blow) is one step of the discrete task; the transient
+    commands on its way (a hard blow passes the soft band, a head array's toggle
+    tap precedes the reverse push) are not what it did. "" when nothing in
+    ``actions`` carries a command.
+    """
+    best: dict[str, tuple[float, int, int]] = {}  # command -> (strongest magnitude, ns held, first position)
+    for k, a in enumerate(actions):
+        if not a.action:
+            continue
+        held = max(0, actions[k + 1].origin_ns - a.origin_ns) if k + 1 < len(actions) else 0
+        magnitude, total, first = best.get(a.action, (-1.0, 0, k))
+        best[a.action] = (max(magnitude, a.magnitude), total + held, first)
+    if not best:
+        return ""
+    return max(best, key=lambda c: (round(best[c][0], 9), best[c][1], -best[c][2]))
 
 
 def command_of(action: MeasuredAction, *, outcome: str = "passed") -> RobotCommand:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import inspect
+import math
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -58,6 +59,7 @@ CONTRACT_METHODS: Mapping[str, frozenset[str]] = {
     "calibration": frozenset({"task", "config"}),
     "motion": frozenset({"config", "mapping"}),
     "examples": frozenset({"instance"}),
+    "generative": frozenset({"config", "instance", "impairment"}),
 }
 _NOUN = {
     "interface": "interface plugin",
@@ -362,7 +364,9 @@ class LoadedInterface:
     def traits(self, *, config: msgspec.Struct | None = None) -> InterfaceTraits:
         """The plugin's traits, with the polarity derived from the spec when the plugin leaves it empty."""
         fn = getattr(self.plugin, "traits", None)
-        traits = call_accepting(fn, config=self._cfg(config)) if callable(fn) else InterfaceTraits.from_spec(self.spec)
+        if not callable(fn):
+            fn = InterfacePlugin.traits.__get__(self._shim)
+        traits = call_accepting(fn, config=self._cfg(config))
         if isinstance(traits, InterfaceTraits) and not traits.polarity:
             return dataclasses.replace(traits, polarity=InterfaceTraits.polarity_of(self.spec))
         return traits
@@ -392,6 +396,17 @@ class LoadedInterface:
 
     def examples(self, *, instance: str | None = None) -> Sequence[Example]:
         return tuple(self._call("examples", instance=instance or self.name))
+
+    def generative(self, *, config: msgspec.Struct | None = None, instance: str | None = None, impairment: float = 0.0) -> Any:
+        """The plugin's generative model of a person at ``impairment`` in [0, 1], or None when it has none."""
+        if not (math.isfinite(impairment) and 0.0 <= impairment <= 1.0):
+            raise ValueError(f"impairment must be in [0, 1] (got {impairment!r})")
+        return self._call("generative", config=self._cfg(config), instance=instance or self.name, impairment=float(impairment))
+
+    @property
+    def drivable(self) -> bool:
+        """Whether the plugin has a generative model, so the synthetic participant can drive it."""
+        return self.generative() is not None
 
 
 class _Shim(InterfacePlugin):

@@ -15,6 +15,7 @@ from pathlib import Path
 from string import Template
 
 from teleassist.errors import UsageError
+from teleassist.plugins._registry import installed
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]{0,39}$")
 
@@ -53,6 +54,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import msgspec
+import numpy as np
 
 from teleassist.plugins import (
     POINT_ROBOT,
@@ -151,6 +153,32 @@ class ${cls}Keyboard:
         return []
 
 
+class ${cls}Person:
+    """A person pressing the switches: what the synthetic participant and the simulation study drive the interface with.
+
+    An attempt presses the intended switch for ``hold_s`` (else 0.1-0.3 s) and releases it; like the
+    switch box, it sends a sample only when something changes. The impairment η scales the errors:
+    the neighbouring switch instead with probability 0.3 η, a press too light to close the switch
+    with probability 0.1 η.
+    """
+
+    def __init__(self, *, instance: str, impairment: float) -> None:
+        self.instance, self.eta = instance, impairment
+
+    def attempt(self, intended: str, *, t0_ns: int, hold_s: float | None, rng: np.random.Generator) -> list[GenericSample]:
+        switch = SPEC.index(intended)
+        if rng.random() < 0.3 * self.eta:
+            switch = min(3, max(0, switch + (1 if rng.random() < 0.5 else -1)))
+        closes = rng.random() >= 0.1 * self.eta
+        hold = float(rng.uniform(0.1, 0.3)) if hold_s is None else hold_s
+        pressed = [int(closes and i == switch) for i in range(4)]
+        times = (t0_ns, t0_ns + 10_000_000, t0_ns + 10_000_000 + round(hold * 1e9))
+        return [
+            GenericSample(interface=self.instance, device="synthetic", buttons=b, t_ns=t, origin_ns=t)
+            for t, b in zip(times, ([0, 0, 0, 0], pressed, [0, 0, 0, 0]))
+        ]
+
+
 class $cls(InterfacePlugin):
     name = "$name"
     spec = SPEC
@@ -179,6 +207,9 @@ class $cls(InterfacePlugin):
 
     def calibration(self, *, task: TaskSpec) -> CalibrationRecipe:
         return standard_recipe(self.default_mapping(task=task))
+
+    def generative(self, *, instance: str, impairment: float) -> ${cls}Person:
+        return ${cls}Person(instance=instance, impairment=impairment)
 
     def examples(self, *, instance: str) -> Sequence[Example]:
         def s(ms: int, *buttons: int) -> GenericSample:
@@ -224,8 +255,10 @@ teleassist plugins check $name     # runs the contract kit
 pytest
 ```
 
-Edit `src/$module/__init__.py`: Φ (`SPEC`), the default mapping, the discretiser and the
-keyboard emulation. The contract is documented in teleassist's `plugins/README.md`.
+Edit `src/$module/__init__.py`: Φ (`SPEC`), the default mapping, the discretiser, the
+keyboard emulation and the generative model of a person pressing the switches (what
+`teleassist up --interface $name` drives it with). The contract is documented in
+teleassist's `plugins/README.md`.
 """)
 
 
@@ -233,6 +266,12 @@ def scaffold(name: str, directory: Path, *, force: bool = False) -> list[Path]:
     """Write the package ``teleassist-<name>`` into ``directory``; returns the files written."""
     if not _NAME.match(name) or keyword.iskeyword(name):
         raise UsageError(f"invalid interface name {name!r}: use 1-40 characters a-z, 0-9 and _, starting with a letter")
+    taken = [p for p in installed("interface") if p.name == name]
+    if taken:
+        raise UsageError(
+            f"an interface plugin {name!r} is already installed ({taken[0].package} {taken[0].version}, {taken[0].value}); "
+            "two plugins cannot share a name: choose another"
+        )
     root = directory / f"teleassist-{name.replace('_', '-')}"
     if root.exists() and any(root.iterdir()) and not force:
         raise UsageError(f"{root} already exists and is not empty; pass --force to overwrite")

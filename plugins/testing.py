@@ -39,7 +39,19 @@ C11 device      A reading from a lost device becomes a raw sample that leaves no
 C12 resume      After garbage, a reset, or a lost device (its ``from_device`` reading, then ``reset``) in the
                 middle of a blow or press, the rest of that same blow or press carries no command: nothing
                 resumes until the interface has been back at neutral (release, zero band, centre); after
-                neutral, commands come back.
+                neutral, commands come back. A device that repeats its held state after the reset (an
+                event-driven device reports its state again when it comes back) gets no command either.
+C13 traits      For every task, the actions the default mapping switches modes with are ``traits().switches``,
+                and none of those moves the robot in any mode.
+C14 generative  (if any) for every action of Φ, clean attempts (impairment 0) of the generative model are
+                measured as that action by the plugin's own discretiser; at every impairment the attempts are
+                valid raw samples in time order from their start, leave nothing in force once they and the
+                timers after them are done, a motion attempt lasts its hold, and a seed repeats them byte for byte.
+
+Every stream is run to the end of its timers: after its last sample the kit delivers the discretiser's
+ticks for another :data:`SETTLE_S` seconds, so a command a timer releases after the device fell silent
+(a stuck pedal) is seen. The generative model's attempts (impairment 0.5) are input streams of C4-C7,
+C10-C12 like the examples and the keyboard's.
 """
 
 from __future__ import annotations
@@ -51,12 +63,13 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import msgspec
+import numpy as np
 
 from teleassist.errors import ConfigError, PluginError
-from teleassist.plugins._contract import Example, command_of, sample_time
+from teleassist.plugins._contract import Example, attempt_action, command_of, mapping_switches, sample_time
 from teleassist.plugins._keyboard import KeyEvent
 from teleassist.plugins._paradigms import DEFAULT_MAX_SILENCE_S
-from teleassist.plugins._player import play
+from teleassist.plugins._player import fire_due, play
 from teleassist.plugins._registry import LoadedInterface, load_interface, validate_interface
 from teleassist.plugins.devices import DeviceState
 from teleassist.schemas import STREAM_TYPES, CalibrationPrompt, MeasuredAction, RobotCommand, Stream, decoder, encode
@@ -69,6 +82,7 @@ __all__ = [
     "assert_conforms",
     "check_interface",
     "corruptions",
+    "generative_streams",
     "keyboard_streams",
 ]
 
@@ -76,6 +90,15 @@ INSTANCE = "contract"
 _BAD_FLOATS = (math.nan, math.inf, -math.inf, 2.0, -3.0, 1e300)
 _POSITIONS = 24
 """Stream positions at which garbage and reset are tried (spread evenly, first and last included)."""
+SETTLE_S = 10.0
+"""How long after a stream's last sample its timers are still delivered, seconds (every window a plugin may configure is shorter)."""
+IMPAIRMENT = 0.5
+"""The generative model's impairment in the streams the other rules run on."""
+_REPEATS = 5
+"""How often C12 repeats the held state after a reset."""
+_CLEAN_ATTEMPTS = 6
+"""C14: clean attempts per action, in a row."""
+_NS = 1_000_000_000
 
 
 class ContractViolation(AssertionError):
@@ -139,8 +162,38 @@ def corruptions(sample: Any) -> Iterator[tuple[str, Any]]:
     yield "None", None
 
 
+def _attempts(
+    plugin: LoadedInterface, intended: str, *, impairment: float, count: int, seed: int, hold_s: float | None = None
+) -> list[list[Any]]:
+    """``count`` attempts at ``intended`` in a row, one second apart after each other's end, from a fresh generative model."""
+    person = plugin.generative(instance=INSTANCE, impairment=impairment)
+    rng = np.random.default_rng(seed)
+    out, t = [], _NS
+    for _ in range(count):
+        samples = list(person.attempt(intended, t0_ns=t, hold_s=hold_s, rng=rng))
+        out.append(samples)
+        t = max([t, *(sample_time(x) for x in samples)]) + _NS
+    return out
+
+
+def generative_streams(plugin: LoadedInterface, *, impairment: float = IMPAIRMENT) -> list[Example]:
+    """For each action of Φ: two attempts in a row by the plugin's generative model at ``impairment`` (none without one)."""
+    if plugin.generative(instance=INSTANCE) is None:
+        return []
+    return [
+        Example(f"attempts at {phi!r}", [x for a in _attempts(plugin, phi, impairment=impairment, count=2, seed=i) for x in a], ())
+        for i, phi in enumerate(plugin.spec.actions)
+    ]
+
+
 def _streams(plugin: LoadedInterface) -> list[Example]:
-    return [*plugin.examples(instance=INSTANCE), *keyboard_streams(plugin)]
+    return [*plugin.examples(instance=INSTANCE), *keyboard_streams(plugin), *generative_streams(plugin)]
+
+
+def _settle(disc: Any, samples: Sequence[Any]) -> list[MeasuredAction]:
+    """The ticks a live adapter delivers for :data:`SETTLE_S` after the last of ``samples``."""
+    last = max((sample_time(x) for x in samples if x is not None), default=0)
+    return fire_due(disc, last + round(SETTLE_S * _NS)) if last else []
 
 
 def _positions(n: int) -> list[int]:
@@ -170,11 +223,12 @@ def _disc(plugin: LoadedInterface, ex: Example) -> Any:
 
 
 def _run(plugin: LoadedInterface, ex: Example) -> list[MeasuredAction]:
+    """The stream through a fresh discretiser, its extra ticks, then its timers to the end (:func:`_settle`)."""
     disc = _disc(plugin, ex)
     out = [a for p in play(ex.samples, disc) for a in p.actions]
     for t in ex.ticks_ns:
         out += disc.tick(t_ns=t)
-    return out
+    return out + _settle(disc, ex.samples)
 
 
 def _check_outputs(plugin: LoadedInterface, name: str, actions: Any) -> None:
@@ -387,7 +441,8 @@ def rule_device(plugin: LoadedInterface) -> None:
         raise ContractViolation(f"from_device returned {type(lost).__name__}, not the plugin's raw_type {plugin.raw_type.__name__}")
     for ex in _streams(plugin):
         disc = _disc(plugin, ex)
-        actions = [a for s in ex.samples for a in disc.step(s)] + disc.step(lost)
+        actions = [a for p in play(ex.samples, disc) for a in p.actions] + disc.step(lost)
+        actions += _settle(disc, ex.samples)
         if _in_force(actions):
             raise ContractViolation(f"{ex.name}: after a lost-device reading, {_in_force(actions)!r} is still in force")
     names = [b.name for b in plugin.backends()]
@@ -411,8 +466,9 @@ def _open_event(outputs: Sequence[Sequence[MeasuredAction]]) -> int | None:
     return max(still) if still else None
 
 
-def _faults(plugin: LoadedInterface, ex: Example, i: int) -> Iterator[tuple[str, Callable[[Any], list[MeasuredAction]]]]:
-    """The faults C12 tries before sample ``i``: the first garbage variant of the sample, None, a reset, and a lost device.
+def _faults(plugin: LoadedInterface, ex: Example, i: int, held: bool) -> Iterator[tuple[str, Callable[[Any], list[MeasuredAction]]]]:
+    """The faults C12 tries before sample ``i``: the first garbage variant of the sample, None, a reset, a lost device, and
+    (when sample ``i - 1`` was ``held``: it carried a command) a reset followed by the device repeating that held state.
 
     A lost device is what the host does when a backend reports one: step the
     plugin's reading of the loss (``from_device`` of a disconnected state), then ``reset``.
@@ -426,6 +482,20 @@ def _faults(plugin: LoadedInterface, ex: Example, i: int) -> Iterator[tuple[str,
     yield "reset", lambda disc: disc.reset(t_ns=t)
     lost = plugin.from_device(DeviceState(device="lost", t_ns=t, connected=False), instance=INSTANCE, config=ex.config)
     yield "a lost device", lambda disc: disc.step(lost) + disc.reset(t_ns=t)
+    if i and held:
+        state = ex.samples[i - 1]
+        yield (
+            "a reset, then the device repeating its held state",
+            lambda disc: disc.reset(t_ns=t) + [a for k in range(1, _REPEATS + 1) for a in disc.step(_restamped(state, t + k * 1_000_000))],
+        )
+
+
+def _restamped(sample: Any, t_ns: int) -> Any:
+    """A copy of ``sample`` sent again at ``t_ns``."""
+    if not isinstance(sample, msgspec.Struct):
+        return sample
+    fields = {f: t_ns for f in ("origin_ns", "t_ns") if f in sample.__struct_fields__}
+    return msgspec.structs.replace(sample, **fields)
 
 
 def rule_resume(plugin: LoadedInterface) -> None:
@@ -438,10 +508,14 @@ def rule_resume(plugin: LoadedInterface) -> None:
             if event is None:
                 continue
             k = next((j for j in range(i, n) if any(a.end and a.event_id == event for a in clean[j])), n - 1)
-            later = any(a.action for out in clean[k + 1 :] for a in out)
-            for what, fault in _faults(plugin, ex, i):
+            neutral = next((j for j in range(k, n) if _open_event(clean[: j + 1]) is None), n - 1)  # nothing open: back at neutral
+            later = any(a.action for out in clean[neutral + 1 :] for a in out)
+            held = any(a.action for a in clean[i - 1]) if i else False
+            for what, fault in _faults(plugin, ex, i, held):
                 _, disc = next(_prefixes(plugin, ex, [i]))
-                fault(disc)
+                during = [a.action for a in fault(disc) if a.action]
+                if during:
+                    raise ContractViolation(f"{ex.name}: {what} before sample {i}, in the middle of event {event}, produced {during}")
                 for j in range(i, n):
                     out = disc.step(ex.samples[j])
                     if j <= k and any(a.action for a in out):
@@ -454,6 +528,62 @@ def rule_resume(plugin: LoadedInterface) -> None:
                 else:
                     if later:
                         raise ContractViolation(f"{ex.name}: after {what} before sample {i}, no command ever came back, even after neutral")
+
+
+def rule_traits(plugin: LoadedInterface) -> None:
+    switches = plugin.traits().switches
+    for task in plugin.tasks:
+        mapping = plugin.default_mapping(task=task)
+        switching = mapping_switches(mapping)
+        moving = {mapping.phi(mode, a) for mode in task.modes for a in task.actions if a not in task.mode_switches}
+        missing, both = sorted(switching - switches), sorted(switches & moving)
+        if missing:
+            raise ContractViolation(
+                f"task {task.name}: the default mapping switches mode with {', '.join(missing)}, which traits().switches does not list"
+            )
+        if both:
+            raise ContractViolation(f"task {task.name}: traits().switches lists {', '.join(both)}, which the default mapping moves with")
+
+
+def rule_generative(plugin: LoadedInterface) -> None:
+    if plugin.generative(instance=INSTANCE) is None:
+        return
+    raw = decoder(Stream.RAW)
+    motion = [phi for phi in plugin.spec.actions if phi not in plugin.traits().switches]
+    for impairment in (0.0, IMPAIRMENT, 1.0):
+        for i, phi in enumerate(plugin.spec.actions):
+            attempts = _attempts(plugin, phi, impairment=impairment, count=_CLEAN_ATTEMPTS, seed=i)
+            again = _attempts(plugin, phi, impairment=impairment, count=_CLEAN_ATTEMPTS, seed=i)
+            if [[encode(x) for x in a] for a in attempts] != [[encode(x) for x in a] for a in again]:
+                raise ContractViolation(f"attempts at {phi!r} (impairment {impairment}): the same seed gave other samples")
+            disc = plugin.discretiser(instance=INSTANCE)
+            t0 = _NS
+            for k, samples in enumerate(attempts):
+                where = f"attempt {k + 1} at {phi!r} (impairment {impairment})"
+                if not samples:
+                    raise ContractViolation(f"{where}: no samples")
+                last = t0
+                for n, x in enumerate(samples):
+                    if type(x) is not plugin.raw_type:
+                        raise ContractViolation(f"{where}, sample {n}: {type(x).__name__} is not the raw_type {plugin.raw_type.__name__}")
+                    try:
+                        raw.decode(encode(x))
+                    except msgspec.ValidationError as exc:
+                        raise ContractViolation(f"{where}, sample {n} is not a valid raw message: {exc}") from None
+                    if sample_time(x) < last:
+                        raise ContractViolation(f"{where}, sample {n}: its time goes back before {last} (the attempt starts at {t0})")
+                    last = sample_time(x)
+                actions = [a for p in play(samples, disc) for a in p.actions] + _settle(disc, samples)
+                _check_outputs(plugin, where, actions)
+                if _in_force(actions):
+                    raise ContractViolation(f"{where}: {_in_force(actions)!r} is still in force after the attempt and its timers")
+                if impairment == 0.0 and attempt_action(actions) != phi:
+                    raise ContractViolation(f"{where}: the discretiser measured {attempt_action(actions) or 'no command'!r}")
+                t0 = last + _NS
+        for phi in motion:
+            [samples] = _attempts(plugin, phi, impairment=impairment, count=1, seed=99, hold_s=1.5)
+            if sample_time(samples[-1]) - _NS < 1.5 * _NS:
+                raise ContractViolation(f"an attempt at {phi!r} held for 1.5 s ended after {(sample_time(samples[-1]) - _NS) / _NS:.2f} s")
 
 
 RULES: tuple[tuple[str, str, Callable[[LoadedInterface], None]], ...] = (
@@ -469,6 +599,8 @@ RULES: tuple[tuple[str, str, Callable[[LoadedInterface], None]], ...] = (
     ("C10", "motion", rule_motion),
     ("C11", "device", rule_device),
     ("C12", "resume", rule_resume),
+    ("C13", "traits", rule_traits),
+    ("C14", "generative", rule_generative),
 )
 
 

@@ -28,10 +28,20 @@ from teleassist.plugins import (
 )
 from teleassist.plugins.head_array.config import HeadArrayConfig
 from teleassist.plugins.head_array.discretiser import HeadArrayDiscretiser
+from teleassist.plugins.head_array.generative import HeadArrayPerson
 from teleassist.plugins.head_array.keyboard import HeadArrayKeyboard
 from teleassist.schemas import HeadArraySample
 
-__all__ = ["HEAD_ARRAY", "INTERFACE", "HeadArray", "HeadArrayConfig", "HeadArrayDiscretiser", "HeadArrayKeyboard", "proximity"]
+__all__ = [
+    "HEAD_ARRAY",
+    "INTERFACE",
+    "HeadArray",
+    "HeadArrayConfig",
+    "HeadArrayDiscretiser",
+    "HeadArrayKeyboard",
+    "HeadArrayPerson",
+    "proximity",
+]
 
 HEAD_ARRAY = InterfaceSpec(
     "head_array",
@@ -102,6 +112,9 @@ class HeadArray(InterfacePlugin):
             hi=1.0,
             max_silence_s=config.max_silence_s,
         )
+
+    def generative(self, *, config: HeadArrayConfig, instance: str, impairment: float) -> HeadArrayPerson:
+        return HeadArrayPerson(config, instance=instance, impairment=impairment)
 
     def examples(self, *, instance: str) -> Sequence[Example]:
         def s(ms: int, back: float = 0.0, left: float = 0.0, right: float = 0.0, switch: bool = False, ok: bool = True) -> HeadArraySample:

@@ -109,13 +109,22 @@ class HeadArrayDiscretiser:
         self._back_released_ns = self._back_pressed_ns = None
 
     def _direction_on_press(self, t: int) -> None:
+        self.reversed = self._reversed_at(t)
+        self._back_pressed_ns = t
+
+    def _reversed_at(self, t: int) -> bool:
         c = self.config
         if c.reverse == "auto_toggle":
             recent = self._back_released_ns is not None and t - self._back_released_ns <= c.toggle_s * _NS
-            self.reversed = (not self.reversed) if recent else False
-        else:
-            self.reversed = self._back_pressed_ns is not None and t - self._back_pressed_ns <= c.double_click_s * _NS and not self.reversed
-        self._back_pressed_ns = t
+            return (not self.reversed) if recent else False
+        return self._back_pressed_ns is not None and t - self._back_pressed_ns <= c.double_click_s * _NS and not self.reversed
+
+    def back_direction(self, t_ns: int) -> str:
+        """What a back-pad push starting at ``t_ns`` would drive ("Forward" or "Reverse"), without changing anything.
+
+        A person who knows their head array plans with it (the generative model does).
+        """
+        return "Reverse" if self._reversed_at(t_ns) else "Forward"
 
     def _magnitude(self, value: float) -> float:
         c = self.config

@@ -28,6 +28,7 @@ from teleassist.plugins import (
 )
 from teleassist.plugins.joystick.config import JoystickConfig
 from teleassist.plugins.joystick.discretiser import JoystickDiscretiser, deadzone, direction
+from teleassist.plugins.joystick.generative import JoystickPerson
 from teleassist.plugins.joystick.keyboard import JoystickKeyboard
 from teleassist.schemas import JoystickSample
 
@@ -39,6 +40,7 @@ __all__ = [
     "JoystickConfig",
     "JoystickDiscretiser",
     "JoystickKeyboard",
+    "JoystickPerson",
     "deadzone",
     "direction",
 ]
@@ -141,6 +143,9 @@ class Joystick(InterfacePlugin):
             latch_s=config.latch_s,
             max_silence_s=config.max_silence_s,
         )
+
+    def generative(self, *, config: JoystickConfig, instance: str, impairment: float) -> JoystickPerson:
+        return JoystickPerson(config, instance=instance, impairment=impairment)
 
     def examples(self, *, instance: str) -> Sequence[Example]:
         def s(ms: int, x: float, y: float, b1: int = 0, b2: int = 0) -> JoystickSample:

@@ -25,10 +25,11 @@ from teleassist.plugins import (
 )
 from teleassist.plugins.sip_and_puff.config import SipPuffConfig, Thresholds
 from teleassist.plugins.sip_and_puff.discretiser import SipPuffDiscretiser, band
+from teleassist.plugins.sip_and_puff.generative import SipPuffPerson
 from teleassist.plugins.sip_and_puff.keyboard import SipPuffKeyboard
 from teleassist.schemas import SipPuffSample
 
-__all__ = ["INTERFACE", "SipAndPuff", "SipPuffConfig", "SipPuffDiscretiser", "SipPuffKeyboard", "Thresholds", "band"]
+__all__ = ["INTERFACE", "SipAndPuff", "SipPuffConfig", "SipPuffDiscretiser", "SipPuffKeyboard", "SipPuffPerson", "Thresholds", "band"]
 
 _PHASE1_PICTURES = {
     ("x", "move_p"): "right",
@@ -111,6 +112,9 @@ class SipAndPuff(InterfacePlugin):
 
     def examples(self, *, instance: str) -> Sequence[Example]:
         return sip_puff_examples(instance)
+
+    def generative(self, *, config: SipPuffConfig, instance: str, impairment: float) -> SipPuffPerson:
+        return SipPuffPerson(config, SIP_AND_PUFF, instance=instance, impairment=impairment)
 
 
 def _blow(instance: str, levels: list[float], *, t0_ms: int = 0, dt_ms: int = 4) -> list[SipPuffSample]:

@@ -21,21 +21,24 @@ class SyntheticUserConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unkn
     participant: str = "synthetic"
     """Participant id under which the user's own model is stored and announced."""
     noise: Literal["paper", "argallab-2020"] = "paper"
-    """Noise definition of the user's model (teleassist.model.noise)."""
+    """Noise definition of the user's internal model p(φi|a) (teleassist.model.noise), and of p(φm|φi) with ``distortion = "noise"``."""
+    distortion: Literal["interface", "noise"] = "interface"
+    """interface: the interface's own distortion, its generative model impaired by ``eta_um`` (the user's stored p(φm|φi) is
+    measured from it by Monte Carlo through the real discretiser); noise: φm ~ p(φm|φi) of the noise definition, attempted cleanly."""
     eta_ui: Probability = 0.1
     """Noise level of p(φi|a), the internal model."""
     eta_um: Probability = 0.2
-    """Noise level of p(φm|φi), the input distortion."""
+    """Input distortion: the impairment of the generative model (distortion = interface), else the noise level of p(φm|φi)."""
+    attempts: Annotated[int, msgspec.Meta(ge=10, le=100_000)] = 400
+    """distortion = interface: Monte Carlo attempts per interface action behind the user's stored p(φm|φi)."""
     seed: int = 7
     """Seeds the model and every draw of the user's behaviour."""
     temperature: Annotated[float, msgspec.Meta(ge=0.0, le=100.0)] = 0.0
     """0: the user always intends a*; > 0: a ~ softmax(-cost / temperature) over the state's action costs."""
     pause_s: Range = (0.2, 0.5)
-    """Reaction pause after each blow (and after a trial starts), seconds."""
+    """Reaction pause after each attempt (and after a trial starts), seconds."""
     overshoot_s: Range = (0.05, 0.25)
-    """A motion blow is held this much longer than the robot needs to reach the next waypoint, seconds."""
-    tap_s: Range = (0.1, 0.3)
-    """Hold of a key press for interfaces driven through their keyboard emulation, seconds."""
+    """A motion attempt is held this much longer than the robot needs to reach the next waypoint, seconds."""
     store: str = ""
     """Model store folder; "" = $TELEASSIST_MODEL_STORE, else .teleassist/models beside the lake."""
 

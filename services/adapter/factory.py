@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import msgspec
+import numpy as np
+
 from teleassist.model.noise import synthetic_model
 from teleassist.model.store import ModelStore, store_beside
 from teleassist.model.user_model import UserModel
@@ -17,6 +20,7 @@ from teleassist.services.adapter.core import AdapterCore
 from teleassist.services.adapter.synthetic import SyntheticUserSource
 from teleassist.services.interfaces import Served, served
 from teleassist.synthetic import SyntheticUser
+from teleassist.synthetic.distortion import interface_distortion
 
 
 def build_adapter(cfg: AdapterConfig) -> tuple[Served, AdapterCore]:
@@ -26,8 +30,18 @@ def build_adapter(cfg: AdapterConfig) -> tuple[Served, AdapterCore]:
 
 
 def synthetic_user_model(cfg: SyntheticUserConfig, interface: Served) -> UserModel:
-    """The synthetic participant's own model: the paper's synthetic noise at the configured levels, seeded."""
-    return synthetic_model(cfg.noise, cfg.eta_ui, cfg.eta_um, seed=cfg.seed, participant=cfg.participant, mapping=interface.mapping)
+    """The synthetic participant's own model, seeded: p(φi|a) of the noise definition at ``eta_ui``, and p(φm|φi) either of the
+    noise definition at ``eta_um`` or (``distortion = "interface"``) the interface's own, measured by Monte Carlo from its generative
+    model impaired by ``eta_um`` through its real discretiser (what a perfect calibration of that person would find)."""
+    model = synthetic_model(cfg.noise, cfg.eta_ui, cfg.eta_um, seed=cfg.seed, participant=cfg.participant, mapping=interface.mapping)
+    if cfg.distortion == "noise":
+        return model
+    measured = interface_distortion(
+        interface.plugin, config=interface.config, impairment=cfg.eta_um, attempts=cfg.attempts, seed=np.random.SeedSequence([cfg.seed, 2])
+    )
+    options = {**model.metadata.options, "distortion": "interface", "attempts": str(cfg.attempts)}
+    meta = msgspec.structs.replace(model.metadata, method=f"{model.metadata.method}+interface:{interface.plugin.name}", options=options)
+    return UserModel(cfg.participant, interface.mapping, model.p_ui_given_a, measured.matrix(), meta)
 
 
 def store_user_model(model: UserModel, store: Path) -> tuple[UserModel, UserModelAnnouncement]:

@@ -1,19 +1,21 @@
 """The synthetic user as an input source: a simulated person at the interface, closed loop on the robot state.
 
 Like a person, the user looks at the robot (each :class:`~teleassist.schemas.RobotState`),
-and when not blowing and done reacting, intends an action a (a* from the
-state, or a softmax over its action costs), picks the interface action
-φi ~ p(φi|a, mode) of their internal model, and their body produces
-φm ~ p(φm|φi). What reaches the adapter is not φm but the raw samples of it:
+and when not busy and done reacting, intends an action a (a* from the
+state, or a softmax over its action costs) and picks the interface action
+φi ~ p(φi|a, mode) of their internal model. Their body then makes the
+attempt: the interface plugin's generative model (the contract's
+``generative`` hook: pressure traces for a sip-and-puff, stick deflections
+for a joystick, pad contacts for a head array) turns φi into the raw
+samples a device would send, and the adapter's real discretiser measures
+φm from them. With ``distortion = "interface"`` (the default) the distortion
+is the interface's own, at impairment ``eta_um``; with ``"noise"`` the user
+draws φm ~ p(φm|φi) of the noise definition and attempts it cleanly (the
+paper's synthetic user). A motion attempt is held until the robot should
+have reached the next waypoint (``time_to_next_s`` in the state), plus an
+overshoot.
 
-- a sip-and-puff gets the pressure trace of one blow
-  (:func:`teleassist.synthetic.blow_trace`, shaped like the study's device
-  recordings); a motion blow is held until the robot should have reached the
-  next waypoint (``time_to_next_s`` in the state), plus an overshoot;
-- any other interface is driven through its keyboard emulation: the key
-  bound to φm is pressed and released.
-
-After each blow the user pauses for a reaction time. Every draw comes from
+After each attempt the user pauses for a reaction time. Every draw comes from
 one seeded generator in a fixed order, so the same states give the same
 samples: the lock-step pipeline is deterministic given the seed.
 """
@@ -21,88 +23,35 @@ samples: the lock-step pipeline is deterministic given the seed.
 from __future__ import annotations
 
 from collections import deque
-from typing import Protocol
 
 import numpy as np
 
 from teleassist.errors import ConfigError
-from teleassist.plugins import KeyEvent, LoadedInterface, RawSample, SipPuffSample
+from teleassist.plugins import GenerativeModel, LoadedInterface, RawSample
 from teleassist.schemas import RobotState
 from teleassist.services.adapter.config import SyntheticUserConfig
-from teleassist.synthetic import SyntheticUser, blow_trace
-from teleassist.synthetic.pressure import BLOWS
+from teleassist.synthetic import SyntheticUser
 from teleassist.synthetic.user import cumulative
 
 _NS = 1_000_000_000
-MAX_KEY_TAIL_S = 2.0
-"""How long a keyboard emulation may keep sending after its key is released (a ramp down)."""
 
 
-class RawSynth(Protocol):
-    """Turns one measured interface action into the raw samples a device would send for it."""
-
-    def blow(self, phi: str, *, t0_ns: int, hold_s: float | None, rng: np.random.Generator) -> list[RawSample]: ...
-
-
-class PressureSynth:
-    """Sip-and-puff blows with the study's device timing and quantisation."""
-
-    def __init__(self, plugin: LoadedInterface, instance: str) -> None:
-        self.spec, self.instance = plugin.spec, instance
-
-    def blow(self, phi: str, *, t0_ns: int, hold_s: float | None, rng: np.random.Generator) -> list[RawSample]:
-        trace = blow_trace(phi, rng, hold_s=hold_s, interface=self.spec)
-        return list(trace.samples(self.instance, t0_ns=t0_ns, device="synthetic"))
-
-
-class KeyboardSynth:
-    """Any interface with a keyboard emulation: press the key bound to φm, hold it, release it."""
-
-    def __init__(self, plugin: LoadedInterface, config: object, instance: str, tap_s: tuple[float, float]) -> None:
-        self.keyboard = plugin.keyboard(config=config, instance=instance)  # type: ignore[arg-type]
-        if self.keyboard is None:
-            raise ConfigError(f"interface {plugin.name!r} has no keyboard emulation, so the synthetic user cannot drive it")
-        self.key = {what: key for key, what in self.keyboard.bindings.items()}
-        missing = [phi for phi in plugin.spec.actions if phi not in self.key]
-        if missing:
-            raise ConfigError(
-                f"interface {plugin.name!r}: its keyboard emulation binds no key to {', '.join(missing)}, so the synthetic user cannot issue them"
-            )
-        self.period_ns = max(1, round(_NS / self.keyboard.rate_hz))
-        self.tap_s = tap_s
-
-    def blow(self, phi: str, *, t0_ns: int, hold_s: float | None, rng: np.random.Generator) -> list[RawSample]:
-        hold = float(rng.uniform(*self.tap_s)) if hold_s is None else hold_s
-        kb, key = self.keyboard, self.key[phi]
-        out = list(kb.handle(KeyEvent(key=key, down=True, t_ns=t0_ns)))
-        up_ns = t0_ns + round(hold * _NS)
-        t = t0_ns + self.period_ns
-        while t < up_ns:
-            out += kb.tick(t_ns=t)
-            t += self.period_ns
-        out += kb.handle(KeyEvent(key=key, down=False, t_ns=up_ns))
-        t = up_ns + self.period_ns
-        while t < up_ns + MAX_KEY_TAIL_S * _NS:
-            tail = kb.tick(t_ns=t)
-            if not tail:
-                break
-            out += tail
-            t += self.period_ns
-        return out
-
-
-def raw_synth(plugin: LoadedInterface, config: object, instance: str, *, tap_s: tuple[float, float] = (0.1, 0.3)) -> RawSynth:
-    """Realistic pressure traces for a sip-and-puff, the keyboard emulation for anything else."""
-    if plugin.raw_type is SipPuffSample and set(plugin.spec.actions) <= set(BLOWS):
-        return PressureSynth(plugin, instance)
-    return KeyboardSynth(plugin, config, instance, tap_s)
+def person(plugin: LoadedInterface, config: object, instance: str, cfg: SyntheticUserConfig) -> GenerativeModel:
+    """The plugin's generative model of this participant: impaired by ``eta_um``, or clean when the noise definition distorts."""
+    impairment = cfg.eta_um if cfg.distortion == "interface" else 0.0
+    model = plugin.generative(config=config, instance=instance, impairment=impairment)  # type: ignore[arg-type]
+    if model is None:
+        raise ConfigError(
+            f"interface {plugin.name!r} has no generative model (the contract's generative hook), so the synthetic participant cannot drive it"
+        )
+    return model  # type: ignore[no-any-return]
 
 
 class SyntheticUserSource:
     """One simulated participant producing raw samples in answer to robot states."""
 
-    def __init__(self, user: SyntheticUser, synth: RawSynth, config: SyntheticUserConfig, *, rng: np.random.Generator) -> None:
-        self.user, self.synth, self.config, self.rng = user, synth, config, rng
+    def __init__(self, user: SyntheticUser, body: GenerativeModel, config: SyntheticUserConfig, *, rng: np.random.Generator) -> None:
+        self.user, self.body, self.config, self.rng = user, body, config, rng
         self.mapping = user.mapping
         self._ui = cumulative(user.p_ui_given_a)
         self._um = cumulative(user.p_um_given_ui)
@@ -111,17 +60,16 @@ class SyntheticUserSource:
         self._ready_ns = 0
         self._busy_ns = 0
         self.blows = 0
-        """Blows started so far."""
+        """Attempts started so far."""
 
     @classmethod
     def from_config(
         cls, user: SyntheticUser, plugin: LoadedInterface, interface_config: object, instance: str, config: SyntheticUserConfig
     ) -> SyntheticUserSource:
-        synth = raw_synth(plugin, interface_config, instance, tap_s=config.tap_s)
         rng = np.random.default_rng(
             np.random.SeedSequence([config.seed, 1])
         )  # the model draws from [seed]; the behaviour from its own stream
-        return cls(user, synth, config, rng=rng)
+        return cls(user, person(plugin, interface_config, instance, config), config, rng=rng)
 
     def respond(self, state: RobotState) -> list[RawSample]:
         """Lock-step: look at the state, then hand over the samples of the time before it."""
@@ -129,7 +77,7 @@ class SyntheticUserSource:
         return self.due(state.sim_ns)
 
     def observe(self, state: RobotState) -> None:
-        """React to the robot: perhaps start a blow now."""
+        """React to the robot: perhaps start an attempt now."""
         now = state.sim_ns
         if state.trial_id != self._trial:
             self._trial = state.trial_id
@@ -143,12 +91,13 @@ class SyntheticUserSource:
         except ValueError:
             return  # a state this user cannot read: do nothing rather than guess
         action = self._intend(best, state.action_costs)
-        phi_i = int(np.searchsorted(self._ui[mode, action], self.rng.random(), side="right"))
-        phi_m = int(np.searchsorted(self._um[phi_i], self.rng.random(), side="right"))
-        label = self.mapping.interface.actions[phi_m]
+        phi = int(np.searchsorted(self._ui[mode, action], self.rng.random(), side="right"))
+        if self.config.distortion == "noise":  # the noise definition distorts; the body attempts its φm cleanly
+            phi = int(np.searchsorted(self._um[phi], self.rng.random(), side="right"))
+        label = self.mapping.interface.actions[phi]
         moving = task.actions[action] not in task.mode_switches and label not in self._switch_labels(mode)
         hold = state.time_to_next_s + float(self.rng.uniform(*self.config.overshoot_s)) if moving else None
-        samples = self.synth.blow(label, t0_ns=now, hold_s=hold, rng=self.rng)
+        samples = self.body.attempt(label, t0_ns=now, hold_s=hold, rng=self.rng)
         self._queue.extend(samples)
         self.blows += 1
         self._busy_ns = max((s.origin_ns for s in samples), default=now)

@@ -37,7 +37,7 @@ def test_list_as_json(capsys: pytest.CaptureFixture[str]) -> None:
 def test_check_runs_every_rule(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plugins", "check", "head_array"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[-1] == "head_array: 12 of 12 rules passed"
+    assert out[-1] == "head_array: 14 of 14 rules passed"
     assert out[0].startswith("PASS  C1")
 
 

@@ -25,7 +25,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
         "--dir", type=Path, default=Path("."), metavar="DIR", help="parent folder of the new package (default: the current folder)"
     )
     new.add_argument("--force", action="store_true", help="overwrite a non-empty package folder (default: refuse)")
-    check = sub.add_parser("check", help="run the interface contract kit (rules C1-C12) against an installed interface")
+    check = sub.add_parser("check", help="run the interface contract kit (rules C1-C14) against an installed interface")
     check.add_argument("name", metavar="NAME", help="installed interface name")
     play = sub.add_parser("play", help="feed a recorded raw stream through an interface's discretiser")
     play.add_argument("name", metavar="NAME", help="installed interface name, e.g. sip_and_puff")

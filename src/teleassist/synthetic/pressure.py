@@ -167,15 +167,25 @@ def blow_trace(
     device: SipPuffDevice | None = None,
     hold_s: float | None = None,
     interface: InterfaceSpec = SIP_AND_PUFF,
+    level_factor: float = 1.0,
+    flip: bool = False,
 ) -> PressureTrace:
-    """The raw samples of one blow that an adapter should read as ``phi``; ``hold_s`` overrides the drawn hold time."""
+    """The raw samples of one blow that an adapter should read as ``phi``; ``hold_s`` overrides the drawn hold time.
+
+    An impaired person's blow (:class:`~teleassist.plugins.sip_and_puff.generative.SipPuffPerson`) scales the
+    drawn level by ``level_factor`` (clipped to full scale) and, with ``flip``, blows on the other side.
+    """
     device = device or SipPuffDevice()
     label = interface.actions[phi] if isinstance(phi, int) else interface.actions[interface.index(phi)]
     if label not in BLOWS:
         raise ValueError(f"{label!r} is not a sip-and-puff action ({', '.join(BLOWS)})")
     sign, strength = BLOWS[label]
+    sign = -sign if flip else sign
     shape = device.soft if strength == "soft" else device.hard
     level = 1.0 if rng.random() < shape.saturate else _uniform(rng, shape.level)
+    if not (level_factor > 0 and np.isfinite(level_factor)):
+        raise ValueError(f"level_factor must be a finite number > 0 (got {level_factor})")
+    level = min(1.0, max(device.first_level, level * level_factor))
     rise, fall = _uniform(rng, shape.rise_rate), _uniform(rng, shape.fall_rate)
     hold = _uniform(rng, shape.hold_s) if hold_s is None else float(hold_s)
     if not hold >= 0:
