@@ -86,8 +86,8 @@ def find_device(backend: DeviceBackend, wanted: str | None = None) -> DeviceInfo
             if wanted in (d.id, d.path, d.path.rsplit("/", 1)[-1]):
                 return d
     found = "; ".join(d.describe() for d in devices) or "none"
-    what = f"device {wanted!r}" if wanted else "any device"
-    raise DeviceError(f"backend {backend.name!r} found no {what}; devices found: {found}")
+    what = f"no device {wanted!r}" if wanted else "no device at all"
+    raise DeviceError(f"backend {backend.name!r} found {what}; devices found: {found}")
 
 
 @dataclass

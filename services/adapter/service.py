@@ -28,6 +28,9 @@ from teleassist.services.adapter.config import AdapterConfig
 from teleassist.services.adapter.factory import build_adapter
 from teleassist.services.adapter.sources import Source, build_source
 
+UNHEARD_S = 5.0
+"""How long the adapter runs without a subscriber of its measured actions before it warns that no stage serves it."""
+
 
 class Adapter(Service[AdapterConfig]):
     kind = "adapter"
@@ -51,6 +54,7 @@ class Adapter(Service[AdapterConfig]):
         )
         self._rejected = 0
         self.source: Source = build_source(self.config, self, self.interface, self.context.lake)
+        self._unheard_at: float | None = time.monotonic() + UNHEARD_S
 
     def handle(self, event: Event) -> None:
         if isinstance(event, Received):
@@ -61,6 +65,14 @@ class Adapter(Service[AdapterConfig]):
             self.source.on_tick(event.now_ns)
             if self.source.wall_clock:
                 self.due(time.time_ns())
+            if self._unheard_at is not None and time.monotonic() >= self._unheard_at:
+                self._unheard_at = None
+                if not self.listened():
+                    plugin = self.interface.plugin.name
+                    self.log.warning(
+                        f"nobody subscribes to measured/{self.name}: no stage of session {self.context.session} serves interface "
+                        f"instance {self.name} ({plugin}), so the robot gets no command; start them for it (teleassist up --interface {plugin})"
+                    )
         if self.core.rejected != self._rejected:
             self.rejected_total.inc(self.core.rejected - self._rejected)
             self._rejected = self.core.rejected

@@ -19,8 +19,8 @@ class SimulatorConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """The interface plugin whose commands drive the robot (its mapping and motion paradigm)."""
     name: str = ""
     """Interface instance whose commands are applied; "" = the plugin name."""
-    interface_config: dict[str, Any] | None = None
-    """The interface's configuration for its motion paradigm; None = the ``config`` of the deployment's adapter for this instance."""
+    config: dict[str, Any] | None = None
+    """The interface plugin's configuration (its motion paradigm); None = the ``config`` of the deployment's adapter for this instance."""
     clock: Literal["lockstep", "wall"] = "lockstep"
     """lockstep: simulated time, each frame waits for the pipeline's answer (deterministic); wall: real time with the watchdog."""
     speed: Annotated[float, msgspec.Meta(ge=0.0, le=1000.0)] = 1.0

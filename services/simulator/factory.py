@@ -14,7 +14,7 @@ from teleassist.services.simulator.schedule import build_schedule
 def build_simulator(cfg: SimulatorConfig, deployment: DeploymentConfig, *, epoch_ns: int | None = None) -> SimulatorCore:
     """The core; the interface configuration is the simulator's own table, else the deployment's adapter's for this instance."""
     instance = cfg.name or cfg.interface
-    table = cfg.interface_config if cfg.interface_config is not None else adapter_table(deployment, instance, cfg.interface)
+    table = cfg.config if cfg.config is not None else adapter_table(deployment, instance, cfg.interface)
     return SimulatorCore(
         cfg,
         interface=served(cfg.interface, instance, table),

@@ -61,19 +61,53 @@ def test_bad_deployment_files_give_one_clear_error(tmp_path: Path, text: str, me
 @pytest.mark.parametrize(
     ("setting", "message"),
     [
-        ("heartbeat_interval_s=0", "Expected `float` > 0.0 - at `$.heartbeat_interval_s`"),
-        ("heartbeat_interval_s=nan", "at `$.heartbeat_interval_s`"),
-        ("metrics_port=70000", "Expected `int` <= 65535 - at `$.metrics_port`"),
-        ("epsilon=high", "Expected `float`, got `str` - at `$.epsilon`"),
+        (
+            "heartbeat_interval_s=0",
+            "[services.policy] heartbeat_interval_s: Expected `float` > 0.0, got 0 (from --set heartbeat_interval_s)",
+        ),
+        ("heartbeat_interval_s=nan", "[services.policy] heartbeat_interval_s: "),
+        ("metrics_port=70000", "[services.policy] metrics_port: Expected `int` <= 65535, got 70000 (from --set metrics_port)"),
+        ("epsilon=high", "[services.policy] epsilon: Expected `float`, got `str` (from --set epsilon)"),
         ("epsilon", "--set expects FIELD=VALUE"),
-        ("colour=red", "unknown field `colour`"),
+        ("colour=red", "[services.policy] colour: unknown field"),
     ],
 )
-def test_bad_service_settings_name_the_service_and_field(tmp_path: Path, setting: str, message: str) -> None:
-    dep = load_deployment(write(tmp_path, ""), environ={})
+def test_bad_service_settings_name_the_file_the_table_and_the_field(tmp_path: Path, setting: str, message: str) -> None:
+    path = write(tmp_path, "")
+    dep = load_deployment(path, environ={})
     with pytest.raises(ConfigError) as err:
         service_config(dep, "policy", PolicyLike, environ={}, settings=[setting])
-    assert message in str(err.value)
+    assert message in str(err.value) and (setting == "epsilon" or str(err.value).startswith(f"{path}: "))
+
+
+def test_a_bad_value_in_a_nested_table_names_that_table(tmp_path: Path) -> None:
+    from teleassist.services.adapter.config import AdapterConfig
+
+    path = write(tmp_path, "[services.adapter.synthetic]\neta_um = 3\n")
+    with pytest.raises(ConfigError) as err:
+        service_config(load_deployment(path, environ={}), "adapter", AdapterConfig, environ={})
+    assert str(err.value) == f"{path}: [services.adapter.synthetic] eta_um: Expected `float` <= 1.0, got 3"
+    env = {"TELEASSIST__ADAPTER__SYNTHETIC__ETA_UM": "2"}
+    with pytest.raises(ConfigError) as err:
+        service_config(load_deployment(path, environ={}), "adapter", AdapterConfig, environ=env)
+    assert str(err.value).endswith("eta_um: Expected `float` <= 1.0, got 2 (from TELEASSIST__ADAPTER__SYNTHETIC__ETA_UM)")
+
+
+class Stage(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
+    interface: str = "sip_and_puff"
+    name: str = ""
+
+
+def test_the_session_names_its_interface_once_and_a_stage_may_name_its_own(tmp_path: Path) -> None:
+    path = write(tmp_path, 'interface = "joystick"\n[services.policy]\n[services.left]\nservice = "policy"\ninterface = "head_array"\n')
+    dep = load_deployment(path, environ={})
+    assert service_config(dep, "policy", Stage, environ={}).interface == "joystick"
+    assert service_config(dep, "left", Stage, environ={}).interface == "head_array"  # a set-up with two interfaces
+    assert service_config(dep, "policy", Stage, environ={}, settings=["interface=sip_and_puff"]).interface == "sip_and_puff"
+    assert service_config(dep, "policy", PolicyLike, environ={}) == PolicyLike()  # a service without the field is untouched
+    assert load_deployment(path, environ={"TELEASSIST_INTERFACE": "head_array"}).interface == "head_array"
+    assert load_deployment(path, environ={}, overrides={"interface": "sip_and_puff"}).interface == "sip_and_puff"  # --interface
+    assert load_deployment(None, environ={}).interface == "sip_and_puff"
 
 
 def test_values_parse_as_toml_when_they_can() -> None:

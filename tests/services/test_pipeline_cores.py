@@ -31,7 +31,7 @@ from teleassist.schemas import (
 from teleassist.services.adapter.config import SyntheticUserConfig
 from teleassist.services.adapter.core import AdapterCore
 from teleassist.services.adapter.factory import synthetic_user_model
-from teleassist.services.adapter.synthetic import KeyboardSynth, SyntheticUserSource
+from teleassist.services.adapter.synthetic import SyntheticUserSource
 from teleassist.services.inference.config import InferenceConfig
 from teleassist.services.inference.core import InferenceCore
 from teleassist.services.interfaces import served
@@ -118,10 +118,11 @@ def test_feeding_a_frame_gives_what_the_offline_player_gives() -> None:
 
 
 # --- synthetic user ---------------------------------------------------------------------------------
-def user(eta_ui: float = 0.0, eta_um: float = 0.0, seed: int = 7, **cfg: object) -> SyntheticUserSource:
-    config = SyntheticUserConfig(eta_ui=eta_ui, eta_um=eta_um, seed=seed, **cfg)  # type: ignore[arg-type]
-    model = synthetic_user_model(config, SERVED)
-    return SyntheticUserSource.from_config(SyntheticUser.from_model(model, mapping=MAPPING), SNP, SNP.config(), "sip_and_puff", config)
+def user(eta_ui: float = 0.0, eta_um: float = 0.0, seed: int = 7, interface: str = "sip_and_puff", **cfg: object) -> SyntheticUserSource:
+    config = SyntheticUserConfig(eta_ui=eta_ui, eta_um=eta_um, seed=seed, attempts=40, **cfg)  # type: ignore[arg-type]
+    it = served(interface)
+    model = synthetic_user_model(config, it)
+    return SyntheticUserSource.from_config(SyntheticUser.from_model(model, mapping=it.mapping), it.plugin, it.config, interface, config)
 
 
 def frames(source: SyntheticUserSource, n: int, **st: object) -> list[list[SipPuffSample]]:
@@ -162,13 +163,38 @@ def test_no_blow_at_the_goal_or_on_a_state_the_user_cannot_read() -> None:
     assert u.blows == 0
 
 
-def test_other_interfaces_are_driven_through_their_keyboard_emulation() -> None:
-    synth = KeyboardSynth(SNP, SNP.config(), "snp", (0.2, 0.2))
-    samples = synth.blow("Hard Sip", t0_ns=T0, hold_s=None, rng=np.random.default_rng(0))
-    actions = [a.action for p in play(samples, SNP.discretiser()) for a in p.actions if a.action]
-    assert actions[-1] == "Soft Sip" and "Hard Sip" in actions  # the emulation ramps through the soft band like the device
-    with pytest.raises(ConfigError, match="interface 'joystick': its keyboard emulation binds no key to Right, Left, Forward, Back"):
-        KeyboardSynth(load_interface("joystick"), None, "js", (0.1, 0.2))
+@pytest.mark.parametrize(("interface", "first"), [("joystick", "Right"), ("head_array", "Forward")])
+def test_every_builtin_interface_is_driven_through_its_generative_model(interface: str, first: str) -> None:
+    u = user(interface=interface, overshoot_s=(0.1, 0.1), pause_s=(0.0, 0.0))
+    u.respond(state(1, to_next=0.5))  # x mode, a* = move_p: Right on a joystick, Forward (the back pad) on a head array
+    samples = u.due(T0 + 10 * 10**9)
+    plugin = load_interface(interface)
+    assert samples and all(type(x) is plugin.raw_type for x in samples)
+    actions = [a.action for p in play(samples, plugin.discretiser()) for a in p.actions if a.action]
+    assert set(actions) == {first} and (samples[-1].origin_ns - samples[0].origin_ns) / 1e9 >= 0.6  # held to the waypoint, plus overshoot
+
+
+def test_the_stored_model_is_the_interfaces_own_distortion_and_noise_distorts_when_asked() -> None:
+    own = synthetic_user_model(SyntheticUserConfig(eta_um=0.7, attempts=40), served("joystick"))
+    p = own.p_um_given_ui
+    assert own.metadata.method.endswith("+interface:joystick") and own.metadata.options["distortion"] == "interface"
+    right, forward, button = (own.mapping.interface.index(a) for a in ("Right", "Forward", "Button 1"))
+    assert p[right, forward] > p[right, button]  # a stick drifts toward a neighbouring direction, never into a button
+    noisy = synthetic_user_model(SyntheticUserConfig(eta_um=0.7, distortion="noise"), served("joystick"))
+    assert noisy.metadata.method == "synthetic:paper" and np.allclose(np.diag(noisy.p_um_given_ui), 0.3 + 0.7 / 6)
+
+
+def test_an_interface_without_a_generative_model_cannot_be_driven() -> None:
+    from teleassist.services.adapter.synthetic import person
+
+    class Mute:
+        def generative(self, **_: object) -> None:
+            return None
+
+        name = "mute"
+
+    with pytest.raises(ConfigError, match=r"interface .mute. has no generative model .* so the synthetic participant cannot drive it"):
+        person(Mute(), None, "mute", SyntheticUserConfig())  # type: ignore[arg-type]
 
 
 # --- inference --------------------------------------------------------------------------------------

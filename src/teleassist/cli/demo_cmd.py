@@ -10,7 +10,6 @@ or on Ctrl-C, whichever comes first.
 from __future__ import annotations
 
 import argparse
-import threading
 import time
 from collections import defaultdict
 from typing import TYPE_CHECKING
@@ -94,50 +93,50 @@ def _table(rows: list[tuple[str, ...]]) -> str:
 
 def _run(args: argparse.Namespace) -> int:
     from teleassist.bus import Node, Received
-    from teleassist.cli.up_cmd import child_specs, supervisor
+    from teleassist.cli.up_cmd import StageWatch, child_specs, supervise, supervisor
     from teleassist.runtime.config import load_deployment
+    from teleassist.runtime.preflight import check_deployment
     from teleassist.schemas import SessionEvent, Stream
 
     deployment = load_deployment(args.config, overrides=deployment_overrides(args))
-    child_specs(args, deployment)
+    specs = child_specs(args, deployment)
+    check_deployment(deployment, [s.instance for s in specs])
     expected = scheduled_trials(deployment)
     events: list[TrialEvent] = []
     ended = False
     started = time.monotonic()
+
+    def on_event(ev: object) -> bool:
+        """Collect the trial markers; True once the schedule is done (the markers travel on another stream: wait for all of them)."""
+        nonlocal ended
+        if isinstance(ev, Received):
+            if isinstance(ev.msg, TrialEvent):
+                events.append(ev.msg)
+                if ev.msg.kind == "end":
+                    sup.say(f"{ev.msg.trial_id} ({ev.msg.condition}): {'success' if ev.msg.success else 'failed'} in {ev.msg.time_s:.1f} s")
+            elif isinstance(ev.msg, SessionEvent) and ev.msg.kind == "end":
+                ended = True
+        finished = sum(e.kind == "end" for e in events)
+        return (ended and (expected is None or finished >= expected)) or time.monotonic() - started > args.duration
+
     with Node(service="demo", session=deployment.session, bus=deployment.bus) as node:
         node.subscribe(Stream.TRIAL)
         node.subscribe(Stream.SESSION)
+        watch = StageWatch(node, specs)
         sup = supervisor(args, deployment, node)
-        runner = threading.Thread(target=sup.run, name="supervisor")
-        runner.start()
-        try:
-            for ev in node.events(tick_s=0.2):
-                if isinstance(ev, Received):
-                    if isinstance(ev.msg, TrialEvent):
-                        events.append(ev.msg)
-                        if ev.msg.kind == "end":
-                            sup.say(
-                                f"{ev.msg.trial_id} ({ev.msg.condition}): {'success' if ev.msg.success else 'failed'} in {ev.msg.time_s:.1f} s"
-                            )
-                    elif isinstance(ev.msg, SessionEvent) and ev.msg.kind == "end":
-                        ended = True
-                finished = sum(e.kind == "end" for e in events)
-                if ended and (expected is None or finished >= expected):  # the markers travel on another stream: wait for all of them
-                    break
-                if not runner.is_alive() or time.monotonic() - started > args.duration:
-                    break
-        except KeyboardInterrupt:
-            sup.say("interrupted")
-        finally:
-            sup.request_stop()
-            runner.join()
+        code = supervise(sup, node, watch, None, on_event)
+        for line in watch.warnings():
+            sup.say(f"warning: {line}")
+        verdict = sup.verdict()
+        if verdict:
+            sup.say("not every service ran through:\n" + verdict)
     print()
     print(summary(events))
     lake = deployment.lake
     print(f"\nevery message of session {deployment.session} is in {lake}/ (Parquet); next:")
     print(f"  teleassist lake info --lake {lake}")
     print(f"  teleassist analyze --lake {lake} --out {lake}-report")
-    return 0
+    return code
 
 
 COMMAND = Command(

@@ -13,6 +13,11 @@ def add_deployment_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, metavar="FILE", help="deployment TOML (default: the embedded loopback configuration)")
     parser.add_argument("--session", metavar="ID", help="session id (default: from the file, else 'default')")
     parser.add_argument("--lake", type=Path, metavar="DIR", help="lake folder (default: from the file, else ./lake)")
+    parser.add_argument(
+        "--interface",
+        metavar="NAME",
+        help="the session's interface plugin, for every stage that does not name its own (default: from the file, else sip_and_puff)",
+    )
     parser.add_argument("--mode", choices=["peer", "client"], help="bus mode (default: peer on loopback)")
     parser.add_argument("--connect", action="append", metavar="ENDPOINT", help="router/peer endpoint, e.g. tcp/127.0.0.1:7447 (repeatable)")
     parser.add_argument("--rendezvous", metavar="ENDPOINT", help="peer mode: the rendezvous endpoint (default tcp/127.0.0.1:7447)")
@@ -24,6 +29,8 @@ def deployment_overrides(args: argparse.Namespace) -> dict[str, object]:
         out["session"] = args.session
     if args.lake:
         out["lake"] = str(args.lake)
+    if getattr(args, "interface", None):
+        out["interface"] = args.interface
     if args.mode:
         out["bus.mode"] = args.mode
     if args.connect:
@@ -51,6 +58,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> int:
     from teleassist.runtime import logs
     from teleassist.runtime.config import load_deployment, service_config
+    from teleassist.runtime.preflight import check_configs
     from teleassist.runtime.service import Context, run_service, service_class
     from teleassist.runtime.supervisor import die_with_parent
 
@@ -60,6 +68,7 @@ def _run(args: argparse.Namespace) -> int:
     deployment = load_deployment(args.config, overrides=deployment_overrides(args))
     settings = [*args.set, *([f"port={args.port}"] if args.port is not None else [])]
     config = service_config(deployment, instance, cls.Config, settings=settings)
+    check_configs(deployment, {instance: config})
     log = logs.configure(instance, config.log_level)
     context = Context(session=deployment.session, instance=instance, lake=Path(deployment.lake), deployment=deployment)
     return run_service(cls, config, context, log=log)

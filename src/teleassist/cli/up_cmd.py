@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -78,20 +80,104 @@ def supervisor(args: argparse.Namespace, deployment: DeploymentConfig, node: Nod
     return sup
 
 
+class StageWatch:
+    """Whether the session's adapters published measured actions and its simulators applied commands: what ``up`` reports at the end.
+
+    A robot state that moves, or that changes the mode, is a command the simulator applied.
+    """
+
+    def __init__(self, node: Node, specs: list[ChildSpec]) -> None:
+        from teleassist.schemas import Stream
+
+        self.adapters = [s.instance for s in specs if s.kind == "adapter"]
+        self.simulators = [s.instance for s in specs if s.kind == "simulator"]
+        if self.adapters:
+            node.subscribe(Stream.MEASURED)
+        if self.simulators:
+            node.subscribe(Stream.STATE)
+        self.measured = 0
+        self.applied = 0
+        self._mode: dict[str, str] = {}
+
+    def see(self, event: object) -> None:
+        from teleassist.bus import Received
+        from teleassist.schemas import MeasuredAction, RobotState
+
+        if not isinstance(event, Received):
+            return
+        if isinstance(event.msg, MeasuredAction):
+            self.measured += 1
+        elif isinstance(event.msg, RobotState):
+            state = event.msg
+            before = self._mode.get(state.source)
+            self._mode[state.source] = state.mode
+            if state.moving or (before is not None and before != state.mode):
+                self.applied += 1
+
+    def warnings(self) -> list[str]:
+        """One line per silent stage."""
+        out = []
+        if self.adapters and not self.measured:
+            out.append(
+                f"the adapter ({', '.join(self.adapters)}) published no measured action in this session: no input reached the pipeline"
+            )
+        if self.simulators and not self.applied:
+            out.append(
+                f"the simulator ({', '.join(self.simulators)}) applied no command in this session: the robot never moved or switched mode"
+            )
+        return out
+
+
+def supervise(
+    sup: Supervisor, node: Node, watch: StageWatch, duration_s: float | None, on_event: Callable[[object], bool] | None = None
+) -> int:
+    """Run the supervisor in a thread while this one watches the bus; returns its exit code.
+
+    ``on_event`` sees every event too and returns True to stop the session (``demo`` stops when the schedule is done).
+    """
+    codes: list[int] = []
+    runner = threading.Thread(target=lambda: codes.append(sup.run(duration_s)), name="supervisor")
+    runner.start()
+    try:
+        for event in node.events(tick_s=0.2):
+            watch.see(event)
+            if (on_event is not None and on_event(event)) or not runner.is_alive():
+                break
+    except KeyboardInterrupt:
+        sup.say("interrupted")
+    finally:
+        sup.request_stop()
+        runner.join()
+    return codes[0] if codes else 1
+
+
+def report(sup: Supervisor, watch: StageWatch) -> None:
+    """The summary table, what did not run through, and the silent stages."""
+    sup.say("all services stopped\n" + sup.summary())
+    verdict = sup.verdict()
+    if verdict:
+        sup.say("not every service ran through:\n" + verdict)
+    for line in watch.warnings():
+        sup.say(f"warning: {line}")
+
+
 def _run(args: argparse.Namespace) -> int:
     from teleassist.bus import Node
     from teleassist.bus.signals import on_stop_signals
     from teleassist.runtime.config import load_deployment
+    from teleassist.runtime.preflight import check_deployment
 
     deployment = load_deployment(args.config, overrides=deployment_overrides(args))
     specs = child_specs(args, deployment)  # a configuration mistake fails before anything starts
+    check_deployment(deployment, [s.instance for s in specs])
     if args.profile == "compose":
         return profiles.run_compose(args, deployment, specs, log_dir_of(args, deployment))
     with Node(service="supervisor", session=deployment.session, bus=deployment.bus) as node:
+        watch = StageWatch(node, specs)
         sup = supervisor(args, deployment, node)
         on_stop_signals(sup.request_stop)
-        code = sup.run(args.duration)
-        sup.say("all services stopped\n" + sup.summary())
+        code = supervise(sup, node, watch, args.duration)
+        report(sup, watch)
     return code
 
 

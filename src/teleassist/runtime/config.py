@@ -4,6 +4,7 @@ Layout of the file (see ``teleassist/runtime/default.toml``)::
 
     session = "demo"            # session id (key-expression safe)
     lake = "lake"               # where the logger writes
+    interface = "sip_and_puff"  # the session's interface plugin: every stage follows it
     [bus]                       # teleassist.bus.BusConfig
     mode = "peer"
     [services.policy]           # one table per service instance; the key is the instance name
@@ -11,7 +12,11 @@ Layout of the file (see ``teleassist/runtime/default.toml``)::
     policy = "corrective"       # the kind's own fields, validated by its Config Struct
 
 Precedence, lowest first: the Struct defaults, the file, environment variables,
-command-line flags. Environment: ``TELEASSIST_SESSION``, ``TELEASSIST_LAKE``,
+command-line flags. The top-level ``interface`` is chosen once for the whole
+session: every service whose configuration has an ``interface`` field (adapter,
+inference, policy, simulator, study) takes it unless its own table, environment
+or flags name another (a set-up with several interface instances).
+Environment: ``TELEASSIST_SESSION``, ``TELEASSIST_LAKE``, ``TELEASSIST_INTERFACE``,
 ``TELEASSIST_BUS_<FIELD>`` (lists comma-separated) and
 ``TELEASSIST__<INSTANCE>__<FIELD>`` for one service instance (``__<FIELD>``
 again for a field of a nested table, as ``--set TABLE.FIELD=VALUE`` does). A value from the
@@ -66,11 +71,19 @@ class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     """Log level of this service."""
 
 
-class DeploymentConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+DEFAULT_INTERFACE = "sip_and_puff"
+"""The session's interface when the file names none."""
+INTERFACE_FIELD = "interface"
+"""The field of a service configuration that names its interface plugin; the deployment's ``interface`` fills it."""
+
+
+class DeploymentConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True, dict=True):
     """The whole file."""
 
     session: str = "default"
     lake: str = "lake"
+    interface: str = DEFAULT_INTERFACE
+    """The session's interface plugin, chosen once: every stage whose own table does not name one follows it."""
     bus: BusConfig = msgspec.field(default_factory=BusConfig)
     services: dict[str, dict[str, Any]] = {}
 
@@ -84,6 +97,11 @@ class DeploymentConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True)
 
     def kind_of(self, instance: str) -> str:
         return str(self.services.get(instance, {}).get("service") or instance)
+
+    @property
+    def origin(self) -> str:
+        """Where the deployment was read from, for error messages: its file, or the embedded default."""
+        return str(self.__dict__.get("_origin", "the embedded default configuration"))
 
 
 def default_config_path() -> Path:
@@ -121,7 +139,7 @@ def load_deployment(
         raise ConfigError(f"configuration file {path} does not exist") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    for key in ("session", "lake"):
+    for key in ("session", "lake", "interface"):
         if f"{ENV_PREFIX}{key.upper()}" in environ:
             data[key] = environ[f"{ENV_PREFIX}{key.upper()}"]
     bus = dict(data.get("bus", {}))
@@ -133,9 +151,11 @@ def load_deployment(
             data[key] = value
     data["bus"] = bus
     try:
-        return msgspec.convert(data, DeploymentConfig, strict=False)
+        deployment = msgspec.convert(data, DeploymentConfig, strict=False)
     except msgspec.ValidationError as exc:
         raise ConfigError(f"{path}: {exc}") from None
+    deployment.__dict__["_origin"] = str(path) if path != default_config_path() else "the embedded default configuration"
+    return deployment
 
 
 def service_config(
@@ -146,22 +166,57 @@ def service_config(
     environ: Mapping[str, str] | None = None,
     settings: Sequence[str] = (),
 ) -> S:
-    """The validated config of one service instance: file table < environment < ``--set`` flags."""
+    """The validated config of one service instance: the deployment's ``interface`` < file table < environment < ``--set`` flags.
+
+    A bad value is a :class:`ConfigError` naming the file, the table and the field
+    (and the environment variable or flag when the value came from one).
+    """
     environ = os.environ if environ is None else environ
     data = copy.deepcopy(dict(deployment.services.get(instance, {})))
+    given: dict[str, str] = {}  # top-level field -> where a value other than the file's came from
     prefix = f"{ENV_PREFIX}_{instance.upper().replace('-', '_').replace('.', '_')}__"
     for name, raw in environ.items():
         if name.startswith(prefix):
-            _set_path(data, name[len(prefix) :].lower().split("__"), parse_value(raw))
+            path = name[len(prefix) :].lower().split("__")
+            _set_path(data, path, parse_value(raw))
+            given[path[0]] = name
     for setting in settings:
         field, sep, raw = setting.partition("=")
         if not sep or not field.strip():
             raise ConfigError(f"--set expects FIELD=VALUE, got {setting!r}")
-        _set_path(data, field.strip().split("."), parse_value(raw.strip()))
+        path = field.strip().split(".")
+        _set_path(data, path, parse_value(raw.strip()))
+        given[path[0]] = f"--set {field.strip()}"
+    if INTERFACE_FIELD in config_type.__struct_fields__ and INTERFACE_FIELD not in data:
+        data[INTERFACE_FIELD] = deployment.interface
+        given[INTERFACE_FIELD] = "the session's interface"
     try:
         return msgspec.convert(data, config_type, strict=False)
     except msgspec.ValidationError as exc:
-        raise ConfigError(f"configuration of service '{instance}': {exc}") from None
+        raise ConfigError(invalid_field(deployment.origin, instance, str(exc), given, data)) from None
+
+
+def invalid_field(
+    origin: str, instance: str, message: str, given: Mapping[str, str] | None = None, data: Mapping[str, Any] | None = None
+) -> str:
+    """One line for a value msgspec refused: ``lab.toml: [services.policy] epsilon: Expected `float` <= 1.0, got 7``."""
+    text, _, where = message.partition(" - at `$")
+    path = [p for p in where.rstrip("`").split(".") if p] if where else []
+    unknown = text.startswith("Object contains unknown field ")
+    if unknown:
+        path.append(text.removeprefix("Object contains unknown field ").strip("`"))
+        text = "unknown field"
+    elif path and data is not None and ", got" not in text:
+        value: Any = data
+        for part in path:
+            value = value.get(part) if isinstance(value, Mapping) else None
+        if value is not None:
+            text += f", got {value!r}"
+    table = ".".join(["services", instance, *path[:-1]])
+    field = path[-1] if path else ""
+    source = (given or {}).get(path[0], "") if path else ""
+    via = f" (from {source})" if source and not unknown else ""
+    return f"{origin}: [{table}] {field}: {text}{via}" if field else f"{origin}: [{table}] {text}"
 
 
 def _set_path(data: dict[str, Any], path: list[str], value: Any) -> None:

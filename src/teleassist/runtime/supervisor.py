@@ -10,6 +10,14 @@ logger) and kills what does not exit in time. The supervisor's own bus node
 holds the peer rendezvous for the whole run, so a restarted service always
 finds the others. A child that loses its supervisor gets SIGTERM from the
 kernel (PR_SET_PDEATHSIG), so no process is ever left behind.
+
+A run tells the truth about its services: each exit is reported with the last
+line of the child's log (its one-line error), a child that keeps exiting soon
+after it starts (``Backoff.max_restarts`` times in a row, each within
+``reset_after_s`` of its start) is given up and the whole session stopped, and
+:meth:`Supervisor.run` returns 1 when a child was given up, exited more than
+once, or was not running when the run ended (0 otherwise: a single crash the
+child recovered from is what restarts are for).
 """
 
 from __future__ import annotations
@@ -37,6 +45,8 @@ class State(enum.StrEnum):
     RUNNING = "running"
     BACKOFF = "backoff"
     STOPPED = "stopped"
+    FAILED = "failed"
+    """Given up after ``Backoff.max_restarts`` exits in a row."""
 
 
 @dataclass(frozen=True)
@@ -58,6 +68,17 @@ class Child:
     started_at: float = 0.0
     last_exit: int | None = None
     pids: list[int] = field(default_factory=list)
+    exits: int = 0
+    """Unexpected exits during the run (a stop is not one)."""
+    streak: int = 0
+    """Exits in a row, each soon after its start."""
+    down_at_end: bool = False
+    """It was not running when the run ended (it had exited and not come back)."""
+
+    @property
+    def healthy(self) -> bool:
+        """Ran through: never given up, at most one exit it recovered from."""
+        return self.state is not State.FAILED and self.exits <= 1 and not self.down_at_end
 
 
 @dataclass(frozen=True)
@@ -65,7 +86,9 @@ class Backoff:
     initial_s: float = 0.5
     maximum_s: float = 10.0
     reset_after_s: float = 30.0
-    """A child that ran this long before crashing restarts after ``initial_s`` again."""
+    """A child that ran this long before crashing restarts after ``initial_s`` again (and its streak of early exits ends)."""
+    max_restarts: int = 5
+    """A child that exits this many times in a row, each within ``reset_after_s`` of its start, is given up."""
 
 
 class Supervisor:
@@ -79,7 +102,7 @@ class Supervisor:
         ready_timeout_s: float = 15.0,
         stop_timeout_s: float = 3.0,
         backoff: Backoff = Backoff(),
-        out: IO[str] = sys.stdout,
+        out: IO[str] | None = None,
     ) -> None:
         log_dir.mkdir(parents=True, exist_ok=True)
         self.children = [Child(s, log_dir / f"{s.instance}.log", backoff_s=backoff.initial_s) for s in specs]
@@ -88,8 +111,10 @@ class Supervisor:
         self._ready_timeout_s = ready_timeout_s
         self._stop_timeout_s = stop_timeout_s
         self._backoff = backoff
-        self._out = out
+        self._out = out if out is not None else sys.stdout  # looked up now: a redirected stdout is honoured
         self._stop = threading.Event()
+        self.failed = False
+        """A child was given up (its restarts exhausted)."""
 
     def say(self, text: str) -> None:
         print(f"[up] {text}", file=self._out, flush=True)
@@ -134,17 +159,34 @@ class Supervisor:
             return
         child.last_exit = code
         child.proc = None
+        child.exits += 1
         if now - child.started_at >= self._backoff.reset_after_s:
             child.backoff_s = self._backoff.initial_s
+            child.streak = 0
+        child.streak += 1
+        why = f"signal {-code}" if code < 0 else f"code {code}"
+        said = last_line(child.log_path)
+        said = f": {said}" if said else ""
+        if child.streak > self._backoff.max_restarts:
+            child.state = State.FAILED
+            self.say(
+                f"{child.spec.instance} exited with {why} {child.streak} times in a row; giving up and stopping the session "
+                f"(log: {child.log_path}){said}"
+            )
+            self.failed = True
+            self._stop.set()
+            return
         child.state = State.BACKOFF
         child.restart_at = now + child.backoff_s
-        why = f"signal {-code}" if code < 0 else f"code {code}"
-        self.say(f"{child.spec.instance} exited with {why}; restarting in {child.backoff_s:.1f} s (log: {child.log_path})")
+        self.say(f"{child.spec.instance} exited with {why}; restarting in {child.backoff_s:.1f} s (log: {child.log_path}){said}")
         child.backoff_s = min(child.backoff_s * 2, self._backoff.maximum_s)
 
     # --- the whole run ---------------------------------------------------
     def run(self, duration_s: float | None = None) -> int:
-        """Start everything, supervise until stop or ``duration_s``, stop everything. Returns 0."""
+        """Start everything, supervise until stop or ``duration_s``, stop everything.
+
+        Returns 0 when every child ran through, 1 when one was given up, exited more than once, or was down at the end.
+        """
         end = None if duration_s is None else time.monotonic() + duration_s
         try:
             for child in self.children:
@@ -152,6 +194,8 @@ class Supervisor:
                     break
                 self._spawn(child)
                 self._wait_ready(child)
+                if child.proc is not None and child.proc.poll() is not None:
+                    self._reap(child, time.monotonic())  # it died while starting: reported now, restarted by the loop
             while not self._stop.is_set() and (end is None or time.monotonic() < end):
                 now = time.monotonic()
                 for child in self.children:
@@ -161,16 +205,39 @@ class Supervisor:
                         child.restarts += 1
                         self._spawn(child)
                 self._stop.wait(0.05)
+            now = time.monotonic()
+            for child in self.children:
+                if child.proc is not None:
+                    self._reap(child, now)  # an exit in the last moments counts too
+                child.down_at_end = child.state in (State.BACKOFF, State.FAILED)
         finally:
             self.stop_all()
-        return 0
+        return 0 if self.healthy else 1
+
+    @property
+    def healthy(self) -> bool:
+        """Every child ran through (see :attr:`Child.healthy`)."""
+        return all(c.healthy for c in self.children)
+
+    def verdict(self) -> str:
+        """One line per child that did not run through, or "" when all did."""
+        lines = []
+        for c in self.children:
+            if c.healthy:
+                continue
+            how = "was given up" if c.state is State.FAILED else f"exited {c.exits} time{'s' * (c.exits != 1)}"
+            down = ", and was not running at the end" if c.down_at_end and c.state is not State.FAILED else ""
+            said = last_line(c.log_path)
+            lines.append(f"{c.spec.instance} {how}{down} (log: {c.log_path})" + (f": {said}" if said else ""))
+        return "\n".join(lines)
 
     def stop_all(self) -> None:
         """SIGTERM in reverse start order, each waited for; SIGKILL what outlives the timeout."""
         for child in reversed(self.children):
             proc = child.proc
             if proc is None:
-                child.state = State.STOPPED
+                if child.state is not State.FAILED:
+                    child.state = State.STOPPED
                 continue
             if proc.poll() is None:
                 proc.send_signal(signal.SIGTERM)
@@ -185,7 +252,7 @@ class Supervisor:
             child.state = State.STOPPED
 
     def summary(self) -> str:
-        rows = [("instance", "service", "restarts", "last exit", "pids")]
+        rows = [("instance", "service", "restarts", "last exit", "state", "pids")]
         for c in self.children:
             rows.append(
                 (
@@ -193,11 +260,28 @@ class Supervisor:
                     c.spec.kind,
                     str(c.restarts),
                     "-" if c.last_exit is None else str(c.last_exit),
+                    "failed" if c.state is State.FAILED else ("ok" if c.healthy else "unstable"),
                     " ".join(map(str, c.pids)),
                 )
             )
         widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
         return "\n".join("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip() for r in rows)
+
+
+def last_line(path: Path, *, limit: int = 300) -> str:
+    """The last non-empty line of a child's log (its one-line error, when it failed), shortened to ``limit`` characters."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            f.seek(max(0, f.tell() - 8192))
+            tail = f.read().decode("utf-8", "replace")
+    except OSError:
+        return ""
+    lines = [line.strip() for line in tail.splitlines() if line.strip()]
+    if not lines:
+        return ""
+    line = lines[-1]
+    return line if len(line) <= limit else line[: limit - 1] + "…"
 
 
 def child_argv(kind: str, instance: str, *, config: Path | None, session: str, lake: Path, extra: Sequence[str] = ()) -> list[str]:
