@@ -23,8 +23,11 @@ Runs synthetic users (a = the optimal action, φi ~ p(φi|a), φm ~ p(φm|φi)) 
 each assistance policy, with the policies' own decision tables, for every cell of assistance × noise in p(φi|a) ×
 noise in p(φm|φi). Presets: 'paper' (Table I: turns {1,2,3} crossed, the paper's noise definition, ε 0.9, the other
 trial factors drawn per episode) and 'argallab-2020' (the 2020 study's noise definition with start corner, start
-direction, start mode, goal orientation and ε {.5,...,.9} crossed; the turn corner drawn). --task arm6 runs the 6-DoF
-arm (reach a pose, then grasp, one axis or pair at a time; preset 'arm6': moving axes {2,4,6} crossed, the 2020 noise
+direction, start mode, goal orientation and ε {.5,...,.9} crossed; the turn corner drawn). --interface NAME runs the
+point robot with that interface's default mapping and its own input distortion: p(φm|φi) derived from the interface
+plugin's generative model through its real discretiser (Monte Carlo, seeded), with the noise level in p(φm|φi) read as
+the impairment of the model's person (--distortion noise keeps the noise definition). --task arm6 runs the 6-DoF arm
+(reach a pose, then grasp, one axis or pair at a time; preset 'arm6': moving axes {2,4,6} crossed, the 2020 noise
 definition) with --interface sip_and_puff, joystick or head_array. --grid FILE reads a grid (TOML or JSON, e.g. a
 previous run's simulation.json); the flags below override single fields of it.
 
@@ -73,7 +76,14 @@ def _add(parser: argparse.ArgumentParser) -> None:
     over.add_argument(
         "--interface",
         metavar="NAME",
-        help="interface whose default mapping drives the task: sip_and_puff, joystick, head_array (preset: sip_and_puff)",
+        help="interface whose default mapping drives the task: sip_and_puff, joystick, head_array or any installed interface with a "
+        "point-robot mapping (preset: sip_and_puff); on the point robot it also sets --distortion interface",
+    )
+    over.add_argument(
+        "--distortion",
+        choices=["noise", "interface"],
+        help="p(φm|φi) from the noise definition, or the interface's own (its generative model through its discretiser, "
+        "the noise level as its impairment) (preset: noise; interface with --interface on the point robot)",
     )
     over.add_argument("--noise", metavar="NAME", help="noise definition of both distributions: paper or argallab-2020")
     over.add_argument(
@@ -125,10 +135,13 @@ def _grid(args: argparse.Namespace):
         raise UsageError(
             f"--task {args.task} does not fit grid {base.name!r} (task {base.task}); use --preset arm6 or a grid file of that task"
         )
+    distortion = args.distortion or ("interface" if args.interface and base.task == "point_robot" else None)
+    renamed = args.interface and (args.interface != base.interface or (distortion or base.distortion) != base.distortion)
     return with_levels(
         base,
-        name=f"{base.name}-{args.interface}" if args.interface and args.interface != base.interface else None,
+        name=f"{base.name}-{args.interface}" if renamed else None,
         interface=args.interface,
+        distortion=distortion,
         noise=args.noise,
         noise_ui_a=args.noise_ui,
         noise_um_ui=args.noise_um,
@@ -173,6 +186,7 @@ def _run(args: argparse.Namespace) -> int:
     print(
         f"simulated {total:,} episodes ({cells} cells × {args.episodes_per_cell:,}) of grid '{grid.name}' in {wall:.1f} s with {args.jobs} job(s)"
     )
+    print(f"interface {grid.interface} on the {grid.task}; p(φm|φi): {distortion_line(grid)}")
     print(table(result.summary))
     if "mean_model_error" in result.summary.columns:
         print(table(result.summary, "mean_model_error", "mean model error (TV to the true p(φm|φi) at the episode's end)"))
@@ -181,6 +195,13 @@ def _run(args: argparse.Namespace) -> int:
         print(report(finding))
     print(f"wrote {out}/: " + ", ".join(sorted(result.manifest.files.values())) + ", simulation.json")
     return 0
+
+
+def distortion_line(grid) -> str:  # type: ignore[no-untyped-def]
+    """Where the run's p(φm|φi) came from, in words."""
+    if grid.distortion == "interface":
+        return f"the interface's own, its generative model impaired by η_um ({grid.distortion_attempts} attempts per action and level)"
+    return f"the {grid.noise} noise definition at η_um"
 
 
 def table(summary: pl.DataFrame, column: str = "mean_total_steps", title: str = "mean total steps (SD)") -> str:

@@ -28,8 +28,16 @@ def _colour(name: str, k: int) -> str:
     return COLOURS.get(name, _MORE[k % len(_MORE)])
 
 
-def figure5(summary: pl.DataFrame, path: Path, *, title: str = "", error_bars: str = "ci95", dpi: int = 150) -> Path:
-    """Write the figure as a PNG at ``path``; ``summary`` is :func:`~teleassist.sim.summary.summarise` output."""
+def figure5(
+    summary: pl.DataFrame,
+    path: Path,
+    *,
+    title: str = "",
+    error_bars: str = "ci95",
+    dpi: int = 150,
+    um_label: str = "noise in $p(\\phi_m \\mid \\phi_i)$",
+) -> Path:
+    """Write the figure as a PNG at ``path``; ``summary`` is :func:`~teleassist.sim.summary.summarise` output; ``um_label`` names the x axis."""
     import polars as pl  # here, not at import: every `teleassist` start reads ERROR_BARS from this module
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -71,7 +79,7 @@ def figure5(summary: pl.DataFrame, path: Path, *, title: str = "", error_bars: s
             ax.axhline(float(np.mean(optimal)), color="#444444", linestyle=(0, (3, 3)), linewidth=0.9, label="optimal plan")
         ax.set_title(f"noise in $p(\\phi_i \\mid a)$ = {ui:g}", fontsize=10)
         ax.set_xticks(x, [f"{um:g}" for um in um_levels])
-        ax.set_xlabel("noise in $p(\\phi_m \\mid \\phi_i)$")
+        ax.set_xlabel(um_label)
         ax.grid(axis="y", color="#dddddd", linewidth=0.7)
         ax.set_axisbelow(True)
         for side in ("top", "right"):

@@ -41,7 +41,20 @@ The two presets:
 point robot by default, or ``arm6``, the 6-DoF arm, with ``interface`` one
 of the built-in interfaces (its default mode set) and its own trial factor
 ``moving_axes``; the preset ``arm6`` crosses it with the 2020 study's noise
-definition.
+definition. On the point robot ``interface`` is any interface plugin with a
+default mapping onto it (the built-ins: sip_and_puff, joystick, head_array).
+
+``distortion`` says where p(φm|φi) comes from. ``noise`` (the paper's way):
+the noise definition at η_um, like p(φi|a). ``interface``: the interface's own
+distortion, derived from its generative model (the plugin contract's
+``generative`` hook) through its real discretiser by Monte Carlo
+(:func:`teleassist.synthetic.distortion.interface_distortion`,
+``distortion_attempts`` seeded attempts per φi), with η_um the impairment of
+the model's person (each interface's module says what η does: pressure
+control, stick direction error and drift, neighbouring pads, ...). One matrix
+per η_um level, seeded by the run's seed and the level, is every
+configuration's (a sub-grid draws the same); p(φi|a) still follows the noise
+definition at η_ui, and the user and the assistance share both.
 """
 
 from __future__ import annotations
@@ -55,9 +68,10 @@ from typing import Literal
 import msgspec
 import numpy as np
 
-from teleassist.errors import ConfigError
+from teleassist.errors import ConfigError, PluginError
 from teleassist.model.assistance import DEFAULT_EPSILON, PAPER_CONDITIONS
 from teleassist.model.noise import NOISE_MODELS
+from teleassist.model.vocabulary import POINT_ROBOT, SNP_POINT_ROBOT, ControlMapping
 from teleassist.sim.table import EPISODE_SCHEMA
 from teleassist.sim.tasks import ARM6_TASK, POINT_ROBOT_FACTORS, SimTask
 from teleassist.synthetic.drift import Drift
@@ -103,7 +117,11 @@ class Grid(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True
     task: str = "point_robot"
     """What the episodes run on: ``point_robot`` (the paper's) or ``arm6`` (:mod:`teleassist.sim.tasks`)."""
     interface: str = "sip_and_puff"
-    """The interface plugin whose default mapping drives the task (the point robot: sip_and_puff only)."""
+    """The interface plugin whose default mapping drives the task."""
+    distortion: Literal["noise", "interface"] = "noise"
+    """Where p(φm|φi) comes from: the noise definition at η_um, or the interface's generative model impaired by η_um (see above)."""
+    distortion_attempts: int = 400
+    """distortion = interface: Monte Carlo attempts per interface action and η_um level."""
     moving_axes: tuple[int, ...] = (2, 4, 6)
     """arm6: numbers of pose axes a trial's goal differs on, one level each."""
     arm_trials: int = 16
@@ -137,10 +155,14 @@ class Grid(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True
         if self.task not in SIM_TASKS:
             raise ConfigError(f"{where}: unknown task {self.task!r}; expected one of {', '.join(SIM_TASKS)}")
         task = SIM_TASKS[self.task]
-        if self.interface not in task.interfaces:
+        if task.interfaces is not None and self.interface not in task.interfaces:
             raise ConfigError(
                 f"{where}: task {self.task} has no default mapping for interface {self.interface!r}; one of {', '.join(task.interfaces)}"
             )
+        if task.interfaces is None or self.distortion == "interface":
+            self._check_plugin(where, task)
+        if not 10 <= self.distortion_attempts <= 100_000:
+            raise ConfigError(f"{where}: distortion_attempts must be in 10 … 100000 (got {self.distortion_attempts})")
         if not self.moving_axes or len(set(self.moving_axes)) != len(self.moving_axes) or not all(0 <= k <= 6 for k in self.moving_axes):
             raise ConfigError(f"{where}: moving_axes must be distinct numbers in 0 … 6 (got {list(self.moving_axes)})")
         if not 1 <= self.arm_trials <= 1000 or self.trial_seed < 0:
@@ -168,6 +190,21 @@ class Grid(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True
             except ConfigError as exc:
                 raise ConfigError(f"{where}: {exc}") from None
         return self
+
+    def _check_plugin(self, where: str, task: SimTask) -> None:
+        from teleassist.plugins import load_interface
+
+        try:
+            plugin = load_interface(self.interface)
+        except PluginError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+        if task.interfaces is None and POINT_ROBOT not in plugin.tasks:
+            raise ConfigError(f"{where}: interface {self.interface!r} has no default mapping onto the point robot")
+        if self.distortion == "interface" and not plugin.drivable:
+            raise ConfigError(
+                f"{where}: interface {self.interface!r} has no generative model (the contract's generative hook), so its "
+                "distortion cannot be derived; use distortion = noise"
+            )
 
     @property
     def tracks_model(self) -> bool:
@@ -299,11 +336,20 @@ def _point_robot(grid: Grid) -> tuple[list[Trial], list[dict[str, object]], Task
     if not trials:
         raise ConfigError(f"grid {grid.name!r}: no trial fits its start directions and start modes")
     factors: list[dict[str, object]] = [trial_factors(t) for t in trials]  # type: ignore[misc]
-    return trials, factors, build_graph(trials)
+    return trials, factors, build_graph(trials, point_robot_mapping(grid.interface))
+
+
+def point_robot_mapping(interface: str) -> ControlMapping:
+    """The interface plugin's default mapping onto the point robot (sip-and-puff's is the study's)."""
+    if interface == SNP_POINT_ROBOT.interface.name:
+        return SNP_POINT_ROBOT
+    from teleassist.plugins import load_interface
+
+    return load_interface(interface).default_mapping(task=POINT_ROBOT)
 
 
 SIM_TASKS: dict[str, SimTask] = {
-    "point_robot": SimTask("point_robot", POINT_ROBOT_FACTORS, "turns", EPISODE_SCHEMA, _point_robot, ("sip_and_puff",)),
+    "point_robot": SimTask("point_robot", POINT_ROBOT_FACTORS, "turns", EPISODE_SCHEMA, _point_robot, None),
     ARM6_TASK.name: ARM6_TASK,
 }
 """Every task a grid can name."""

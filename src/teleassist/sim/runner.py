@@ -53,8 +53,8 @@ CHUNK_EPISODES = 2500
 ADAPT_OPTIONS = AdaptOptions()
 """Adaptation in the simulation: the service's defaults (each step is one blow)."""
 
-_MODELS, _EPISODES, _ROUNDS = 0, 1, 2
-"""Spawn-key roots of the three kinds of streams."""
+_MODELS, _EPISODES, _ROUNDS, _DISTORTION = 0, 1, 2, 3
+"""Spawn-key roots of the four kinds of streams."""
 
 
 @dataclass(frozen=True)
@@ -89,6 +89,23 @@ def model_seed(seed: int, eta_ui: float, eta_um: float) -> np.random.SeedSequenc
     return np.random.SeedSequence(seed, spawn_key=(_MODELS, _level(eta_ui), _level(eta_um)))
 
 
+def distortion_seed(seed: int, eta_um: float) -> np.random.SeedSequence:
+    """The stream of the Monte Carlo behind the interface's p(φm|φi) at impairment ``eta_um`` (shared by every cell and chunk)."""
+    return np.random.SeedSequence(seed, spawn_key=(_DISTORTION, _level(eta_um)))
+
+
+def interface_distortions(grid: Grid, seed: int) -> dict[float, np.ndarray]:
+    """``distortion = "interface"``: the interface's p(φm|φi) at every η_um level of the grid, by Monte Carlo through its discretiser."""
+    from teleassist.plugins import load_interface
+    from teleassist.synthetic.distortion import interface_distortion
+
+    plugin = load_interface(grid.interface)
+    return {
+        eta: interface_distortion(plugin, impairment=eta, attempts=grid.distortion_attempts, seed=distortion_seed(seed, eta)).matrix()
+        for eta in grid.noise_um_ui
+    }
+
+
 def chunk_seed(seed: int, eta_ui: float, eta_um: float, block: int) -> np.random.SeedSequence:
     """The chunk's own child: it spawns the trial draws and the episodes' step draws."""
     return np.random.SeedSequence(seed, spawn_key=(_EPISODES, _level(eta_ui), _level(eta_um), block))
@@ -113,17 +130,30 @@ def table_assist(graph: TaskGraph, table: DecisionTable) -> Assist:
 class ChunkRunner:
     """A grid's design and its assistance policies, built once per process; :meth:`run` is pure given (chunk, seed)."""
 
-    def __init__(self, grid: Grid) -> None:
+    def __init__(self, grid: Grid, distortions: dict[float, np.ndarray] | None = None) -> None:
         self.design = Design.build(grid)
         self.policies = tuple(load_policy(name) for name in grid.assistance)
+        self._distortions: dict[int, dict[float, np.ndarray]] = {}
+        """``distortion = "interface"``: the interface's p(φm|φi) per η_um level, per seed (computed once, or handed to a worker)."""
+        self._given = distortions
+
+    def distortions(self, seed: int) -> dict[float, np.ndarray]:
+        """The interface's p(φm|φi) per η_um level for ``seed`` (``distortion = "interface"`` only)."""
+        if self._given is not None:
+            return self._given
+        if seed not in self._distortions:
+            self._distortions[seed] = interface_distortions(self.design.grid, seed)
+        return self._distortions[seed]
 
     def models(self, cell: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """The noise cell's user models, one per configuration: p_ui_given_a (K, M, A, I) and p_um_given_ui (K, I, I)."""
         eta_ui, eta_um = self.design.noise_cells[cell]
         rng = np.random.default_rng(model_seed(seed, eta_ui, eta_um))
-        return synthetic_arrays(
-            self.design.grid.noise, eta_ui, eta_um, count=self.design.n_configurations, seed=rng, mapping=self.design.graph.mapping
-        )
+        grid, k = self.design.grid, self.design.n_configurations
+        ui, um = synthetic_arrays(grid.noise, eta_ui, eta_um, count=k, seed=rng, mapping=self.design.graph.mapping)
+        if grid.distortion == "interface":
+            um = np.broadcast_to(self.distortions(seed)[eta_um], um.shape).copy()
+        return ui, um
 
     def draw_trials(self, chunk: Chunk, seed: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """(configuration, trial) of each episode of the chunk.
@@ -236,11 +266,12 @@ class ChunkSetup:
 _WORKER: ChunkRunner | None = None
 
 
-def _init_worker(grid_json: bytes) -> None:
+def _init_worker(grid_json: bytes, distortions: list[tuple[float, list[list[float]]]] | None) -> None:
     global _WORKER
     import msgspec
 
-    _WORKER = ChunkRunner(msgspec.json.decode(grid_json, type=Grid))
+    given = None if distortions is None else {eta: np.array(rows, dtype=np.float64) for eta, rows in distortions}
+    _WORKER = ChunkRunner(msgspec.json.decode(grid_json, type=Grid), given)
 
 
 def _work(job: tuple[int, int, int, int, int, int]) -> tuple[int, bytes]:
@@ -271,8 +302,10 @@ def execute(runner: ChunkRunner, chunks: list[Chunk], seed: int, jobs: int) -> I
         return
     by_index = {c.index: c for c in chunks}
     jobs_list = [(c.index, c.cell, c.block, c.lo, c.hi, seed) for c in chunks]
+    grid = runner.design.grid
+    distortions = [(eta, p.tolist()) for eta, p in runner.distortions(seed).items()] if grid.distortion == "interface" else None
     context = multiprocessing.get_context("spawn")  # no fork of a process that may hold threads (polars, zenoh)
-    with context.Pool(min(jobs, len(chunks)), initializer=_init_worker, initargs=(runner.design.grid.to_json(),)) as pool:
+    with context.Pool(min(jobs, len(chunks)), initializer=_init_worker, initargs=(grid.to_json(), distortions)) as pool:
         for index, data in pool.imap_unordered(_work, jobs_list):
             yield by_index[index], from_ipc(data)
 

@@ -148,7 +148,14 @@ def simulate(
     if figure:
         from teleassist.sim.figure import figure5
 
-        figure5(summary, out / FIGURE, title=figure_title(grid, episodes_per_cell), error_bars=error_bars)
+        um_label = f"impairment of the {grid.interface} user's generative model" if grid.distortion == "interface" else None
+        figure5(
+            summary,
+            out / FIGURE,
+            title=figure_title(grid, episodes_per_cell),
+            error_bars=error_bars,
+            **({"um_label": um_label} if um_label else {}),
+        )
         files["figure"] = FIGURE
 
     manifest = Manifest(
@@ -174,6 +181,7 @@ def simulate(
 
 def figure_title(grid: Grid, episodes_per_cell: int) -> str:
     eps = ", ".join(f"{e:g}" for e in grid.epsilon)
-    task = "" if grid.task == "point_robot" else f", {grid.task} with {grid.interface}"
+    task = "" if grid.task == "point_robot" and grid.interface == "sip_and_puff" else f", {grid.task} with {grid.interface}"
     extra = (f", drift {grid.drift}" if grid.drift else "") + (", adaptive model" if grid.adapt else "")
-    return f"Simulation study '{grid.name}'{task}\n{grid.noise} noise definition, ε ∈ {{{eps}}}, {episodes_per_cell:,} episodes per cell{extra}"
+    noise = f"{grid.noise} noise definition" if grid.distortion == "noise" else f"{grid.noise} p(φi|a), {grid.interface}'s own p(φm|φi)"
+    return f"Simulation study '{grid.name}'{task}\n{noise}, ε ∈ {{{eps}}}, {episodes_per_cell:,} episodes per cell{extra}"

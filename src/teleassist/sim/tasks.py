@@ -41,8 +41,8 @@ class SimTask:
     schema: pa.Schema
     compile: Callable[[Grid], tuple[list[Any], list[dict[str, object]], TaskGraph]]
     """grid → (trials, each trial's factor values, their stacked graph)."""
-    interfaces: tuple[str, ...]
-    """Interfaces (plugin names) the task has a default mapping for."""
+    interfaces: tuple[str, ...] | None
+    """Interfaces (plugin names) the task has a default mapping for; None: every interface plugin whose ``tasks`` include it."""
 
 
 def episode_schema(factors: list[pa.Field]) -> pa.Schema:
