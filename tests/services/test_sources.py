@@ -33,7 +33,7 @@ def test_nested_fields_come_from_flags_and_the_environment(tmp_path: Path) -> No
     )
     assert (cfg.replay.config, cfg.replay.speed, cfg.source) == ({"subject": "003"}, 0.0, "replay")
     assert dep.services["adapter"]["replay"] == {"config": {"subject": "002"}, "speed": 2.0}  # the file's table is left as it was
-    with pytest.raises(ConfigError, match=r"configuration of service 'adapter': Object contains unknown field `subjekt` - at `\$.replay`"):
+    with pytest.raises(ConfigError, match=r"the deployment configuration: \[services.adapter.replay\] subjekt: unknown field"):
         service_config(dep, "adapter", AdapterConfig, environ={}, settings=["replay.subjekt=1"])
 
 

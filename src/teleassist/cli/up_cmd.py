@@ -52,6 +52,8 @@ def child_specs(args: argparse.Namespace, deployment: DeploymentConfig) -> list[
         if kind not in installed:
             raise UsageError(f"service instance '{instance}' names unknown service {kind!r}; installed: {', '.join(sorted(installed))}")
         argv = child_argv(kind, instance, config=args.config, session=deployment.session, lake=Path(deployment.lake))
+        if getattr(args, "interface", None):
+            argv += ["--interface", args.interface]  # the session's choice, for every stage of it
         if args.mode:
             argv += ["--mode", args.mode]
         for endpoint in args.connect or []:

@@ -101,7 +101,7 @@ class DeploymentConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True,
     @property
     def origin(self) -> str:
         """Where the deployment was read from, for error messages: its file, or the embedded default."""
-        return str(self.__dict__.get("_origin", "the embedded default configuration"))
+        return str(self.__dict__.get("_origin", "the deployment configuration"))
 
 
 def default_config_path() -> Path:
