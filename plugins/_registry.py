@@ -210,6 +210,21 @@ def load_importer(name: str) -> Importer:
     return load_study_plugin("importer", name)  # type: ignore[no-any-return]
 
 
+def interface_mappings() -> dict[tuple[str, str], ControlMapping]:
+    """The default mapping of every interface plugin that loads, for every task it declares, keyed (interface, task) as model files
+    name them: what a host passes when it reads models of any installed interface (a plugin that fails to load is left out)."""
+    out: dict[tuple[str, str], ControlMapping] = {}
+    for name in available("interface"):
+        try:
+            plugin = load_interface(name)
+            for task in plugin.tasks:
+                mapping = plugin.default_mapping(task=task)
+                out[(mapping.interface.name, mapping.task.name)] = mapping
+        except PluginError:
+            continue
+    return out
+
+
 def load_interface(name: str) -> LoadedInterface:
     """Load and validate the interface plugin ``name``; :class:`PluginError` names it and says what is wrong."""
     info, obj = load_plugin_object("interface", name)

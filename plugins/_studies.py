@@ -169,7 +169,7 @@ def read_model_file(path: str | Path, *, participant: str | None = None) -> User
     """A teleassist model file, or one of an installed model format (told apart by the format's ``recognises``)."""
     from teleassist.model.errors import ModelError
     from teleassist.model.user_model import FORMAT, load_model
-    from teleassist.plugins._registry import available, load_model_format
+    from teleassist.plugins._registry import available, interface_mappings, load_model_format
 
     path = Path(path)
     try:
@@ -179,7 +179,7 @@ def read_model_file(path: str | Path, *, participant: str | None = None) -> User
     except msgspec.DecodeError as exc:
         raise ModelError(f"{path}: not JSON ({exc})") from None
     if isinstance(document, dict) and document.get("format") == FORMAT:
-        return load_model(path)
+        return load_model(path, mappings=interface_mappings())  # a model of any installed interface
     formats = [load_model_format(name) for name in available("model_format")]
     for fmt in formats:
         if fmt.recognises(document):

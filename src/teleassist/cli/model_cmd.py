@@ -92,7 +92,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
         _fit_flags(q)
     q = fit.add_parser("messages", help="a JSON-lines file of CalibrationPrompt / CalibrationResponse messages")
     q.add_argument("src", type=Path, metavar="FILE")
-    q.add_argument("--interface", default="sip_and_puff", help="interface type (default sip_and_puff)")
+    q.add_argument("--interface", default="sip_and_puff", help="interface plugin the prompts were for (default sip_and_puff)")
     q.add_argument("--task", default="point_robot", help="task (default point_robot)")
     _fit_flags(q)
 
@@ -123,7 +123,22 @@ def _add(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("synth", help="store a synthetic model for simulation or demos")
     p.add_argument("noise", choices=["paper", "argallab-2020"], help="noise definition")
     p.add_argument("--eta-ui", type=float, required=True, metavar="ETA", help="noise level in p(φi|a), in [0, 1] (required)")
-    p.add_argument("--eta-um", type=float, required=True, metavar="ETA", help="noise level in p(φm|φi), in [0, 1] (required)")
+    p.add_argument(
+        "--eta-um",
+        type=float,
+        required=True,
+        metavar="ETA",
+        help="noise level in p(φm|φi), in [0, 1]; with --distortion interface the impairment of the interface's generative model (required)",
+    )
+    p.add_argument("--interface", default="sip_and_puff", metavar="NAME", help="interface plugin of the model (default sip_and_puff)")
+    p.add_argument(
+        "--distortion",
+        choices=["noise", "interface"],
+        default="noise",
+        help="p(φm|φi) from the noise definition, or the interface's own: its generative model through its discretiser, "
+        "by Monte Carlo (default noise)",
+    )
+    p.add_argument("--attempts", type=int, default=400, metavar="N", help="--distortion interface: attempts per action (default 400)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--participant", required=True, metavar="ID", help="participant id to store it under (required)")
     _store_flag(p)
@@ -141,8 +156,10 @@ def _model(ref: str, args: argparse.Namespace) -> tuple[UserModel, str]:
 
     if os.path.isfile(ref):
         return read_model_file(ref), ref
+    from teleassist.plugins import interface_mappings
+
     stored = _store(args).resolve(ref)
-    return _store(args).load(stored.participant, stored.interface, stored.version), stored.ref
+    return _store(args).load(stored.participant, stored.interface, stored.version, mappings=interface_mappings()), stored.ref
 
 
 def _print_model(model: UserModel, label: str) -> None:
@@ -197,8 +214,10 @@ def _list(args: argparse.Namespace) -> int:
     from teleassist.model.errors import StoreError
     from teleassist.model.fitting import proficiency
     from teleassist.model.user_model import load_model
+    from teleassist.plugins import interface_mappings
 
     store = _store(args)
+    mappings = interface_mappings()
     rows = []
     for participant, interface in store.entries():
         versions = store.versions(participant, interface)
@@ -207,7 +226,7 @@ def _list(args: argparse.Namespace) -> int:
             shown, in_use = current or versions[-1], str(current.version if current else "-")
         except StoreError:  # nothing in use (every version saved as not current) or a dangling pointer: show the latest, say so
             shown, in_use = versions[-1], "none"
-        model = load_model(shown.path)
+        model = load_model(shown.path, mappings=mappings)
         p = proficiency(model)
         rows.append(
             (
@@ -318,6 +337,7 @@ def _read_messages(args: argparse.Namespace) -> tuple[list[MappingTrial], list[D
     from teleassist.model.errors import DataError
     from teleassist.model.fitting import trials_from_messages
     from teleassist.model.vocabulary import mapping_for
+    from teleassist.plugins import interface_mappings
     from teleassist.schemas import CalibrationMessage
 
     decoder = msgspec.json.Decoder(CalibrationMessage)
@@ -335,7 +355,7 @@ def _read_messages(args: argparse.Namespace) -> tuple[list[MappingTrial], list[D
             except msgspec.DecodeError as exc:
                 raise DataError(f"{args.src}:{n}: not JSON ({exc})") from None
     try:
-        mapping = mapping_for(args.interface, args.task)
+        mapping = mapping_for(args.interface, args.task, extra=interface_mappings())
     except ValueError as exc:
         raise DataError(str(exc)) from None
     internal, distortion = trials_from_messages(messages)
@@ -416,13 +436,27 @@ def _train_interface(args: argparse.Namespace) -> int:
 
 
 def _synth(args: argparse.Namespace) -> int:
+    import msgspec
+
     from teleassist.errors import UsageError
-    from teleassist.model.noise import synthetic_model
+    from teleassist.services.adapter.config import SyntheticUserConfig
+    from teleassist.services.adapter.factory import synthetic_user_model
+    from teleassist.services.interfaces import served
 
     try:
-        model = synthetic_model(args.noise, args.eta_ui, args.eta_um, seed=args.seed, participant=args.participant)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
+        cfg = SyntheticUserConfig(
+            participant=args.participant,
+            noise=args.noise,
+            distortion=args.distortion,
+            eta_ui=args.eta_ui,
+            eta_um=args.eta_um,
+            seed=args.seed,
+            attempts=args.attempts,
+        )
+        cfg = msgspec.convert(msgspec.to_builtins(cfg), SyntheticUserConfig)  # the Struct's own bounds, checked
+    except msgspec.ValidationError as exc:
+        raise UsageError(f"model synth: {exc}") from None
+    model = synthetic_user_model(cfg, served(args.interface))
     _save(args, model)
     return 0
 
