@@ -1,4 +1,4 @@
-"""End to end over the bus: `teleassist up` runs the four services as processes; the seeded session equals its in-process twin.
+"""End to end over the bus, for every built-in interface: `teleassist up --interface X` runs the four services as processes; the seeded session equals its in-process twin.
 
 The live session runs the lock-step simulator unpaced (``speed = 0``), so it
 takes a few seconds. Compared per trial marker (start, success/timeout,
@@ -16,14 +16,18 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import pytest
 from pipeline_helpers import collect, deployment_file, session_done
 
 from teleassist.bus import Node
+from teleassist.lake import reader
 from teleassist.runtime.config import load_deployment
-from teleassist.schemas import AssistanceDecision, Stream, TrialEvent
+from teleassist.schemas import AssistanceDecision, Stream, TrialEvent, keys
 from teleassist.services.inprocess import outcome_rows, run_in_process
 
 SERVICES = """
+[services.logger]
+rotate_s = 1.0
 [services.inference]
 [services.policy]
 [services.simulator]
@@ -34,25 +38,26 @@ trials_per_block = 2
 [services.adapter]
 [services.adapter.synthetic]
 seed = 11
-eta_um = 0.3
+eta_um = 0.5
 """
 
 
-def up(config: Path) -> subprocess.Popen[str]:
+def up(config: Path, *flags: str) -> subprocess.Popen[str]:
     return subprocess.Popen(
-        [sys.executable, "-m", "teleassist", "up", "--config", str(config)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        [sys.executable, "-m", "teleassist", "up", "--config", str(config), *flags], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
     )
 
 
-def test_a_seeded_synthetic_session_over_the_bus_equals_the_in_process_session(tmp_path: Path, bus, session_id: str) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize("interface", ["sip_and_puff", "joystick", "head_array"])
+def test_a_seeded_synthetic_session_over_the_bus_equals_the_in_process_session(tmp_path: Path, bus, session_id: str, interface: str) -> None:  # type: ignore[no-untyped-def]
     config = deployment_file(tmp_path, bus, session_id, SERVICES)
-    deployment = load_deployment(config)
+    deployment = load_deployment(config, overrides={"interface": interface})
     twin = run_in_process(deployment)
 
     with Node(service="probe", session=session_id, bus=deployment.bus) as probe:
         for stream in (Stream.TRIAL, Stream.SESSION, Stream.DECISION):
             probe.subscribe(stream)
-        proc = up(config)
+        proc = up(config, "--interface", interface)
         try:
             got = collect(probe, session_done(len(twin.trial_events), len(twin.decisions)), timeout_s=90.0)
         finally:
@@ -69,4 +74,8 @@ def test_a_seeded_synthetic_session_over_the_bus_equals_the_in_process_session(t
     assert (
         interventions[("filter", "filtered")] > 0 and interventions[("corrective", "corrected")] > 0
     )  # both assisted conditions intervened
-    assert "exited with" not in out  # nothing crashed on the way
+    assert "exited with" not in out and "warning" not in out  # nothing crashed on the way, no stage was silent
+    lake = Path(deployment.lake)
+    for stream in (Stream.RAW, Stream.MEASURED, Stream.DECISION, Stream.COMMAND):  # the session's choice reached every stage
+        assert reader.keys(lake, session_id, stream, 0, 2**63 - 1) == [keys.key(session_id, stream, interface)], stream
+        assert next(reader.read_stream(lake, session_id, stream), None) is not None, stream
