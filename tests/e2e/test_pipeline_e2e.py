@@ -44,12 +44,17 @@ eta_um = 0.5
 
 def up(config: Path, *flags: str) -> subprocess.Popen[str]:
     return subprocess.Popen(
-        [sys.executable, "-m", "teleassist", "up", "--config", str(config), *flags], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        [sys.executable, "-m", "teleassist", "up", "--config", str(config), *flags],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
     )
 
 
 @pytest.mark.parametrize("interface", ["sip_and_puff", "joystick", "head_array"])
-def test_a_seeded_synthetic_session_over_the_bus_equals_the_in_process_session(tmp_path: Path, bus, session_id: str, interface: str) -> None:  # type: ignore[no-untyped-def]
+def test_a_seeded_synthetic_session_over_the_bus_equals_the_in_process_session(
+    tmp_path: Path, bus, session_id: str, interface: str
+) -> None:  # type: ignore[no-untyped-def]
     config = deployment_file(tmp_path, bus, session_id, SERVICES)
     deployment = load_deployment(config, overrides={"interface": interface})
     twin = run_in_process(deployment)
