@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from teleassist.plugins import Momentary, SipPuffSample, measured
+from teleassist.plugins import InterfaceTraits, Momentary, SipPuffSample, measured
 from teleassist.plugins.sip_and_puff import SipAndPuff, SipPuffDiscretiser
 from teleassist.plugins.testing import RULES, ContractViolation, InterfaceContract, assert_conforms, check_interface, corruptions
 
@@ -116,3 +116,134 @@ def test_the_kit_fails_a_plugin_whose_device_comes_back_mid_blow_and_opens_a_new
     """A lost device reads as a release, so the blow is closed before the host's reset: the reset must still arm the interlock."""
     failed = {r.rule: r.detail for r in check_interface(_Forgets()) if not r.ok}
     assert set(failed) == {"C12"} and "after a lost device" in failed["C12"]
+
+
+class _StuckPedal(SipPuffDiscretiser):
+    """After every blow, a timer releases a command that nothing ever ends: the device went quiet, the robot did not."""
+
+    _stuck_at: int | None = None
+
+    def step(self, sample):  # type: ignore[no-untyped-def]
+        out = super().step(sample)
+        if any(a.end for a in out):
+            self._stuck_at = out[-1].origin_ns + 100_000_000
+        return out
+
+    def deadline(self):  # type: ignore[no-untyped-def]
+        return self._stuck_at
+
+    def tick(self, *, t_ns):  # type: ignore[no-untyped-def]
+        if self._stuck_at is None or t_ns < self._stuck_at:
+            return []
+        self._stuck_at = None
+        self.event_id += 1
+        return [measured(None, instance=self.instance, action="Soft Puff", label="stuck", event_id=self.event_id, t_ns=t_ns)]
+
+
+class _Stuck(SipAndPuff):
+    def discretiser(self, *, config, instance):  # type: ignore[override]
+        return _StuckPedal(config, instance=instance)
+
+
+def test_the_kit_runs_every_stream_to_the_end_of_its_timers_and_catches_a_stuck_pedal() -> None:
+    failed = {r.rule: r.detail for r in check_interface(_Stuck()) if not r.ok}
+    assert {"C8", "C14"} <= set(failed)
+    assert "after releasing the key, 'Soft Puff' is still in force" in failed["C8"]
+
+
+class _ResyncsOnARepeat(SipPuffDiscretiser):
+    """Takes the device re-sending, right after a reset, the state it held before it for a resync, and carries on with the blow."""
+
+    _held: tuple[float, tuple[int, ...]] | None = None
+    _just_reset = False
+
+    def step(self, sample):  # type: ignore[no-untyped-def]
+        valid = self._valid(sample)
+        if valid and self._just_reset and (sample.pressure, tuple(sample.buttons)) == self._held:
+            self._await_neutral = False
+        self._just_reset = False
+        out = super().step(sample)
+        if valid and not self._await_neutral:
+            self._held = (sample.pressure, tuple(sample.buttons))
+        return out
+
+    def reset(self, *, t_ns):  # type: ignore[no-untyped-def]
+        self._just_reset = True
+        return super().reset(t_ns=t_ns)
+
+
+class _Resyncs(SipAndPuff):
+    def discretiser(self, *, config, instance):  # type: ignore[override]
+        return _ResyncsOnARepeat(config, instance=instance)
+
+
+def test_the_kit_checks_the_interlock_while_the_device_repeats_its_held_state_after_a_reset() -> None:
+    failed = {r.rule: r.detail for r in check_interface(_Resyncs()) if not r.ok}
+    assert set(failed) == {"C12"} and "a reset, then the device repeating its held state" in failed["C12"]
+
+
+class _SwitchesUndeclared(SipAndPuff):
+    def traits(self):  # type: ignore[override]
+        return InterfaceTraits.from_spec(self.spec)
+
+
+class _MotionDeclaredASwitch(SipAndPuff):
+    def traits(self):  # type: ignore[override]
+        return InterfaceTraits.from_spec(self.spec, switches=frozenset({"Hard Puff", "Hard Sip", "Soft Puff"}))
+
+
+def test_the_kit_checks_the_traits_against_the_mappings_mode_switches() -> None:
+    failed = {r.rule: r.detail for r in check_interface(_SwitchesUndeclared()) if not r.ok}
+    assert failed == {
+        "C13": "task point_robot: the default mapping switches mode with Hard Puff, Hard Sip, which traits().switches does not list"
+    }
+    failed = {r.rule: r.detail for r in check_interface(_MotionDeclaredASwitch()) if not r.ok}
+    assert failed == {"C13": "task point_robot: traits().switches lists Soft Puff, which the default mapping moves with"}
+
+
+class _Confused(SipAndPuff):
+    def generative(self, *, config, instance, impairment):  # type: ignore[override]
+        person = super().generative(config=config, instance=instance, impairment=impairment)
+
+        class Person:
+            def attempt(self, intended, *, t0_ns, hold_s, rng):  # type: ignore[no-untyped-def]
+                return person.attempt("Soft Sip", t0_ns=t0_ns, hold_s=hold_s, rng=rng)
+
+        return Person()
+
+
+class _NeverLetsGo(SipAndPuff):
+    def generative(self, *, config, instance, impairment):  # type: ignore[override]
+        person = super().generative(config=config, instance=instance, impairment=impairment)
+
+        class Person:
+            def attempt(self, intended, *, t0_ns, hold_s, rng):  # type: ignore[no-untyped-def]
+                return person.attempt(intended, t0_ns=t0_ns, hold_s=hold_s, rng=rng)[:-3]  # no ramp down, no release event
+
+        return Person()
+
+
+class _Unseeded(SipAndPuff):
+    def generative(self, *, config, instance, impairment):  # type: ignore[override]
+        import numpy as np
+
+        person = super().generative(config=config, instance=instance, impairment=impairment)
+
+        class Person:
+            def attempt(self, intended, *, t0_ns, hold_s, rng):  # type: ignore[no-untyped-def]
+                return person.attempt(intended, t0_ns=t0_ns, hold_s=hold_s, rng=np.random.default_rng())
+
+        return Person()
+
+
+@pytest.mark.parametrize(
+    ("plugin", "message"),
+    [
+        (_Confused(), "attempt 1 at 'Hard Puff' (impairment 0.0): the discretiser measured 'Soft Sip'"),
+        (_NeverLetsGo(), "attempt 1 at 'Hard Puff' (impairment 0.0): 'Soft Puff' is still in force after the attempt and its timers"),
+        (_Unseeded(), "attempts at 'Hard Puff' (impairment 0.0): the same seed gave other samples"),
+    ],
+)
+def test_the_kit_exercises_the_generative_model(plugin: SipAndPuff, message: str) -> None:
+    failed = {r.rule: r.detail for r in check_interface(plugin) if not r.ok}
+    assert failed.get("C14") == message

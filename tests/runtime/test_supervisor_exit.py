@@ -55,7 +55,7 @@ def test_up_exits_1_with_its_table_when_a_service_keeps_exiting(tmp_path: Path, 
     (tmp_path / "dev").mkdir()
     path = tmp_path / "lab.toml"
     path.write_text(f'lake = "{tmp_path / "lake"}"\n[services.adapter]\nsource = "device"\ndevice = {{ dev_dir = "{tmp_path / "dev"}" }}\n')
-    assert main(["up", "--config", str(path), "--duration", "8"]) == 1
+    assert main(["up", "--config", str(path), "--duration", "25"]) == 1  # long enough for two exits on a loaded host
     out = capfd.readouterr().out
     assert "adapter exited with code 1; restarting in 0.5 s" in out and "found no device at all; devices found: none" in out
     assert "instance  service  restarts  last exit  state     pids" in out and "not every service ran through:\nadapter exited " in out
