@@ -3,6 +3,7 @@
 #
 #   cd deploy && docker compose up -d                       # the demo: a synthetic user (profile "synthetic", see .env)
 #   COMPOSE_PROFILES=sip-and-puff docker compose up -d      # a real sip-and-puff instead (see README.md: USB devices)
+#   TELEASSIST_INTERFACE=joystick COMPOSE_PROFILES=joystick docker compose up -d   # a joystick: every container follows it
 #   COMPOSE_PROFILES=synthetic,study docker compose up -d   # plus the study web app on http://127.0.0.1:8080
 #
 # Without a Docker engine, `teleassist up --profile compose --router-config deploy/zenoh/router.json5`
@@ -16,6 +17,7 @@ name: teleassist
 
 x-env: &env
   TELEASSIST_SESSION: ${TELEASSIST_SESSION:-demo}
+  TELEASSIST_INTERFACE: ${TELEASSIST_INTERFACE:-sip_and_puff}   # the session's interface, for every stage
   TELEASSIST_LAKE: /data/lake
   TELEASSIST_MODEL_STORE: /data/models
   TELEASSIST_BUS_MODE: client

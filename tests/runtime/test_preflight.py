@@ -133,3 +133,13 @@ def test_two_interfaces_in_one_session_each_served(tmp_path: Path) -> None:
     )
     with pytest.raises(ConfigError, match=r"\[services.policy-snp\] interface: 'joystick' \(instance joystick\) is served by no adapter"):
         check_deployment(load_deployment(path, environ={}), ["policy-snp"], environ={})
+
+
+def test_an_adapter_no_stage_serves_is_an_error_too(capsys: pytest.CaptureFixture[str]) -> None:
+    """The README's old recipe: only the adapter changed its interface, and the robot would never get a command."""
+    code, err = error_of(capsys, ["run", "adapter", "--set", "interface=joystick", "--set", "source=device"])
+    assert code == 2
+    assert err.startswith(
+        "teleassist: error: the embedded default configuration: [services.adapter] interface: 'joystick' (instance joystick) is served "
+        "by no stage of the session: [services.inference] serves 'sip_and_puff' (instance sip_and_puff); "
+    ) and err.endswith('(interface = "joystick" at the top of the file, or --interface joystick)')

@@ -16,7 +16,10 @@ restarts in a loop with the reason in its log:
 - every stage that serves an interface instance (inference, policy, simulator:
   a configuration with ``interface`` and ``name``) is served by an enabled
   adapter of the deployment with the same interface and instance, when the
-  deployment has adapters at all; the error names both.
+  deployment has adapters at all; and every adapter checked is served by at
+  least one such stage, when the deployment has stages at all (``teleassist
+  run adapter --set interface=joystick`` beside stages of the sip-and-puff
+  would drive nothing). Each error names both sides.
 """
 
 from __future__ import annotations
@@ -52,33 +55,41 @@ def check_configs(deployment: DeploymentConfig, configs: Mapping[str, ServiceCon
     """The plugin and adapter checks of already validated configurations (``teleassist run`` passes its one, flags applied)."""
     for instance, cfg in configs.items():
         check_plugins(deployment, instance, cfg)
-    adapters = _adapters(deployment, configs, environ=os.environ if environ is None else environ)
-    if not adapters:
-        return
-    for instance, cfg in configs.items():
-        if deployment.kind_of(instance) == ADAPTER or not (hasattr(cfg, "interface") and hasattr(cfg, "name")):
+    environ = os.environ if environ is None else environ
+    adapters, stages = _served(deployment, configs, environ=environ, adapters=True), _served(deployment, configs, environ=environ)
+    for checked, others, what in ((stages, adapters, "adapter"), (adapters, stages, "stage")):
+        if not others:
             continue
-        served = (cfg.interface, cfg.name or cfg.interface)  # type: ignore[attr-defined]
-        if served not in adapters.values():
-            offered = "; ".join(f"[services.{a}] serves {i!r} (instance {n})" for a, (i, n) in adapters.items())
-            hint = next(iter(adapters.values()))[0]
-            raise ConfigError(
-                f"{deployment.origin}: [services.{instance}] interface: {served[0]!r} (instance {served[1]}) is served by no adapter "
-                f'of the session: {offered}; name the session\'s interface once (interface = "{hint}" at the top of the file, or --interface {hint})'
-            )
+        for instance, served in checked.items():
+            if instance in configs and served not in others.values():
+                offered = "; ".join(f"[services.{a}] serves {i!r} (instance {n})" for a, (i, n) in others.items())
+                hint = next(iter(others.values()))[0] if what == "adapter" else served[0]
+                raise ConfigError(
+                    f"{deployment.origin}: [services.{instance}] interface: {served[0]!r} (instance {served[1]}) is served by no {what} "
+                    f'of the session: {offered}; name the session\'s interface once (interface = "{hint}" at the top of the file, or --interface {hint})'
+                )
 
 
-def _adapters(
-    deployment: DeploymentConfig, configs: Mapping[str, ServiceConfig], *, environ: Mapping[str, str]
+def _served(
+    deployment: DeploymentConfig, configs: Mapping[str, ServiceConfig], *, environ: Mapping[str, str], adapters: bool = False
 ) -> dict[str, tuple[str, str]]:
-    """Every enabled adapter of the deployment → (interface, instance) it serves (the checked configurations where given)."""
-    from teleassist.services.adapter.config import AdapterConfig
+    """Every enabled adapter (``adapters``) or stage of the deployment → the (interface, instance) it serves.
 
+    A stage is a service whose configuration names an interface instance (``interface`` and ``name``) and is not an adapter;
+    the checked configurations are used where given (their flags applied), the file's otherwise.
+    """
+    from teleassist.runtime.service import service_classes
+
+    classes = service_classes()
     out = {}
     for name, table in deployment.services.items():
-        if deployment.kind_of(name) != ADAPTER or not table.get("enabled", True):
+        kind = deployment.kind_of(name)
+        if (kind == ADAPTER) != adapters or not table.get("enabled", True) or kind not in classes:
             continue
-        cfg = configs.get(name) or service_config(deployment, name, AdapterConfig, environ=environ)
+        fields = classes[kind].Config.__struct_fields__
+        if "interface" not in fields or "name" not in fields:
+            continue
+        cfg = configs.get(name) or service_config(deployment, name, classes[kind].Config, environ=environ)
         out[name] = (cfg.interface, cfg.name or cfg.interface)  # type: ignore[attr-defined]
     return out
 
