@@ -61,6 +61,12 @@ def test_new_scaffolds_a_package_and_refuses_to_overwrite(tmp_path: Path, capsys
     assert "already exists and is not empty; pass --force" in capsys.readouterr().err
     assert main(["plugins", "new", "Chin-Switch", "--dir", str(tmp_path)]) == 2
     assert "invalid interface name 'Chin-Switch'" in capsys.readouterr().err
+    assert main(["plugins", "new", "joystick", "--dir", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.startswith(
+        "teleassist: error: an interface plugin 'joystick' is already installed (teleassist 0.1.0, teleassist.plugins.joystick:INTERFACE); "
+        "two plugins cannot share a name: choose another"
+    )
+    assert not (tmp_path / "teleassist-joystick").exists()
 
 
 def test_the_scaffold_passes_the_contract_kit_before_it_is_installed(tmp_path: Path) -> None:

@@ -64,14 +64,6 @@ class Distortion:
         p = self.counts / rows + smoothing
         return p / p.sum(axis=1, keepdims=True)
 
-    def lines(self) -> list[str]:
-        """The counts as a small table: one row per intended action, the silent attempts last."""
-        width = max(len(a) for a in self.actions)
-        out = [" " * (width + 2) + " ".join(f"{a[:9]:>9}" for a in self.actions) + "    silent"]
-        for i, a in enumerate(self.actions):
-            out.append(f"{a:<{width}}  " + " ".join(f"{int(c):>9}" for c in self.counts[i]) + f"  {int(self.silent[i]):>8}")
-        return out
-
 
 def measure_attempts(
     plugin: LoadedInterface,
