@@ -55,8 +55,9 @@ from teleassist.model.intent import IntentStore
 from teleassist.model.noise import synthetic_model
 from teleassist.plugins.devices.linux import JS_EVENT_AXIS, JS_EVENT_BUTTON
 from teleassist.schemas import Heartbeat, InferenceResult, Stream, encode
+from teleassist.services.adapter.config import SyntheticUserConfig
 from teleassist.services.adapter.factory import store_user_model
-from teleassist.services.adapter.synthetic import raw_synth
+from teleassist.services.adapter.synthetic import person
 from teleassist.services.interfaces import served
 from teleassist.sim.interface_form import train_synthetic_intent
 
@@ -125,8 +126,9 @@ def measure(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray]:
     user, _ = store_user_model(synthetic_model("paper", 0.1, 0.2, participant="bench"), work / ".teleassist" / "models")
     if args.form == "interface":
         interface = served("sip_and_puff")
-        synth = raw_synth(interface.plugin, interface.config, interface.instance)
-        IntentStore(work / ".teleassist" / "models").save(train_synthetic_intent(user, synth, interface, prompts_per_command=8))
+        body = person(interface.plugin, interface.config, interface.instance, SyntheticUserConfig(distortion="noise"))
+        intent = train_synthetic_intent(user, body, interface, draw_measured=True, prompts_per_command=8)
+        IntentStore(work / ".teleassist" / "models").save(intent)
     config = work / "bench.toml"
     config.write_text(CONFIG.format(lake=work / "lake", rendezvous=bus.rendezvous, log=log, policy=args.policy, dev=dev, form=args.form))
     up = subprocess.Popen(

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import inspect
+import math
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -60,6 +61,7 @@ CONTRACT_METHODS: Mapping[str, frozenset[str]] = {
     "calibration": frozenset({"task", "config"}),
     "motion": frozenset({"config", "mapping"}),
     "examples": frozenset({"instance"}),
+    "generative": frozenset({"config", "instance", "impairment"}),
 }
 _NOUN = {
     "interface": "interface plugin",
@@ -219,6 +221,21 @@ def load_robot(name: str) -> LoadedRobot:
     return validate_robot(obj, info=info)
 
 
+def interface_mappings() -> dict[tuple[str, str], ControlMapping]:
+    """The default mapping of every interface plugin that loads, for every task it declares, keyed (interface, task) as model files
+    name them: what a host passes when it reads models of any installed interface (a plugin that fails to load is left out)."""
+    out: dict[tuple[str, str], ControlMapping] = {}
+    for name in available("interface"):
+        try:
+            plugin = load_interface(name)
+            for task in plugin.tasks:
+                mapping = plugin.default_mapping(task=task)
+                out[(mapping.interface.name, mapping.task.name)] = mapping
+        except PluginError:
+            continue
+    return out
+
+
 def load_interface(name: str) -> LoadedInterface:
     """Load and validate the interface plugin ``name``; :class:`PluginError` names it and says what is wrong."""
     info, obj = load_plugin_object("interface", name)
@@ -374,7 +391,9 @@ class LoadedInterface:
     def traits(self, *, config: msgspec.Struct | None = None) -> InterfaceTraits:
         """The plugin's traits, with the polarity derived from the spec when the plugin leaves it empty."""
         fn = getattr(self.plugin, "traits", None)
-        traits = call_accepting(fn, config=self._cfg(config)) if callable(fn) else InterfaceTraits.from_spec(self.spec)
+        if not callable(fn):
+            fn = InterfacePlugin.traits.__get__(self._shim)
+        traits = call_accepting(fn, config=self._cfg(config))
         if isinstance(traits, InterfaceTraits) and not traits.polarity:
             return dataclasses.replace(traits, polarity=InterfaceTraits.polarity_of(self.spec))
         return traits
@@ -404,6 +423,17 @@ class LoadedInterface:
 
     def examples(self, *, instance: str | None = None) -> Sequence[Example]:
         return tuple(self._call("examples", instance=instance or self.name))
+
+    def generative(self, *, config: msgspec.Struct | None = None, instance: str | None = None, impairment: float = 0.0) -> Any:
+        """The plugin's generative model of a person at ``impairment`` in [0, 1], or None when it has none."""
+        if not (math.isfinite(impairment) and 0.0 <= impairment <= 1.0):
+            raise ValueError(f"impairment must be in [0, 1] (got {impairment!r})")
+        return self._call("generative", config=self._cfg(config), instance=instance or self.name, impairment=float(impairment))
+
+    @property
+    def drivable(self) -> bool:
+        """Whether the plugin has a generative model, so the synthetic participant can drive it."""
+        return self.generative() is not None
 
 
 class _Shim(InterfacePlugin):

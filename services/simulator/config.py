@@ -26,7 +26,7 @@ class SimulatorConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     name: str = ""
     """Interface instance whose commands are applied; "" = the plugin name."""
     config: dict[str, Any] | None = None
-    """The interface's configuration for its motion paradigm; None = the ``config`` of the deployment's adapter for this instance."""
+    """The interface plugin's configuration (its motion paradigm); None = the ``config`` of the deployment's adapter for this instance."""
     clock: Literal["lockstep", "wall"] = "lockstep"
     """lockstep: simulated time, each frame waits for the pipeline's answer (deterministic); wall: real time with the watchdog."""
     speed: Annotated[float, msgspec.Meta(ge=0.0, le=1000.0)] = 1.0

@@ -22,7 +22,8 @@ from teleassist.model.intent import IntentStore
 from teleassist.model.noise import synthetic_model
 from teleassist.runtime.config import load_deployment
 from teleassist.schemas import AssistanceDecision, InferenceResult, Stream, TrialEvent
-from teleassist.services.adapter.synthetic import raw_synth
+from teleassist.services.adapter.config import SyntheticUserConfig
+from teleassist.services.adapter.synthetic import person
 from teleassist.services.inprocess import outcome_rows, run_in_process
 from teleassist.services.interfaces import served
 from teleassist.sim.interface_form import train_synthetic_intent
@@ -54,7 +55,8 @@ def test_a_live_session_on_the_interface_form_equals_the_in_process_one(tmp_path
     deployment = load_deployment(config)
     interface = served("sip_and_puff")
     user = synthetic_model("paper", 0.1, 0.4, seed=11, participant="syn", mapping=interface.mapping)
-    intent = train_synthetic_intent(user, raw_synth(interface.plugin, interface.config, interface.instance), interface, seed=3)
+    body = person(interface.plugin, interface.config, interface.instance, SyntheticUserConfig(distortion="noise"))
+    intent = train_synthetic_intent(user, body, interface, draw_measured=True, seed=3)
     IntentStore(store).save(intent)
     twin = run_in_process(deployment)
 

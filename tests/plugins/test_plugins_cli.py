@@ -37,7 +37,7 @@ def test_list_as_json(capsys: pytest.CaptureFixture[str]) -> None:
 def test_check_runs_every_rule(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plugins", "check", "head_array"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[-1] == "head_array: 12 of 12 rules passed"
+    assert out[-1] == "head_array: 14 of 14 rules passed"
     assert out[0].startswith("PASS  C1")
 
 
@@ -61,6 +61,12 @@ def test_new_scaffolds_a_package_and_refuses_to_overwrite(tmp_path: Path, capsys
     assert "already exists and is not empty; pass --force" in capsys.readouterr().err
     assert main(["plugins", "new", "Chin-Switch", "--dir", str(tmp_path)]) == 2
     assert "invalid interface name 'Chin-Switch'" in capsys.readouterr().err
+    assert main(["plugins", "new", "joystick", "--dir", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.startswith(
+        "teleassist: error: an interface plugin 'joystick' is already installed (teleassist 0.1.0, teleassist.plugins.joystick:INTERFACE); "
+        "two plugins cannot share a name: choose another"
+    )
+    assert not (tmp_path / "teleassist-joystick").exists()
 
 
 def test_the_scaffold_passes_the_contract_kit_before_it_is_installed(tmp_path: Path) -> None:

@@ -17,7 +17,8 @@ from teleassist.model.intent.blows import labelled_blows
 from teleassist.model.noise import synthetic_model
 from teleassist.plugins import play
 from teleassist.schemas import InferenceResult, MeasuredAction
-from teleassist.services.adapter.synthetic import raw_synth
+from teleassist.services.adapter.config import SyntheticUserConfig
+from teleassist.services.adapter.synthetic import person
 from teleassist.services.inference.config import InferenceConfig
 from teleassist.services.inference.core import InferenceCore
 from teleassist.services.inprocess import run_in_process
@@ -28,18 +29,18 @@ from teleassist.sim.interface_form import synthetic_phase2, train_synthetic_inte
 
 SERVED = served("sip_and_puff")
 USER = synthetic_model("paper", 0.1, 0.4, seed=5, participant="p", mapping=SERVED.mapping)
-SYNTH = raw_synth(SERVED.plugin, SERVED.config, SERVED.instance)
+BODY = person(SERVED.plugin, SERVED.config, SERVED.instance, SyntheticUserConfig(distortion="noise"))  # the model's p(φm|φi) distorts
 MS = 1_000_000
 
 
 @pytest.fixture(scope="module")
 def intent() -> IntentModel:
-    return train_synthetic_intent(USER, SYNTH, SERVED, prompts_per_command=12, seed=1)
+    return train_synthetic_intent(USER, BODY, SERVED, draw_measured=True, prompts_per_command=12, seed=1)
 
 
 def stream(prompts: int, seed: int) -> list[tuple[object, list[MeasuredAction]]]:
     """A synthetic phase-2 recording played through the discretiser: (raw sample, its measured actions), in order."""
-    rec = synthetic_phase2(USER, SYNTH, prompts_per_command=prompts, seed=seed)
+    rec = synthetic_phase2(USER, BODY, draw_measured=True, prompts_per_command=prompts, seed=seed)
     out = []
     for played in play(rec.samples, SERVED.plugin.discretiser()):
         for a in played.actions:
@@ -72,7 +73,12 @@ def run(intent: IntentModel, pairs, *, raw_first: bool = True, frame: int = 1) -
 def test_each_result_is_the_trackers_posterior_after_the_sample_it_descends_from(intent: IntentModel) -> None:
     pairs = stream(2, seed=3)
     results = run(intent, pairs)
-    blows = [b for b in labelled_blows(synthetic_phase2(USER, SYNTH, prompts_per_command=2, seed=3), SERVED.plugin.discretiser())]
+    blows = [
+        b
+        for b in labelled_blows(
+            synthetic_phase2(USER, BODY, draw_measured=True, prompts_per_command=2, seed=3), SERVED.plugin.discretiser()
+        )
+    ]
     offline = {(b.event_id, s.origin_ns): p for b in blows for s, p in zip(b.samples, intent.posteriors(b.samples))}
     for r in results.values():
         assert (r.form, r.labels, r.optimal_action) == ("interface", list(intent.labels), "")

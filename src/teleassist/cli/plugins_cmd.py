@@ -31,7 +31,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
         default="interface",
         help="what the package adds: an interface or a robot (default interface)",
     )
-    check = sub.add_parser("check", help="run the contract kit against an installed interface (rules C1-C12) or robot (R1-R8)")
+    check = sub.add_parser("check", help="run the contract kit against an installed interface (rules C1-C14) or robot (R1-R8)")
     check.add_argument("name", metavar="NAME", help="installed interface or robot name")
     check.add_argument(
         "--kind", choices=("interface", "robot"), default=None, help="which kit (default: interface, else robot when NAME is only a robot)"

@@ -33,12 +33,12 @@ from teleassist.model.intent.blows import Prompt, Recording, labelled_blows
 from teleassist.model.intent.model import Kind
 from teleassist.model.intent.training import train
 from teleassist.model.user_model import UserModel
-from teleassist.plugins import sample_time
+from teleassist.plugins import GenerativeModel, sample_time
 from teleassist.runtime.config import DeploymentConfig, service_config
 from teleassist.schemas import RawSample, TrialEvent
 from teleassist.services.adapter.config import AdapterConfig
 from teleassist.services.adapter.factory import synthetic_user_model
-from teleassist.services.adapter.synthetic import RawSynth, raw_synth
+from teleassist.services.adapter.synthetic import person
 from teleassist.services.inprocess import SessionRun, run_in_process
 from teleassist.services.interfaces import Served, served
 from teleassist.synthetic.user import cumulative
@@ -50,8 +50,12 @@ WINDOW_S = 3.5
 T0_NS = 1_600_000_000 * 1_000_000_000
 
 
-def synthetic_phase2(model: UserModel, synth: RawSynth, *, prompts_per_command: int, seed: int) -> Recording:
-    """Phase 2 of the synthetic participant of ``model``: every command prompted ``prompts_per_command`` times, cycling through Φ."""
+def synthetic_phase2(model: UserModel, body: GenerativeModel, *, draw_measured: bool, prompts_per_command: int, seed: int) -> Recording:
+    """Phase 2 of the synthetic participant of ``model``: every command prompted ``prompts_per_command`` times, cycling through Φ.
+
+    ``body`` attempts each prompt: the prompted command itself, its impairment distorting it (the interface's own distortion), or,
+    with ``draw_measured``, a φm drawn from the model's p(φm|φi) and attempted cleanly (a noise definition's distortion).
+    """
     rng = np.random.default_rng(np.random.SeedSequence([seed, 2]))
     labels = model.mapping.interface.actions
     um = cumulative(model.p_um_given_ui)
@@ -61,18 +65,25 @@ def synthetic_phase2(model: UserModel, synth: RawSynth, *, prompts_per_command: 
         i = n % len(labels)
         t_s = 1.0 + PROMPT_S * n
         prompts.append(Prompt(labels[i], t_s, t_s + WINDOW_S, n))
-        j = min(int(np.searchsorted(um[i], rng.random(), side="right")), len(labels) - 1)
+        j = min(int(np.searchsorted(um[i], rng.random(), side="right")), len(labels) - 1) if draw_measured else i
         start_ns = T0_NS + round((t_s + float(rng.uniform(0.3, 0.8))) * 1e9)
-        samples += synth.blow(labels[j], t0_ns=start_ns, hold_s=None, rng=rng)
+        samples += body.attempt(labels[j], t0_ns=start_ns, hold_s=None, rng=rng)
     times = tuple((sample_time(s) - T0_NS) * 1e-9 for s in samples)
     return Recording(model.participant, model.interface, tuple(samples), times, tuple(prompts), {f"synthetic:{model.participant}": ""})
 
 
 def train_synthetic_intent(
-    model: UserModel, synth: RawSynth, interface: Served, *, prompts_per_command: int = 30, seed: int = 0, kind: Kind = "logistic"
+    model: UserModel,
+    body: GenerativeModel,
+    interface: Served,
+    *,
+    draw_measured: bool,
+    prompts_per_command: int = 30,
+    seed: int = 0,
+    kind: Kind = "logistic",
 ) -> IntentModel:
     """An intent model of the synthetic participant, trained on their synthetic phase 2 (blows delimited by the served discretiser)."""
-    recording = synthetic_phase2(model, synth, prompts_per_command=prompts_per_command, seed=seed)
+    recording = synthetic_phase2(model, body, draw_measured=draw_measured, prompts_per_command=prompts_per_command, seed=seed)
     blows = labelled_blows(recording, interface.plugin.discretiser(config=interface.config, instance=interface.instance))  # type: ignore[arg-type]
     return train(kind, blows, mode="personal", seed=seed, participant=model.participant, sources=recording.files)
 
@@ -119,8 +130,9 @@ def synthetic_session(
         acfg = service_config(deployment, "adapter", AdapterConfig, environ={})
         served_if = served(interface, "")
         user = synthetic_user_model(acfg.synthetic, served_if)
-        synth = raw_synth(served_if.plugin, served_if.config, served_if.instance, tap_s=acfg.synthetic.tap_s)
-        IntentStore(store).save(train_synthetic_intent(user, synth, served_if, seed=seed))
+        body = person(served_if.plugin, served_if.config, served_if.instance, acfg.synthetic)
+        draw = acfg.synthetic.distortion == "noise"
+        IntentStore(store).save(train_synthetic_intent(user, body, served_if, draw_measured=draw, seed=seed))
     return run_in_process(deployment)
 
 
