@@ -44,7 +44,7 @@ from teleassist.plugins._contract import call_accepting
 from teleassist.schemas import RobotState
 from teleassist.task.dynamics import RobotInput
 from teleassist.task.metrics import TrialOutcome
-from teleassist.task.trial import Trial
+from teleassist.task.trial import DEFAULT_TIME_LIMIT_S, Trial
 
 if TYPE_CHECKING:
     from teleassist.plugins._registry import LoadedInterface, PluginInfo
@@ -193,6 +193,8 @@ class RobotPlugin:
     """The Struct a trial configuration decodes to (``TrialControl.config``, ``TrialEvent.config``)."""
     clocks: ClassVar[tuple[str, ...]] = CLOCKS
     """The robot service clocks it runs on: a real robot only on the wall clock."""
+    time_limit_s: ClassVar[float] = DEFAULT_TIME_LIMIT_S
+    """A trial's time limit when the schedule sets none (the point robot's 50 s, the 2020 study's)."""
 
     def tasks(self, *, config: Any) -> tuple[TaskSpec, ...]:
         raise NotImplementedError
@@ -245,6 +247,7 @@ class LoadedRobot:
     config_type: type[msgspec.Struct]
     trial_type: type[msgspec.Struct]
     clocks: tuple[str, ...] = field(default=CLOCKS)
+    time_limit_s: float = DEFAULT_TIME_LIMIT_S
 
     @property
     def name(self) -> str:
@@ -383,7 +386,12 @@ def validate_robot(obj: Any, *, info: PluginInfo) -> LoadedRobot:
             problems.extend(signature_problems(method, fn, allowed))
     if problems:
         raise PluginError(f"{who} is invalid: {'; '.join(problems)}")
-    loaded = LoadedRobot(info=info, plugin=obj, config_type=config_type, trial_type=trial_type, clocks=clocks)
+    time_limit_s = getattr(obj, "time_limit_s", DEFAULT_TIME_LIMIT_S)
+    if not (isinstance(time_limit_s, (int, float)) and 0 < time_limit_s <= 3600):
+        problems.append(f"time_limit_s must be a number of seconds in (0, 3600], got {time_limit_s!r}")
+    loaded = LoadedRobot(
+        info=info, plugin=obj, config_type=config_type, trial_type=trial_type, clocks=clocks, time_limit_s=float(time_limit_s)
+    )
     try:
         tasks = loaded.tasks()
         if not tasks or not all(isinstance(t, TaskSpec) for t in tasks):

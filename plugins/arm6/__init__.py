@@ -22,7 +22,7 @@ from teleassist.errors import ConfigError, PluginError
 from teleassist.model.vocabulary import ControlMapping, TaskSpec
 from teleassist.plugins._registry import LoadedInterface
 from teleassist.plugins._robot import RobotPlugin, SimulatedRobot
-from teleassist.task.arm6 import AXES, MODE_SETS, ArmTrial, default_mapping, make_arm_trial
+from teleassist.task.arm6 import AXES, DEFAULT_TIME_LIMIT_S, MODE_SETS, ArmTrial, default_mapping, make_arm_trial
 from teleassist.task.arm6_robot import ArmParams, ArmRobot
 
 _DEFAULT = ArmParams()
@@ -43,6 +43,8 @@ class Arm6Config(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_field
 
 
 class Arm6Plugin(RobotPlugin):
+    time_limit_s = DEFAULT_TIME_LIMIT_S
+    """Six axes and a grasp take longer than the point robot's path: 120 s."""
     name = "arm6"
     config_type = Arm6Config
     trial_type = ArmTrial

@@ -106,7 +106,6 @@ class HeadArray(InterfacePlugin):
         return paradigm(
             config.paradigm,
             mapping=mapping or self.default_mapping(task=POINT_ROBOT),
-            switches=self.traits(config=config).switches,
             latch_s=config.latch_s,
             lo=0.0,
             hi=1.0,

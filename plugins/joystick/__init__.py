@@ -139,7 +139,6 @@ class Joystick(InterfacePlugin):
         return paradigm(
             config.paradigm,
             mapping=mapping or _mapping(self.task(config=config)),
-            switches=self.traits().switches,
             latch_s=config.latch_s,
             max_silence_s=config.max_silence_s,
         )

@@ -103,7 +103,6 @@ class SipAndPuff(InterfacePlugin):
         return paradigm(
             config.paradigm,
             mapping=mapping or SNP_POINT_ROBOT,
-            switches=self.traits().switches,
             latch_s=config.latch_s,
             lo=min(sip.deadband, puff.deadband),
             hi=max(sip.soft, puff.soft),

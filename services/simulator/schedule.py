@@ -52,8 +52,8 @@ class ScheduleConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_f
     """generated, on the point robot: the numbers of turns to draw from (the study's paths have 3); other robots draw by their own settings."""
     seed: int = 0
     """generated: seed of the trial generator."""
-    time_limit_s: Annotated[float, msgspec.Meta(gt=0.0, le=3600.0)] = 50.0
-    """Trial time limit, seconds (the study's 50 s)."""
+    time_limit_s: Annotated[float, msgspec.Meta(gt=0.0, le=3600.0)] | None = None
+    """Trial time limit, seconds; None: the robot's own (the point robot's 50 s, the 2020 study's; the arm's 120 s) and a trial set's as recorded."""
 
 
 @dataclass(frozen=True)
@@ -92,12 +92,17 @@ def build_schedule(config: ScheduleConfig, *, participant: str, robot: SessionRo
     per_block = config.trials_per_block
     if config.trials == GENERATED:
         drawn = robot.plugin.trials(
-            n=len(order) * per_block, seed=config.seed, time_limit_s=config.time_limit_s, turns=config.turns, config=robot.config
+            n=len(order) * per_block,
+            seed=config.seed,
+            time_limit_s=robot.plugin.time_limit_s if config.time_limit_s is None else config.time_limit_s,
+            turns=config.turns,
+            config=robot.config,
         )
         picks = [[(t, -1) for t in drawn[b * per_block : (b + 1) * per_block]] for b in range(len(order))]
     else:
         blocks = split_into_blocks(load_trial_set(config.trials), order, per_block)
-        picks = [[(msgspec.structs.replace(t.trial, time_limit_s=config.time_limit_s), t.index) for t in block] for block in blocks]
+        limit = {} if config.time_limit_s is None else {"time_limit_s": config.time_limit_s}
+        picks = [[(msgspec.structs.replace(t.trial, **limit), t.index) for t in block] for block in blocks]
         wrong = {type(t).__name__ for block in picks for t, _ in block if not robot.plugin.accepts(t, config=robot.config)}
         if wrong:
             raise ConfigError(

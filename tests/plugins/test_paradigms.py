@@ -232,3 +232,18 @@ def test_upstream_heartbeats_keep_a_silent_hold_fresh_but_never_revive_a_stale_o
     assert m.tick(t_ns=3300 * MS) == STOP  # the heartbeats stopped (upstream dead): 0.2 s later nothing moves
     assert m.alive(t_ns=3400 * MS) == STOP  # and a heartbeat after that does not bring it back
     assert m.step(cmd("Soft Puff", 1, magnitude=0.2), t_ns=3500 * MS) == STOP
+
+
+def test_an_interface_on_another_robot_takes_its_switches_from_that_robots_mapping() -> None:
+    """On the arm the head array's side pads move (roll, yaw, y): its point-robot switches must not make them mode switches."""
+    from teleassist.plugins import load_interface
+    from teleassist.schemas import RobotCommand
+    from teleassist.task.arm6 import default_mapping
+
+    head = load_interface("head_array")
+    arm = default_mapping(head.spec)
+    m = head.motion(config=head.config(), mapping=arm)
+    drive = m.step(RobotCommand(interface="head_array", event_id=1, action="Right", magnitude=1.0), t_ns=1, mode=arm.task.modes[0])
+    assert drive.moving and not drive.switch
+    drive = m.step(RobotCommand(interface="head_array", event_id=2, action="Switch", magnitude=1.0), t_ns=2, mode=arm.task.modes[0])
+    assert drive.switch

@@ -179,3 +179,18 @@ def test_the_continuous_arm_stops_at_its_bounds_switches_once_per_event_and_refu
         robot.step(s, RobotInput(phi=SIP_AND_PUFF.index("Soft Puff"), event_id=4, speed=math.nan))
     with pytest.raises(ValueError, match="not in sip_and_puff"):
         robot.step(s, RobotInput(phi=9, event_id=4))
+
+
+def test_an_axis_that_reached_its_goal_holds_there_for_the_rest_of_that_event_and_a_new_event_moves_on() -> None:
+    """A hand that holds on a little past the goal does not undo it, as the point robot stops at a waypoint."""
+    t = ArmTrial(start=(0.3, 0, 0.3, 0, 0, 0), goal=(0.4, 0, 0.3, 0, 0, 0))
+    robot = ArmRobot(t, params=ArmParams(dt=0.1))
+    puff = SIP_AND_PUFF.index("Soft Puff")  # +x in mode x
+    s = robot.reset()
+    for _ in range(15):  # 1.5 s at 0.1 m/s: the goal is 1 s away
+        s = robot.step(s, RobotInput(phi=puff, event_id=1))
+    assert s.pose[0] == t.goal[0] and robot.sides(s)[0] == 0
+    s = robot.step(s, RobotInput(phi=puff, event_id=1, end=True))
+    for _ in range(3):  # the next blow the same way moves on, off the goal
+        s = robot.step(s, RobotInput(phi=puff, event_id=2))
+    assert s.pose[0] > t.goal[0] + TOLERANCES[0] and robot.sides(s)[0] == 1

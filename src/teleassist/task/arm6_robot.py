@@ -6,7 +6,10 @@ moves its degree at constant speed (0.1 m/s, 0.6 rad/s, the gripper from
 open to closed in 1 s by default) for as long as it is held, scaled by the
 input's proportional speed; the pose never leaves the workspace and wrist
 bounds (it stops at them). Moving towards the goal on an axis snaps onto
-the goal value within the tolerance; the gripper grasps when it closes
+the goal value within the tolerance and stays there for the rest of that
+blow or press, as the point robot stops at a waypoint: a hand that holds
+on a little past the goal does not undo it (a new event moving on does);
+the gripper grasps when it closes
 fully while every axis is at its goal. Mode switches follow the point
 robot's rule: one switch per blow or press, the switching event locked out
 until its own end (:class:`~teleassist.task.dynamics.RobotInput`).
@@ -85,6 +88,8 @@ class ArmState:
     steps: int = 0
     """Discrete transitions made so far (mode switches, axes reaching the goal, gripper closing or opening fully)."""
     locked_events: tuple[int, ...] = ()
+    parked: tuple[int, int] = (-1, UNNUMBERED)
+    """(axis, event) of the last snap onto the goal: that event moves that axis no further."""
 
     @property
     def moving(self) -> bool:
@@ -139,21 +144,23 @@ class ArmRobot:
             return still
         if degree == GRIPPER:
             return self._grip(still, sign, dt, command.speed)
-        return self._move(still, degree, sign, dt, command.speed)
+        if state.parked == (degree, command.event_id) and command.event_id != UNNUMBERED:
+            return still  # the event that brought this axis onto the goal holds it there
+        return self._move(still, degree, sign, dt, command.speed, command.event_id)
 
-    def _move(self, state: ArmState, i: int, sign: int, dt: float, speed: float) -> ArmState:
+    def _move(self, state: ArmState, i: int, sign: int, dt: float, speed: float, event_id: int) -> ArmState:
         p = self.params
         rate = sign * (p.linear_speed if i < 3 else p.angular_speed) * speed
         here, goal, tol = state.pose[i], self.trial.goal[i], TOLERANCES[i]
         moved = min(max(here + rate * dt, LOWER[i]), UPPER[i])
-        steps = state.steps
+        steps, parked = state.steps, state.parked
         if side(here, goal, tol) == -sign and sign * (goal - moved) <= tol:  # towards the goal and there: snap onto it
-            moved, steps = goal, steps + 1
+            moved, steps, parked = goal, steps + 1, (i, event_id)
         elif side(here, goal, tol) == 0 and side(moved, goal, tol) != 0:  # left the goal: one discrete step away
             steps += 1
         pose = tuple(moved if k == i else v for k, v in enumerate(state.pose))
         velocity = tuple((moved - here) / dt if k == i else 0.0 for k in range(6))
-        return replace(state, pose=pose, velocity=velocity, steps=steps)
+        return replace(state, pose=pose, velocity=velocity, steps=steps, parked=parked)
 
     def _grip(self, state: ArmState, sign: int, dt: float, speed: float) -> ArmState:
         g = min(max(state.gripper + sign * speed * dt / self.params.gripper_time_s, 0.0), 1.0)
