@@ -27,6 +27,12 @@ belongs to it. Per finished trial:
 
 The trial event's own ``end`` fields (``reported_*``) are kept beside the
 recomputed values, so a producer that disagrees with the lake shows up.
+
+A trial whose window overlaps a loss the logger recorded (``trial_gaps``:
+messages of a stream the metrics read that never reached the lake) is
+``incomplete``, with ``missing_messages`` and ``gap_streams``: its metrics
+come from a partial record, so the summary and the tests leave it out and
+the report lists it.
 """
 
 from __future__ import annotations
@@ -100,8 +106,10 @@ select t.session, t.participant, t.condition, t.block, t.trial, t.trial_id,
        coalesce(d.filtered, 0) as filtered, coalesce(d.corrected, 0) as corrected, coalesce(d.decisions, 0) as decisions,
        coalesce(m.measured_commands, 0) as measured_commands, coalesce(m.blows, 0) as blows, coalesce(s.states, 0) as states,
        s.final_x, s.final_y, t.goal_x, t.goal_y, t.timed_out, t.start_ns, t.end_ns, t.config,
-       t.reported_time_s, t.reported_final_distance, t.reported_success, t.reported_mode_switches
+       t.reported_time_s, t.reported_final_distance, t.reported_success, t.reported_mode_switches,
+       g.trial_id is not null as incomplete, coalesce(g.missing_messages, 0) as missing_messages, coalesce(g.gap_streams, '') as gap_streams
 from trials t
+left join trial_gaps g using (session, trial_id)
 left join states s using (session, trial_id)
 left join dec d using (session, trial_id)
 left join events e using (session, trial_id)
@@ -134,6 +142,9 @@ COLUMNS = (
     "reported_success",
     "reported_final_distance",
     "reported_mode_switches",
+    "incomplete",
+    "missing_messages",
+    "gap_streams",
 )
 """The columns of ``trials.csv``, in order."""
 

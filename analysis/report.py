@@ -165,6 +165,18 @@ def _checks(con: duckdb.DuckDBPyConnection, trials: pl.DataFrame) -> list[str]:
     return out
 
 
+def _incomplete(trials: pl.DataFrame) -> list[str]:
+    """One line per trial that overlaps a loss in the lake."""
+    out = []
+    for t in trials.filter(pl.col("incomplete")).iter_rows(named=True):
+        out.append(
+            f"trial {t['trial_id']} of session {t['session']} ({t['condition']}) overlaps a loss in the lake: "
+            f"{t['missing_messages']} message(s) of {t['gap_streams']} never reached it; it is flagged incomplete "
+            "in trials.csv and left out of the summary and the tests."
+        )
+    return out
+
+
 def analyze(
     lake: str | Path,
     out: str | Path,
@@ -178,9 +190,12 @@ def analyze(
     """Run the analysis of ``lake`` and write it to ``out`` (see the module docstring)."""
     lake, out = Path(lake), Path(out)
     con = connect(lake)
-    trials = trial_metrics(con, participants=participants, sessions=sessions)
-    if trials.is_empty():
+    every = trial_metrics(con, participants=participants, sessions=sessions)
+    if every.is_empty():
         raise AnalysisError(f"{lake}: no finished trials" + (" for the participants/sessions given" if participants or sessions else ""))
+    trials = every.filter(~pl.col("incomplete"))  # a partial record is no trial's measure
+    if trials.is_empty():
+        raise AnalysisError(f"{lake}: every finished trial overlaps a loss in the lake (trial_gaps); none is whole")
     results = metric_tests(trials, pooled=pooled, repeated=repeated)
     summary = per_condition(trials)
     keep = set(trials["session"].to_list())
@@ -189,7 +204,7 @@ def analyze(
     rankings = questionnaires.rankings(con).filter(pl.col("session").is_in(list(keep)))
     qtests = [r for r in _questionnaire_tests(tlx, likert) if (pooled and r.unit == "trials") or (repeated and r.unit == "participants")]
     results += qtests
-    analysis = Analysis(trials, results, summary, tlx, likert, rankings, checks=_checks(con, trials))
+    analysis = Analysis(trials, results, summary, tlx, likert, rankings, checks=_checks(con, trials) + _incomplete(every))
     out.mkdir(parents=True, exist_ok=True)
     (out / "figures").mkdir(exist_ok=True)
 
@@ -197,7 +212,7 @@ def analyze(
         frame.write_csv(out / name)
         analysis.files.append(out / name)
 
-    write_csv(trials_csv_frame(trials), "trials.csv")
+    write_csv(trials_csv_frame(every), "trials.csv")
     write_csv(results_frame(results), "stats.csv")
     write_csv(summary, "summary.csv")
     for frame, name in ((tlx, "tlx.csv"), (likert, "likert.csv"), (rankings, "rankings.csv")):

@@ -23,7 +23,10 @@ sessions           one row per session: participant, protocol, time span, trial 
 trials             one row per trial run: who, condition, block, configuration, start / end
 trial_windows      start and end time of every finished trial
 trial_states, …    robot states, measured actions, decisions, commands and inferences inside a trial, with its ``trial_id``
-trial_metrics      one row per finished trial: the paper's metrics (see :mod:`.metrics`)
+lake_gaps          what the lake is missing: the logger's ``_gaps`` rows of a loss (``gap``, ``joined``, ``overflow``)
+trial_gaps         per trial, the losses whose publication window overlaps it: messages missing and the streams
+trial_metrics      one row per finished trial: the paper's metrics (see :mod:`.metrics`), flagged ``incomplete``
+                   when it overlaps a loss of a stream its metrics read
 =================  ==========================================================
 
 Every stream view reads ``<lake>/<stream>/*/*.parquet`` with
@@ -44,6 +47,7 @@ import pyarrow as pa
 
 from teleassist.lake import layout
 from teleassist.lake.arrow import stream_schema
+from teleassist.lake.tables import GAPS, GAPS_SCHEMA, LOSS_KINDS
 from teleassist.schemas import Stream
 
 STREAM_VIEWS: dict[Stream, str] = {
@@ -140,6 +144,39 @@ where x.t_ns <= w.end_ns
 """
 
 
+UNMEASURED_STREAMS = (Stream.HEARTBEAT.value, Stream.PROBE.value, Stream.SYNC.value)
+"""Streams no trial metric reads: a loss of theirs alone leaves a trial whole."""
+
+GAPS_SQL = f"""
+create or replace view lake_gaps as
+select session, key_expr, stream, source, boot_ns, kind, prev_seq, seq, missing,
+       coalesce(from_ns, recv_ns) as from_ns, coalesce(to_ns, recv_ns) as to_ns
+from _lake_gaps where kind in {LOSS_KINDS!r}
+"""
+
+TRIAL_GAPS_SQL = f"""
+create or replace view trial_gaps as
+select t.session, t.trial_id, sum(g.missing) as missing_messages,
+       string_agg(distinct g.stream, ',' order by g.stream) as gap_streams
+from trials t
+join lake_gaps g on g.session = t.session and g.from_ns <= coalesce(t.end_ns, g.to_ns) and g.to_ns >= t.start_ns
+where g.stream not in {UNMEASURED_STREAMS!r}
+group by all
+"""
+
+
+def register_gaps(con: duckdb.DuckDBPyConnection, lake: Path) -> None:
+    """``_lake_gaps``: every ``_gaps`` part united with an empty table of the current schema (old parts lack columns)."""
+    empty = pa.schema([*GAPS_SCHEMA, pa.field("session", pa.string())]).empty_table()
+    con.register("_schema_gaps", empty)
+    glob = str(Path(lake) / GAPS / "*" / "*.parquet")
+    if any((Path(lake) / GAPS).glob("*/*.parquet")):
+        rel = con.sql(f"{_READ} union all by name select * from _schema_gaps", params={"glob": glob})
+    else:
+        rel = con.table("_schema_gaps")
+    rel.create_view("_lake_gaps", replace=True)
+
+
 def _empty(stream: Stream) -> pa.Table:
     return pa.schema([*stream_schema(stream), pa.field("session", pa.string())]).empty_table()
 
@@ -180,6 +217,9 @@ def connect(lake: str | Path, *, database: str = ":memory:") -> duckdb.DuckDBPyC
     con.execute(TRIALS_SQL.format(default_limit=float(DEFAULT_TIME_LIMIT_S)))
     con.execute(SESSIONS_SQL)
     con.execute(WINDOWS_SQL)
+    register_gaps(con, lake)
+    con.execute(GAPS_SQL)
+    con.execute(TRIAL_GAPS_SQL)
     for view, stream in TAGGED.items():
         own = "trial_id" in stream_schema(stream).names  # robot states carry their own; the window's is the one used
         con.execute(TAGGED_SQL.format(view=view, source=STREAM_VIEWS[stream], exclude=" exclude (trial_id)" if own else ""))

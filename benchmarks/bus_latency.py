@@ -9,10 +9,17 @@ bare (zenoh put of the same bytes, FIFO channel receive):
 * relay chain: this process publishes, three relay processes forward it hop
   by hop (3 hops), and this process receives the last hop.
 
-A third variant, **codec**, is a diagnostic floor: at every hop only what
-any typed Python relay must do — msgspec decode of the probe, a new probe,
-encode, put — without the runtime's checks, metrics and dispatch. Its ratio
-to bare shows how much of the overhead is the Python message work itself.
+Bare runs on Zenoh's own defaults (no timestamps), so the ratio counts all
+that the runtime adds, history included. Two diagnostic variants:
+
+* **codec**, a floor: at every hop only what any typed Python relay must do
+  (msgspec decode of the probe, a new probe, encode, put) without the
+  runtime's checks, metrics and dispatch. Its ratio to bare shows how much
+  of the overhead is the Python message work itself.
+* **history**, bare with the runtime's publisher: timestamps on and Zenoh's
+  advanced publisher keeping the stream's history (cache, sample numbers,
+  heartbeats, liveliness; :mod:`teleassist.bus.history`). Its ratio to bare
+  is what the history costs.
 
 Blocks of the variants alternate so that machine noise hits all alike,
 and their order turns each round, so that each variant comes first, second
@@ -36,11 +43,13 @@ from pathlib import Path
 
 import numpy as np
 import zenoh
+import zenoh.ext
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import bench_line, free_port, percentiles_us, stop_processes
 
-from teleassist.bus import BusConfig, Node, Received
+from teleassist.bus import DEFAULT_HISTORY, BusConfig, Node, Received
+from teleassist.bus.publisher import declare_publisher
 from teleassist.schemas import LatencyProbe, Stream, decoder, encode
 
 SESSION = "bench"
@@ -48,6 +57,22 @@ SESSION = "bench"
 
 def bare_key(hop: int) -> str:
     return f"benchbare/hop{hop}"
+
+
+def history_key(hop: int) -> str:
+    return f"benchhistory/hop{hop}"
+
+
+def bare_config(bus: BusConfig) -> zenoh.Config:
+    """The bus's endpoints with Zenoh's default timestamping (none in peer and client mode)."""
+    conf = bus.zenoh()
+    conf.insert_json5("timestamping/enabled", json.dumps({"router": True, "peer": False, "client": False}))
+    return conf
+
+
+def history_publisher(s: zenoh.Session, key: str) -> zenoh.ext.AdvancedPublisher:
+    """The runtime's own publisher on a bare key: what keeping the history costs a put."""
+    return declare_publisher(s, key, Stream.PROBE, DEFAULT_HISTORY[Stream.PROBE])
 
 
 def codec_key(hop: int) -> str:
@@ -96,11 +121,21 @@ def relay_codec(bus: BusConfig, hop_in: int, hop_out: int) -> None:
 
 def relay_bare(bus: BusConfig, hop_in: int, hop_out: int) -> None:
     """The plainest zenoh relay: blocking FIFO receive, put. SIGTERM's default action ends it."""
-    s = zenoh.open(bus.zenoh())
+    s = zenoh.open(bare_config(bus))
     pub = s.declare_publisher(
         bare_key(hop_out), congestion_control=zenoh.CongestionControl.BLOCK, express=False
     )  # the QoS of the runtime's publishers
     sub = s.declare_subscriber(bare_key(hop_in), zenoh.handlers.FifoChannel(65536))
+    print("ready", flush=True)
+    while True:
+        pub.put(sub.recv().payload)
+
+
+def relay_history(bus: BusConfig, hop_in: int, hop_out: int) -> None:
+    """The bare relay, putting through the runtime's history-keeping publisher on a timestamping session."""
+    s = zenoh.open(bus.zenoh())
+    pub = history_publisher(s, history_key(hop_out))
+    sub = s.declare_subscriber(history_key(hop_in), zenoh.handlers.FifoChannel(65536))
     print("ready", flush=True)
     while True:
         pub.put(sub.recv().payload)
@@ -153,9 +188,9 @@ class BareEnd:
     key = staticmethod(bare_key)
 
     def __init__(self, bus: BusConfig, first_hop: int, last_hop: int) -> None:
-        self.s = zenoh.open(bus.zenoh())
+        self.s = zenoh.open(bare_config(bus))
         self.sub = self.s.declare_subscriber(self.key(last_hop), zenoh.handlers.FifoChannel(65536))
-        self.pub = self.s.declare_publisher(
+        self.pub: zenoh.Publisher | zenoh.ext.AdvancedPublisher = self.s.declare_publisher(
             self.key(first_hop), congestion_control=zenoh.CongestionControl.BLOCK, express=False
         )  # the QoS of the runtime's publishers
 
@@ -172,6 +207,17 @@ class BareEnd:
         self.sub.undeclare()
         self.pub.undeclare()
         self.s.close()
+
+
+class HistoryEnd(BareEnd):
+    """The history variant's driver: the bare loop through the runtime's publisher, timestamps on."""
+
+    key = staticmethod(history_key)
+
+    def __init__(self, bus: BusConfig, first_hop: int, last_hop: int) -> None:
+        self.s = zenoh.open(bus.zenoh())
+        self.sub = self.s.declare_subscriber(self.key(last_hop), zenoh.handlers.FifoChannel(65536))
+        self.pub = history_publisher(self.s, self.key(first_hop))
 
 
 class CodecEnd(BareEnd):
@@ -203,7 +249,7 @@ def spawn_relay(kind: str, bus: BusConfig, hop_in: int, hop_out: int) -> subproc
     return proc
 
 
-RELAYS = {"runtime": relay_runtime, "bare": relay_bare, "codec": relay_codec}
+RELAYS = {"runtime": relay_runtime, "bare": relay_bare, "codec": relay_codec, "history": relay_history}
 VARIANTS = tuple(RELAYS)
 
 
@@ -213,13 +259,18 @@ def measure(bus: BusConfig, hops: int, rounds: int, payload_size: int, block: in
     for kind in VARIANTS:
         for h in range(hops):
             relays.append(spawn_relay(kind, bus, h, h + 1))
-    ends = {"runtime": RuntimeEnd(bus, 0, hops), "bare": BareEnd(bus, 0, hops), "codec": CodecEnd(bus, 0, hops)}
+    ends = {
+        "runtime": RuntimeEnd(bus, 0, hops),
+        "bare": BareEnd(bus, 0, hops),
+        "codec": CodecEnd(bus, 0, hops),
+        "history": HistoryEnd(bus, 0, hops),
+    }
     time.sleep(0.5)
     probe_bytes = len(encode(LatencyProbe(session=SESSION, source="bench", payload=b"x" * payload_size)))
     payload = b"x" * payload_size
     bare_payload = b"x" * probe_bytes  # bare zenoh carries as many bytes as the runtime's encoded probe
     try:
-        sent = {"runtime": payload, "bare": bare_payload, "codec": payload}
+        sent = {"runtime": payload, "bare": bare_payload, "codec": payload, "history": bare_payload}
         for kind in VARIANTS:
             ends[kind].block(sent[kind], 200)  # warm-up
         out: dict[str, list[int]] = {kind: [] for kind in VARIANTS}
@@ -268,22 +319,27 @@ def main() -> int:
         for run in range(1, args.repeat + 1):
             for name, hops in (("pingpong", 1), ("relay3", 3)):
                 r = measure(bus, hops, args.rounds, args.payload)
-                rt, bare, codec = (percentiles_us(r[kind]) for kind in VARIANTS)
+                rt, bare, codec, hist = (percentiles_us(r[kind]) for kind in VARIANTS)
                 ratio = rt["p50"] / bare["p50"]
                 results[name].append(
                     {
                         "runtime_us": rt,
                         "bare_us": bare,
                         "codec_us": codec,
+                        "history_us": hist,
                         "ratio_p50": ratio,
                         "codec_ratio_p50": codec["p50"] / bare["p50"],
+                        "history_ratio_p50": hist["p50"] / bare["p50"],
+                        "history_ratio_p99": hist["p99"] / bare["p99"],
                     }
                 )
                 print(f"run {run} {name:9} {'':8} {'p50':>9} {'p99':>9} {'p99.9':>9}   (µs, {int(rt['n'])} messages each)")
-                for kind, p in (("runtime", rt), ("bare", bare), ("codec", codec)):
+                for kind, p in (("runtime", rt), ("bare", bare), ("codec", codec), ("history", hist)):
                     print(f"{'':15} {kind:8} {p['p50']:9.1f} {p['p99']:9.1f} {p['p99.9']:9.1f}")
                 print(
-                    f"{'':15} overhead ratio at p50: {ratio:.3f} (target <= 1.2); codec floor (decode + encode only): {codec['p50'] / bare['p50']:.3f}",
+                    f"{'':15} overhead ratio at p50: {ratio:.3f} (target <= 1.2); codec floor (decode + encode only): "
+                    f"{codec['p50'] / bare['p50']:.3f}; history's cost (bare with the runtime's publisher) "
+                    f"p50 {hist['p50'] / bare['p50']:.3f}, p99 {hist['p99'] / bare['p99']:.3f}",
                     flush=True,
                 )
     finally:
@@ -291,16 +347,17 @@ def main() -> int:
     medians = {}
     for name, runs in results.items():
         ratios = [r["ratio_p50"] for r in runs]
-        m = {k: float(np.median([r[k] for r in runs])) for k in ("ratio_p50", "codec_ratio_p50")}
+        m = {k: float(np.median([r[k] for r in runs])) for k in ("ratio_p50", "codec_ratio_p50", "history_ratio_p50", "history_ratio_p99")}
         m["p99_us"] = float(np.median([r["runtime_us"]["p99"] for r in runs]))
         medians[name] = m
         print(
-            f"{name}: p50 ratio per run {', '.join(f'{x:.3f}' for x in ratios)}; median {m['ratio_p50']:.3f} (target <= 1.2; met in {sum(x <= 1.2 for x in ratios)} of {len(ratios)}); codec floor median {m['codec_ratio_p50']:.3f}"
+            f"{name}: p50 ratio per run {', '.join(f'{x:.3f}' for x in ratios)}; median {m['ratio_p50']:.3f} (target <= 1.2; met in {sum(x <= 1.2 for x in ratios)} of {len(ratios)}); codec floor median {m['codec_ratio_p50']:.3f}; history p50 {m['history_ratio_p50']:.3f}, p99 {m['history_ratio_p99']:.3f}"
         )
     for name, m in medians.items():
         print(bench_line(f"bus_{name}_p50_ratio", "<=1.2", m["ratio_p50"], "ratio", m["ratio_p50"]))
         print(bench_line(f"bus_{name}_p99_us", "-", m["p99_us"], "us"))
         print(bench_line(f"bus_{name}_codec_floor_p50_ratio", "-", m["codec_ratio_p50"], "ratio", m["codec_ratio_p50"]))
+        print(bench_line(f"bus_{name}_history_p50_ratio", "-", m["history_ratio_p50"], "ratio", m["history_ratio_p50"]))
     print(json.dumps({"runs": results, "medians": medians}))
     return 0
 

@@ -14,9 +14,10 @@ messages, as any high-rate stream should).
    messages / time until the logger's WAL counter reached the total; then
    the logger is stopped, and every message must be in the lake exactly once
    (checked by sequence number per publisher) — zero loss or the run fails.
-   A last run caps the unlanded WAL backlog at ``--backlog-mb`` so the
-   logger must push back on the publishers (backpressure): its rate is the
-   sustained one, bounded by Parquet landing, and still lossless.
+   A last run seals a segment every ``--backlog-mb`` / 4 so that landing
+   runs all along: the sustained rate. The logger never pushes back on the
+   publishers; a message it had to drop is counted
+   (``teleassist_logger_dropped_total``) and fails the zero-loss check.
 3. **read-back**: the whole lake read by DuckDB and by Polars.
 
     python benchmarks/lake.py [--publishers 2] [--messages 150000] [--fsync interval,always]
@@ -134,7 +135,7 @@ class LoggerProc:
         self.log = workdir / f"logger-{fsync}.log"
         argv = [sys.executable, "-m", "teleassist", "run", "logger", "--config", str(cfg), "--rendezvous", bus.rendezvous]
         argv += ["--set", "metrics_port=0", "--set", f"wal_fsync={fsync}", "--set", "rotate_s=1.0", "--set", "streams=['raw']"]
-        argv += ["--set", f"max_backlog_bytes={backlog_bytes}", "--set", f"rotate_bytes={min(64 << 20, max(1 << 20, backlog_bytes // 4))}"]
+        argv += ["--set", f"rotate_bytes={min(64 << 20, max(1 << 20, backlog_bytes // 4))}"]
         self.proc = subprocess.Popen(argv, stdout=self.log.open("wb"), stderr=subprocess.STDOUT)
         deadline = time.monotonic() + 30
         while "msg=running" not in self.log.read_text():
@@ -254,7 +255,7 @@ def main() -> int:
             finish(procs)
             bare2.done.wait(30)
             bare2.close()
-            waits = logger.metric("teleassist_logger_backpressure_waits_total")
+            dropped = logger.metric("teleassist_logger_dropped_total")
             logger.stop()
             check_lake(lake, args.publishers, args.messages)
             bare_rates.append(bare_alone(bus, holder, args.publishers, args.messages))
@@ -262,7 +263,7 @@ def main() -> int:
             ingest = total / (t_wal - t0)
             landed = total / (t_land - t0)
             print(
-                f"logger {name} (wal_fsync={fsync}, backlog cap {backlog / 1e6:g} MB, {waits:.0f} backpressure waits): "
+                f"logger {name} (wal_fsync={fsync}, segments of {min(64 << 20, max(1 << 20, backlog // 4)) / 1e6:g} MB, {dropped:.0f} dropped): "
                 f"ingest {ingest:,.0f} msg/s into the WAL, all {total:,} in Parquet at {landed:,.0f} msg/s, zero loss; "
                 f"bare subscriber next to it: {bare2.rate:,.0f} msg/s ({bare2.count:,} received); bare alone before/after: "
                 f"{bare_rates[-2]:,.0f} / {bare_rates[-1]:,.0f} msg/s"

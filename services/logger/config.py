@@ -29,11 +29,15 @@ class LoggerConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """Period of ``wal_fsync = "interval"``, s."""
     batch_max: int = 4096
     """Most messages per WAL write."""
-    channel_capacity: int = 16384
-    """Samples the Zenoh channel of each subscription holds before it pushes back on publishers. Each keeps its
-    network buffer alive until read (about 1 kB batched, 8 kB for an express publisher's), so this bounds memory."""
-    max_backlog_bytes: int = 512 << 20
-    """Sealed WAL bytes not landed yet beyond which ingest waits (backpressure), bytes."""
+    max_buffer_bytes: int = 64 << 20
+    """Received payload bytes held in memory while the WAL cannot take them (a slow or stalled disk); beyond this,
+    messages are dropped and counted per stream (never a wait: the logger never slows a publisher), bytes."""
+    link_wait_s: float = 1.0
+    """At start, wait at most this long for the bus's other services to be seen before recording, so that the
+    history query reaches every publisher (nothing is lost meanwhile: it is in their history), s."""
+    land_timeout_s: float = 120.0
+    """A landing (one WAL segment into Parquet) that has not answered after this long is abandoned and retried
+    by a new landing process, s."""
     compression: Literal["zstd", "snappy", "lz4", "gzip", "none"] = "zstd"
     """Parquet compression."""
     compact: bool = True
@@ -49,5 +53,5 @@ class LoggerConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
         for name in self.streams:
             if name not in set(Stream):
                 raise msgspec.ValidationError(f"unknown stream {name!r} in streams; one of {', '.join(s.value for s in Stream)}")
-        if self.rotate_s <= 0 or self.rotate_bytes <= 0 or self.batch_max <= 0:
-            raise msgspec.ValidationError("rotate_s, rotate_bytes and batch_max must be positive")
+        if min(self.rotate_s, self.rotate_bytes, self.batch_max, self.max_buffer_bytes, self.land_timeout_s) <= 0:
+            raise msgspec.ValidationError("rotate_s, rotate_bytes, batch_max, max_buffer_bytes and land_timeout_s must be positive")

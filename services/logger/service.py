@@ -1,28 +1,32 @@
-"""The logger: every message of a session (or of all sessions) lands in the lake, and nothing it received is lost.
+"""The logger: every message of a session (or of all sessions) lands in the lake, nothing it received is lost,
+and it never slows the robot.
 
-Three threads and a child process, so that the receive path never waits for Parquet:
+Zenoh's threads, three threads of its own and a child process, so that receiving never waits for a disk:
 
-* **ingest** (one per subscription) drains its Zenoh channel in batches and
-  appends each batch to the write-ahead log as one ``write(2)``
-  (:mod:`teleassist.lake.wal`). When that returns, the batch is *received*:
-  SIGKILL of this process from then on loses none of it.
+* **receive**: one :class:`~teleassist.bus.recording.Recording` per stream
+  (a Zenoh advanced subscriber: it recovers from the publishers' caches what
+  this logger missed while it was down or not yet linked) puts each sample
+  into the :class:`~teleassist.lake.inbox.Inbox`, in memory, on Zenoh's own
+  thread. It never waits: if the inbox is full (the disk has stalled for
+  long) the sample is dropped and counted per stream, and the publishers
+  never feel it.
+* **WAL writer** takes what the inbox holds and appends it to the
+  write-ahead log (:mod:`teleassist.lake.wal`), one ``write(2)`` per batch.
+  When that returns, the batch is *received*: SIGKILL of this process from
+  then on loses none of it. It seals the active segment by size and age,
+  and writes each overflow as a note that lands in ``_gaps``.
 * **lander** hands each sealed WAL segment to the landing process
   (:mod:`teleassist.lake.lander`, ``python -m teleassist.lake.lander`` in
   ``ps``), which turns it into Parquet parts, exactly once
   (:mod:`teleassist.lake.ingest`), then compacts partitions that have
-  collected many small parts (:mod:`teleassist.lake.compact`). It is a
-  process because here it shared the GIL with ingest, and landing costs
-  several times what receiving does per message.
-* the service loop (main thread) rotates the active segment by age and
-  publishes heartbeats.
+  collected many small parts (:mod:`teleassist.lake.compact`). A landing
+  that does not answer within ``land_timeout_s`` is abandoned and retried.
+* the service loop (main thread) publishes heartbeats and touches no disk,
+  so a stalled disk never makes the logger look dead.
 
-The logger is a process of its own with its own Zenoh session, so disk I/O
-here never blocks another service's thread. Memory stays bounded: the
-channel holds ``channel_capacity`` samples, the active batch ``batch_max``,
-and what is not landed yet waits on disk. If the disk falls behind by more
-than ``max_backlog_bytes`` the ingest threads wait, the channel fills, and
-Zenoh's blocking congestion control slows the publishers: backpressure,
-never silent loss. A restart lands what the WAL holds before anything else.
+Memory stays bounded: the inbox holds at most ``max_buffer_bytes`` of
+payloads, and what is not landed yet waits on disk. A restart lands what
+the WAL holds before anything else.
 """
 
 from __future__ import annotations
@@ -34,15 +38,16 @@ from pathlib import Path
 
 from prometheus_client import Counter, Gauge, Histogram
 
-from teleassist.bus import Event, RawSubscription, Tick
+from teleassist.bus import Event, Tick
 from teleassist.errors import LakeError
 from teleassist.lake.compact import CompactPolicy, clean_staging
+from teleassist.lake.inbox import Inbox, overflow_record
 from teleassist.lake.ingest import landed_through, pending_segments, wal_dir
 from teleassist.lake.lander import LanderProcess
 from teleassist.lake.locks import WriterLock
 from teleassist.lake.wal import WalWriter
 from teleassist.runtime.service import Service
-from teleassist.schemas import keys
+from teleassist.schemas import Stream
 from teleassist.services.logger.config import LoggerConfig
 
 STOP_RETRIES = 3
@@ -62,7 +67,17 @@ class _Metrics:
         self.segments = Counter("teleassist_logger_segments_landed_total", "WAL segments landed.", **r)
         self.compactions = Counter("teleassist_logger_compactions_total", "Partitions compacted.", **r)
         self.backlog = Gauge("teleassist_logger_backlog_bytes", "Sealed WAL bytes not landed yet.", **r)
-        self.waits = Counter("teleassist_logger_backpressure_waits_total", "Times ingest waited for the lander (backlog full).", **r)
+        self.buffered = Gauge("teleassist_logger_buffered_bytes", "Received payload bytes in memory, not in the WAL yet.", **r)
+        self.dropped = Counter(
+            "teleassist_logger_dropped_total", "Messages dropped because the WAL could not take them in time, by stream.", ["stream"], **r
+        )
+        self.missed = Counter(
+            "teleassist_logger_missed_total", "Messages Zenoh reported lost for good (beyond the publishers' history).", **r
+        )
+        self.duplicates = Counter(
+            "teleassist_logger_duplicates_total", "Messages received twice (recovered history overlapping the WAL), landed once.", **r
+        )
+        self.timeouts = Counter("teleassist_logger_land_timeouts_total", "Landings abandoned after land_timeout_s and retried.", **r)
         self.land_seconds = Histogram(
             "teleassist_logger_land_seconds", "Time to land one WAL segment.", buckets=(0.01, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30), **r
         )
@@ -92,71 +107,73 @@ class Logger(Service[LoggerConfig]):
         self._done_through = landed_through(self.lake, writer)
         first = max([self._done_through, *(n for n, _ in leftovers)]) + 1
         self.wal = WalWriter(wal_dir(self.lake, writer), first, fsync=cfg.wal_fsync, fsync_interval_s=cfg.wal_fsync_interval_s)
-        self._wal_lock = threading.Lock()
         self._failure = ""
-        self._backlog = threading.Condition()
         self._backlog_bytes = 0
+        self._backlog_lock = threading.Lock()
         self._sealed: queue.SimpleQueue[tuple[int, Path, int, bool] | None] = queue.SimpleQueue()
         for n, path in leftovers:
             self._enqueue(n, path, path.stat().st_size, recovering=True)
         if leftovers:
             self.log.info("recovering the WAL", extra={"fields": {"segments": len(leftovers)}})
-        session = None if cfg.all_sessions else self.context.session
-        patterns = [keys.pattern(session, s) for s in cfg.streams] or [keys.pattern(session)]
-        self.subs = [self.node.subscribe_raw(p, capacity=cfg.channel_capacity) for p in patterns]
+        self._dropped_seen: dict[str, int] = {}
+        self._missed_seen = 0
+        self.inbox = Inbox(cfg.max_buffer_bytes)
         self._lander_thread = threading.Thread(target=self._land_loop, name="logger-lander", daemon=True)
         self._lander_thread.start()
-        self._ingest = [
-            threading.Thread(target=self._ingest_loop, args=(s,), name=f"logger-ingest:{s.key_expr}", daemon=True) for s in self.subs
-        ]
-        for t in self._ingest:
-            t.start()
-        self.log.info("recording", extra={"fields": {"lake": str(self.lake), "keys": ",".join(patterns), "segment": first}})
+        self._writer = threading.Thread(target=self._write_loop, name="logger-wal", daemon=True)
+        self._writer.start()
+        session = None if cfg.all_sessions else self.context.session
+        streams = [Stream(s) for s in cfg.streams] or list(Stream)
+        t0 = time.monotonic()
+        peers = self.node.wait_linked(cfg.link_wait_s)
+        self.recordings = [self.node.record(s, self.inbox.put, session=session) for s in streams]
+        fields = {"lake": str(self.lake), "session": session or "*", "streams": len(streams), "segment": first}
+        self.log.info("recording", extra={"fields": {**fields, "services_seen": len(peers), "linked_s": round(time.monotonic() - t0, 3)}})
 
-    # --- ingest ----------------------------------------------------------
-    def _ingest_loop(self, sub: RawSubscription) -> None:
-        cfg = self.config
-        m = self.metrics
-        while batch := sub.recv_batch(cfg.batch_max):
-            with self._wal_lock:
-                try:
-                    size = self.wal.append(batch)
-                    if self.wal.bytes >= cfg.rotate_bytes:
-                        self._seal()
-                except OSError as exc:  # full or failing disk: nothing more can be received durably
-                    self._failure = f"cannot write the WAL in {self.wal.directory}: {exc}"
-                    self.log.error("stopping", extra={"fields": {"reason": self._failure}})
-                    self.node.request_stop()
+    # --- the WAL ---------------------------------------------------------
+    def _write_loop(self) -> None:
+        """Move what the inbox holds into the WAL, seal by size and age, until the inbox is closed and empty."""
+        cfg, inbox, wal, m = self.config, self.inbox, self.wal, self.metrics
+        try:
+            while True:
+                timeout = max(0.01, cfg.rotate_s - wal.age_s) if wal.records else cfg.rotate_s
+                records, overflow = inbox.take(timeout)
+                notes = [overflow_record(session, stream, o) for (session, stream), o in overflow.items()]
+                for batch in (records[i : i + cfg.batch_max] for i in range(0, len(records), cfg.batch_max)):
+                    m.wal_bytes.inc(wal.append(batch))
+                    m.received.inc(len(batch))
+                if notes:
+                    wal.append(notes)
+                    self.log.warning(
+                        "the WAL fell behind: messages dropped", extra={"fields": {k[1]: o.count for k, o in overflow.items()}}
+                    )
+                if wal.records and (wal.bytes >= cfg.rotate_bytes or wal.age_s >= cfg.rotate_s):
+                    self._enqueue(*wal.seal(), recovering=False)
+                if inbox.closed and not records:
                     return
-                m.received.inc(len(batch))
-                m.wal_bytes.inc(size)
-            self._wait_for_backlog()
-
-    def _wait_for_backlog(self) -> None:
-        limit = self.config.max_backlog_bytes
-        with self._backlog:
-            if self._backlog_bytes > limit:
-                self.metrics.waits.inc()
-            while self._backlog_bytes > limit and not self.node.stopping:
-                self._backlog.wait(0.5)
-
-    def _seal(self) -> None:
-        """Seal the active segment (caller holds the WAL lock)."""
-        if self.wal.records:
-            n, path, size = self.wal.seal()
-            self._enqueue(n, path, size, recovering=False)
+        except OSError as exc:  # full or failing disk: nothing more can be received durably
+            self._failure = f"cannot write the WAL in {wal.directory}: {exc}"
+            self.log.error("stopping", extra={"fields": {"reason": self._failure}})
+            self.node.request_stop()
 
     def _enqueue(self, n: int, path: Path, size: int, *, recovering: bool) -> None:
-        with self._backlog:
+        with self._backlog_lock:
             self._backlog_bytes += size
         self.metrics.backlog.set(self._backlog_bytes)
         self._sealed.put((n, path, size, recovering))
 
     def handle(self, event: Event) -> None:
-        if isinstance(event, Tick):
-            with self._wal_lock:
-                if self.wal.records and self.wal.age_s >= self.config.rotate_s:
-                    self._seal()
+        if isinstance(event, Tick):  # mirror the counters kept off the receive path
+            m = self.metrics
+            m.buffered.set(self.inbox.bytes)
+            missed = sum(r.missed for r in self.recordings)
+            if missed > self._missed_seen:
+                m.missed.inc(missed - self._missed_seen)
+                self._missed_seen = missed
+            for stream, n in list(self.inbox.dropped.items()):
+                if n > self._dropped_seen.get(stream, 0):
+                    m.dropped.labels(stream).inc(n - self._dropped_seen.get(stream, 0))
+                    self._dropped_seen[stream] = n
 
     # --- landing ---------------------------------------------------------
     def _land_loop(self) -> None:
@@ -181,9 +198,8 @@ class Logger(Service[LoggerConfig]):
                     self.log.error("stopping with segments not landed; the next start lands them", extra={"fields": {"from_segment": n}})
                     return  # what is left stays in the WAL
                 time.sleep(1.0)
-            with self._backlog:
+            with self._backlog_lock:
                 self._backlog_bytes -= size
-                self._backlog.notify_all()
             self.metrics.backlog.set(self._backlog_bytes)
 
     def _land_one(self, n: int, path: Path, recovering: bool) -> bool:
@@ -191,8 +207,11 @@ class Logger(Service[LoggerConfig]):
         t0 = time.perf_counter()
         deaths = self.lander.deaths
         try:
-            landed = self.lander.land(n, path, recovering=recovering)
+            landed = self.lander.land(n, path, recovering=recovering, timeout_s=self.config.land_timeout_s)
             failure = landed.error
+        except TimeoutError as exc:  # a hung landing (a stalled disk): a new child retries it
+            m.timeouts.inc()
+            failure = str(exc)
         except LakeError as exc:  # the child could not start, died or answered garbage
             failure = str(exc)
         else:
@@ -210,6 +229,7 @@ class Logger(Service[LoggerConfig]):
         m.segments.inc()
         for dataset, rows in landed.rows.items():
             m.rows.labels(dataset).inc(rows)
+        m.duplicates.inc(landed.duplicates)
         for reason, count in landed.rejected.items():
             m.rejected.labels(reason).inc(count)
         if landed.damaged_bytes:
@@ -223,17 +243,16 @@ class Logger(Service[LoggerConfig]):
 
     # --- shutdown --------------------------------------------------------
     def teardown(self) -> None:
-        """Stop listening, write what the channels still hold, land everything, release the WAL."""
-        for sub in self.subs:
-            sub.close()
-        for t in self._ingest:
-            t.join()
-        with self._wal_lock:
-            if not self._failure:
-                self._seal()
-                _, path, _ = self.wal.close()
-                if not self.wal.records:
-                    path.unlink()
+        """Stop listening, write what the inbox still holds, land everything, release the WAL."""
+        for rec in self.recordings:
+            rec.close()
+        self.inbox.close()
+        self._writer.join()
+        if not self._failure:
+            if self.wal.records:
+                self._enqueue(*self.wal.seal(), recovering=False)
+            _, path, _ = self.wal.close()
+            path.unlink()  # the fresh segment seal() opened: empty
         self._sealed.put(None)
         self._lander_thread.join()
         self._lock.release()

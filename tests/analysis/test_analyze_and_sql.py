@@ -8,6 +8,7 @@ import json
 import sys
 from pathlib import Path
 
+import pyarrow.parquet as pq
 import pytest
 from lake_builder import LakeBuilder
 from test_questionnaires import ITEMS, PAIRS, weights_answers
@@ -15,6 +16,8 @@ from test_questionnaires import ITEMS, PAIRS, weights_answers
 from teleassist.analysis.metrics import trial_metrics
 from teleassist.analysis.views import connect, views
 from teleassist.cli import main
+from teleassist.lake import layout
+from teleassist.lake.tables import GAPS, GAPS_SCHEMA, partition, table
 
 HOSTILE = "P1' OR '1'='1"
 DROPPER = "x'); drop view trials; --"
@@ -183,3 +186,31 @@ def test_analyze_refuses_an_empty_lake(tmp_path: Path, capsys: pytest.CaptureFix
     (tmp_path / "lake").mkdir()
     assert main(["analyze", "--lake", str(tmp_path / "lake"), "--out", str(tmp_path / "out")]) == 1
     assert "no finished trials" in capsys.readouterr().err
+
+
+def test_a_trial_that_overlaps_a_loss_in_the_lake_is_flagged_and_left_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A gap the logger recorded (messages it never got, in the window of one trial) flags that trial in trials.csv and the
+    report, and keeps it out of the summary; a heartbeat gap alone, or one outside every trial, flags nothing."""
+    lake, out = study_lake(tmp_path / "lake"), tmp_path / "out"
+    s = 1_000_000_000
+    # s0's trials: filter-1 runs from 600 s to 643 s (see study_lake); the gap is measured actions at 610-612 s
+    gaps = [
+        ("teleassist/s0/measured/snp", "measured", "adapter", 1, "gap", 41, 99, 57, 612 * s, 610 * s, 612 * s, 57),
+        ("teleassist/s0/heartbeat/policy", "heartbeat", "policy", 1, "gap", 9, 20, 10, 120 * s, 101 * s, 120 * s, 10),
+        ("teleassist/s0/state/simulator", "state", "simulator", 1, "gap", 5, 7, 1, 99 * s, 98 * s, 99 * s, 1),  # between trials
+    ]
+    path = partition(lake, GAPS, "s0") / "part-0000000000000000001-logger-000001.parquet"
+    layout.write_atomic(path, lambda tmp: pq.write_table(table(GAPS_SCHEMA, gaps), tmp))
+    assert main(["analyze", "--lake", str(lake), "--out", str(out)]) == 0
+    capsys.readouterr()
+    with open(out / "trials.csv", newline="") as f:
+        trials = list(csv.DictReader(f))
+    assert len(trials) == 36  # every trial is in trials.csv, flagged or not
+    flagged = [(r["session"], r["trial_id"], r["missing_messages"], r["gap_streams"]) for r in trials if r["incomplete"] == "true"]
+    assert flagged == [("s0", "filter-1", "57", "measured")]
+    report = (out / "report.md").read_text()
+    assert "trial filter-1 of session s0 (filter) overlaps a loss in the lake: 57 message(s) of measured" in report
+    assert "35 finished trials" in report
+    with open(out / "summary.csv", newline="") as f:
+        summary = {r["condition"]: r for r in csv.DictReader(f)}
+    assert summary["filter"]["trials"] == "11" and summary["none"]["trials"] == "12"

@@ -3,8 +3,8 @@
 Whenever the command path breaks, the robot stops within the watchdog's
 200 ms; the supervisor restarts the service; the session carries on (the
 robot moves again); afterwards every file in the lake reads, and the lake
-holds every message the logger can have received (all but those sent
-while it was down).
+holds every message an independent subscriber saw, once, those published
+while the logger was down included (the publishers' history).
 """
 
 from __future__ import annotations
@@ -110,63 +110,40 @@ def test_faults_stop_the_robot_restart_the_service_and_lose_nothing(session: tup
     assert all(ms <= WATCHDOG_MS for ms in stops_ms.values()), f"stop after the command path broke, ms: {stops_ms}"
 
 
-LINK_UP_NS = 10_000_000_000
-"""How long after its restart the logger may take to be linked to every publisher: 5.8 s was seen once on a 2-core
-host that also ran valgrind beside CI (usually well under a second). The session runs on long after it."""
-
-
 def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]) -> None:
+    """Every file reads, and the lake holds exactly once every message an independent subscriber saw: what was
+    published while the logger was down comes from the publishers' history."""
     parts = list(layout.parts(s.lake))
     assert parts and not (s.lake / layout.QUARANTINE_DIR).exists()
     for part in parts:  # every file reads, by pyarrow, DuckDB and Polars
         pq.read_table(part)
     con = duckdb.connect()
-    rows: list[tuple[str, str, int, int, int]] = []
+    rows: list[tuple[str, str, int, int]] = []
     for stream in {p.parent.parent.name for p in parts}:
         glob = layout.glob(s.lake, stream)
         assert pl.scan_parquet(glob, hive_partitioning=True, missing_columns="insert").collect().height > 0
-        rows += con.execute("SELECT key_expr, source, boot_ns, seq, recv_ns FROM read_parquet(?, union_by_name = true)", [glob]).fetchall()
-    landed = {r[:4] for r in rows}
+        rows += con.execute("SELECT key_expr, source, boot_ns, seq FROM read_parquet(?, union_by_name = true)", [glob]).fetchall()
+    landed = set(rows)
+    duplicated = len(rows) - len(landed)
 
-    # After a restart, a publisher's messages reach the new logger once zenoh has linked the two, which takes
-    # a moment that depends on the machine's load. The first message of a publisher's key that the new logger
-    # landed marks that moment: from there on, nothing of that key may be missing.
-    first_after: dict[tuple[int, str, str, int], tuple[int, int]] = {}
-    for key_expr, source, boot_ns, seq, recv_ns in rows:
-        for i, (down, _) in enumerate(logger_down):
-            if recv_ns > down:
-                k = (i, key_expr, source, boot_ns)
-                first_after[k] = min(first_after.get(k, (seq, recv_ns)), (seq, recv_ns))
-    late = {
-        k: (recv_ns - logger_down[k[0]][1]) / 1e9 for k, (_, recv_ns) in first_after.items() if recv_ns > logger_down[k[0]][1] + LINK_UP_NS
-    }
-    assert not late, (
-        f"after a restart the logger's first message of these keys came more than {LINK_UP_NS / 1e9:g} s after it was back: {late}"
-    )
+    # A killed logger's own heartbeats of its last moment were in its memory and in its own cache, both gone with it;
+    # and its farewell heartbeat is sent after it stopped recording.
+    killed_logger = {b.boot_ns for t, b in rec.beats if b.instance == "logger" and any(t <= down for down, _ in logger_down)}
 
-    def could_receive(h) -> bool:  # type: ignore[no-untyped-def]
-        # What sat in the logger's input channel at the kill (delivered by zenoh, not yet taken by the logger)
-        # was not received: on a loaded 2-core CI machine that is up to a second of traffic before the kill.
-        # tests/lake/test_logger_service.py checks the exact guarantee by sequence number.
-        if any(down - 1_000_000_000 <= h.recv_ns <= down for down, _ in logger_down):
-            return False
-        after = [(i, back) for i, (down, back) in enumerate(logger_down) if h.recv_ns > down]
-        if not after:
-            return True
-        i, back = after[-1]  # the latest restart before it
-        first = first_after.get((i, h.key_expr, h.source, h.boot_ns))
-        # a publisher of which nothing landed after the restart must still be recorded once the links are up
-        return h.seq >= first[0] if first is not None else h.recv_ns > back + LINK_UP_NS
+    def logger_cannot_have(h) -> bool:  # type: ignore[no-untyped-def]
+        own = h.key_expr == keys.key(s.session, Stream.HEARTBEAT, "logger")
+        return own and h.boot_ns in killed_logger and any(down - 1_000_000_000 <= h.t_ns <= down for down, _ in logger_down)
 
-    # nor its own last heartbeat, sent after it stopped recording
     farewell = {
         (keys.key(s.session, Stream.HEARTBEAT, "logger"), "logger", b.boot_ns, b.seq)
         for _, b in rec.beats
         if b.instance == "logger" and b.state == "stopping"
     }
-    expected = {(h.key_expr, h.source, h.boot_ns, h.seq) for h in rec.headers if could_receive(h)} - farewell
+    expected = {(h.key_expr, h.source, h.boot_ns, h.seq) for h in rec.headers if not logger_cannot_have(h)} - farewell
     missing = expected - landed
+    by_stream: dict[str, int] = {}
+    for key_expr, *_ in missing:
+        by_stream[keys.parse(key_expr)[1].value] = by_stream.get(keys.parse(key_expr)[1].value, 0) + 1
     assert len(expected) > 1000
-    assert not missing, (
-        f"{len(missing)} of {len(expected)} messages the logger could receive are not in the lake, e.g. {sorted(missing)[:5]}"
-    )
+    assert not missing, f"{len(missing)} of {len(expected)} messages are not in the lake ({by_stream}), e.g. {sorted(missing)[:5]}"
+    assert duplicated == 0, f"{duplicated} messages landed twice"

@@ -15,8 +15,8 @@ from teleassist.bus import BusConfig
 def logger_factory(tmp_path: Path, bus: BusConfig) -> Iterator[Callable[..., LoggerProcess]]:
     started: list[LoggerProcess] = []
 
-    def make(session: str, lake: Path, *settings: str, instance: str = "logger") -> LoggerProcess:
-        lp = LoggerProcess(tmp_path, bus, session, lake, *settings, instance=instance)
+    def make(session: str, lake: Path, *settings: str, instance: str = "logger", config: str = "") -> LoggerProcess:
+        lp = LoggerProcess(tmp_path, bus, session, lake, *settings, instance=instance, config=config)
         started.append(lp)
         return lp
 

@@ -17,16 +17,18 @@ from teleassist.lake import layout
 from teleassist.schemas import Stream
 
 
-def deployment_file(tmp_path: Path, session: str) -> Path:
+def deployment_file(tmp_path: Path, session: str, extra: str = "") -> Path:
     path = tmp_path / "deploy.toml"
-    path.write_text(f'session = "{session}"\n')
+    path.write_text(f'session = "{session}"\n{extra}')
     return path
 
 
 class LoggerProcess:
     """``teleassist run logger`` as a child process, with its /metrics port known."""
 
-    def __init__(self, tmp_path: Path, bus: BusConfig, session: str, lake: Path, *settings: str, instance: str = "logger") -> None:
+    def __init__(
+        self, tmp_path: Path, bus: BusConfig, session: str, lake: Path, *settings: str, instance: str = "logger", config: str = ""
+    ) -> None:
         self.argv = [
             sys.executable,
             "-m",
@@ -36,7 +38,7 @@ class LoggerProcess:
             "--instance",
             instance,
             "--config",
-            str(deployment_file(tmp_path, session)),
+            str(deployment_file(tmp_path, session, config)),
         ]
         self.argv += ["--session", session, "--lake", str(lake), "--rendezvous", bus.rendezvous]
         self.settings = list(settings)

@@ -61,20 +61,26 @@ def test_every_payload_lands_as_a_row_or_byte_for_byte_in_rejected(tmp_path: Pat
     assert rows(tmp_path, REJECTED, UNKNOWN_SESSION)["payload"].to_list() == [b"q"]
 
 
-def test_gaps_joins_and_duplicates_are_recorded_also_across_a_restart(tmp_path: Path) -> None:
+def test_gaps_joins_and_repeats_are_recorded_also_across_a_restart_and_nothing_lands_twice(tmp_path: Path) -> None:
     lander = SegmentLander(tmp_path, "w")
     lander.land(0, segment(tmp_path, 0, [measured("s", 5), measured("s", 6), measured("s", 8), measured("s", 8)]))
     restarted = SegmentLander(tmp_path, "w")  # a new process: state comes from state.json
-    restarted.land(1, segment(tmp_path, 1, [measured("s", 12), measured("s", 0, source="other")]))
-    gaps = rows(tmp_path, GAPS, "s").sort("recv_ns")
-    assert gaps.select("kind", "prev_seq", "seq", "missing").rows() == [
-        ("joined", -1, 5, 5),
-        ("gap", 6, 8, 1),
-        ("duplicate", -1, 8, 0),
-        ("gap", 8, 12, 3),
+    # what a restarted logger recovers from the publisher's history overlaps what its predecessor landed
+    history = [measured("s", i) for i in (5, 6, 8, 12, 13)]
+    landed = restarted.land(1, segment(tmp_path, 1, [*history, measured("s", 0, source="other")]))
+    assert landed.duplicates == 3  # 5, 6 and 8
+    gaps = rows(tmp_path, GAPS, "s")
+    assert sorted(gaps.select("kind", "prev_seq", "seq", "missing", "count").rows()) == [
+        ("duplicate", 8, 8, 0, 1),  # a repeat on the bus
+        ("duplicate", 8, 8, 0, 1),  # and the history's 8
+        ("gap", 6, 8, 1, 1),
+        ("gap", 8, 12, 3, 3),
+        ("joined", -1, 5, 5, 5),
+        ("out_of_order", 5, 6, 0, 2),  # the recovered history's 5 and 6, landed before
     ]
-    # the duplicate was on the bus, so it is in the lake too
-    assert rows(tmp_path, "measured", "s")["seq"].to_list() == [5, 6, 8, 8, 12, 0]
+    # every gap spans the publication times of the messages around it
+    assert sorted(gaps.filter(pl.col("kind") == "gap").select("from_ns", "to_ns").rows()) == [(16, 18), (18, 22)]
+    assert rows(tmp_path, "measured", "s")["seq"].to_list() == [5, 6, 8, 12, 13, 0]
 
 
 def test_a_redo_after_a_crash_replaces_parts_instead_of_duplicating_them(tmp_path: Path) -> None:

@@ -1,25 +1,27 @@
-"""The logger as a process on a real Zenoh bus: SIGKILL loses nothing it received, sessions stay apart, stop lands all."""
+"""The logger as a process on a real Zenoh bus: SIGKILL loses nothing, sessions stay apart, stop lands all."""
 
 from __future__ import annotations
 
-import itertools
 import os
 import random
 import signal
 import subprocess
 import threading
 import time
+import tomllib
+from collections.abc import Callable
 from pathlib import Path
 
 import duckdb
+import msgspec
 import polars as pl
 import pytest
-from lake_helpers import child_pids, read_all
+from lake_helpers import LoggerProcess, child_pids, read_all
 
 from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.lake import layout
 from teleassist.lake.ingest import pending_segments
-from teleassist.lake.tables import GAPS
+from teleassist.lake.tables import GAPS, LOSS_KINDS
 from teleassist.schemas import MeasuredAction, RobotState, Stream
 
 
@@ -53,6 +55,19 @@ class Traffic:
         self._thread.join()
 
 
+def quiet(logger: LoggerProcess, for_s: float = 1.0) -> Callable[[], bool]:
+    """A predicate true once the logger's received count has not changed for ``for_s``."""
+    last = [-1, time.monotonic()]
+
+    def check() -> bool:
+        n = logger.received()
+        if n != last[0]:
+            last[:] = [n, time.monotonic()]
+        return time.monotonic() - last[1] >= for_s
+
+    return check
+
+
 def runs(seqs: list[int]) -> list[tuple[int, int]]:
     """Maximal runs of consecutive numbers as (first, length)."""
     out: list[tuple[int, int]] = []
@@ -64,48 +79,42 @@ def runs(seqs: list[int]) -> list[tuple[int, int]]:
     return out
 
 
+BIG_HISTORY = "[bus.history.measured]\nsamples = 500000\n[bus.history.state]\nsamples = 50000\n"
+"""Room for everything the test publishes, so that a slow restart on a busy host never outlasts the cache."""
+
+
 @pytest.mark.slow
-def test_sigkill_at_any_moment_loses_nothing_the_logger_had_received(
-    tmp_path: Path, bus: BusConfig, session_id: str, logger_factory
-) -> None:
+def test_sigkill_at_any_moment_loses_nothing_the_publishers_kept(tmp_path: Path, bus: BusConfig, session_id: str, logger_factory) -> None:
+    """Three SIGKILLs while a publisher sends thousands of messages a second: each restarted logger recovers from
+    the publishers' history what was published while it was down, so the lake holds every message exactly once."""
     lake = tmp_path / "lake"
     # rotate and compact constantly, so kills land during WAL writes, Parquet commits and folder swaps alike
-    logger = logger_factory(session_id, lake, "rotate_s=0.05", "compact_min_files=3", "wal_fsync=never")
+    settings = ("rotate_s=0.05", "compact_min_files=3", "wal_fsync=never", "streams=['measured','state']")
+    logger = logger_factory(session_id, lake, *settings, config=BIG_HISTORY)
     rng = random.Random(6)
-    received_before_kill: list[int] = []
-    with Node(service="pub", session=session_id, bus=bus) as node:
+    publisher_bus = msgspec.convert({**msgspec.to_builtins(bus), **tomllib.loads(BIG_HISTORY)["bus"]}, BusConfig)
+    with Node(service="pub", session=session_id, bus=publisher_bus) as node:
         logger.start(node)
         with Traffic(node) as pub:
             assert pub.measured.wait_matched(10.0)
             for _ in range(3):
                 assert wait_until(lambda: logger.received() > 200, 10.0), logger.output()
                 time.sleep(rng.uniform(0.05, 0.6))
-                received_before_kill.append(logger.received())
                 logger.kill()
                 assert pending_segments(lake, "logger"), "a killed logger leaves its WAL behind"
                 logger.start(node)
             assert wait_until(lambda: logger.received() > 200, 10.0)
-        received_last = logger.received()
+        sent = pub.sent
+        assert wait_until(quiet(logger), 30.0), logger.output()  # the last incarnation has taken everything it will get
         assert logger.stop() == 0, logger.output()
     assert not pending_segments(lake, "logger"), "a clean stop lands the whole WAL"
 
     measured = read_all(lake, Stream.MEASURED)  # every file through DuckDB and Polars
     read_all(lake, Stream.STATE)
     seqs = measured.filter(pl.col("key_expr").str.ends_with("/measured/snp"))["seq"].sort().to_list()
-    assert len(seqs) == len(set(seqs)), "no message landed twice"
-    found = runs(seqs)
-    # one unbroken run per logger incarnation: what each had received, and at least as much as it reported
-    assert len(found) == len(received_before_kill) + 1, found
-    assert found[0][0] == 0
-    lower_bounds = [*received_before_kill, received_last]
-    for (_, length), lower in zip(found, lower_bounds, strict=True):
-        assert length >= lower * 0.9 >= 1  # `received` counts both keys; measured is 10 of every 11 messages
-    # the messages published while the logger was down are recorded as gaps, not silently missing
-    gaps = pl.read_parquet(str(lake / GAPS / "*" / "*.parquet")).filter(
-        (pl.col("kind") == "gap") & pl.col("key_expr").str.ends_with("/measured/snp")
-    )
-    holes = [(a + n, b) for (a, n), (b, _) in itertools.pairwise(found)]
-    assert sorted(zip(gaps["prev_seq"] + 1, gaps["seq"], strict=True)) == holes
+    assert seqs == list(range(sent)), f"{len(runs(seqs))} runs: {runs(seqs)[:5]}"
+    gaps = pl.read_parquet(str(lake / GAPS / "*" / "*.parquet")) if list(lake.glob(f"{GAPS}/*/*.parquet")) else pl.DataFrame()
+    assert gaps.is_empty() or gaps.filter(pl.col("kind").is_in(LOSS_KINDS)).is_empty(), "nothing recovered is marked a gap"
     assert all(layout.is_part(p) for p in lake.glob("*/session=*/*") if not p.name.startswith("."))
 
 

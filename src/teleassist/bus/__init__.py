@@ -2,14 +2,18 @@
 
 :mod:`~teleassist.bus.node` (a service's :class:`Node`), :mod:`~teleassist.bus.publisher`,
 :mod:`~teleassist.bus.subscription` (the checks each message passes), :mod:`~teleassist.bus.events`
-(what a service's loop is handed) and :mod:`~teleassist.bus.sequence` (gaps, duplicates, reordering).
+(what a service's loop is handed), :mod:`~teleassist.bus.sequence` (gaps, duplicates, reordering),
+:mod:`~teleassist.bus.history` (what publishers keep for a recorder) and :mod:`~teleassist.bus.recording`
+(a recorder's subscription, which recovers it).
 """
 
 from teleassist.bus.config import DEFAULT_ENDPOINT, BusConfig
 from teleassist.bus.events import Event, Injected, QueryReceived, Received, Tick
+from teleassist.bus.history import DEFAULT_HISTORY, History
 from teleassist.bus.metrics import BusMetrics
 from teleassist.bus.node import Node
 from teleassist.bus.publisher import Publisher, RawPublisher
+from teleassist.bus.recording import Recording, Sink
 from teleassist.bus.sequence import Observation, SequenceTracker, Verdict
 from teleassist.bus.subscription import COMMAND_MAX_AGE_S, MAX_PAYLOAD, RawRecord, RawSubscription
 from teleassist.bus.waiting import wait_until
@@ -17,10 +21,12 @@ from teleassist.bus.waiting import wait_until
 __all__ = [
     "COMMAND_MAX_AGE_S",
     "DEFAULT_ENDPOINT",
+    "DEFAULT_HISTORY",
     "MAX_PAYLOAD",
     "BusConfig",
     "BusMetrics",
     "Event",
+    "History",
     "Injected",
     "Node",
     "Observation",
@@ -30,7 +36,9 @@ __all__ = [
     "RawRecord",
     "RawSubscription",
     "Received",
+    "Recording",
     "SequenceTracker",
+    "Sink",
     "Tick",
     "Verdict",
     "wait_until",

@@ -20,6 +20,9 @@ from typing import Annotated, Literal
 import msgspec
 import zenoh
 
+from teleassist.bus.history import DEFAULT_HISTORY, History
+from teleassist.schemas import Stream
+
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 Endpoint = Annotated[
@@ -50,6 +53,18 @@ class BusConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     """User for the router's access control (usrpwd authentication)."""
     password: str = ""
     """Password of ``username``; prefer the environment variable TELEASSIST_BUS_PASSWORD."""
+    history: dict[str, History] = {}
+    """Per stream (``[bus.history.raw]``): what publishers keep for a recorder that missed it; the rest keep
+    :data:`~teleassist.bus.history.DEFAULT_HISTORY`."""
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.history) - set(Stream))
+        if unknown:
+            raise msgspec.ValidationError(f"bus.history: unknown stream {unknown[0]!r}; one of {', '.join(s.value for s in Stream)}")
+
+    def history_of(self, stream: Stream) -> History:
+        """The history of ``stream``: this deployment's, or the default."""
+        return self.history.get(stream.value) or DEFAULT_HISTORY[stream]
 
     def endpoints(self) -> tuple[list[str], list[str]]:
         """The (listen, connect) endpoint lists this config opens."""
@@ -68,6 +83,8 @@ class BusConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
         put = lambda path, value: conf.insert_json5(path, json.dumps(value))  # noqa: E731
         put("mode", self.mode)
         put("scouting/multicast/enabled", self.multicast_scouting)
+        # every sample carries its publisher's clock: a history query asks for samples no older than an age
+        put("timestamping/enabled", {"router": True, "peer": True, "client": True})
         put("connect/endpoints", connect)
         # a peer never waits for the rendezvous (it may be the one to hold it); a
         # client fails after 5 s so its supervisor (or compose) restarts it

@@ -28,13 +28,15 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 import zenoh
+import zenoh.ext
 from prometheus_client import CollectorRegistry
 
 from teleassist.bus import signals
 from teleassist.bus.config import BusConfig
 from teleassist.bus.events import Event, QueryReceived, Tick
 from teleassist.bus.metrics import BusMetrics
-from teleassist.bus.publisher import Publisher, RawPublisher
+from teleassist.bus.publisher import Publisher, RawPublisher, declare_publisher
+from teleassist.bus.recording import Recording, Sink
 from teleassist.bus.subscription import COMMAND_MAX_AGE_S, RawSubscription, Subscription
 from teleassist.bus.turn import Turn
 from teleassist.schemas import Header, Stream, decoder, encode, keys
@@ -69,6 +71,7 @@ class Node:
         self._subs: list[Subscription] = []
         self._publishers: list[Publisher[Any] | RawPublisher] = []
         self._raw_subs: list[RawSubscription] = []
+        self._recordings: list[Recording] = []
         self._queryables: list[Any] = []
         self._turn = Turn()
         self._deliver: Callable[[Event], None] | None = None
@@ -119,6 +122,9 @@ class Node:
         for raw in self._raw_subs:
             raw.close()
         self._raw_subs.clear()
+        for rec in self._recordings:
+            rec.close()
+        self._recordings.clear()
         for pub in self._publishers:
             pub.undeclare()
         self._publishers.clear()
@@ -128,15 +134,8 @@ class Node:
         zs.close()
 
     # --- publishing ------------------------------------------------------
-    def _declare_publisher(self, key_expr: str, stream: Stream, express: bool) -> zenoh.Publisher:
-        """Reliable, blocking congestion control; commands and control at high priority; batched unless ``express``."""
-        return self.zenoh_session.declare_publisher(
-            key_expr,
-            congestion_control=zenoh.CongestionControl.BLOCK,
-            reliability=zenoh.Reliability.RELIABLE,
-            priority=zenoh.Priority.INTERACTIVE_HIGH if stream in (Stream.COMMAND, Stream.CONTROL) else zenoh.Priority.DATA,
-            express=express,
-        )
+    def _declare_publisher(self, key_expr: str, stream: Stream, express: bool) -> zenoh.ext.AdvancedPublisher:
+        return declare_publisher(self.zenoh_session, key_expr, stream, self.bus.history_of(stream), express=express)
 
     def publisher(self, stream: Stream, name: str | None = None, *, session: str | None = None, express: bool = False) -> Publisher[Any]:
         """A publisher on ``teleassist/<session>/<stream>[/<name>]``: reliable, blocking congestion control.
@@ -212,6 +211,17 @@ class Node:
         self._raw_subs.append(raw)
         return raw
 
+    def record(self, stream: Stream, sink: Sink, *, session: str | None = None) -> Recording:
+        """Record ``stream`` of ``session`` (None: of every session) into ``sink``, recovering the history publishers kept.
+
+        ``sink(key_expr, payload, recv_ns)`` runs on Zenoh's thread and must never wait (see
+        :mod:`~teleassist.bus.recording`); the recording is closed with the node.
+        """
+        history = self.bus.history_of(Stream(stream))
+        rec = Recording(self.zenoh_session, keys.pattern(session, stream), history, sink, self.log)
+        self._recordings.append(rec)
+        return rec
+
     def serve(self, key_expr: str) -> None:
         """Declare a queryable; queries arrive as :class:`~teleassist.bus.events.QueryReceived` events."""
         self._queryables.append(self.zenoh_session.declare_queryable(key_expr, zenoh.handlers.FifoChannel(self._capacity)))
@@ -223,6 +233,20 @@ class Node:
         """Ask a queryable; the payloads of all replies received within ``timeout_s``."""
         replies = self.zenoh_session.get(key_expr, payload=payload, timeout=timeout_s)
         return [r.ok.payload.to_bytes() for r in replies if r.ok is not None]
+
+    def wait_linked(self, timeout_s: float, *, settle_s: float = 0.05) -> list[str]:
+        """Wait until the liveliness tokens of this session's other services seen from here stop changing
+        (two looks ``settle_s`` apart), at most ``timeout_s``; the tokens seen. A recorder declares its
+        recordings after this, so their history query reaches every publisher already on the bus."""
+        deadline = time.monotonic() + timeout_s
+        own = keys.alive_key(self.session_id, self.service, self.instance)
+        seen: list[str] | None = None
+        while True:
+            now = [k for k in self.alive(timeout_s=min(0.5, timeout_s)) if k != own]
+            if (now and now == seen) or time.monotonic() >= deadline or self.stopping:
+                return now
+            seen = now
+            time.sleep(settle_s)
 
     def alive(self, pattern: str | None = None, *, timeout_s: float = 1.0) -> list[str]:
         """Key expressions of the liveliness tokens currently declared (default: this session's services)."""

@@ -1,4 +1,9 @@
-"""Publishers of one key: typed messages with their header stamped (:class:`Publisher`), or encoded bytes (:class:`RawPublisher`)."""
+"""Publishers of one key: typed messages with their header stamped (:class:`Publisher`), or encoded bytes (:class:`RawPublisher`).
+
+Both put through a Zenoh advanced publisher that keeps the stream's history
+(:mod:`teleassist.bus.history`), so a recorder that was down recovers what
+it missed.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +11,9 @@ import time
 from typing import TYPE_CHECKING, Generic, TypeVar
 
 import zenoh
+import zenoh.ext
 
+from teleassist.bus.history import History
 from teleassist.bus.waiting import wait_until
 from teleassist.schemas import STREAM_TYPES, Header, Stream, encode, keys
 
@@ -16,20 +23,48 @@ if TYPE_CHECKING:
 M = TypeVar("M", bound=Header)
 
 
+def declare_publisher(
+    session: zenoh.Session, key_expr: str, stream: Stream, history: History, *, express: bool = False
+) -> zenoh.ext.AdvancedPublisher:
+    """The Zenoh publisher behind every teleassist publisher: reliable, blocking congestion control, commands and
+    control at high priority, batched unless ``express``; the stream's ``history`` cached, numbered and announced
+    for recorders (:mod:`teleassist.bus.history`)."""
+    return zenoh.ext.declare_advanced_publisher(
+        session,
+        key_expr,
+        congestion_control=zenoh.CongestionControl.BLOCK,
+        reliability=zenoh.Reliability.RELIABLE,
+        priority=zenoh.Priority.INTERACTIVE_HIGH if stream in (Stream.COMMAND, Stream.CONTROL) else zenoh.Priority.DATA,
+        express=express,
+        cache=zenoh.ext.CacheConfig(
+            history.samples, replies_config=zenoh.ext.RepliesConfig(congestion_control=zenoh.CongestionControl.BLOCK)
+        ),
+        sample_miss_detection=zenoh.ext.MissDetectionConfig(heartbeat=None, sporadic_heartbeat=None),
+        publisher_detection=True,
+    )
+
+
 class _DeclaredPublisher:
     """A Zenoh publisher a node declared on one key: whether anyone listens, and its undeclaration."""
 
-    __slots__ = ("_node", "_pub", "key_expr")
+    __slots__ = ("_matching", "_node", "_pub", "key_expr")
 
-    def __init__(self, node: Node, key_expr: str, pub: zenoh.Publisher) -> None:
+    def __init__(self, node: Node, key_expr: str, pub: zenoh.ext.AdvancedPublisher) -> None:
         self._node = node
         self._pub = pub
+        self._matching: zenoh.Publisher | None = None
         self.key_expr = key_expr
 
     @property
     def matched(self) -> bool:
-        """True when at least one subscriber matches this publisher."""
-        return bool(self._pub.matching_status.matching)
+        """True when at least one subscriber matches this key: it gets the next put.
+
+        The advanced publisher has no matching status, so the first ask declares a plain publisher on the
+        same key that never puts, only to have one (a declaration, no traffic).
+        """
+        if self._matching is None:
+            self._matching = self._node.zenoh_session.declare_publisher(self.key_expr)
+        return bool(self._matching.matching_status.matching)
 
     def wait_matched(self, timeout_s: float) -> bool:
         """Wait (polling, bounded) until a subscriber matches; False on timeout or when the node stops."""
@@ -37,6 +72,8 @@ class _DeclaredPublisher:
         return wait_until(lambda: self.matched or node.stopping, timeout_s, 0.005) and self.matched
 
     def undeclare(self) -> None:
+        if self._matching is not None:
+            self._matching.undeclare()
         self._pub.undeclare()
 
 
@@ -45,7 +82,7 @@ class Publisher(_DeclaredPublisher, Generic[M]):
 
     __slots__ = ("_allowed", "_boot_ns", "_published", "_put", "_seq", "_source", "session", "stream")
 
-    def __init__(self, node: Node, stream: Stream, key_expr: str, pub: zenoh.Publisher) -> None:
+    def __init__(self, node: Node, stream: Stream, key_expr: str, pub: zenoh.ext.AdvancedPublisher) -> None:
         super().__init__(node, key_expr, pub)
         self.session = keys.parse(key_expr)[0]
         """The session of the key, stamped in every header (subscribers reject a mismatch)."""

@@ -54,6 +54,9 @@ def _run(args: argparse.Namespace) -> int:
         out.write(f"  gaps: {s.gap_events} ({s.missing} messages missing)")
         if s.joined_late:
             out.write(f"; {s.joined_late} sent before the logger listened")
+        if s.overflow:
+            dropped = ", ".join(f"{k} {n}" for k, n in sorted(s.overflow.items()))
+            out.write(f"; {sum(s.overflow.values())} dropped by the logger, its WAL behind ({dropped})")
         if s.anomalies:
             out.write("; " + ", ".join(f"{n} {k}" for k, n in sorted(s.anomalies.items())))
         out.write("\n")

@@ -9,7 +9,10 @@ What it does, in order (each step also in ``dry_run``, which only reports):
 3. reading every part in full and checking it belongs where it is (its
    ``teleassist.stream``/``teleassist.table`` metadata names its folder, its
    name and partition are well formed); a part that fails is *moved* to
-   ``_quarantine/<dataset>/session=<id>/`` with a ``.why`` note, never deleted.
+   ``_quarantine/<dataset>/session=<id>/`` with a ``.why`` note, never deleted;
+4. reporting, per session and stream, the messages a logger received but had
+   to drop because its write-ahead log fell behind (``overflow`` rows of
+   ``_gaps``): they are not in the lake, and nothing can bring them back.
 """
 
 from __future__ import annotations
@@ -24,8 +27,9 @@ from teleassist.errors import LakeError
 from teleassist.lake import layout
 from teleassist.lake.compact import STAGING_DIR, clean_staging
 from teleassist.lake.ingest import SegmentLander, pending_segments, wal_dir, writers
+from teleassist.lake.inventory import overflow_counts
 from teleassist.lake.locks import WriterLock, partition_lock
-from teleassist.lake.tables import DATASETS, partitions
+from teleassist.lake.tables import DATASETS, GAPS, partitions
 from teleassist.schemas import keys
 
 
@@ -160,4 +164,9 @@ def examine(lake: Path, *, dry_run: bool = False) -> DoctorReport:
                     if problem:
                         action = "none (dry run)" if dry_run else f"quarantined to {_quarantine(lake, f, problem)}"
                         report.findings.append(Finding(path=str(f), problem=problem, action=action))
+    for part_dir in partitions(lake, GAPS):
+        files = sorted(p for p in part_dir.glob("*.parquet") if layout.is_part(p))
+        for stream, n in sorted(overflow_counts(files).items()):
+            problem = f"the logger dropped {n} message(s) of stream {stream} in session {layout.session_of(part_dir)}: its WAL fell behind"
+            report.findings.append(Finding(path=str(part_dir), problem=problem, action="none (recorded in _gaps; not recoverable)"))
     return report

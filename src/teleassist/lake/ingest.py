@@ -4,8 +4,10 @@ Every step is repeatable, so a crash anywhere costs nothing but a redo:
 
 1. read the segment's records (damaged byte ranges are quarantined, not dropped);
 2. decode each payload with its stream's typed decoder and run the sequence
-   checks; a payload that does not land as a row lands in ``_rejected``, and
-   sequence anomalies land in ``_gaps``;
+   checks; a payload that does not land as a row lands in ``_rejected``,
+   sequence anomalies and the logger's overflow notes land in ``_gaps``, and a
+   message already landed (same key, source, boot and seq: recovered history
+   that overlaps what the WAL held) is not landed again;
 3. write one part per (dataset, session) present in the segment, named by
    ``(first recv_ns, writer, segment number)`` — the same name on a redo, so a
    redo replaces the part (atomic rename) instead of adding a second copy;
@@ -15,7 +17,9 @@ Every step is repeatable, so a crash anywhere costs nothing but a redo:
 A crash before 4 redoes the segment from the state before it (same rows,
 same names); a crash between 4 and 5 finds the segment already done and
 just deletes it. The sequence tracker is part of the state, so messages a
-publisher sent while the logger was down show up as a ``gap``.
+publisher sent while the logger was down, and that no history recovered,
+show up as a ``gap``, and the history a restarted logger recovers is landed
+once.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ from teleassist.bus import RawRecord, SequenceTracker, Verdict
 from teleassist.lake import layout
 from teleassist.lake.arrow import to_table
 from teleassist.lake.compact import compacted_names
+from teleassist.lake.inbox import OVERFLOW_PREFIX, parse_overflow
 from teleassist.lake.locks import partition_lock
 from teleassist.lake.tables import GAPS, GAPS_SCHEMA, REJECTED, REJECTED_SCHEMA, UNKNOWN_SESSION, partition, table
 from teleassist.lake.wal import SegmentRead, read_segment, segments
@@ -59,6 +64,8 @@ class Landed:
     rejected: dict[str, int] = field(default_factory=lambda: defaultdict(int))
     """Rejected payloads per reason."""
     damaged_bytes: int = 0
+    duplicates: int = 0
+    """Messages not landed because they had been already."""
     partitions: set[Path] = field(default_factory=set)
     skipped: bool = False
     """True when the segment had been landed before a crash and was only deleted."""
@@ -70,6 +77,7 @@ class _Parsed(msgspec.Struct):
     session: str
     stream: Stream | None
     error: str = ""
+    """Why the key names no stream (a ``bad_key``); empty for a stream's key and an overflow note."""
     decoder: msgspec.msgpack.Decoder[Header] | None = None
     """The stream's decoder, or once a key's type is known on a multi-type stream, that type's own (about 2x faster)."""
 
@@ -86,6 +94,8 @@ class SegmentLander:
         self._single = {cls: msgspec.msgpack.Decoder(cls) for s in Stream if len(STREAM_TYPES[s]) > 1 for cls in STREAM_TYPES[s]}
         self._keys: dict[str, _Parsed] = {}
         self.tracker = SequenceTracker()
+        self._last_t: dict[tuple[str, str], int] = {}
+        """Publication time of the last message landed per (key, source): where a gap after it begins."""
         self.done_through = -1
         self.load_state()
 
@@ -96,15 +106,24 @@ class SegmentLander:
         self.tracker = SequenceTracker()
         self.done_through = int(state["done_through"])
         self.tracker.restore([tuple(t) for t in state["tracks"]])
+        self._last_t = {(k, src): t for k, src, t in state.get("last_t", [])}
 
     def _save_state(self) -> None:
-        state = {"version": 1, "writer": self.writer, "done_through": self.done_through, "tracks": self.tracker.snapshot()}
+        state = {
+            "version": 2,
+            "writer": self.writer,
+            "done_through": self.done_through,
+            "tracks": self.tracker.snapshot(),
+            "last_t": [(k, src, t) for (k, src), t in self._last_t.items()],
+        }
         data = json.dumps(state).encode()
         layout.write_atomic(self.dir / STATE_FILE, lambda tmp: tmp.write_bytes(data))
 
     # --- classification ---------------------------------------------------
     def _parse(self, key: str) -> _Parsed:
         p = self._keys.get(key)
+        if p is None and key.startswith(OVERFLOW_PREFIX):
+            return _Parsed("", None)
         if p is None:
             try:
                 session, stream, _ = keys.parse(key)
@@ -117,11 +136,14 @@ class SegmentLander:
         return p
 
     def _classify(self, records: Iterable[RawRecord], out: _Groups) -> None:
-        observe = self.tracker.observe
+        observe, last_t = self.tracker.observe, self._last_t
         for key, payload, recv_ns in records:
             p = self._parse(key)
             if p.stream is None:
-                out.reject(p.session, key, recv_ns, "bad_key", p.error, payload)
+                if p.error:
+                    out.reject(p.session, key, recv_ns, "bad_key", p.error, payload)
+                else:
+                    self._overflow(key, payload, recv_ns, out)
                 continue
             try:
                 msg: Header = self._decode(p, payload)
@@ -138,15 +160,35 @@ class SegmentLander:
                 out.reject(p.session, key, recv_ns, "newer_schema", f"schema_version {msg.schema_version} > {SCHEMA_VERSION}", payload)
             obs = observe(key, msg.source, msg.boot_ns, msg.seq)
             v = obs.verdict
+            track = (key, msg.source)
             if v is not Verdict.IN_ORDER and not (v is Verdict.FIRST and msg.seq == 0):
+                if v is Verdict.DUPLICATE or v is Verdict.OUT_OF_ORDER:  # landed before: recovered history, or a repeat
+                    out.repeat(p.session, key, p.stream.value, msg, v.value, recv_ns)
+                    continue
                 if v is Verdict.GAP:
-                    kind, prev, missing = "gap", msg.seq - obs.missing - 1, obs.missing
+                    row = ("gap", msg.seq - obs.missing - 1, obs.missing, last_t.get(track, msg.boot_ns))
                 elif v is Verdict.FIRST:
-                    kind, prev, missing = "joined", -1, msg.seq
+                    row = ("joined", -1, msg.seq, msg.boot_ns)
                 else:
-                    kind, prev, missing = v.value, -1, 0
-                out.gap(p.session, (key, p.stream.value, msg.source, msg.boot_ns, kind, prev, msg.seq, missing, recv_ns))
+                    row = (v.value, -1, 0, msg.t_ns)
+                kind, prev, missing, from_ns = row
+                out.gap(
+                    p.session,
+                    (key, p.stream.value, msg.source, msg.boot_ns, kind, prev, msg.seq, missing, recv_ns, from_ns, msg.t_ns, missing or 1),
+                )
+            if v is not Verdict.STALE:
+                last_t[track] = msg.t_ns
             out.row(p.stream, p.session, key, recv_ns, msg)
+
+    def _overflow(self, key: str, payload: bytes, recv_ns: int, out: _Groups) -> None:
+        """An overflow note of the logger: one ``_gaps`` row for its session and stream."""
+        try:
+            session, stream, o = parse_overflow(key, payload)
+            keys.check_segment(session, "session id")
+        except (ValueError, msgspec.DecodeError) as exc:
+            out.reject(UNKNOWN_SESSION, key, recv_ns, "bad_key", f"overflow note: {exc}", payload)
+            return
+        out.gap(session, (key, stream, self.writer, 0, "overflow", -1, -1, o.count, recv_ns, o.first_ns, o.last_ns, o.count))
 
     def _decode(self, p: _Parsed, payload: bytes) -> Header:
         stream_decoder = self._decoders[p.stream]  # type: ignore[index]
@@ -186,6 +228,7 @@ class SegmentLander:
             result.rows[dataset] += tab.num_rows
             result.partitions.add(part_dir)
         result.rejected.update(groups.rejected_reasons)
+        result.duplicates = groups.repeats
         data = path.read_bytes() if report.damaged else b""
         for offset, length in report.damaged:
             q = self.lake / layout.QUARANTINE_DIR / layout.WAL_DIR / self.writer / f"{path.stem}-{offset:012d}.bin"
@@ -213,8 +256,11 @@ class _Groups:
         self._rows: dict[tuple[Stream, str], list[tuple[str, int, Header]]] = defaultdict(list)
         self._gaps: dict[str, list[tuple[object, ...]]] = defaultdict(list)
         self._rejected: dict[str, list[tuple[object, ...]]] = defaultdict(list)
+        self._repeated: dict[tuple[str, str, str, str, int, str], list[int]] = {}
         self._tables: dict[tuple[str, str], list[pa.Table]] = defaultdict(list)
         self.rejected_reasons: dict[str, int] = defaultdict(int)
+        self.repeats = 0
+        """Messages not landed because they had been already, in this segment."""
         self.pending = 0
 
     def row(self, stream: Stream, session: str, key: str, recv_ns: int, msg: Header) -> None:
@@ -224,11 +270,24 @@ class _Groups:
     def gap(self, session: str, row: tuple[object, ...]) -> None:
         self._gaps[session].append(row)
 
+    def repeat(self, session: str, key: str, stream: str, msg: Header, kind: str, recv_ns: int) -> None:
+        """A message landed before: one ``_gaps`` row per publisher and kind sums a segment's repeats."""
+        agg = self._repeated.get((session, key, stream, msg.source, msg.boot_ns, kind))
+        if agg is None:
+            self._repeated[(session, key, stream, msg.source, msg.boot_ns, kind)] = [msg.seq, msg.seq, 1, recv_ns, msg.t_ns, msg.t_ns]
+        else:
+            agg[0], agg[1], agg[2], agg[3] = min(agg[0], msg.seq), max(agg[1], msg.seq), agg[2] + 1, recv_ns
+            agg[4], agg[5] = min(agg[4], msg.t_ns), max(agg[5], msg.t_ns)
+        self.repeats += 1
+
     def reject(self, session: str, key: str, recv_ns: int, reason: str, detail: str, payload: bytes) -> None:
         self._rejected[session].append((key, recv_ns, reason, detail, payload))
         self.rejected_reasons[reason] += 1
 
     def flush(self) -> None:
+        for (session, key, stream, source, boot_ns, kind), (lo, hi, n, recv_ns, t0, t1) in self._repeated.items():
+            self._gaps[session].append((key, stream, source, boot_ns, kind, lo, hi, 0, recv_ns, t0, t1, n))
+        self._repeated.clear()
         for (stream, session), rows in self._rows.items():
             self._tables[(stream.value, session)].append(to_table(stream, rows))
         for session, rows in self._gaps.items():

@@ -42,6 +42,8 @@ class SessionSummary(msgspec.Struct, kw_only=True):
     """Sequence numbers never received, summed over the gaps."""
     joined_late: int = 0
     """Messages sent before the logger listened (``joined`` rows, summed)."""
+    overflow: dict[str, int] = {}
+    """Messages the logger received but dropped (its WAL fell behind), per stream (``overflow`` rows)."""
     anomalies: dict[str, int] = {}
     """Other ``_gaps`` kinds (duplicate, out_of_order, stale) by count."""
     rejected: dict[str, int] = {}
@@ -98,6 +100,16 @@ def _gap_counts(files: list[Path]) -> dict[str, tuple[int, int]]:
     return out
 
 
+def overflow_counts(files: list[Path]) -> dict[str, int]:
+    """stream -> messages dropped by the logger, over ``_gaps`` parts."""
+    out: dict[str, int] = defaultdict(int)
+    for f in files:
+        t = pq.read_table(f, columns=["kind", "stream", "missing"], partitioning=None).filter(pc.field("kind") == "overflow")
+        for stream, missing in zip(t["stream"].to_pylist(), t["missing"].to_pylist(), strict=True):
+            out[stream] += missing
+    return dict(out)
+
+
 def _reason_counts(files: list[Path]) -> dict[str, int]:
     out: dict[str, int] = defaultdict(int)
     for f in files:
@@ -129,6 +141,8 @@ def summarize(lake: Path, session: str | None = None) -> LakeSummary:
             counts = _gap_counts(files)
             s.gap_events, s.missing = counts.pop("gap", (0, 0))
             s.joined_late = counts.pop("joined", (0, 0))[1]
+            counts.pop("overflow", None)
+            s.overflow = overflow_counts(files)
             s.anomalies = {kind: n for kind, (n, _) in counts.items()}
         elif d.dataset == REJECTED:
             s.rejected = _reason_counts(files)

@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -41,6 +42,9 @@ import msgspec
 from teleassist.errors import LakeError
 from teleassist.lake.compact import CompactPolicy, compact_partition
 from teleassist.lake.ingest import SegmentLander
+
+REAP_WAIT_S = 5.0
+"""How long a killed landing process is waited for before it is left to be reaped later."""
 
 
 class LandRequest(msgspec.Struct, frozen=True):
@@ -59,6 +63,8 @@ class LandReply(msgspec.Struct, frozen=True):
     rows: dict[str, int] = {}
     rejected: dict[str, int] = {}
     damaged_bytes: int = 0
+    duplicates: int = 0
+    """Messages already landed (recovered history that overlapped the WAL), not landed again."""
     compactions: int = 0
     compaction_errors: list[str] = []
     """A failed compaction leaves the parts as they were; the text says which partition and why."""
@@ -80,6 +86,7 @@ class LanderProcess:
         """Children that died (found dead, or died during a request); the logger reports each."""
         self.exit_code: int | None = None
         """How the last dead child ended (negative: killed by that signal)."""
+        self._hung: list[subprocess.Popen[bytes]] = []
 
     def start(self) -> None:
         """Start the child now (imports take about a second) rather than at the first segment; replace a dead one."""
@@ -97,15 +104,19 @@ class LanderProcess:
         except OSError as exc:  # no memory or processes left: the segments wait in the WAL, and landing retries
             raise LakeError(f"cannot start the landing process of writer {self.writer}: {exc}") from None
 
-    def land(self, n: int, path: Path, *, recovering: bool = False) -> LandReply:
+    def land(self, n: int, path: Path, *, recovering: bool = False, timeout_s: float | None = None) -> LandReply:
         """Land one segment in the child; :class:`LakeError` if it cannot start, died on the way or answered
-        garbage (a new child takes the next request)."""
+        garbage, :class:`TimeoutError` if it has not answered within ``timeout_s`` (a hung disk): the child is
+        killed and a new one takes the next request."""
         self.start()
         proc = self._proc
         assert proc is not None and proc.stdin is not None and proc.stdout is not None
         try:
             proc.stdin.write(msgspec.json.encode(LandRequest(n, str(path), recovering)) + b"\n")
             proc.stdin.flush()
+            if timeout_s is not None and not select.select([proc.stdout], [], [], timeout_s)[0]:
+                self._reap()
+                raise TimeoutError(f"the landing process of writer {self.writer} did not land segment {n} within {timeout_s:g} s")
             line = proc.stdout.readline()
         except OSError:
             line = b""
@@ -138,16 +149,24 @@ class LanderProcess:
         self._collect()
 
     def _collect(self) -> int | None:
-        """Kill the child if it still runs, wait for it, close its pipes; its exit code."""
+        """Kill the child if it still runs, wait for it, close its pipes; its exit code.
+
+        A child blocked on a stalled disk dies only once the disk answers: it is not waited for (after
+        ``REAP_WAIT_S``) but kept, and reaped on a later call.
+        """
         proc, self._proc = self._proc, None
+        self._hung = [p for p in self._hung if p.poll() is None]
         if proc is None:
             return None
         proc.kill()
-        code = proc.wait()
         for pipe in (proc.stdin, proc.stdout):
             with contextlib.suppress(OSError):
                 pipe.close()  # type: ignore[union-attr]
-        return code
+        try:
+            return proc.wait(REAP_WAIT_S)
+        except subprocess.TimeoutExpired:
+            self._hung.append(proc)
+            return None
 
 
 # --- the child ----------------------------------------------------------------------------------
@@ -184,6 +203,7 @@ def serve(lake: Path, writer: str, compression: str, policy: CompactPolicy | Non
                 rows=dict(landed.rows),
                 rejected=dict(landed.rejected),
                 damaged_bytes=landed.damaged_bytes,
+                duplicates=landed.duplicates,
                 compactions=compactions,
                 compaction_errors=errors,
                 done_through=lander.done_through,

@@ -9,13 +9,23 @@ A dataset folder holds Hive partitions by session exactly like a stream's
 (see :mod:`teleassist.lake.layout`), so the same tools read, list, check and
 compact all of them. The underscore marks a folder that is not a bus stream.
 
-``_gaps`` rows (``kind``):
+``_gaps`` rows (``kind``): each says what is missing or odd, for which key and publisher
+(``source``, ``boot_ns``), ``count`` messages, published between ``from_ns`` and ``to_ns``
+(wall clock; the window an analysis checks its trials against):
 
-* ``gap`` — ``missing`` sequence numbers between ``prev_seq`` and ``seq`` never reached the logger;
-* ``joined`` — the first message the logger saw from this publisher had ``seq`` > 0:
-  the ``missing`` = ``seq`` messages before it were sent before the logger listened;
-* ``duplicate``, ``out_of_order``, ``stale`` — the message was landed anyway (it was on the bus),
-  and this row says why a live consumer would have dropped it.
+* ``gap`` — ``missing`` sequence numbers between ``prev_seq`` and ``seq`` never reached the logger,
+  not even from the publisher's history (it was older than the cache, or the publisher died with it);
+* ``joined`` — the first message the logger has from this publisher had ``seq`` > 0:
+  the ``missing`` = ``seq`` messages before it were sent before the logger listened and are not in
+  the publisher's history any more (``from_ns`` is the publisher's boot);
+* ``overflow`` — the logger received ``missing`` messages of the stream but had to drop them, its
+  write-ahead log having fallen behind (a stalled disk); ``source`` is the logger, ``from_ns`` and
+  ``to_ns`` the first and last drop. The publishers' ``gap`` rows say whose messages they were;
+* ``duplicate``, ``out_of_order`` — ``count`` messages with ``seq`` from ``prev_seq`` to ``seq`` had
+  been landed already (recovered history overlapping what the logger had, or a repeat on the bus):
+  not landed again;
+* ``stale`` — from an older incarnation of the publisher than one seen before: landed, and this row
+  says why a live consumer would have dropped it.
 
 ``_rejected`` rows keep ``payload`` exactly as received, with ``reason``:
 ``undecodable`` (not MessagePack of a known message), ``invalid`` (a field fails
@@ -56,6 +66,9 @@ GAPS_SCHEMA = pa.schema(
         ("seq", pa.int64()),
         ("missing", pa.int64()),
         ("recv_ns", pa.int64()),
+        ("from_ns", pa.int64()),
+        ("to_ns", pa.int64()),
+        ("count", pa.int64()),
     ],
     metadata=_meta(GAPS),
 )
@@ -64,6 +77,9 @@ REJECTED_SCHEMA = pa.schema(
     [("key_expr", pa.string()), ("recv_ns", pa.int64()), ("reason", pa.string()), ("detail", pa.string()), ("payload", pa.binary())],
     metadata=_meta(REJECTED),
 )
+
+LOSS_KINDS = ("gap", "joined", "overflow")
+"""``_gaps`` kinds that mean messages are missing from the lake."""
 
 TABLE_SCHEMAS: dict[str, pa.Schema] = {GAPS: GAPS_SCHEMA, REJECTED: REJECTED_SCHEMA}
 
