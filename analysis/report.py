@@ -83,12 +83,12 @@ def condition_table(summary: pl.DataFrame, results: Sequence[TestResult]) -> pl.
             {
                 "condition": r["condition"],
                 "trials": str(r["trials"]),
-                "time (s)": f"{r['time_mean']:.1f} ± {r['time_sd']:.1f}",
+                "time (s)": f"{r['time_mean']:.1f} ± " + ("–" if r["time_sd"] is None else f"{r['time_sd']:.1f}"),  # one trial: no sd
                 "success": f"{r['success_pct']:.1f}% ({r['successful']}/{r['trials']})",
                 "final distance": f"{r['distance_mean']:.2f}",
                 "mode switches (successful)": "–"
                 if r["mode_switches_mean"] is None
-                else f"{r['mode_switches_mean']:.2f} ± {(r['mode_switches_sd'] or 0):.2f} (max {r['mode_switches_max']}, optimum {r['optimal_mode_switches']:.0f})",
+                else f"{r['mode_switches_mean']:.2f} ± {(r['mode_switches_sd'] or 0):.2f} (max {r['mode_switches_max']}, optimum {_fmt(r['optimal_mode_switches'], 0)})",
                 "interventions: samples / events": "–"
                 if r["condition"] == "none"
                 else f"{r['interventions_samples_mean']:.1f} / {r['interventions_events_mean']:.1f}",

@@ -140,6 +140,8 @@ class LiveSession:
     toml: str
     session: str = "live"
     duration_s: float = 600.0
+    instances: tuple[str, ...] = INSTANCES
+    """The services ``teleassist up`` runs (``--only``); a test runs the others itself."""
     lines: list[str] = field(default_factory=list)
     proc: subprocess.Popen[str] | None = None
 
@@ -154,9 +156,11 @@ class LiveSession:
         env = {k: v for k, v in os.environ.items() if not k.startswith("TELEASSIST_")}
         argv = [sys.executable, "-m", "teleassist", "up", "--config", str(self.config), "--rendezvous", self.bus.rendezvous]
         argv += ["--lake", str(self.lake), "--log-dir", str(self.log_dir), "--duration", str(self.duration_s)]
+        if self.instances != INSTANCES:
+            argv += [arg for i in self.instances for arg in ("--only", i)]
         self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=self.tmp)
         threading.Thread(target=self._follow, daemon=True).start()
-        if not wait_until(lambda: all(self.said(f"{i} is up") for i in INSTANCES) or self.proc.poll() is not None, 120.0, 0.1):
+        if not wait_until(lambda: all(self.said(f"{i} is up") for i in self.instances) or self.proc.poll() is not None, 120.0, 0.1):
             raise AssertionError("the session did not come up:\n" + self.output())
         if self.proc.poll() is not None:
             raise AssertionError("teleassist up exited:\n" + self.output())
@@ -179,6 +183,20 @@ class LiveSession:
 
     def pid(self, instance: str) -> int:
         return self.starts(instance)[-1]
+
+    def run_logger(self) -> subprocess.Popen[bytes]:
+        """``teleassist run logger`` of this session outside the supervisor (a test stops and starts it); waits until it records."""
+        env = {k: v for k, v in os.environ.items() if not k.startswith("TELEASSIST_")}
+        argv = [sys.executable, "-m", "teleassist", "run", "logger", "--config", str(self.config), "--rendezvous", self.bus.rendezvous]
+        log = self.log_dir / "logger-own.log"
+        log.parent.mkdir(parents=True, exist_ok=True)
+        before = log.read_text().count("msg=recording") if log.exists() else 0
+        with log.open("ab") as out:
+            proc = subprocess.Popen([*argv, "--lake", str(self.lake)], stdout=out, stderr=out, env=env, cwd=self.tmp)
+        if not wait_until(lambda: log.read_text().count("msg=recording") > before or proc.poll() is not None, 60.0, 0.05):
+            raise AssertionError("the logger did not start recording:\n" + log.read_text())
+        assert proc.poll() is None, log.read_text()
+        return proc
 
     def metrics(self, instance: str) -> str:
         log = (self.log_dir / f"{instance}.log").read_text()
@@ -212,8 +230,8 @@ def sample_value(text: str, name: str, labels: dict[str, str] | None = None) -> 
     return total
 
 
-def live(tmp: Path, toml: str) -> Iterator[tuple[LiveSession, Recorder]]:
-    s = LiveSession(tmp, toml)
+def live(tmp: Path, toml: str, instances: tuple[str, ...] = INSTANCES) -> Iterator[tuple[LiveSession, Recorder]]:
+    s = LiveSession(tmp, toml, instances=instances)
     s.start()
     rec = Recorder(s.bus, s.session)
     try:
