@@ -22,6 +22,7 @@ from teleassist.bus import Event, Received
 from teleassist.model.errors import ModelError
 from teleassist.runtime.service import CountMirror, Service
 from teleassist.schemas import InferenceResult, MeasuredAction, RobotState, Stream, UserModelAnnouncement
+from teleassist.services.freshness import limit_for
 from teleassist.services.inference.config import InferenceConfig
 from teleassist.services.inference.factory import build_inference
 
@@ -31,7 +32,7 @@ class Inference(Service[InferenceConfig]):
     Config = InferenceConfig
 
     def setup(self) -> None:
-        cfg = self.config
+        cfg = self.config = limit_for(self.config, self.context.deployment)
         interface, self.core = build_inference(cfg, self.context.lake)
         self.name = interface.instance
         registry = self.node.metrics.registry

@@ -19,6 +19,7 @@ from prometheus_client import Counter
 from teleassist.bus import Event, Received, Tick
 from teleassist.runtime.service import CountMirror, Service
 from teleassist.schemas import AssistanceControl, InferenceResult, MeasuredAction, RobotState, Stream
+from teleassist.services.freshness import limit_for
 from teleassist.services.policy.config import PolicyConfig
 from teleassist.services.policy.core import Output
 from teleassist.services.policy.factory import build_policy
@@ -31,7 +32,7 @@ class Policy(Service[PolicyConfig]):
     """Inference timeouts are noticed within 5 ms."""
 
     def setup(self) -> None:
-        cfg = self.config
+        cfg = self.config = limit_for(self.config, self.context.deployment)
         interface, self.core = build_policy(cfg)
         self.name = interface.instance
         registry = self.node.metrics.registry

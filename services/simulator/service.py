@@ -40,7 +40,7 @@ from prometheus_client import Counter, Gauge
 from teleassist.bus import Event, QueryReceived, Received, Tick
 from teleassist.runtime.service import Service
 from teleassist.schemas import FrameAck, Header, Heartbeat, RobotCommand, RobotState, Stream, TrialControl, decoder, keys, stream_of
-from teleassist.services.freshness import max_age_ns, too_old
+from teleassist.services.freshness import limit_for, max_age_ns, too_old
 from teleassist.services.simulator.config import SimulatorConfig
 from teleassist.services.simulator.factory import build_simulator
 
@@ -54,7 +54,7 @@ class Simulator(Service[SimulatorConfig]):
     Config = SimulatorConfig
 
     def setup(self) -> None:
-        cfg = self.config
+        cfg = self.config = limit_for(self.config, self.context.deployment)
         self.core = build_simulator(cfg, self.context.deployment)
         self.name = self.core.instance
         self.lockstep = cfg.clock == "lockstep"

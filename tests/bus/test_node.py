@@ -373,8 +373,9 @@ def test_overlapping_subscriptions_track_sequences_independently(node_pair: tupl
     )
 
 
-def test_commands_that_waited_too_long_are_dropped(node_pair: tuple[Node, Node]) -> None:
-    """A command published 0.5 s before it arrives must not move the robot (e.g. after a stalled channel)."""
+def test_the_bus_judges_no_age_the_services_judge_it_from_the_raw_sample(node_pair: tuple[Node, Node]) -> None:
+    """A command published long ago is delivered: how old input may be is one rule of the services, from its raw sample
+    (services/freshness.py, tests/deploy/test_freshness.py), not a second one of the bus from publication time."""
     from teleassist.schemas import RobotCommand
 
     a, b = node_pair
@@ -382,15 +383,10 @@ def test_commands_that_waited_too_long_are_dropped(node_pair: tuple[Node, Node])
     key = keys.key(a.session_id, Stream.COMMAND, "snp")
     pub = a.publisher(Stream.COMMAND, "snp")
     assert pub.wait_matched(5.0)
-    old = RobotCommand(session=a.session_id, source="forged", interface="snp", action="Soft Puff", t_ns=time.time_ns() - 600_000_000)
+    old = RobotCommand(session=a.session_id, source="old", interface="snp", action="Soft Puff", t_ns=time.time_ns() - 600_000_000)
     a.put_raw(key, encode(old))
-    pub.publish(RobotCommand(interface="snp", action="Soft Sip"))
     got = collect(b, 1)
-    assert [r.msg.action for r in got] == ["Soft Sip"]
-    # the forged one went out at normal priority, so it may be read after the live command
-    label = {"key_expr": "teleassist/*/command/snp", "reason": "too_old"}
-    assert wait_until(lambda: b.metrics.registry.get_sample_value("teleassist_bus_decode_errors_total", label) == 1, 5.0)
-    assert collect(b, 1, timeout_s=0.3) == []
+    assert [(r.msg.source, r.msg.action) for r in got] == [("old", "Soft Puff")]
 
 
 def test_node_api_misuse_fails_loudly(node_pair: tuple[Node, Node]) -> None:

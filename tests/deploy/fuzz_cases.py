@@ -24,7 +24,7 @@ from teleassist.bus import MAX_PAYLOAD
 from teleassist.schemas import STREAM_TYPES, AssistanceControl, Heartbeat, RobotCommand, Stream, encode, keys, stream_of
 from teleassist.schemas.examples import EXAMPLES
 
-Verdict = Literal["reject", "drop", "accept"]
+Verdict = Literal["reject", "drop", "accept", "shed"]
 
 NAMES = (None, "sip_and_puff", "adapter", "inference", "policy", "simulator", "logger")
 """Key names of the targets: the interface instance, each service instance, and no name."""
@@ -45,8 +45,9 @@ HARMLESS: dict[Stream, tuple[Any, Any]] = {
 class Case:
     key_expr: str
     make: Callable[[], bytes]
-    """The payload, made at send time (valid messages carry a fresh t_ns: commands older than 0.5 s are dropped)."""
+    """The payload, made at send time (valid messages carry a fresh t_ns)."""
     verdict: Verdict
+    """reject/drop: counted by the bus; shed: accepted by the bus and shed by the freshness rule (services/freshness.py)."""
     kind: str
 
 
@@ -59,11 +60,14 @@ def _examples(stream: Stream) -> list[Any]:
 
 
 def _stamped(msg: Any, session: str, *, seq: int, source: str = "fuzzer", boot_ns: int = 1_000, age_s: float = 0.0) -> Callable[[], bytes]:
+    """``msg`` with a header; ``age_s``: its raw sample (``origin_ns``) that long ago, published now."""
     m = copy.deepcopy(msg)
     m.session, m.source, m.boot_ns, m.seq = session, source, boot_ns, seq
 
     def make() -> bytes:
-        m.t_ns = time.time_ns() - int(age_s * 1e9)
+        m.t_ns = time.time_ns()
+        if age_s:
+            m.origin_ns = m.t_ns - int(age_s * 1e9)
         return encode(m)
 
     return make
@@ -103,8 +107,8 @@ def cases(session: str, *, per_key: int = 110, huge_keys: int = 12, seed: int = 
                 out.append(Case(key, _stamped(forbidden, session, seq=2, boot_ns=boot), "drop", "out_of_order"))
                 out.append(Case(key, _stamped(forbidden, session, seq=9, boot_ns=boot - 5), "drop", "stale_incarnation"))
                 n += 4
-            if stream is Stream.COMMAND:  # a motion command that arrives late must not move the robot either
-                out.append(Case(key, _stamped(forbidden, session, seq=100, boot_ns=boot, age_s=5.0), "reject", "too_old"))
+            if stream is Stream.COMMAND:  # a motion command from a raw sample long gone must not move the robot either
+                out.append(Case(key, _stamped(forbidden, session, seq=100, boot_ns=boot, age_s=5.0), "shed", "too_old"))
                 n += 1
         if i % max(1, len(targets) // huge_keys) == 0:
             out.append(Case(key, _fixed(rng.bytes(MAX_PAYLOAD + 1)), "reject", "huge"))

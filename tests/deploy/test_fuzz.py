@@ -55,7 +55,9 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
     pids = {i: s.pid(i) for i in INSTANCES}
     all_cases = cases(s.session)
     assert len(all_cases) >= 10_000
-    expected: Counter[str] = Counter(keys.metric_label(c.key_expr) for c in all_cases if c.verdict != "accept")
+    expected: Counter[str] = Counter(keys.metric_label(c.key_expr) for c in all_cases if c.verdict in ("reject", "drop"))
+    shed = sum(c.verdict == "shed" for c in all_cases)
+    shed_before = sample_value(s.metrics("simulator"), "teleassist_simulator_commands_stale_total")
 
     with zenoh.open(s.bus.zenoh()) as zs:
         # a put before this session has its link to a service is never routed there: wait for every peer
@@ -89,6 +91,8 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
         assert not wrong, f"{instance}: counted vs sent per key: {wrong}"
         page = s.metrics(instance)
         assert sample_value(page, "teleassist_service_errors_total") == 0, f"{instance} raised while handling an event"
+    stale = sample_value(s.metrics("simulator"), "teleassist_simulator_commands_stale_total") - shed_before
+    assert stale >= shed, f"the simulator shed {stale:.0f} of the {shed} commands from long-gone raw samples"
     print("\ncases counted per service:", {i: sum(after[i].values()) for i in services}, "of", len(all_cases), "sent")
 
     def logged() -> float:  # the logger keeps every payload, hostile ones included (what does not decode goes to _rejected)

@@ -15,11 +15,10 @@ from teleassist.bus.node import Node
 from teleassist.bus.publisher import Publisher, RawPublisher
 from teleassist.bus.recording import Recording, Sink
 from teleassist.bus.sequence import Observation, SequenceTracker, Verdict
-from teleassist.bus.subscription import COMMAND_MAX_AGE_S, MAX_PAYLOAD, RawRecord, RawSubscription
+from teleassist.bus.subscription import MAX_PAYLOAD, RawRecord, RawSubscription
 from teleassist.bus.waiting import wait_until
 
 __all__ = [
-    "COMMAND_MAX_AGE_S",
     "DEFAULT_ENDPOINT",
     "DEFAULT_HISTORY",
     "MAX_PAYLOAD",

@@ -37,7 +37,7 @@ from teleassist.bus.events import Event, QueryReceived, Tick
 from teleassist.bus.metrics import BusMetrics
 from teleassist.bus.publisher import Publisher, RawPublisher, declare_publisher
 from teleassist.bus.recording import Recording, Sink
-from teleassist.bus.subscription import COMMAND_MAX_AGE_S, RawSubscription, Subscription
+from teleassist.bus.subscription import RawSubscription, Subscription
 from teleassist.bus.turn import Turn
 from teleassist.schemas import Header, Stream, decoder, encode, keys
 
@@ -170,14 +170,12 @@ class Node:
         session: str | None = None,
         drop_stale: bool = True,
         latency: bool | None = None,
-        max_age_s: float | None = None,
     ) -> None:
         """Receive ``stream`` (any name, or one ``name``) of this session, decoded by the stream's typed decoder.
 
         ``latency`` records origin-to-receipt time in ``teleassist_pipeline_latency_seconds``; by
-        default only for commands, the end of the pipeline. ``max_age_s`` drops (and counts, reason
-        ``too_old``) messages published longer ago than that — by default :data:`COMMAND_MAX_AGE_S` for
-        commands, so a command that waited in a backed-up channel is never acted on late; ``0`` disables it.
+        default only for commands, the end of the pipeline. How old a message may be is the services'
+        rule, from its raw sample (:mod:`teleassist.services.freshness`).
         """
         if self._readers:
             raise RuntimeError("subscribe() before run()/events(): a subscription declared later would never be read")
@@ -189,7 +187,6 @@ class Node:
         else:
             key_expr = keys.key(sess, stream, name)
         stream = Stream(stream)
-        age_s = (COMMAND_MAX_AGE_S if stream is Stream.COMMAND else 0.0) if max_age_s is None else max_age_s
         sub = Subscription(
             key_expr,
             stream,
@@ -199,7 +196,6 @@ class Node:
             log=self.log,
             drop_stale=drop_stale,
             latency=(stream is Stream.COMMAND) if latency is None else latency,
-            max_age_ns=int(age_s * 1e9),
         )
         sub.subscriber = self.zenoh_session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(self._capacity))
         self._subs.append(sub)

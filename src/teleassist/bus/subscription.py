@@ -1,10 +1,12 @@
 """Subscriptions: a typed one whose reader thread checks each message before the service sees it, and a raw one its owner drains.
 
 A :class:`Subscription`'s reader decodes each payload with its stream's typed
-decoder and checks it; a message that does not decode, names another session
-or is too old is counted and logged and the service carries on. Sequence gaps
-are counted; duplicates, out-of-order and stale messages are counted and
-dropped, so a replayed or reordered command never moves the robot.
+decoder and checks it; a message that does not decode or names another
+session is counted and logged and the service carries on. Sequence gaps are
+counted; duplicates, out-of-order and stale messages are counted and
+dropped, so a replayed or reordered command never moves the robot. How old
+input may be is no check of the bus: the services judge it from the raw
+sample (:mod:`teleassist.services.freshness`, the one rule).
 """
 
 from __future__ import annotations
@@ -23,9 +25,6 @@ from teleassist.bus.metrics import BusMetrics
 from teleassist.bus.sequence import IN_ORDER, Observation, SequenceTracker, Verdict
 from teleassist.bus.turn import Turn
 from teleassist.schemas import Stream, keys
-
-COMMAND_MAX_AGE_S = 0.5
-"""A command older than this when it arrives is dropped: acting on it late would be a guessed motion."""
 
 MAX_PAYLOAD = 2 << 20
 """Payloads above 2 MiB are rejected before decoding (the largest message, a user model, is a few kB)."""
@@ -63,8 +62,7 @@ class Subscription:
     """One typed subscription of a node: its checks, its sequence tracker, and :meth:`read`, its reader thread's loop.
 
     ``session`` is the session in the key expression (a header naming another
-    is rejected); ``max_age_ns`` drops messages published longer ago than that
-    (0: no limit); ``latency`` records origin-to-receipt time; ``drop_stale``
+    is rejected); ``latency`` records origin-to-receipt time; ``drop_stale``
     drops duplicate, out-of-order and stale messages (else only counts them).
     """
 
@@ -79,10 +77,9 @@ class Subscription:
         log: logging.Logger,
         drop_stale: bool = True,
         latency: bool = False,
-        max_age_ns: int = 0,
     ) -> None:
         self.key_expr, self.stream, self.decoder, self.session = key_expr, stream, decoder, session
-        self.drop_stale, self.latency, self.max_age_ns = drop_stale, latency, max_age_ns
+        self.drop_stale, self.latency = drop_stale, latency
         self.subscriber: Any = None
         """The Zenoh subscriber, once declared (None again once undeclared)."""
         self.tracker = SequenceTracker()
@@ -99,7 +96,7 @@ class Subscription:
         after its wake.
         """
         decode, observe, now = self.decoder.decode, self.tracker.observe, time.time_ns
-        session, max_age_ns = self.session, self.max_age_ns
+        session = self.session
         take, give = turn.take, turn.give
         reject = self._reject
         fixed = None if "*" in self.key_expr else self.key_expr  # a concrete key is every sample's: no str() per message
@@ -123,10 +120,6 @@ class Subscription:
                     continue
                 if msg.session != session:
                     reject(c, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
-                    continue
-                if max_age_ns and recv_ns - msg.t_ns > max_age_ns:
-                    age_s = (recv_ns - msg.t_ns) / 1e9
-                    reject(c, "too_old", f"dropped message seq={msg.seq} from {msg.source} on {key_expr}: published {age_s:.3f} s ago")
                     continue
                 obs = observe(key_expr, msg.source, msg.boot_ns, msg.seq)
                 if obs is not IN_ORDER and not self._sequence_ok(obs, c, key_expr, msg):
