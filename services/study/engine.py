@@ -34,6 +34,8 @@ import msgspec
 from teleassist.errors import TeleassistError
 from teleassist.lake.layout import write_atomic
 from teleassist.plugins import KeyEvent, available, load_interface
+from teleassist.runtime import health
+from teleassist.runtime.health import judge
 from teleassist.schemas import (
     AssistanceControl,
     AssistanceDecision,
@@ -490,9 +492,9 @@ class StudyApp:
         services = []
         for seen in sorted(self._seen.values(), key=lambda x: (x.service, x.instance)):
             age = now - seen.last
-            late = age > max(1.0, 5 * seen.interval_s)
-            gone = bool(self._alive) and (seen.service, seen.instance) not in alive
-            note = "stopping" if seen.state == "stopping" else "late" if late else "token gone" if gone else ""
+            token = not self._alive or (seen.service, seen.instance) in alive  # liveliness is polled: none yet is no verdict
+            verdict = judge(token=token, state=seen.state, age_s=age, interval_s=seen.interval_s)
+            note = "" if verdict == health.OK else "token gone" if verdict == health.NO_TOKEN else verdict
             services.append(
                 {
                     "service": seen.service,

@@ -56,7 +56,7 @@ def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None
     all_cases = cases(s.session)
     assert len(all_cases) >= 10_000
     expected: Counter[str] = Counter(keys.metric_label(c.key_expr) for c in all_cases if c.verdict in ("reject", "drop"))
-    shed = sum(c.verdict == "shed" for c in all_cases)
+    shed = sum(c.verdict == "shed" and c.key_expr.endswith("/command/sip_and_puff") for c in all_cases)  # others: another interface
     shed_before = sample_value(s.metrics("simulator"), "teleassist_simulator_commands_stale_total")
 
     with zenoh.open(s.bus.zenoh()) as zs:

@@ -13,10 +13,8 @@ from dataclasses import dataclass
 
 from teleassist.cli import Command
 from teleassist.cli.run_cmd import add_deployment_arguments, deployment_overrides
+from teleassist.runtime.health import LATE, NO_HEARTBEAT, NO_TOKEN, OK, judge
 from teleassist.schemas import Heartbeat
-
-LATE_INTERVALS = 4
-"""A heartbeat older than this many of its intervals counts as stalled."""
 
 
 @dataclass(frozen=True)
@@ -31,17 +29,20 @@ class ServiceStatus:
 
     @property
     def verdict(self) -> str:
-        if not self.alive:
+        """The health verdict (:func:`teleassist.runtime.health.judge`) in this table's words."""
+        beat = self.beat
+        v = judge(
+            token=self.alive, state=beat and beat.state, age_s=self.age_s, interval_s=beat.interval_s if beat else 0.0, kind=self.kind
+        )
+        if v == NO_TOKEN:
             return "missing" if self.expected else "gone"
-        if self.beat is None or self.age_s is None:
+        if v == NO_HEARTBEAT:
             return "silent" if self.expected else "alive"  # tools (supervisor, demo) hold a token but do not beat
-        if self.beat.state != "running":
-            return self.beat.state
-        return "stalled" if self.age_s > LATE_INTERVALS * max(self.beat.interval_s, 1e-3) else "ok"
+        return "stalled" if v == LATE else v
 
     @property
     def healthy(self) -> bool:
-        return self.verdict == "ok"
+        return self.verdict == OK
 
 
 def collect(expected: dict[str, str], tokens: list[str], beats: dict[str, tuple[Heartbeat, float]], now: float) -> list[ServiceStatus]:
