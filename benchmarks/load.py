@@ -16,7 +16,8 @@ the load. Reported:
 * p50/p99 from a raw sample's origin to the command applied by the
   simulator (its latency log), baseline and load; ratio = load / baseline;
 * each service's resident memory: peak, and growth over the load phase
-  (bounded means flat, not proportional to what went through).
+  (bounded means flat, not proportional to what went through); the logger's
+  own process and its landing process (``lander``) apart.
 
     python benchmarks/load.py [--rate 2500] [--duration 60] [--baseline-s 15] [--keep DIR]
 """
@@ -198,7 +199,11 @@ class Memory:
         while not self._stop.wait(1.0):
             now = time.monotonic()
             families = {i: family(p) for i, p in self.pids.items()}  # one scan of /proc per service and sample
-            self.samples.append((now, {i: rss_mb(f) for i, f in families.items()}))
+            rss = {i: rss_mb(f) for i, f in families.items()}
+            if "logger" in families:  # the logger's own process and its landing process apart
+                pid, *kids = families["logger"]
+                rss["logger"], rss["lander"] = _rss(pid, float("nan")), sum(_rss(k, 0.0) for k in kids)
+            self.samples.append((now, rss))
             self.cpu.append((now, {i: cpu_s(f) for i, f in families.items()}))
 
     def stop(self) -> None:
@@ -348,8 +353,9 @@ def main() -> int:
     published, landed, missing = lake_loss(lake)
     during = memory.between(m0, m1)
     third = max(1, len(during) // 3)
-    peak = {i: max(s[i] for _, s in memory.samples) for i in INSTANCES}
-    growth = {i: float(np.mean([s[i] for s in during[-third:]]) - np.mean([s[i] for s in during[:third]])) for i in INSTANCES}
+    measured = (*INSTANCES, "lander")
+    peak = {i: max(s[i] for _, s in memory.samples) for i in measured}
+    growth = {i: float(np.mean([s[i] for s in during[-third:]]) - np.mean([s[i] for s in during[:third]])) for i in measured}
 
     print(
         f"load: {sent} raw samples in {(t1 - t0) / 1e9:.1f} s = {achieved:.0f}/s (target {args.rate:.0f}/s); writer at most {device.late_s * 1e3:.1f} ms late"
@@ -360,7 +366,7 @@ def main() -> int:
                 f"raw -> command applied, {name}: n={lat.size} p50={np.percentile(lat, 50):.2f} ms p99={np.percentile(lat, 99):.2f} ms max={lat.max():.2f} ms"
             )
     print(f"logger: {landed} of {published} raw samples the adapter published are in the lake ({missing} missing)")
-    print("memory, MB (peak / growth over the load phase): " + ", ".join(f"{i} {peak[i]:.0f}/{growth[i]:+.1f}" for i in INSTANCES))
+    print("memory, MB (peak / growth over the load phase): " + ", ".join(f"{i} {peak[i]:.0f}/{growth[i]:+.1f}" for i in measured))
     cpu = memory.cpu_share(m0, m1)
     print(
         f"CPU over the load phase, cores (of {os.cpu_count()}): "
@@ -381,8 +387,8 @@ def main() -> int:
     )
     print(bench_line("load_rss_growth_max", "bounded (flat)", max(growth.values()), "MB", None))
     if args.keep:  # resident memory per service over time, for a plot
-        rows = [",".join(["t_s", *INSTANCES])] + [
-            ",".join([f"{t - memory.samples[0][0]:.1f}", *(f"{s[i]:.1f}" for i in INSTANCES)]) for t, s in memory.samples
+        rows = [",".join(["t_s", *measured])] + [
+            ",".join([f"{t - memory.samples[0][0]:.1f}", *(f"{s[i]:.1f}" for i in measured)]) for t, s in memory.samples
         ]
         (work / "memory.csv").write_text("\n".join(rows) + "\n")
     else:

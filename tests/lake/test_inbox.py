@@ -56,3 +56,10 @@ def test_put_never_waits_for_a_taker(tmp_path: Path) -> None:
     t.join(30.0)
     assert done.is_set()  # nobody took anything: the puts returned all the same
     assert inbox.bytes <= 1 << 20 and sum(inbox.dropped.values()) == 50_000 - (1 << 20) // 100
+
+
+def test_receive_times_stay_in_order_whichever_thread_came_first() -> None:
+    inbox = Inbox(max_bytes=1 << 20)
+    for t in (10, 30, 20, 40, 35):  # two Zenoh threads that read the clock, then took turns at the lock
+        inbox.put("teleassist/s/raw/x", b"x", t)
+    assert [r[2] for r in inbox.take(0.0)[0]] == [10, 30, 30, 40, 40]

@@ -180,3 +180,32 @@ def test_a_killed_landing_process_is_replaced_and_loses_nothing(tmp_path: Path, 
         assert "the landing process had died" in logger.output() and "exit_code=-9" in logger.output()
         assert logger.stop() == 0, logger.output()
     assert read_all(lake, Stream.MEASURED)["seq"].sort().to_list() == list(range(500))
+
+
+def _rss_mb(pid: int) -> float:
+    text = Path(f"/proc/{pid}/status").read_text()
+    return int(next(line.split()[1] for line in text.splitlines() if line.startswith("VmRSS:"))) / 1024
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads resident memory from /proc")
+def test_the_loggers_memory_stays_flat_under_a_steady_stream(tmp_path: Path, bus: BusConfig, session_id: str, logger_factory) -> None:
+    """Thousands of messages a second for 40 s: after a warm-up, the logger process's resident memory does not grow with
+    what went through it (its landing process is another process, whose working set is one segment)."""
+    logger = logger_factory(session_id, tmp_path / "lake", "rotate_s=0.5")
+    samples: list[float] = []
+    with Node(service="pub", session=session_id, bus=bus) as node:
+        logger.start(node)
+        assert logger.proc is not None
+        with Traffic(node, interval_s=0.0003) as pub:
+            assert pub.measured.wait_matched(10.0)
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 40.0:
+                time.sleep(1.0)
+                if time.monotonic() - t0 >= 10.0:  # warm-up: imports done, buffers at their working size
+                    samples.append(_rss_mb(logger.proc.pid))
+        assert logger.stop() == 0, logger.output()
+    third = len(samples) // 3
+    growth = sum(samples[-third:]) / third - sum(samples[:third]) / third
+    print(f"\nlogger RSS after warm-up: {samples[0]:.1f} -> {samples[-1]:.1f} MB, growth {growth:+.2f} MB over {len(samples)} s")
+    assert growth < 4.0, samples  # flat: a creep of even 0.2 MB/s would be over 5 MB here

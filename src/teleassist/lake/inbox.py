@@ -42,6 +42,7 @@ class Inbox:
         self._ready = threading.Condition(threading.Lock())
         self._records: list[RawRecord] = []
         self._bytes = 0
+        self._last_ns = 0
         self._overflow: dict[tuple[str, str], Overflow] = {}
         self.dropped: dict[str, int] = {}
         """Samples dropped so far per stream, over the inbox's life (the metrics' view)."""
@@ -53,8 +54,16 @@ class Inbox:
         return self._bytes
 
     def put(self, key_expr: str, payload: bytes, recv_ns: int) -> None:
-        """Take one sample, or count it as dropped when full; never waits for the writer."""
+        """Take one sample, or count it as dropped when full; never waits for the writer.
+
+        Zenoh calls this from several threads, each with the time it took the sample: the times are kept in
+        the order the samples come in here (a later one is never before an earlier), so every WAL block and
+        every part is sorted by ``recv_ns`` (out of order, compaction must sort a partition in memory).
+        """
         with self._ready:
+            if recv_ns < self._last_ns:
+                recv_ns = self._last_ns
+            self._last_ns = recv_ns
             if self._bytes + len(payload) > self.max_bytes:
                 self._drop(key_expr, recv_ns)
                 return
