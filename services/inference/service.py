@@ -39,6 +39,7 @@ from teleassist.schemas import (
     Stream,
     UserModelAnnouncement,
 )
+from teleassist.services.freshness import limit_for
 from teleassist.services.inference.config import InferenceConfig
 from teleassist.services.inference.factory import build_inference
 from teleassist.services.interfaces import session_robot
@@ -49,7 +50,7 @@ class Inference(Service[InferenceConfig]):
     Config = InferenceConfig
 
     def setup(self) -> None:
-        cfg = self.config
+        cfg = self.config = limit_for(self.config, self.context.deployment)
         interface, self.core = build_inference(
             cfg, self.context.lake, robot=session_robot(self.context.deployment, cfg.name or cfg.interface)
         )

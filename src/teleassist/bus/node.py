@@ -28,14 +28,16 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 import zenoh
+import zenoh.ext
 from prometheus_client import CollectorRegistry
 
 from teleassist.bus import signals
 from teleassist.bus.config import BusConfig
 from teleassist.bus.events import Event, QueryReceived, Tick
 from teleassist.bus.metrics import BusMetrics
-from teleassist.bus.publisher import Publisher, RawPublisher
-from teleassist.bus.subscription import COMMAND_MAX_AGE_S, RawSubscription, Subscription
+from teleassist.bus.publisher import Publisher, RawPublisher, declare_publisher
+from teleassist.bus.recording import Recording, Sink
+from teleassist.bus.subscription import RawSubscription, Subscription
 from teleassist.bus.turn import Turn
 from teleassist.schemas import Header, Stream, decoder, encode, keys
 
@@ -69,6 +71,7 @@ class Node:
         self._subs: list[Subscription] = []
         self._publishers: list[Publisher[Any] | RawPublisher] = []
         self._raw_subs: list[RawSubscription] = []
+        self._recordings: list[Recording] = []
         self._queryables: list[Any] = []
         self._turn = Turn()
         self._deliver: Callable[[Event], None] | None = None
@@ -119,6 +122,9 @@ class Node:
         for raw in self._raw_subs:
             raw.close()
         self._raw_subs.clear()
+        for rec in self._recordings:
+            rec.close()
+        self._recordings.clear()
         for pub in self._publishers:
             pub.undeclare()
         self._publishers.clear()
@@ -128,15 +134,8 @@ class Node:
         zs.close()
 
     # --- publishing ------------------------------------------------------
-    def _declare_publisher(self, key_expr: str, stream: Stream, express: bool) -> zenoh.Publisher:
-        """Reliable, blocking congestion control; commands and control at high priority; batched unless ``express``."""
-        return self.zenoh_session.declare_publisher(
-            key_expr,
-            congestion_control=zenoh.CongestionControl.BLOCK,
-            reliability=zenoh.Reliability.RELIABLE,
-            priority=zenoh.Priority.INTERACTIVE_HIGH if stream in (Stream.COMMAND, Stream.CONTROL) else zenoh.Priority.DATA,
-            express=express,
-        )
+    def _declare_publisher(self, key_expr: str, stream: Stream, express: bool) -> zenoh.ext.AdvancedPublisher:
+        return declare_publisher(self.zenoh_session, key_expr, stream, self.bus.history_of(stream), express=express)
 
     def publisher(self, stream: Stream, name: str | None = None, *, session: str | None = None, express: bool = False) -> Publisher[Any]:
         """A publisher on ``teleassist/<session>/<stream>[/<name>]``: reliable, blocking congestion control.
@@ -171,14 +170,12 @@ class Node:
         session: str | None = None,
         drop_stale: bool = True,
         latency: bool | None = None,
-        max_age_s: float | None = None,
     ) -> None:
         """Receive ``stream`` (any name, or one ``name``) of this session, decoded by the stream's typed decoder.
 
         ``latency`` records origin-to-receipt time in ``teleassist_pipeline_latency_seconds``; by
-        default only for commands, the end of the pipeline. ``max_age_s`` drops (and counts, reason
-        ``too_old``) messages published longer ago than that — by default :data:`COMMAND_MAX_AGE_S` for
-        commands, so a command that waited in a backed-up channel is never acted on late; ``0`` disables it.
+        default only for commands, the end of the pipeline. How old a message may be is the services'
+        rule, from its raw sample (:mod:`teleassist.services.freshness`).
         """
         if self._readers:
             raise RuntimeError("subscribe() before run()/events(): a subscription declared later would never be read")
@@ -190,7 +187,6 @@ class Node:
         else:
             key_expr = keys.key(sess, stream, name)
         stream = Stream(stream)
-        age_s = (COMMAND_MAX_AGE_S if stream is Stream.COMMAND else 0.0) if max_age_s is None else max_age_s
         sub = Subscription(
             key_expr,
             stream,
@@ -200,7 +196,6 @@ class Node:
             log=self.log,
             drop_stale=drop_stale,
             latency=(stream is Stream.COMMAND) if latency is None else latency,
-            max_age_ns=int(age_s * 1e9),
         )
         sub.subscriber = self.zenoh_session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(self._capacity))
         self._subs.append(sub)
@@ -211,6 +206,17 @@ class Node:
         raw = RawSubscription(key_expr, subscriber)
         self._raw_subs.append(raw)
         return raw
+
+    def record(self, stream: Stream, sink: Sink, *, session: str | None = None) -> Recording:
+        """Record ``stream`` of ``session`` (None: of every session) into ``sink``, recovering the history publishers kept.
+
+        ``sink(key_expr, payload, recv_ns)`` runs on Zenoh's thread and must never wait (see
+        :mod:`~teleassist.bus.recording`); the recording is closed with the node.
+        """
+        history = self.bus.history_of(Stream(stream))
+        rec = Recording(self.zenoh_session, keys.pattern(session, stream), history, sink, self.log)
+        self._recordings.append(rec)
+        return rec
 
     def serve(self, key_expr: str) -> None:
         """Declare a queryable; queries arrive as :class:`~teleassist.bus.events.QueryReceived` events."""
@@ -223,6 +229,20 @@ class Node:
         """Ask a queryable; the payloads of all replies received within ``timeout_s``."""
         replies = self.zenoh_session.get(key_expr, payload=payload, timeout=timeout_s)
         return [r.ok.payload.to_bytes() for r in replies if r.ok is not None]
+
+    def wait_linked(self, timeout_s: float, *, settle_s: float = 0.05) -> list[str]:
+        """Wait until the liveliness tokens of this session's other services seen from here stop changing
+        (two looks ``settle_s`` apart), at most ``timeout_s``; the tokens seen. A recorder declares its
+        recordings after this, so their history query reaches every publisher already on the bus."""
+        deadline = time.monotonic() + timeout_s
+        own = keys.alive_key(self.session_id, self.service, self.instance)
+        seen: list[str] | None = None
+        while True:
+            now = [k for k in self.alive(timeout_s=min(0.5, timeout_s)) if k != own]
+            if (now and now == seen) or time.monotonic() >= deadline or self.stopping:
+                return now
+            seen = now
+            time.sleep(settle_s)
 
     def alive(self, pattern: str | None = None, *, timeout_s: float = 1.0) -> list[str]:
         """Key expressions of the liveliness tokens currently declared (default: this session's services)."""
