@@ -4,9 +4,9 @@ The services run as supervised processes; a fuzzer puts the cases of
 fuzz_cases.py on every stream × name of the session. Afterwards: no service
 crashed or raised, every service counted exactly the cases on each key it
 subscribes to (decode rejections plus sequence drops), the logger received
-every case, and the robot never moved. The synthetic user drives an
-interface instance nobody serves (``fuzz_user``), so any motion would be
-the fuzzer's.
+every case, and the robot never moved. The adapter reads raw samples from
+the bus (``source = "bus"``, the study page's path) and nothing but the
+fuzzer's hostile payloads arrive there, so any motion would be the fuzzer's.
 """
 
 from __future__ import annotations
@@ -42,8 +42,7 @@ def counted(page: str) -> Counter[str]:
 
 @pytest.fixture
 def session(tmp_path: Path) -> Iterator[tuple[LiveSession, Recorder]]:
-    toml = session_toml().replace('source = "synthetic"', 'source = "synthetic"\nname = "fuzz_user"', 1)
-    yield from live(tmp_path, toml)
+    yield from live(tmp_path, session_toml(adapter="bus"))
 
 
 def test_fuzzing_every_subscriber(session: tuple[LiveSession, Recorder]) -> None:
