@@ -301,7 +301,6 @@ class SelfStopLatch(Momentary):
     ) -> None:
         super().__init__(switches=switches, mapping=mapping, max_silence_s=max_silence_s)
         self._latched = STOP
-        self._latch_event: int | None = None
         self._last_ns = 0
 
     def _holding(self) -> bool:
@@ -309,7 +308,7 @@ class SelfStopLatch(Momentary):
 
     def _halt(self) -> None:
         super()._halt()
-        self._latched, self._latch_event = STOP, None
+        self._latched = STOP
 
     def _new_event(self, command: RobotCommand) -> bool:
         """A command of another event than the open one, except the idle no-commands that trail an ended event."""
@@ -321,7 +320,7 @@ class SelfStopLatch(Momentary):
         self._hear(command, t_ns)
         e = command.event_id
         if new and not command.end and self._latched.moving:
-            self._latched, self._latch_event, self._drive = STOP, None, STOP
+            self._latched = self._drive = STOP
             self._current = e
             self._lock(e)  # this event is the stop: it does nothing else until it ends
             return STOP
@@ -337,18 +336,18 @@ class SelfStopLatch(Momentary):
         self._current = e
         kind = self._kind(command, mode)
         if kind is None:  # unknown input stops, latch included
-            self._latched, self._latch_event, self._drive = STOP, None, STOP
+            self._latched = self._drive = STOP
             return STOP
         if kind == "switch":
             self._lock(e)
-            self._latched, self._latch_event, self._drive = STOP, None, STOP
+            self._latched = self._drive = STOP
             return Drive(command.action, 0.0, switch=True)
         self._latched = self._drive = Drive(command.action, 1.0)
-        self._latch_event, self._last_ns = e, t_ns
+        self._last_ns = t_ns
         return self._drive
 
     def stop(self) -> Drive:
-        self._latched, self._latch_event = STOP, None
+        self._latched = STOP
         return super().stop()
 
 
@@ -372,7 +371,7 @@ class TimedLatch(SelfStopLatch):
 
     def _expire(self, t_ns: int) -> None:
         if self._latched.moving and t_ns - self._last_ns >= self.latch_ns:
-            self._latched, self._latch_event, self._drive = STOP, None, STOP
+            self._latched = self._drive = STOP
         super()._expire(t_ns)
 
     def tick(self, *, t_ns: int) -> Drive:
