@@ -151,7 +151,6 @@ class Ros2Robot:
         self.rejected = 0
         self.stale_steps = 0
         """Steps held still because the robot's state was missing or older than ``state_max_age_s``."""
-        self.commands_sent = 0
 
     def _key(self, topic: str, typename: str) -> str:
         c = self.config
@@ -263,7 +262,6 @@ class Ros2Robot:
         attachment = self._stamp.next(t_ns) if c.keys == "rmw_zenoh" else None
         self._out.append(Put(self.command_key, payload, attachment))
         self._sent, self._sent_ns = twist, t_ns
-        self.commands_sent += 1
 
     def stop(self, *, t_ns: int) -> None:
         """The safety stop: the model still, and a zero twist if the robot was last told to move (then silence)."""

@@ -27,8 +27,6 @@ POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 ODOMETRY = "nav_msgs/msg/Odometry"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 JOY = "sensor_msgs/msg/Joy"
-CDR_LE_HEADER = b"\x00\x01\x00\x00"
-"""The encapsulation header of little-endian plain CDR."""
 
 Vector = tuple[float, float, float]
 _NS = 1_000_000_000
