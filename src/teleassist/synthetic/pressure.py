@@ -58,10 +58,6 @@ BLOWS: dict[str, tuple[int, str]] = {
 }
 """Polarity (sip positive) and strength of each sip-and-puff interface action."""
 
-SOFT_BAND = (0.002, 0.3)
-HARD_MIN = 0.5
-"""The study's bands on |p| (domain notes §3): zero < 0.002 <= soft <= 0.3 < deadband <= 0.5 < hard."""
-
 Range = tuple[float, float]
 
 
@@ -94,6 +90,8 @@ class BlowShape:
         _check_range("hold_s", self.hold_s)
 
 
+# The study's bands on |p| (domain notes §3): zero < 0.002 <= soft <= 0.3 < deadband <= 0.5 < hard.
+# Each shape's held level lies inside its band, so its trace thresholds back to its φm.
 SOFT_BLOW = BlowShape(level=(0.05, 0.27), saturate=0.0, rise_rate=(0.3, 3.0), fall_rate=(0.3, 3.0), hold_s=(0.0, 0.6))
 """Soft sips and puffs: held inside the soft band with room for the wobble."""
 HARD_BLOW = BlowShape(level=(0.6, 0.98), saturate=0.5, rise_rate=(2.0, 17.0), fall_rate=(3.0, 12.0), hold_s=(0.02, 0.3))
