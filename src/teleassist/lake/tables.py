@@ -81,8 +81,6 @@ REJECTED_SCHEMA = pa.schema(
 LOSS_KINDS = ("gap", "joined", "overflow")
 """``_gaps`` kinds that mean messages are missing from the lake."""
 
-TABLE_SCHEMAS: dict[str, pa.Schema] = {GAPS: GAPS_SCHEMA, REJECTED: REJECTED_SCHEMA}
-
 DATASETS: tuple[str, ...] = (*(s.value for s in Stream), GAPS, REJECTED)
 """Every dataset folder name: the streams, then the logger's tables."""
 
