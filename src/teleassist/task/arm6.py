@@ -4,15 +4,15 @@ The end effector moves in velocity mode along x, y, z (metres, base frame:
 x forward, y left, z up) and about roll, pitch, yaw (radians, fixed axes),
 and the gripper opens and closes. An interface drives it through a mode set:
 
-- :data:`ARM6` (sip-and-puff): one degree per mode, 7 modes x, y, z, roll,
+- :data:`ONE_AXIS`, task ``arm6`` (sip-and-puff): one degree per mode, 7 modes x, y, z, roll,
   pitch, yaw, gripper, cycled by hard puff (next) and hard sip (previous);
   soft puff moves +, soft sip −.
-- :data:`ARM6_PAIRS` (joystick): a two-axis stick moves two degrees per
+- :data:`PAIRS`, task ``arm6_pairs`` (joystick): a two-axis stick moves two degrees per
   mode in translation, rotation and gripper groups: xy, z_yaw, roll_pitch,
   gripper; Forward/Back is the mode's first degree (x, z, pitch, close/open),
   Left/Right its second (y, yaw, roll; idle in gripper); Button 1 / Button 2
   switch to the next / previous mode.
-- :data:`ARM6_PAIRS_CYCLE` (head array): the same pairs on the back pad
+- :data:`PAIRS_CYCLE`, task ``arm6_pairs_cycle`` (head array): the same pairs on the back pad
   (Forward/Reverse) and the side pads (Left/Right), with the user switch
   as the only mode switch (next mode).
 
@@ -133,7 +133,6 @@ def _pairs(name: str, switches: tuple[str, ...]) -> ModeSet:
 ONE_AXIS = _one_axis()
 PAIRS = _pairs("arm6_pairs", ("mode_r", "mode_l"))
 PAIRS_CYCLE = _pairs("arm6_pairs_cycle", ("mode_r",))
-ARM6, ARM6_PAIRS, ARM6_PAIRS_CYCLE = ONE_AXIS.task, PAIRS.task, PAIRS_CYCLE.task
 MODE_SETS: Mapping[str, ModeSet] = MappingProxyType({m.task.name: m for m in (ONE_AXIS, PAIRS, PAIRS_CYCLE)})
 """Each arm task's mode set, by task name."""
 
