@@ -22,7 +22,7 @@ class LoggerConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     rotate_s: float = 5.0
     """Seal the WAL segment (and so land a Parquet part per stream and session) after this many seconds, s."""
     rotate_bytes: int = 64 << 20
-    """... or once it holds this many bytes. Also bounds the lander's memory (about 2x this)."""
+    """... or once it holds this many bytes. Also bounds the lander's memory: it holds a segment's rows until it writes their parts."""
     wal_fsync: Literal["never", "interval", "always"] = "interval"
     """fdatasync the WAL: never (survives a process crash only), every ``wal_fsync_interval_s``, or after every batch (survives power loss)."""
     wal_fsync_interval_s: float = 1.0

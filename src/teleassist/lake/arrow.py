@@ -107,7 +107,7 @@ def to_table(stream: Stream, rows: Sequence[tuple[str, int, Header]]) -> pa.Tabl
         "key_expr": [k for k, _, _ in rows],
         "recv_ns": [r for _, r, _ in rows],
     }
-    for name in schema.names[len(EXTRA_COLUMNS) :]:  # one comprehension per column: the logger lands ~10^5 rows/s through here
+    for name in schema.names[len(EXTRA_COLUMNS) :]:  # one comprehension per column: every landed row passes here
         columns[name] = [getattr(m, name, None) for m in msgs]
     return pa.table({n: pa.array(columns[n], type=schema.field(n).type) for n in schema.names}, schema=schema)
 

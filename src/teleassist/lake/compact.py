@@ -144,7 +144,8 @@ _GROUP_ROWS = 65_536
 def _stream(chunk: list[Path], out: Path, schema: pa.Schema, compression: str) -> int:
     """Copy the parts' rows in order through a ParquetWriter; raises _Unsorted at the first row out of order.
 
-    Read on this thread: Arrow's dataset reader and thread pools cost the live logger ~50 MB of resident memory.
+    Read on this thread: Arrow's dataset reader and thread pools would stay in the live logger's resident memory
+    (``benchmarks/notes.md``).
     """
     rows, last = 0, None
 

@@ -4,8 +4,8 @@ Landing (decode, sequence checks, Arrow, Parquet, compaction) costs several
 times what receiving does per message. In the logger's process it shared
 the GIL with the ingest threads, so under a steady stream the two together
 got about one core and landing, the slower, set the sustained rate. Here it
-gets an interpreter of its own (``benchmarks/lake.py``, sustained run:
-~0.25 -> ~0.33 of the bare subscriber's rate on this 2-core machine).
+gets an interpreter of its own (``benchmarks/lake.py``, sustained run; the
+figures are in ``benchmarks/notes.md``).
 
 Nothing about durability changes: :class:`~teleassist.lake.ingest.SegmentLander`
 is the same exactly-once, redo-safe code, and it only reads sealed

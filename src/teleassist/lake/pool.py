@@ -10,8 +10,8 @@ hive_partitioning = true)`` gives every site's sessions with ``site`` and
 filesystem, already a dependency); :func:`connect` opens DuckDB over the pool,
 through DuckDB's httpfs extension when the optional extra ``teleassist[s3]``
 is installed, else through pyarrow's S3 file system with any DuckDB (the
-httpfs wheel pins duckdb 1.5.5, whose analysis metrics query measured two
-orders of magnitude slower here than 2.x's).
+httpfs wheel pins duckdb 1.5.5, which runs the analysis metrics query far
+slower than 2.x: ``benchmarks/notes.md``).
 
 Why a push tool rather than ``aws s3 sync``: it uploads only finished parts
 (never the logger's ``_wal/``, ``_quarantine/`` or a hidden temporary file),
