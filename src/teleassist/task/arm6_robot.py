@@ -16,15 +16,14 @@ until its own end (:class:`~teleassist.task.dynamics.RobotInput`).
 
 The state is an immutable value and :meth:`ArmRobot.step` a pure function,
 like :class:`~teleassist.task.dynamics.PointRobot`, so a robot service and
-tests drive the same code.
+tests drive the same code; the input rule and the state message's advice are
+the point robot's (:class:`~teleassist.task.dynamics.GraphRobot`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-
-import numpy as np
 
 from teleassist.model.vocabulary import ControlMapping
 from teleassist.schemas import RobotState
@@ -43,7 +42,7 @@ from teleassist.task.arm6 import (
     build_arm_graph,
     side,
 )
-from teleassist.task.dynamics import _LOCK_MEMORY, MAX_COST, NO_INPUT, UNLOCKED, UNNUMBERED, RobotInput, _locks, _with_locks
+from teleassist.task.dynamics import UNLOCKED, UNNUMBERED, GraphRobot, RobotInput, check_positive
 from teleassist.task.metrics import TrialOutcome
 
 _IDLE = RobotInput()
@@ -63,10 +62,7 @@ class ArmParams:
     """Physics step, seconds."""
 
     def __post_init__(self) -> None:
-        for name in ("linear_speed", "angular_speed", "gripper_time_s", "dt"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"arm parameter {name} must be a finite number > 0 (got {value!r})")
+        check_positive(self, "arm")
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,17 +92,16 @@ class ArmState:
         return any(v != 0.0 for v in self.velocity)
 
 
-class ArmRobot:
+class ArmRobot(GraphRobot[ArmState]):
     """The arm on one trial: ``reset`` gives the start state, ``step`` advances it by one physics step."""
 
+    trial: ArmTrial
+    graph: ArmGraph
+
     def __init__(self, trial: ArmTrial, *, mapping: ControlMapping = SNP_ARM6, params: ArmParams | None = None) -> None:
-        self.trial, self.mapping = trial, mapping
+        super().__init__(trial, mapping, build_arm_graph(trial, mapping))
         self.params = params or ArmParams()
-        self.graph: ArmGraph = build_arm_graph(trial, mapping)
         self._degree, self._sign, self._step = self.graph.modes.arrays()
-        self._n_modes = len(mapping.task.modes)
-        costs = np.minimum(self.graph.action_costs(), MAX_COST)
-        self._costs = [[float(c) for c in row] for row in costs]
 
     def reset(self) -> ArmState:
         return ArmState(pose=tuple(self.trial.start), mode=0)
@@ -117,24 +112,11 @@ class ArmRobot:
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"physics step dt must be a finite number > 0 (got {dt!r})")
         still = replace(state, velocity=(0.0,) * 6, elapsed_s=state.elapsed_s + dt)
-        locked = _locks(state)
-        if command.end or (command.phi == NO_INPUT and command.event_id == UNNUMBERED):
-            if command.event_id in locked:
-                return _with_locks(still, tuple(e for e in locked if e != command.event_id))
-            return still
-        if command.phi == NO_INPUT or command.event_id in locked:
-            return still
-        if not 0 <= command.phi < len(self.mapping.interface.actions):
-            raise ValueError(
-                f"interface action index {command.phi} is not in {self.mapping.interface.name}'s Φ (0 … {len(self.mapping.interface.actions) - 1})"
-            )
-        action = int(self.mapping.action_of[state.mode, command.phi])
-        if action < 0 or state.grasped:
+        still, action = self._held_action(state, still, command)
+        if action is None or action < 0 or state.grasped:
             return still
         if self._step[action]:
-            mode = (state.mode + int(self._step[action])) % self._n_modes
-            switched = replace(still, mode=mode, mode_switches=state.mode_switches + 1, steps=state.steps + 1)
-            return _with_locks(switched, (*locked, command.event_id)[-_LOCK_MEMORY:])
+            return self._switched(state, still, int(self._step[action]), command.event_id)
         degree, sign = int(self._degree[state.mode, action]), int(self._sign[state.mode, action])
         if degree < 0:
             return still
@@ -180,14 +162,8 @@ class ArmRobot:
         grip = GRASPED if state.grasped else (CLOSED_EMPTY if state.gripper >= 1.0 else OPEN)
         return self.graph.state_index(0, self.sides(state), grip, state.mode)
 
-    def optimal_action(self, state: ArmState) -> int:
-        return int(self.graph.optimal_action[self.discrete_state(state)])
-
     def at_goal(self, state: ArmState) -> bool:
         return state.grasped
-
-    def timed_out(self, state: ArmState) -> bool:
-        return state.elapsed_s > self.trial.time_limit_s
 
     def time_to_next(self, state: ArmState) -> float:
         """Seconds at full speed until the optimal motion here reaches its goal value or the gripper closes (0: a* is no motion)."""
@@ -213,47 +189,21 @@ class ArmRobot:
             steps=state.steps,
         )
 
-    def probe(self, asked: RobotState) -> RobotState | None:
-        """The state message of ``asked``'s pose, gripper and mode in this trial, for an optimal-action query; None when unreadable."""
-        try:
-            mode = self.mapping.task.mode_index(asked.mode)
-            pose = (asked.x, asked.y, asked.z, asked.roll, asked.pitch, asked.theta)
-            probe = ArmState(pose=pose, mode=mode, gripper=asked.gripper, grasped=asked.grasped)
-            return self.message(probe, asked.trial_id)
-        except (ValueError, IndexError):
-            return None
+    def _probe_state(self, asked: RobotState) -> ArmState:
+        """The pose, gripper and mode ``asked`` names."""
+        pose = (asked.x, asked.y, asked.z, asked.roll, asked.pitch, asked.theta)
+        return ArmState(pose=pose, mode=self.mapping.task.mode_index(asked.mode), gripper=asked.gripper, grasped=asked.grasped)
+
+    def _planar(self, state: ArmState) -> tuple[float, float, float, float, float, float, str, float]:
+        """θ is the yaw; ``location`` is the discrete progress ``<axes at goal>/6``."""
+        x, y, _, _, _, yaw = state.pose
+        vx, vy, _, _, _, wz = state.velocity
+        return x, y, yaw, vx, vy, wz, f"{sum(v == 0 for v in self.sides(state))}/{len(AXES)}", yaw
 
     def message(self, state: ArmState, trial_id: str = "") -> RobotState:
-        """The state as a :class:`~teleassist.schemas.RobotState`: the pose (θ = yaw), its rates, the gripper, the mode, a* and the action costs.
-
-        ``location`` is the discrete progress ``<axes at goal>/6``.
-        """
-        s = self.discrete_state(state)
-        a = int(self.graph.optimal_action[s])
-        x, y, z, roll, pitch, yaw = state.pose
-        vx, vy, vz, wx, wy, wz = state.velocity
-        return RobotState(
-            trial_id=trial_id,
-            x=x,
-            y=y,
-            theta=yaw,
-            vx=vx,
-            vy=vy,
-            omega=wz,
-            mode=self.mapping.task.modes[state.mode],
-            location=f"{sum(v == 0 for v in self.sides(state))}/{len(AXES)}",
-            orientation=yaw,
-            moving=state.moving,
-            elapsed_s=state.elapsed_s,
-            optimal_action="" if a < 0 else self.mapping.task.actions[a],
-            action_costs=self._costs[s],
-            time_to_next_s=self.time_to_next(state),
-            z=z,
-            roll=roll,
-            pitch=pitch,
-            vz=vz,
-            wx=wx,
-            wy=wy,
-            gripper=state.gripper,
-            grasped=state.grasped,
-        )
+        """The shared message (:meth:`GraphRobot.message`) with the rest of the pose, its rates and the gripper."""
+        msg = super().message(state, trial_id)
+        _, _, msg.z, msg.roll, msg.pitch, _ = state.pose
+        _, _, msg.vz, msg.wx, msg.wy, _ = state.velocity
+        msg.gripper, msg.grasped = state.gripper, state.grasped
+        return msg

@@ -20,19 +20,22 @@ it into a task action (:class:`~teleassist.model.vocabulary.ControlMapping`).
   events; for it, a no-input ends the event.
 
 The state is an immutable value and :meth:`PointRobot.step` a pure function,
-so the live simulator service and tests drive the same code.
+so the live simulator service and tests drive the same code. What the point
+robot and the arm (:mod:`teleassist.task.arm6_robot`) share, this input rule
+and the graph's advice in the state message, is :class:`GraphRobot`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
+from typing import Any, Generic, Protocol, TypeVar
 
 import numpy as np
 
 from teleassist.model.vocabulary import NO_COMMAND, POINT_ROBOT, SNP_POINT_ROBOT, ControlMapping
 from teleassist.schemas import RobotState
-from teleassist.task.graph import MODE_STEP, MODE_T, MODE_X, MOVE_SIGN, PointRobotGraph, build_graph
+from teleassist.task.graph import MODE_STEP, MODE_T, MODE_X, MOVE_SIGN, PointRobotGraph, TaskGraph, build_graph
 from teleassist.task.metrics import TrialOutcome, trial_outcome
 from teleassist.task.trial import Trial
 
@@ -45,6 +48,14 @@ UNNUMBERED = 0
 """The event id of a producer that does not number its events."""
 _LOCK_MEMORY = 64
 """Locked event ids remembered at once (the oldest is forgotten first)."""
+
+
+def check_positive(params: Any, what: str) -> None:
+    """Every field of the dataclass ``params`` (speeds, steps, tolerances) must be a finite number > 0; ValueError names the first that is not."""
+    for f in fields(params):
+        value = getattr(params, f.name)
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{what} parameter {f.name} must be a finite number > 0 (got {value!r})")
 
 
 @dataclass(frozen=True, slots=True)
@@ -63,10 +74,7 @@ class DynamicsParams:
     """Snap to the goal orientation within this angle, radians."""
 
     def __post_init__(self) -> None:
-        for name in ("linear_speed", "angular_speed", "dt", "position_tolerance", "orientation_tolerance"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"dynamics parameter {name} must be a finite number > 0 (got {value!r})")
+        check_positive(self, "dynamics")
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,30 +121,154 @@ class PointRobotState:
         return self.vx != 0.0 or self.vy != 0.0 or self.omega != 0.0
 
 
-def _locks(state: PointRobotState) -> tuple[int, ...]:
+class SwitchingState(Protocol):
+    """What the shared input rule reads of a robot's state (a frozen dataclass it changes with ``replace``)."""
+
+    @property
+    def mode(self) -> int: ...
+    @property
+    def locked_event(self) -> int: ...
+    @property
+    def locked_events(self) -> tuple[int, ...]: ...
+    @property
+    def mode_switches(self) -> int: ...
+    @property
+    def steps(self) -> int: ...
+    @property
+    def elapsed_s(self) -> float: ...
+    @property
+    def moving(self) -> bool: ...
+
+
+S = TypeVar("S", bound=SwitchingState)
+
+
+def _locks(state: SwitchingState) -> tuple[int, ...]:
     """The locked event ids (a state built with only ``locked_event`` counts that one)."""
     if state.locked_event != UNLOCKED and state.locked_event not in state.locked_events:
         return (*state.locked_events, state.locked_event)
     return state.locked_events
 
 
-def _with_locks(state: PointRobotState, locked: tuple[int, ...]) -> PointRobotState:
-    return replace(state, locked_events=locked, locked_event=locked[-1] if locked else UNLOCKED)
+def _with_locks(state: S, locked: tuple[int, ...]) -> S:
+    return replace(state, locked_events=locked, locked_event=locked[-1] if locked else UNLOCKED)  # type: ignore[type-var]
 
 
-class PointRobot:
+class GraphRobot(Generic[S]):
+    """A continuous robot on one trial of a discrete task graph: the held-input rule and the state message's advice.
+
+    Subclasses give the start state, the physics step and the views of a
+    state (:meth:`discrete_state`, :meth:`time_to_next`, the message's planar
+    part, the state a probe asks about); the rule of the module docstring
+    (one mode switch per blow or press) and a*, the action costs and the time
+    to the next step in :class:`~teleassist.schemas.RobotState` are the same
+    for every task.
+    """
+
+    def __init__(self, trial: Any, mapping: ControlMapping, graph: TaskGraph) -> None:
+        self.trial, self.mapping, self.graph = trial, mapping, graph
+        costs = np.minimum(graph.action_costs(), MAX_COST)
+        self._costs = [[float(c) for c in row] for row in costs]
+
+    # --- the input rule ------------------------------------------------------
+
+    def _held_action(self, state: S, still: S, command: RobotInput) -> tuple[S, int | None]:
+        """``still`` (with an event unlocked at its end) and the task action ``command`` asks for in ``state``'s mode.
+
+        None: the rule consumes the input (an end, no input, or an event that
+        switched and has not ended); −1: f maps it to nothing in this mode.
+        """
+        locked = _locks(state)
+        if command.end or (command.phi == NO_INPUT and command.event_id == UNNUMBERED):
+            if command.event_id in locked:
+                return _with_locks(still, tuple(e for e in locked if e != command.event_id)), None
+            return still, None
+        if command.phi == NO_INPUT or command.event_id in locked:
+            return still, None
+        if not 0 <= command.phi < len(self.mapping.interface.actions):
+            raise ValueError(
+                f"interface action index {command.phi} is not in {self.mapping.interface.name}'s Φ (0 … {len(self.mapping.interface.actions) - 1})"
+            )
+        return still, int(self.mapping.action_of[state.mode, command.phi])
+
+    def _switched(self, state: S, still: S, step: int, event_id: int) -> S:
+        """``still`` one mode on (``step`` +1 next, −1 previous, cyclically), the switch counted, ``event_id`` locked until its end."""
+        mode = (state.mode + step) % len(self.mapping.task.modes)
+        switched = replace(still, mode=mode, mode_switches=state.mode_switches + 1, steps=state.steps + 1)  # type: ignore[type-var]
+        return _with_locks(switched, (*_locks(state), event_id)[-_LOCK_MEMORY:])
+
+    # --- views of a state ----------------------------------------------------
+
+    def discrete_state(self, state: S) -> int:
+        """The state's index in :attr:`graph`."""
+        raise NotImplementedError
+
+    def time_to_next(self, state: S) -> float:
+        """Seconds at full speed to the next discrete step (the message's ``time_to_next_s``; 0: no motion to make)."""
+        raise NotImplementedError
+
+    def _planar(self, state: S) -> tuple[float, float, float, float, float, float, str, float]:
+        """The message's planar part of ``state``: x, y, θ, vx, vy, ω, ``location``, ``orientation`` (the rest is the task's own)."""
+        raise NotImplementedError
+
+    def _probe_state(self, asked: RobotState) -> S:
+        """The state ``asked`` describes in this trial (ValueError or IndexError when it cannot be one)."""
+        raise NotImplementedError
+
+    def optimal_action(self, state: S) -> int:
+        """The greedy task action here (:data:`~teleassist.task.graph.NO_ACTION` at the goal)."""
+        return int(self.graph.optimal_action[self.discrete_state(state)])
+
+    def timed_out(self, state: S) -> bool:
+        return state.elapsed_s > self.trial.time_limit_s  # type: ignore[no-any-return]
+
+    def probe(self, asked: RobotState) -> RobotState | None:
+        """The state message of ``asked``'s discrete state in this trial, for an optimal-action query; None when unreadable."""
+        try:
+            return self.message(self._probe_state(asked), asked.trial_id)
+        except (ValueError, IndexError):
+            return None
+
+    def message(self, state: S, trial_id: str = "") -> RobotState:
+        """The state as the bus message a robot service publishes (header fields left to the bus runtime).
+
+        It carries what the inference needs, so no service has to ask: a* and
+        the action costs of the discrete state.
+        """
+        s = self.discrete_state(state)
+        a = int(self.graph.optimal_action[s])
+        x, y, theta, vx, vy, omega, location, orientation = self._planar(state)
+        return RobotState(
+            trial_id=trial_id,
+            x=x,
+            y=y,
+            theta=theta,
+            vx=vx,
+            vy=vy,
+            omega=omega,
+            mode=self.mapping.task.modes[state.mode],
+            location=location,
+            orientation=orientation,
+            moving=state.moving,
+            elapsed_s=state.elapsed_s,
+            optimal_action="" if a < 0 else self.mapping.task.actions[a],
+            action_costs=self._costs[s],
+            time_to_next_s=self.time_to_next(state),
+        )
+
+
+class PointRobot(GraphRobot[PointRobotState]):
     """The point robot on one trial: ``reset`` gives the start state, ``step`` advances it by one physics step."""
 
+    trial: Trial
+    graph: PointRobotGraph
+
     def __init__(self, trial: Trial, *, mapping: ControlMapping = SNP_POINT_ROBOT, params: DynamicsParams | None = None) -> None:
-        self.trial = trial
-        self.mapping = mapping
+        super().__init__(trial, mapping, build_graph(trial, mapping))
         self.params = params or DynamicsParams()
-        self.graph: PointRobotGraph = build_graph(trial, mapping)
         self.waypoints = trial.waypoints
         self._axes = [POINT_ROBOT.mode_index(a) for a in trial.segment_axes]
         self._goal_location = len(self.waypoints) - 1
-        costs = np.minimum(self.graph.action_costs(), MAX_COST)
-        self._costs = [[float(c) for c in row] for row in costs]
 
     def reset(self) -> PointRobotState:
         x, y = self.trial.start
@@ -150,22 +282,9 @@ class PointRobot:
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"physics step dt must be a finite number > 0 (got {dt!r})")
         still = replace(state, vx=0.0, vy=0.0, omega=0.0, elapsed_s=state.elapsed_s + dt)
-        locked = _locks(state)
-        if command.end or (command.phi == NO_INPUT and command.event_id == UNNUMBERED):
-            if command.event_id in locked:
-                return _with_locks(still, tuple(e for e in locked if e != command.event_id))
-            return still
-        if command.phi == NO_INPUT or command.event_id in locked:
-            return still
-        if not 0 <= command.phi < len(self.mapping.interface.actions):
-            raise ValueError(
-                f"interface action index {command.phi} is not in {self.mapping.interface.name}'s Φ (0 … {len(self.mapping.interface.actions) - 1})"
-            )
-        action = int(self.mapping.action_of[state.mode, command.phi])
+        still, action = self._held_action(state, still, command)
         if action in MODE_STEP:
-            mode = (state.mode + MODE_STEP[action]) % len(POINT_ROBOT.modes)
-            switched = replace(still, mode=mode, mode_switches=state.mode_switches + 1, steps=state.steps + 1)
-            return _with_locks(switched, (*locked, command.event_id)[-_LOCK_MEMORY:])
+            return self._switched(state, still, MODE_STEP[action], command.event_id)
         if action in MOVE_SIGN:
             if not (math.isfinite(command.speed) and 0.0 <= command.speed <= 1.0):
                 raise ValueError(f"motion speed must be in [0, 1] (got {command.speed!r})")
@@ -202,12 +321,7 @@ class PointRobot:
     # --- views of a state ----------------------------------------------------
 
     def discrete_state(self, state: PointRobotState) -> int:
-        """The state's index in :attr:`graph`."""
         return self.graph.state_index(0, state.location, state.oriented, state.mode)
-
-    def optimal_action(self, state: PointRobotState) -> int:
-        """The greedy task action here (:data:`~teleassist.task.graph.NO_ACTION` at the goal)."""
-        return int(self.graph.optimal_action[self.discrete_state(state)])
 
     def at_goal(self, state: PointRobotState) -> bool:
         return bool(self.graph.is_goal[self.discrete_state(state)])
@@ -224,45 +338,16 @@ class PointRobot:
         axis = 0 if state.mode == MODE_X else 1
         return abs(self.waypoints[k + 1][axis] - (state.x, state.y)[axis]) / p.linear_speed
 
-    def timed_out(self, state: PointRobotState) -> bool:
-        return state.elapsed_s > self.trial.time_limit_s
-
     def outcome(self, state: PointRobotState) -> TrialOutcome:
         return trial_outcome(self.trial, x=state.x, y=state.y, time_s=state.elapsed_s, mode_switches=state.mode_switches, steps=state.steps)
 
-    def probe(self, asked: RobotState) -> RobotState | None:
-        """The state message of ``asked``'s discrete state (location, orientation, mode) in this trial, for an optimal-action query; None when unreadable."""
-        try:
-            location = int(asked.location.removeprefix("p"))
-            oriented = abs(asked.orientation - self.trial.goal_orientation) <= self.params.orientation_tolerance
-            mode = POINT_ROBOT.mode_index(asked.mode)
-            probe = PointRobotState(x=asked.x, y=asked.y, theta=asked.theta, mode=mode, location=location, oriented=oriented)
-            return self.message(probe, asked.trial_id)
-        except (ValueError, IndexError):
-            return None
+    def _probe_state(self, asked: RobotState) -> PointRobotState:
+        """The location, orientation and mode ``asked`` names (its x, y, θ as they are)."""
+        location = int(asked.location.removeprefix("p"))
+        oriented = abs(asked.orientation - self.trial.goal_orientation) <= self.params.orientation_tolerance
+        mode = POINT_ROBOT.mode_index(asked.mode)
+        return PointRobotState(x=asked.x, y=asked.y, theta=asked.theta, mode=mode, location=location, oriented=oriented)
 
-    def message(self, state: PointRobotState, trial_id: str = "") -> RobotState:
-        """The state as the bus message the simulator service publishes (header fields left to the bus runtime).
-
-        It carries what the inference needs, so no service has to ask: a* and
-        the action costs of the discrete state.
-        """
-        s = self.discrete_state(state)
-        a = int(self.graph.optimal_action[s])
-        return RobotState(
-            trial_id=trial_id,
-            x=state.x,
-            y=state.y,
-            theta=state.theta,
-            vx=state.vx,
-            vy=state.vy,
-            omega=state.omega,
-            mode=POINT_ROBOT.modes[state.mode],
-            location=f"p{state.location}",
-            orientation=self.trial.goal_orientation if state.oriented else self.trial.start_orientation,
-            moving=state.moving,
-            elapsed_s=state.elapsed_s,
-            optimal_action="" if a < 0 else POINT_ROBOT.actions[a],
-            action_costs=self._costs[s],
-            time_to_next_s=self.time_to_next(state),
-        )
+    def _planar(self, state: PointRobotState) -> tuple[float, float, float, float, float, float, str, float]:
+        orientation = self.trial.goal_orientation if state.oriented else self.trial.start_orientation
+        return state.x, state.y, state.theta, state.vx, state.vy, state.omega, f"p{state.location}", orientation
