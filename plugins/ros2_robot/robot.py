@@ -14,11 +14,13 @@ with what arrives.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
+from functools import partial
 from typing import Any
 
 from teleassist.model.vocabulary import ControlMapping
-from teleassist.plugins._robot import Put, Wiring
+from teleassist.plugins._robot import Put, SimulatedRobot, Wiring
 from teleassist.plugins.ros2_robot import Ros2RobotConfig
 from teleassist.ros2 import (
     JOINT_STATE,
@@ -42,7 +44,6 @@ from teleassist.schemas import RobotState
 from teleassist.task import NO_INPUT, DynamicsParams, PointRobot, RobotInput
 from teleassist.task.arm6 import TOLERANCES
 from teleassist.task.arm6_robot import ArmParams, ArmRobot
-from teleassist.task.metrics import TrialOutcome
 
 Pose6 = tuple[float, float, float, float, float, float]
 Vector = tuple[float, float, float]
@@ -106,18 +107,21 @@ class _Arm:
         return replace(state, velocity=(0.0,) * 6)
 
 
-class Ros2Robot:
-    """One ROS 2 robot for one session (see the package docstring)."""
+class Ros2Robot(SimulatedRobot):
+    """One ROS 2 robot for one session (see the package docstring): the task's simulated body, stepped on the measured pose."""
+
+    state: Any
+    """The body's state; while the robot's own state is fresh, its pose is the measured one in the task frame."""
 
     def __init__(self, config: Ros2RobotConfig, mapping: ControlMapping, *, dt: float) -> None:
-        self.config, self.mapping = config, mapping
+        self.config = config
         self.arm = config.task == "arm6"
         self._track = _Arm if self.arm else _Planar
         if self.arm:
             params = ArmParams(
                 linear_speed=config.linear_speed, angular_speed=config.angular_speed, gripper_time_s=config.gripper_time_s, dt=dt
             )
-            self._body_of: Any = lambda trial: ArmRobot(trial, mapping=mapping, params=params)
+            body_of: Callable[[Any], Any] = partial(ArmRobot, mapping=mapping, params=params)
         else:
             dyn = DynamicsParams(
                 linear_speed=config.linear_speed,
@@ -126,7 +130,8 @@ class Ros2Robot:
                 position_tolerance=config.position_tolerance,
                 orientation_tolerance=config.orientation_tolerance,
             )
-            self._body_of = lambda trial: PointRobot(trial, mapping=mapping, params=dyn)
+            body_of = partial(PointRobot, mapping=mapping, params=dyn)
+        super().__init__(body_of, mapping, robot="ros2")
         self.knows = bool(config.state_topic)
         self.command_type = TWIST_STAMPED if config.command_type == "twist_stamped" else TWIST
         self.state_type = ODOMETRY if config.state_type == "odometry" else POSE_STAMPED
@@ -136,8 +141,6 @@ class Ros2Robot:
         self._stamp = PublisherStamp(publisher_gid(self.command_key))
         self._publish_ns = round(config.publish_s * _NS)
         self._max_age_ns = round(config.state_max_age_s * _NS)
-        self.body: Any = None
-        self.state: Any = None
         self._anchor: tuple[Pose6, Pose6] | None = None
         """(the measured pose, the task pose) the task frame is anchored at for the running trial."""
         self._measured: Pose6 | None = None
@@ -203,8 +206,7 @@ class Ros2Robot:
     # --- the robot ----------------------------------------------------------------
     def begin(self, trial: Any) -> None:
         self.stop(t_ns=self._now_ns)
-        self.body = self._body_of(trial)
-        self.state = self.body.reset()
+        super().begin(trial)
         self._anchor = None if self._measured is None else (self._measured, self._track.start(trial))
         self._used_ns = self._measured_ns
 
@@ -270,17 +272,8 @@ class Ros2Robot:
         if any(v != 0.0 for part in self._sent for v in part):
             self._put((_ZERO, _ZERO), t_ns)
 
-    def mode(self) -> str:
-        return self.mapping.task.modes[self.state.mode] if self.state is not None else self.mapping.task.modes[0]
-
     def at_goal(self) -> bool:
         return bool(self.knows and self.body.at_goal(self.state))
-
-    def timed_out(self) -> bool:
-        return bool(self.body.timed_out(self.state))
-
-    def outcome(self) -> TrialOutcome:
-        return self.body.outcome(self.state)  # type: ignore[no-any-return]
 
     def message(self, trial_id: str = "") -> RobotState:
         if self.body is None:
@@ -292,4 +285,4 @@ class Ros2Robot:
         return msg
 
     def probe(self, asked: RobotState) -> RobotState | None:
-        return self.body.probe(asked) if self.knows and self.body is not None else None
+        return super().probe(asked) if self.knows else None
