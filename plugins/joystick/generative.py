@@ -40,7 +40,6 @@ class JoystickPerson:
 
     def __init__(self, config: JoystickConfig, *, instance: str, impairment: float) -> None:
         self.config, self.instance, self.eta = config, instance, impairment
-        self.period_ns = round(_NS / RATE_HZ)
 
     def attempt(self, intended: str, *, t0_ns: int, hold_s: float | None, rng: np.random.Generator) -> list[JoystickSample]:
         if intended in BUTTONS:

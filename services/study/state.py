@@ -26,7 +26,6 @@ STATE_FORMAT = "teleassist.study_state"
 STATE_VERSION = 1
 
 Stage = Literal["created", "phase1", "phase1_done", "phase2", "review", "evaluation", "tlx", "tlx_weights", "post", "done"]
-STAGES: tuple[Stage, ...] = ("created", "phase1", "phase1_done", "phase2", "review", "evaluation", "tlx", "tlx_weights", "post", "done")
 
 
 class StateError(TeleassistError):
