@@ -22,7 +22,7 @@ from teleassist.errors import ConfigError, PluginError
 from teleassist.model.vocabulary import ControlMapping, TaskSpec
 from teleassist.plugins._registry import LoadedInterface
 from teleassist.plugins._robot import RobotPlugin, SimulatedRobot
-from teleassist.task.arm6 import AXES, DEFAULT_TIME_LIMIT_S, MODE_SETS, ArmTrial, default_mapping, make_arm_trial
+from teleassist.task.arm6 import AXES, DEFAULT_TIME_LIMIT_S, MODE_SETS, ArmTrial, default_mapping, draw_arm_trial
 from teleassist.task.arm6_robot import ArmParams, ArmRobot
 
 _DEFAULT = ArmParams()
@@ -66,8 +66,7 @@ class Arm6Plugin(RobotPlugin):
         out = []
         for i in range(n):
             k = int(config.moving_axes[int(rng.integers(len(config.moving_axes)))])
-            axes = [AXES[a] for a in sorted(rng.choice(len(AXES), size=k, replace=False).tolist())]
-            out.append(make_arm_trial(rng, axes, name=f"arm6-k{k}-{i:03d}-{'+'.join(axes) or 'grasp'}", time_limit_s=time_limit_s))
+            out.append(draw_arm_trial(rng, k, i, time_limit_s=time_limit_s))
         return out
 
     def open(self, *, config: Arm6Config, mapping: ControlMapping, dt: float) -> SimulatedRobot:

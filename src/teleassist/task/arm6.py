@@ -238,12 +238,13 @@ def sample_arm_trials(n: int, moving_axes: int, *, seed: int | np.random.Generat
     if not 0 <= moving_axes <= len(AXES):
         raise ConfigError(f"moving_axes must be in 0 … {len(AXES)} (got {moving_axes})")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    trials = []
-    for i in range(n):
-        axes = sorted(rng.choice(len(AXES), size=moving_axes, replace=False).tolist())
-        names = [AXES[a] for a in axes]
-        trials.append(make_arm_trial(rng, names, name=f"arm6-k{moving_axes}-{i:03d}-{'+'.join(names) or 'grasp'}"))
-    return trials
+    return [draw_arm_trial(rng, moving_axes, i) for i in range(n)]
+
+
+def draw_arm_trial(rng: np.random.Generator, moving_axes: int, index: int, *, time_limit_s: float = DEFAULT_TIME_LIMIT_S) -> ArmTrial:
+    """Trial ``index`` of a seeded schedule: which ``moving_axes`` of the six axes move drawn uniformly, named ``arm6-k<k>-<index>-<axes>``."""
+    axes = [AXES[a] for a in sorted(rng.choice(len(AXES), size=moving_axes, replace=False).tolist())]
+    return make_arm_trial(rng, axes, name=f"arm6-k{moving_axes}-{index:03d}-{'+'.join(axes) or 'grasp'}", time_limit_s=time_limit_s)
 
 
 def arm_trial_grid(levels: Sequence[int], per_level: int, *, seed: int = 0) -> list[ArmTrial]:
