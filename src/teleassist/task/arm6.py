@@ -4,15 +4,15 @@ The end effector moves in velocity mode along x, y, z (metres, base frame:
 x forward, y left, z up) and about roll, pitch, yaw (radians, fixed axes),
 and the gripper opens and closes. An interface drives it through a mode set:
 
-- :data:`ARM6` (sip-and-puff): one degree per mode, 7 modes x, y, z, roll,
+- :data:`ONE_AXIS`, task ``arm6`` (sip-and-puff): one degree per mode, 7 modes x, y, z, roll,
   pitch, yaw, gripper, cycled by hard puff (next) and hard sip (previous);
   soft puff moves +, soft sip −.
-- :data:`ARM6_PAIRS` (joystick): a two-axis stick moves two degrees per
+- :data:`PAIRS`, task ``arm6_pairs`` (joystick): a two-axis stick moves two degrees per
   mode in translation, rotation and gripper groups: xy, z_yaw, roll_pitch,
   gripper; Forward/Back is the mode's first degree (x, z, pitch, close/open),
   Left/Right its second (y, yaw, roll; idle in gripper); Button 1 / Button 2
   switch to the next / previous mode.
-- :data:`ARM6_PAIRS_CYCLE` (head array): the same pairs on the back pad
+- :data:`PAIRS_CYCLE`, task ``arm6_pairs_cycle`` (head array): the same pairs on the back pad
   (Forward/Reverse) and the side pads (Left/Right), with the user switch
   as the only mode switch (next mode).
 
@@ -133,7 +133,6 @@ def _pairs(name: str, switches: tuple[str, ...]) -> ModeSet:
 ONE_AXIS = _one_axis()
 PAIRS = _pairs("arm6_pairs", ("mode_r", "mode_l"))
 PAIRS_CYCLE = _pairs("arm6_pairs_cycle", ("mode_r",))
-ARM6, ARM6_PAIRS, ARM6_PAIRS_CYCLE = ONE_AXIS.task, PAIRS.task, PAIRS_CYCLE.task
 MODE_SETS: Mapping[str, ModeSet] = MappingProxyType({m.task.name: m for m in (ONE_AXIS, PAIRS, PAIRS_CYCLE)})
 """Each arm task's mode set, by task name."""
 
@@ -239,12 +238,13 @@ def sample_arm_trials(n: int, moving_axes: int, *, seed: int | np.random.Generat
     if not 0 <= moving_axes <= len(AXES):
         raise ConfigError(f"moving_axes must be in 0 … {len(AXES)} (got {moving_axes})")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    trials = []
-    for i in range(n):
-        axes = sorted(rng.choice(len(AXES), size=moving_axes, replace=False).tolist())
-        names = [AXES[a] for a in axes]
-        trials.append(make_arm_trial(rng, names, name=f"arm6-k{moving_axes}-{i:03d}-{'+'.join(names) or 'grasp'}"))
-    return trials
+    return [draw_arm_trial(rng, moving_axes, i) for i in range(n)]
+
+
+def draw_arm_trial(rng: np.random.Generator, moving_axes: int, index: int, *, time_limit_s: float = DEFAULT_TIME_LIMIT_S) -> ArmTrial:
+    """Trial ``index`` of a seeded schedule: which ``moving_axes`` of the six axes move drawn uniformly, named ``arm6-k<k>-<index>-<axes>``."""
+    axes = [AXES[a] for a in sorted(rng.choice(len(AXES), size=moving_axes, replace=False).tolist())]
+    return make_arm_trial(rng, axes, name=f"arm6-k{moving_axes}-{index:03d}-{'+'.join(axes) or 'grasp'}", time_limit_s=time_limit_s)
 
 
 def arm_trial_grid(levels: Sequence[int], per_level: int, *, seed: int = 0) -> list[ArmTrial]:
