@@ -42,6 +42,7 @@ class CalibrationRecipe:
     phase2_repeats: int = 15
     phase2_window_s: float = 5.0
     requeue_unanswered: bool = True
+    """Phase 2 asks an unanswered prompt again (at most the study's ``phase2_max_requeues`` times); False drops it."""
     proficiency_l2: float = 0.22
     """Phase 1 repeats until the fitted rows are within this L2 distance of the true one-hot."""
     notes: str = field(default="")

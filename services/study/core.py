@@ -470,7 +470,7 @@ class Session:
         s.open = None
         self._phase2_samples = []
         s.wait_until_ns = now_ns + int(self.env.config.pause_s * NS)
-        if p.phase == 2 and not self._counted(entry.labels) and not s.phase2_stopped:
+        if p.phase == 2 and self.env.recipe.requeue_unanswered and not self._counted(entry.labels) and not s.phase2_stopped:
             if p.requeues < self.env.config.phase2_max_requeues:
                 again = self._renumbered(p)
                 again.requeues = p.requeues + 1

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 from collections import Counter
@@ -273,6 +274,21 @@ def test_a_prompt_unanswered_too_often_is_dropped(tmp_path: Path) -> None:
     do_phase2(s, clock, skip={0, 4})  # the first prompt and its re-queued copy get nothing
     assert "dropped" in s.notice
     assert s.state.stage == "review" and s.review is None and "no usable sample" in s.review_error
+
+
+def test_a_recipe_that_does_not_requeue_drops_an_unanswered_prompt_at_once(tmp_path: Path) -> None:
+    env = build_environment(small(tmp_path, phase2_max_requeues=3), "sip_and_puff", bus_session="test")
+    env = dataclasses.replace(env, recipe=dataclasses.replace(env.recipe, requeue_unanswered=False))
+    req = requests.CreateParticipant(participant="P01", interface="sip_and_puff", nonce=nonce())
+    s, _ = Session.create(env, req, index=0, instance="snp", now_ns=T0)
+    clock = Clock()
+    s.handle(requests.Advance(step="phase1"), clock.now)
+    answer_phase1(s, clock)
+    s.handle(requests.Advance(step="phase2"), clock.now)
+    out = do_phase2(s, clock, skip={0})
+    prompts = [m for m in out if isinstance(m, CalibrationPrompt) and m.kind == "show"]
+    assert len(prompts) == 4, "the four prompts, none asked again"
+    assert s.state.stage == "review"
 
 
 # --- review --------------------------------------------------------------------------------
