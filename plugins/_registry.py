@@ -25,7 +25,15 @@ import msgspec
 
 from teleassist.errors import PluginError
 from teleassist.model.vocabulary import ControlMapping, InterfaceSpec, TaskSpec
-from teleassist.plugins._contract import Discretiser, Example, InterfacePlugin, InterfaceTraits, bind_accepting, call_accepting
+from teleassist.plugins._contract import (
+    CONTRACT_VERSION,
+    Discretiser,
+    Example,
+    InterfacePlugin,
+    InterfaceTraits,
+    bind_accepting,
+    call_accepting,
+)
 from teleassist.plugins._robot import ROBOT_GROUP, LoadedRobot, validate_robot
 from teleassist.plugins._studies import Importer, ModelFormat, ReplaySource, TrialSet, validated_config
 from teleassist.schemas import STREAM_TYPES, RawSample, Stream
@@ -266,6 +274,11 @@ def validate_interface(obj: Any, *, info: PluginInfo | None = None) -> LoadedInt
     raw_type = getattr(obj, "raw_type", InterfacePlugin.raw_type)
     if raw_type not in STREAM_TYPES[Stream.RAW]:
         problems.append(f"raw_type must be one of {', '.join(t.__name__ for t in STREAM_TYPES[Stream.RAW])}, got {raw_type!r}")
+    version = getattr(obj, "contract_version", CONTRACT_VERSION)
+    if not isinstance(version, int) or not 1 <= version <= CONTRACT_VERSION:
+        problems.append(
+            f"it was written for interface contract {version!r}; this teleassist implements 1 to {CONTRACT_VERSION} (upgrade teleassist)"
+        )
     tasks = getattr(obj, "tasks", InterfacePlugin.tasks)
     if not isinstance(tasks, tuple) or not all(isinstance(t, TaskSpec) for t in tasks):
         problems.append("tasks must be a tuple of TaskSpec")

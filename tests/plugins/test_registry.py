@@ -10,6 +10,7 @@ import pytest
 
 from teleassist.errors import ConfigError, PluginError
 from teleassist.plugins import (
+    CONTRACT_VERSION,
     POINT_ROBOT,
     ControlMapping,
     GenericSample,
@@ -124,6 +125,18 @@ def test_sides_are_declared_once_in_the_spec_and_a_disagreeing_polarity_is_rejec
 
     with pytest.raises(PluginError, match=r"traits\(\).polarity disagrees with spec.channels"):
         validate_interface(Contradicts())
+
+
+def test_a_plugin_written_for_a_newer_contract_is_refused_and_an_older_one_loads() -> None:
+    class Newer(_Minimal):
+        contract_version = CONTRACT_VERSION + 1
+
+    class Older(_Minimal):
+        contract_version = 1
+
+    with pytest.raises(PluginError, match=rf"written for interface contract {CONTRACT_VERSION + 1}; .*upgrade teleassist"):
+        validate_interface(Newer())
+    assert validate_interface(Older()).name == "minimal"
 
 
 def test_config_errors_name_the_interface_and_the_field() -> None:
