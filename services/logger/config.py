@@ -32,9 +32,10 @@ class LoggerConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     max_buffer_bytes: int = 64 << 20
     """Received payload bytes held in memory while the WAL cannot take them (a slow or stalled disk); beyond this,
     messages are dropped and counted per stream (never a wait: the logger never slows a publisher), bytes."""
-    link_wait_s: float = 1.0
-    """At start, wait at most this long for the bus's other services to be seen before recording, so that the
-    history query reaches every publisher (nothing is lost meanwhile: it is in their history), s."""
+    link_wait_s: float = 5.0
+    """At start, wait at most this long for the deployment's other services to be seen before recording (it
+    records as soon as all are), so that the history query reaches every publisher (nothing is lost
+    meanwhile: it is in their history; a service that is not running only delays the start), s."""
     land_timeout_s: float = 120.0
     """A landing (one WAL segment into Parquet) that has not answered after this long is abandoned and retried
     by a new landing process, s."""

@@ -125,7 +125,9 @@ class Logger(Service[LoggerConfig]):
         session = None if cfg.all_sessions else self.context.session
         streams = [Stream(s) for s in cfg.streams] or list(Stream)
         t0 = time.monotonic()
-        peers = self.node.wait_linked(cfg.link_wait_s)
+        deployment = self.context.deployment
+        expect = [] if cfg.all_sessions else [n for n, t in deployment.services.items() if t.get("enabled", True)]
+        peers = self.node.wait_linked(cfg.link_wait_s, expect=expect)
         self.recordings = [self.node.record(s, self.inbox.put, session=session) for s in streams]
         fields = {"lake": str(self.lake), "session": session or "*", "streams": len(streams), "segment": first}
         self.log.info("recording", extra={"fields": {**fields, "services_seen": len(peers), "linked_s": round(time.monotonic() - t0, 3)}})

@@ -69,6 +69,12 @@ def per_stream(messages: set[Message]) -> dict[str, int]:
     return dict(Counter(keys.parse(k)[1].value for k, *_ in messages))
 
 
+def recordings(s: LiveSession) -> int:
+    """How often the session's logger has declared its recordings (each start that got that far)."""
+    log = s.log_dir / "logger.log"
+    return log.read_text().count("msg=recording") if log.exists() else 0
+
+
 def wait_moving(rec: Recorder) -> None:
     t = time.time_ns()
     assert wait_until(lambda: rec.moving_since(t), 60.0, 0.01), "the robot never moved"
@@ -88,11 +94,15 @@ def test_a_logger_killed_at_random_moments_loses_nothing_and_lands_nothing_twice
         time.sleep(rng.uniform(0.0, 2.0))
         starts = len(s.starts("logger"))
         kills.append(time.time_ns())
-        os.kill(s.pid("logger"), signal.SIGKILL)
+        recording = recordings(s)
+        os.kill(s.pid("logger"), signal.SIGKILL)  # perhaps still starting: a random moment
         assert wait_until(lambda: len(s.starts("logger")) > starts, 30.0), s.output()
+    # the last one recovers what the others missed once it records; stopping the session before would end it first
+    assert wait_until(lambda: recordings(s) > recording, 60.0), s.output()
     wait_moving(rec)
     time.sleep(2.0)
-    assert s.stop() == 0
+    # three crashes make an unstable session, and up says so (exit 1) though nothing was lost
+    assert s.stop() == 1 and "logger exited 3 times" in s.output(), s.output()
     rows = landed(s.lake)
     missing = seen(s, rec, logger_killed_at=kills) - set(rows)
     assert len(rec.headers) > 1000
@@ -113,15 +123,15 @@ def trial_markers_after(s: LiveSession, rec: Recorder, t_ns: int) -> int:
 
 def logger_down(s: LiveSession, rec: Recorder, down_s: float, *, trials_after: int = 0) -> tuple[int, int]:
     """Run the logger, stop it (SIGINT) for ``down_s`` while the robot moves, start it again, wait for the markers of
-    ``trials_after`` trials, stop the session; the outage's window."""
+    ``trials_after`` trials, stop the session; the outage's window, from the stop request to recording again."""
     logger = s.run_logger()
     wait_moving(rec)
+    t_down = time.time_ns()  # it stops recording at once (its landing may take a while on a busy host)
     logger.send_signal(signal.SIGINT)
     assert logger.wait(60) == 0
-    t_down = time.time_ns()
     time.sleep(down_s)
-    t_up = time.time_ns()
     logger = s.run_logger()
+    t_up = time.time_ns()  # recording again
     wait_moving(rec)
     assert wait_until(lambda: trial_markers_after(s, rec, t_up) >= 2 * trials_after, 180.0, 0.2), "the trials did not finish"
     time.sleep(2.0)

@@ -34,7 +34,7 @@ class History(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
 
     samples: int = 256
     """Messages each publisher of the stream keeps (its memory is bounded by this times the message size)."""
-    age_s: float = 30.0
+    age_s: float = 60.0
     """A recovering subscriber asks for no message older than this, seconds."""
 
     def __post_init__(self) -> None:

@@ -24,7 +24,7 @@ import logging
 import queue
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from typing import Any
 
 import zenoh
@@ -230,16 +230,21 @@ class Node:
         replies = self.zenoh_session.get(key_expr, payload=payload, timeout=timeout_s)
         return [r.ok.payload.to_bytes() for r in replies if r.ok is not None]
 
-    def wait_linked(self, timeout_s: float, *, settle_s: float = 0.05) -> list[str]:
-        """Wait until the liveliness tokens of this session's other services seen from here stop changing
-        (two looks ``settle_s`` apart), at most ``timeout_s``; the tokens seen. A recorder declares its
-        recordings after this, so their history query reaches every publisher already on the bus."""
+    def wait_linked(self, timeout_s: float, *, expect: Collection[str] = (), settle_s: float = 0.05) -> list[str]:
+        """Wait until this session's other services are seen from here, at most ``timeout_s``; the tokens seen.
+
+        With ``expect`` (the deployment's instances), until every one of them is seen; without, until the tokens
+        seen stop changing (two looks ``settle_s`` apart). A recorder declares its recordings after this, so their
+        history query reaches every publisher already on the bus: links to a mesh's peers form one by one, slowly
+        on a busy host, and a publisher linked after the query is never asked for what it kept."""
         deadline = time.monotonic() + timeout_s
         own = keys.alive_key(self.session_id, self.service, self.instance)
+        wanted = set(expect) - {self.instance}
         seen: list[str] | None = None
         while True:
             now = [k for k in self.alive(timeout_s=min(0.5, timeout_s)) if k != own]
-            if (now and now == seen) or time.monotonic() >= deadline or self.stopping:
+            done = wanted <= {k.rsplit("/", 1)[-1] for k in now} if wanted else bool(now) and now == seen
+            if done or time.monotonic() >= deadline or self.stopping:
                 return now
             seen = now
             time.sleep(settle_s)
