@@ -36,6 +36,7 @@ Two clocks:
 
 from __future__ import annotations
 
+import threading
 import time
 from array import array
 from pathlib import Path
@@ -43,7 +44,7 @@ from pathlib import Path
 import zenoh
 from prometheus_client import Counter, Gauge
 
-from teleassist.bus import Event, Node, QueryReceived, Received, Tick
+from teleassist.bus import Event, Injected, Node, QueryReceived, RawSubscription, Received, Tick
 from teleassist.runtime.service import Service
 from teleassist.schemas import FrameAck, Header, Heartbeat, RobotCommand, RobotState, Stream, TrialControl, decoder, keys, stream_of
 from teleassist.services.freshness import limit_for, max_age_ns, too_old
@@ -130,15 +131,20 @@ class Simulator(Service[SimulatorConfig]):
         zs = node.zenoh_session
         wiring = self.core.robot.wiring(zid=str(zs.zid()))
         self._tokens = [zs.liveliness().declare_token(token) for token in wiring.tokens]
-        self._robot_keys = set(wiring.subscriptions)
         for key in wiring.subscriptions:
-            node.subscribe_bytes(key)
+            raw = node.subscribe_raw(key)
+            threading.Thread(target=self._read_robot, args=(raw,), name=f"robot:{key}", daemon=True).start()
         self._robot_pubs: dict[str, zenoh.Publisher] = {}
         if wiring.tokens or wiring.subscriptions:
             self.log.info(
                 "robot wired",
                 extra={"fields": {"robot": self.config.robot, "tokens": len(wiring.tokens), "keys": ",".join(wiring.subscriptions)}},
             )
+
+    def _read_robot(self, raw: RawSubscription) -> None:
+        """Hand the samples of one of the robot's keys to the loop (they are no teleassist messages: undecoded), until the node closes."""
+        while batch := raw.recv_batch():
+            self.node.inject(Injected(batch))  # before the loop runs or after it ended: dropped, a state is fresh only briefly anyway
 
     def _flush(self) -> None:
         """Make the robot's puts (after every event: a step, a stop, a received state)."""
@@ -159,10 +165,7 @@ class Simulator(Service[SimulatorConfig]):
         now = time.time_ns()
         if isinstance(event, Received):
             msg = event.msg
-            if event.key_expr in self._robot_keys and isinstance(msg, bytes):
-                self.core.robot.receive(event.key_expr, msg, t_ns=now)
-                self.robot_rejected.set(self.core.robot.rejected)
-            elif isinstance(msg, RobotCommand):
+            if isinstance(msg, RobotCommand):
                 self._on_command(msg, now)
             elif isinstance(msg, FrameAck):
                 if self.frame is not None and msg.frame == self.frame.frame and msg.interface == self.name:
@@ -177,6 +180,10 @@ class Simulator(Service[SimulatorConfig]):
                     self.heartbeats[msg.instance] = now
                     if not self.lockstep and msg.instance in self.watch and not self._stale(now):
                         self.core.teleop.alive(t_ns=now)  # every upstream beats: a held command stays fresh while the device is silent
+        elif isinstance(event, Injected):  # the robot's own samples (see _read_robot)
+            for key, payload, recv_ns in event.payload:
+                self.core.robot.receive(key, payload, t_ns=recv_ns)
+            self.robot_rejected.set(self.core.robot.rejected)
         elif isinstance(event, QueryReceived):
             self._answer(event)
         elif isinstance(event, Tick):

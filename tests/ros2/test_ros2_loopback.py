@@ -64,3 +64,32 @@ def test_a_fake_robots_odometry_decodes(sessions) -> None:
     assert abs(state.pose.yaw - 1.5707963267948966) < 1e-12
     assert Attachment.decode(sample.attachment.to_bytes()).sequence_number == 1
     odom.close()
+
+
+def test_the_simulator_service_hands_the_robots_odometry_to_the_ros2_robot(bus, session_id, services, tmp_path) -> None:
+    """The robot's own subscriptions reach it through the service: fresh odometry makes a* known, garbage is counted."""
+    from pipeline_helpers import deployment
+    from ros2_standin import StandInBase
+
+    from teleassist.bus import Node
+    from teleassist.schemas import RobotState, Stream
+
+    dep = deployment(bus, session_id, tmp_path / "lake", {"simulator": {"robot": "ros2", "clock": "wall", "repeat": True}})
+    with zenoh.open(bus.zenoh()) as ros, Node(service="probe", session=session_id, bus=bus) as probe:
+        probe.subscribe(Stream.STATE)
+        states = probe.events(tick_s=0.05)
+        runner = services.start(dep, "simulator")
+        standin = StandInBase(ros)
+        try:
+            deadline = time.monotonic() + 10.0
+            known = False
+            while not known and time.monotonic() < deadline:
+                ev = next(states)
+                known = isinstance(getattr(ev, "msg", None), RobotState) and ev.msg.optimal_known
+            assert known, "no robot state with a* known: the odometry never reached the robot"
+            garbage = ros.declare_publisher(standin.odom.key)
+            garbage.put(b"\x07" * 40)
+            assert wait_for(lambda: (runner.registry.get_sample_value("teleassist_robot_samples_rejected") or 0.0) >= 1.0)
+            garbage.undeclare()
+        finally:
+            standin.close()
