@@ -123,5 +123,11 @@ def from_table(table: pa.Table) -> Iterable[Header]:
 
     for row in table.to_pylist():
         cls = type_for_tag(row.pop("type"))
-        names = {f.name for f in msgspec.structs.fields(cls)}
+        names = _field_names(cls)
         yield msgspec.convert({k: v for k, v in row.items() if k in names and v is not None}, cls)
+
+
+@cache
+def _field_names(cls: type) -> frozenset[str]:
+    """Once per Struct: ``msgspec.structs.fields`` evaluates the class's annotations each call (~1 ms, most of an export's time)."""
+    return frozenset(f.name for f in msgspec.structs.fields(cls))
