@@ -55,9 +55,13 @@ class ArgumentParser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see '{self.prog} --help')", prog=self.prog)
 
 
-def _load_commands() -> dict[str, tuple[EntryPoint, Command]]:
+def _load_commands(only: str | None = None) -> dict[str, tuple[EntryPoint, Command]]:
+    """Every installed verb, or only the one named ``only`` when one is (see :func:`build_parser`)."""
+    found = sorted(entry_points(group=COMMAND_GROUP), key=lambda e: e.name)
+    if any(ep.name == only for ep in found):
+        found = [ep for ep in found if ep.name == only]
     commands: dict[str, tuple[EntryPoint, Command]] = {}
-    for ep in sorted(entry_points(group=COMMAND_GROUP), key=lambda e: e.name):
+    for ep in found:
         try:
             command = ep.load()
         except Exception as exc:  # a broken third-party verb must not take the tool down
@@ -70,7 +74,12 @@ def _load_commands() -> dict[str, tuple[EntryPoint, Command]]:
     return commands
 
 
-def build_parser() -> ArgumentParser:
+def build_parser(command: str | None = None) -> ArgumentParser:
+    """The whole command line, or only ``command``'s verb when it is one (``main`` with a verb first).
+
+    Each verb's module imports what it needs (Polars, SciPy, DuckDB, ...): all of them cost a service process ~1.5 s of CPU
+    at every start, before it does anything; a missing or misspelt verb still gets the whole parser and its message.
+    """
     parser = ArgumentParser(
         prog="teleassist",
         description="Interface-aware assistance for assistive-robot teleoperation.",
@@ -78,17 +87,18 @@ def build_parser() -> ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"teleassist {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=ArgumentParser)
-    for name, (_, command) in _load_commands().items():
-        p = sub.add_parser(name, help=command.help, description=command.description or command.help)
-        command.add_arguments(p)
-        p.set_defaults(_run=command.run)
+    for name, (_, verb) in _load_commands(command).items():
+        p = sub.add_parser(name, help=verb.help, description=verb.description or verb.help)
+        verb.add_arguments(p)
+        p.set_defaults(_run=verb.run)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (tests call this in process)."""
     try:
-        parser = build_parser()
+        argv = sys.argv[1:] if argv is None else list(argv)
+        parser = build_parser(argv[0] if argv else None)
         args = parser.parse_args(argv)
         if args.command is None:
             parser.print_help()
