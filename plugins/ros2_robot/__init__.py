@@ -87,6 +87,10 @@ class Ros2RobotConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_
     """point_robot: a waypoint counts as reached within this distance per axis, m (the simulated robot's 0.1 is coarse for a real one)."""
     orientation_tolerance: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] = 0.01
     """point_robot: the goal heading counts as reached within this angle, rad."""
+    approach_s: Annotated[float, msgspec.Meta(ge=0.0, le=5.0)] = 0.1
+    """point_robot: within this many seconds at full speed of the next waypoint or the goal heading the command slows in
+    proportion to what is left (0: full speed until the waypoint). A stop reaches the robot late by the network's and the
+    host's delays; slowed, the robot travels little meanwhile (at full speed it overshot by the speed times that delay)."""
     publish_s: Annotated[float, msgspec.Meta(gt=0.0, le=1.0)] = 0.05
     """While moving, the command is sent again at least this often (under the robot's command timeout, e.g. MoveIt Servo's 0.1 s)."""
     state_max_age_s: Annotated[float, msgspec.Meta(gt=0.0, le=10.0)] = 0.5

@@ -42,6 +42,7 @@ from teleassist.schemas import RobotState
 from teleassist.task import NO_INPUT, DynamicsParams, PointRobot, RobotInput
 from teleassist.task.arm6 import TOLERANCES
 from teleassist.task.arm6_robot import ArmParams, ArmRobot
+from teleassist.task.graph import MODE_T
 from teleassist.task.metrics import TrialOutcome
 
 Pose6 = tuple[float, float, float, float, float, float]
@@ -134,6 +135,7 @@ class Ros2Robot:
         self.state_key = self._key(config.state_topic, self.state_type) if config.state_topic else ""
         self.joints_key = self._key(config.joint_state_topic, JOINT_STATE) if self.arm and config.joint_state_topic else ""
         self._stamp = PublisherStamp(publisher_gid(self.command_key))
+        self._approach_s = 0.0 if self.arm else config.approach_s
         self._publish_ns = round(config.publish_s * _NS)
         self._max_age_ns = round(config.state_max_age_s * _NS)
         self.body: Any = None
@@ -239,8 +241,27 @@ class Ros2Robot:
                     self._used_ns = self._measured_ns
         if self.arm and self._gripper is not None:
             self.state = self._with_gripper(self.state, self._gripper)
+        if self._approach_s:
+            command = self._slowed(command)
         self.state = self.body.step(self.state, command, dt)
         self._send(self._track.twist(self.state), t_ns)
+
+    def _slowed(self, command: RobotInput) -> RobotInput:
+        """Within ``approach_s`` at full speed of the next waypoint (or the goal heading), the speed in proportion to what is left."""
+        left = self.body.time_to_next(self.state)
+        if 0.0 < left < self._approach_s * command.speed:
+            return replace(command, speed=left / self._approach_s)
+        return command
+
+    def _approach_time(self, left: float) -> float:
+        """Seconds the slowed motion takes for ``left`` seconds at full speed: full speed, then an exponential approach to the snap."""
+        p = self.body.params
+        snap = p.orientation_tolerance / p.angular_speed if self.state.mode == MODE_T else p.position_tolerance / p.linear_speed
+        tau = self._approach_s
+        if left <= snap:
+            return left
+        slow = min(left, tau)
+        return max(left, left - slow + tau * math.log(slow / snap))
 
     def _with_gripper(self, state: Any, gripper: float) -> Any:
         at_goal = all(abs(v - g) <= tol for v, g, tol in zip(state.pose, self.body.trial.goal, TOLERANCES))
@@ -289,6 +310,8 @@ class Ros2Robot:
             return RobotState(x=0.0, y=0.0, theta=0.0, mode=self.mapping.task.modes[0], robot="ros2", optimal_known=self.knows)
         msg: RobotState = self.body.message(self.state, trial_id)
         msg.robot = "ros2"
+        if self._approach_s:
+            msg.time_to_next_s = self._approach_time(msg.time_to_next_s)  # the user holds a motion this long
         if not self.knows or not self._fresh(self._now_ns):
             msg.optimal_known, msg.optimal_action, msg.action_costs, msg.time_to_next_s = False, "", [], 0.0
         return msg

@@ -169,6 +169,33 @@ def test_a_held_motion_is_sent_on_change_and_every_publish_s_and_its_release_is_
     assert twist_of(release.payload) == (0.0,) * 6
 
 
+@pytest.mark.parametrize("approach_s", [0.1, 0.0])
+def test_near_a_waypoint_the_command_slows_so_a_late_stop_overshoots_by_little(approach_s: float) -> None:
+    """A base that follows every twist at once, measured every step: holding the motion as long as ``time_to_next_s``
+    says brings it onto the waypoint, and the last moving twist is slow (full speed with ``approach_s = 0``)."""
+    r = robot(linear_speed=5.0, approach_s=approach_s)
+    t = drive_until_moving(r, started(r))
+    held, x, vx = optimal_input(r, 2), 3.0, twist_of(r.outbox()[-1].payload)[0]
+    hold_s, speeds = r.message("t").time_to_next_s, []
+    for k in range(1, 1000):
+        x += vx * 0.01
+        r.receive(r.state_key, odometry(x, -2.0, 0.4), t_ns=t + k * 10 * MS)
+        r.step(held, dt=0.01, t_ns=t + k * 10 * MS)
+        for put in r.outbox():
+            vx = twist_of(put.payload)[0]
+            speeds.append(abs(vx))
+        if vx == 0.0:
+            break
+    waypoint = TRIAL.waypoints[1][0] - TRIAL.start[0]
+    assert abs((x - 3.0) - waypoint) <= 0.01 + 0.05 * 0.01  # within the tolerance, and one step's travel at the last speed
+    assert k * 0.01 <= hold_s + 0.011  # the user who holds as long as the state says reaches it
+    last = next(v for v in reversed(speeds) if v > 0.0)
+    if approach_s:
+        assert last <= 0.2 and sorted(speeds[-10:-1], reverse=True) == speeds[-10:-1]  # slowing down: 50 ms late, 0.01 further
+    else:
+        assert last == 5.0  # full speed until the waypoint: 50 ms late, 0.25 further
+
+
 def test_without_a_fresh_state_it_does_not_move() -> None:
     r = robot()
     r.begin(TRIAL)  # no odometry yet
