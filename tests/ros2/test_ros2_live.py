@@ -43,22 +43,23 @@ SERVICES = """
 rotate_s = 1.0
 [services.inference]
 [services.policy]
+[services.adapter]  # started before the simulator: on the wall clock its first trial starts with it, participant or not
+source = "synthetic"
+[services.adapter.synthetic]
+seed = 11
+attempts = 100  # Monte Carlo draws behind the user's stored p(phi_m|phi_i): 400 took seconds of the adapter's start
 [services.simulator]
 robot = "ros2"
 clock = "wall"
 repeat = true
 inter_trial_s = 0.5
-robot_config = { linear_speed = 2.5, angular_speed = 1.0 }
+robot_config = { linear_speed = 5.0, angular_speed = 2.0 }  # 3 trials in ~30 s; approach_s keeps the stops as precise as at 2.5
 [services.simulator.schedule]
 conditions = ["none", "filter", "corrective"]
 trials_per_block = 1
 turns = [1]
 seed = 3
 time_limit_s = 60.0
-[services.adapter]
-source = "synthetic"
-[services.adapter.synthetic]
-seed = 11
 """
 
 
@@ -108,16 +109,15 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
             cwd=tmp,
         )
         threading.Thread(target=_follow, args=(proc, lines), daemon=True).start()
+        result = Live(tmp / "lake", session, [], [], standin)
         try:
-            got = collect(probe, lambda ms: sum(isinstance(m, TrialEvent) and m.kind == "end" for m in ms) >= 3, timeout_s=240.0)
+            try:
+                got = collect(probe, lambda ms: sum(isinstance(m, TrialEvent) and m.kind == "end" for m in ms) >= 3, timeout_s=150.0)
+            except AssertionError as exc:  # what teleassist up said (a service that exits at start says so there)
+                raise AssertionError(f"{exc}\n{''.join(lines)}") from None
             events = [m for m in got if isinstance(m, TrialEvent)]
-            result = Live(
-                tmp / "lake",
-                session,
-                [e for e in events if e.kind == "end"][:3],
-                [e for e in events if e.kind == "start"][:3],
-                standin,
-            )
+            result.ends = [e for e in events if e.kind == "end"][:3]
+            result.starts = [e for e in events if e.kind == "start"][:3]
             result.tokens = sorted(str(r.ok.key_expr) for r in ros.liveliness().get("@ros2_lv/0/**", timeout=2.0) if r.ok is not None)
             _kill_the_policy_while_moving(result, lines)
             _wait_moving(result.standin, time.time_ns())
