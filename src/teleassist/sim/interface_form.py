@@ -1,9 +1,10 @@
 """The interface form with the synthetic participant: a phase-2 calibration of the same generative model, and an intent model trained on it.
 
 The synthetic user (:mod:`teleassist.services.adapter.synthetic`) produces,
-for an intended φi, a measured φm ~ p(φm | φi) and the raw samples of φm
-(sip-and-puff: a pressure trace shaped like the study's device; any other
-interface: its keyboard emulation). :func:`synthetic_phase2` prompts every
+for an intended φi, the raw samples of its attempt through the interface's
+generative model (sip-and-puff: a pressure trace shaped like the study's
+device; joystick: a deflection; head array: pad presses), which that model's
+impairment distorts. :func:`synthetic_phase2` prompts every
 command of Φ in turn, as phase 2 does, and records those raw samples with the
 prompt windows, so :func:`~teleassist.model.intent.blows.labelled_blows` labels
 each blow with the prompted command, exactly as for a person's recording.
@@ -208,7 +209,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--interfaces",
         default="sip_and_puff",
-        help="comma-separated (default sip_and_puff; the synthetic user drives another interface only through a keyboard emulation that binds every command)",
+        help="comma-separated built-in or installed interfaces with a generative model: sip_and_puff (default), joystick, head_array",
     )
     parser.add_argument("--seeds", type=int, default=10, metavar="N", help="synthetic participants, seeds 1..N (default 10)")
     parser.add_argument("--eta-um", type=float, default=0.3, help="noise of p(φm|φi) (default 0.3)")
