@@ -47,6 +47,9 @@ class Traffic:
             time.sleep(self.interval_s)
 
     def __enter__(self) -> Traffic:
+        # A put before the logger's subscription reached this node goes to nobody, and no history query comes for it:
+        # the logger asks the publishers it finds when it declares its recording, and this one came later.
+        assert self.measured.wait_matched(10.0) and self.state.wait_matched(10.0)
         self._thread.start()
         return self
 
@@ -96,7 +99,6 @@ def test_sigkill_at_any_moment_loses_nothing_the_publishers_kept(tmp_path: Path,
     with Node(service="pub", session=session_id, bus=publisher_bus) as node:
         logger.start(node)
         with Traffic(node) as pub:
-            assert pub.measured.wait_matched(10.0)
             for _ in range(3):
                 assert wait_until(lambda: logger.received() > 200, 10.0), logger.output()
                 time.sleep(rng.uniform(0.05, 0.6))
@@ -197,8 +199,7 @@ def test_the_loggers_memory_stays_flat_under_a_steady_stream(tmp_path: Path, bus
     with Node(service="pub", session=session_id, bus=bus) as node:
         logger.start(node)
         assert logger.proc is not None
-        with Traffic(node, interval_s=0.0003) as pub:
-            assert pub.measured.wait_matched(10.0)
+        with Traffic(node, interval_s=0.0003):
             t0 = time.monotonic()
             while time.monotonic() - t0 < 40.0:
                 time.sleep(1.0)
