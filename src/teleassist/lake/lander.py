@@ -35,13 +35,14 @@ import subprocess
 import sys
 import traceback
 from pathlib import Path
-from typing import IO
+from typing import IO, TYPE_CHECKING
 
 import msgspec
 
 from teleassist.errors import LakeError
-from teleassist.lake.compact import CompactPolicy, compact_partition
-from teleassist.lake.ingest import SegmentLander
+
+if TYPE_CHECKING:
+    from teleassist.lake.compact import CompactPolicy
 
 REAP_WAIT_S = 5.0
 """How long a killed landing process is waited for before it is left to be reaped later."""
@@ -182,6 +183,9 @@ def _die_with_parent(parent: int) -> None:
 
 def serve(lake: Path, writer: str, compression: str, policy: CompactPolicy | None, requests: IO[bytes], replies: IO[bytes]) -> None:
     """Land every request read from ``requests`` until EOF, one reply line each."""
+    from teleassist.lake.compact import compact_partition
+    from teleassist.lake.ingest import SegmentLander
+
     lander = SegmentLander(lake, writer, compression=compression)
     decode = msgspec.json.Decoder(LandRequest).decode
     for line in requests:
@@ -222,7 +226,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--parent", type=int, required=True, help="pid of the logger: exit if it is gone")
     ap.add_argument("--compact", help="MIN_FILES,SMALL_BYTES,TARGET_BYTES; absent: no compaction")
     args = ap.parse_args(argv)
-    _die_with_parent(args.parent)
+    _die_with_parent(args.parent)  # before the landing code's imports (PyArrow, DuckDB: seconds on a busy host)
+    from teleassist.lake.compact import CompactPolicy
+
     for sig in (signal.SIGINT, signal.SIGTERM):  # Ctrl-C reaches the whole group: the logger decides when landing ends
         signal.signal(sig, signal.SIG_IGN)
     replies = os.fdopen(os.dup(1), "wb")
