@@ -136,8 +136,14 @@ class ServiceRunner(Generic[C]):
     ``node`` while it runs.
     """
 
-    def __init__(self, cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger, freeze: bool = False) -> None:
+    def __init__(
+        self, cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger, freeze: bool = False, link_wait_s: float = 0.0
+    ) -> None:
         self.cls, self.config, self.context, self.log = cls, config, context, log
+        self.link_wait_s = link_wait_s
+        """Before setup, wait at most this long for the links to the services already on the bus (a process of its own, which
+        a supervisor restarts into a running session): a put made before a subscriber's link is up reaches nobody, and no
+        history query comes for it (a restarted service's first heartbeat once went missing from the lake so)."""
         self.freeze = freeze
         """``gc.freeze()`` after setup: for a process of its own (a full collection of a service's start-up objects
         took ~14 ms, a latency stall); never in a shared process such as a test's, whose garbage it would pin."""
@@ -167,6 +173,8 @@ class ServiceRunner(Generic[C]):
                 server, _ = start_http_server(config.metrics_port, addr=config.metrics_host, registry=self.registry)
                 log.info("metrics endpoint up", extra={"fields": {"url": f"http://{config.metrics_host}:{server.server_port}/metrics"}})
             try:
+                if self.link_wait_s:
+                    node.wait_linked(self.link_wait_s)
                 service = self.service = cls(node, config, context)
                 service.setup()
                 beats = node.publisher(Stream.HEARTBEAT, context.instance)
@@ -214,4 +222,4 @@ class ServiceRunner(Generic[C]):
 
 def run_service(cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger) -> int:
     """Run one service until SIGINT/SIGTERM; returns the exit code."""
-    return ServiceRunner(cls, config, context, log=log, freeze=True).run()
+    return ServiceRunner(cls, config, context, log=log, freeze=True, link_wait_s=1.0).run()
