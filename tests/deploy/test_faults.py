@@ -4,7 +4,8 @@ Whenever the command path breaks, the robot stops within the watchdog's
 200 ms; the supervisor restarts the service; the session carries on (the
 robot moves again); afterwards every file in the lake reads, and the lake
 holds every message an independent subscriber saw, once, those published
-while the logger was down included (the publishers' history).
+while the logger was down included (the publishers' history), but for what
+a killed service was putting as it died.
 """
 
 from __future__ import annotations
@@ -61,11 +62,13 @@ def test_faults_stop_the_robot_restart_the_service_and_lose_nothing(session: tup
     s, rec = session
     stops_ms: dict[str, float] = {}
     logger_down: list[tuple[int, int]] = []
+    killed: list[tuple[str, int]] = []
     for victim in (*COMMAND_PATH, "logger", "simulator"):
         wait_moving(rec)
         starts = len(s.starts(victim))
         t_kill = time.time_ns()
         os.kill(s.pid(victim), signal.SIGKILL)
+        killed.append((victim, t_kill))
         if victim in COMMAND_PATH:
             assert wait_until(lambda: rec.first_stop_after(t_kill) is not None, 5.0), f"the robot did not stop after {victim} died"
             stop = rec.first_stop_after(t_kill)
@@ -106,13 +109,14 @@ def test_faults_stop_the_robot_restart_the_service_and_lose_nothing(session: tup
     wait_moving(rec)  # the session carries on
 
     assert s.stop() == 0
-    check_lake(s, rec, logger_down)
+    check_lake(s, rec, logger_down, killed)
     assert all(ms <= WATCHDOG_MS for ms in stops_ms.values()), f"stop after the command path broke, ms: {stops_ms}"
 
 
-def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]) -> None:
+def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]], killed: list[tuple[str, int]]) -> None:
     """Every file reads, and the lake holds exactly once every message an independent subscriber saw: what was
-    published while the logger was down comes from the publishers' history."""
+    published while the logger was down comes from the publishers' history. Only the last puts of a SIGKILLed
+    service may be missing (see ``died_sending``)."""
     parts = list(layout.parts(s.lake))
     assert parts and not (s.lake / layout.QUARANTINE_DIR).exists()
     for part in parts:  # every file reads, by pyarrow, DuckDB and Polars
@@ -141,6 +145,27 @@ def check_lake(s: LiveSession, rec: Recorder, logger_down: list[tuple[int, int]]
     }
     expected = {(h.key_expr, h.source, h.boot_ns, h.seq) for h in rec.headers if not logger_cannot_have(h)} - farewell
     missing = expected - landed
+
+    # What a SIGKILLed service was putting when it died may have reached the recorder's link and not the logger's, and
+    # its only other copy (the history) died with it (a killed adapter's last raw sample, in one of 11 runs under load).
+    # Such a loss is the tail of the killed incarnation's messages on a key, sent in its last second; a hole elsewhere is a loss.
+    boot_of = {
+        (v, max(((t, b.boot_ns) for t, b in rec.beats if b.instance == v and t <= t_kill), default=(0, 0))[1]): t_kill
+        for v, t_kill in killed
+    }
+    sent_ns = {(h.key_expr, h.source, h.boot_ns, h.seq): h.t_ns for h in rec.headers}
+    top: dict[tuple[str, str, int], int] = {}
+    for key_expr, source, boot_ns, seq in landed:
+        top[(key_expr, source, boot_ns)] = max(seq, top.get((key_expr, source, boot_ns), -1))
+
+    def died_sending(m: tuple[str, str, int, int]) -> bool:
+        key_expr, source, boot_ns, seq = m
+        t_kill = boot_of.get((source, boot_ns))
+        return t_kill is not None and t_kill - 1_000_000_000 <= sent_ns[m] <= t_kill and seq > top.get((key_expr, source, boot_ns), -1)
+
+    tails = {m for m in missing if died_sending(m)}
+    print(f"last puts of killed services not in the lake: {sorted(tails)}")
+    missing -= tails
     by_stream: dict[str, int] = {}
     for key_expr, *_ in missing:
         by_stream[keys.parse(key_expr)[1].value] = by_stream.get(keys.parse(key_expr)[1].value, 0) + 1
