@@ -124,10 +124,17 @@ class BusMetrics:
         self.rejected = CounterFamily(
             "teleassist_bus_sequence_rejected_total", "Duplicate, out-of-order or stale messages dropped.", ("key_expr", "verdict")
         )
+        self.local_dropped = CounterFamily(
+            "teleassist_bus_local_dropped_total",
+            "Messages handed over in-process (co-located nodes) that this node dropped, too far behind to queue them.",
+            ("key_expr",),
+        )
         self.latency = HistogramFamily(
             "teleassist_pipeline_latency_seconds",
             "Time from the originating raw sample (origin_ns) to receipt of a message (commands by default).",
             ("stream",),
             LATENCY_BUCKETS,
         )
-        registry.register(_Collector([self.published, self.received, self.decode_errors, self.gaps, self.rejected, self.latency]))
+        registry.register(
+            _Collector([self.published, self.received, self.decode_errors, self.gaps, self.rejected, self.local_dropped, self.latency])
+        )

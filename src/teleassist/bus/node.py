@@ -15,6 +15,11 @@ Memory and latency stay bounded under overload: a channel holds at most
 alive until it is read), and publishers let Zenoh batch (``express`` off): on
 an idle link a message still leaves at once, and under load many share one
 write and one wake-up of the receiver instead of one each.
+
+Nodes of one process may share one Zenoh session through a
+:class:`~teleassist.bus.local.Hub` (``Node(..., hub=hub)``, the co-located
+profile): then what one publishes reaches the others of the process as the
+message object itself, and every other process over Zenoh as before.
 """
 
 from __future__ import annotations
@@ -34,10 +39,11 @@ from prometheus_client import CollectorRegistry
 from teleassist.bus import signals
 from teleassist.bus.config import BusConfig
 from teleassist.bus.events import Event, QueryReceived, Tick
+from teleassist.bus.local import Hub, Inlet, Mailbox
 from teleassist.bus.metrics import BusMetrics
 from teleassist.bus.publisher import Publisher, RawPublisher, declare_publisher
 from teleassist.bus.recording import Recording, Sink
-from teleassist.bus.subscription import RawSubscription, Subscription
+from teleassist.bus.subscription import RawSubscription, Subscription, _RateLimitedLog
 from teleassist.bus.turn import Turn
 from teleassist.schemas import Header, Stream, decoder, encode, keys
 
@@ -58,12 +64,14 @@ class Node:
         registry: CollectorRegistry | None = None,
         channel_capacity: int = CHANNEL_CAPACITY,
         log: logging.Logger | None = None,
+        hub: Hub | None = None,
     ) -> None:
+        """``hub``: share its Zenoh session and hand messages over in-process to its other nodes (the bus is the hub's)."""
         self.service = keys.check_segment(service, "service")
         self.instance = keys.check_segment(instance or service, "instance")
         self.session_id = keys.check_segment(session, "session id")
         self.source = self.instance
-        self.bus = bus or BusConfig()
+        self.bus = hub.bus if hub is not None else bus or BusConfig()
         self.boot_ns = time.time_ns()
         self.metrics = BusMetrics(registry or CollectorRegistry(), self.service)
         self.log = log or logging.getLogger(f"teleassist.{self.instance}")
@@ -80,10 +88,13 @@ class Node:
         self._stop = threading.Event()
         self._zs: zenoh.Session | None = None
         self._token: zenoh.LivelinessToken | None = None
+        self._hub = hub
+        self._mailbox = None if hub is None else Mailbox(self._turn, channel_capacity, self.log, self._dropped)
+        self._warn = _RateLimitedLog(self.log)
 
     # --- lifecycle -------------------------------------------------------
     def open(self) -> Node:
-        self._zs = zenoh.open(self.bus.zenoh())
+        self._zs = zenoh.open(self.bus.zenoh()) if self._hub is None else self._hub.session
         self._token = self._zs.liveliness().declare_token(keys.alive_key(self.session_id, self.service, self.instance))
         return self
 
@@ -113,12 +124,14 @@ class Node:
             signals.on_stop_signals(self.request_stop)
 
     def close(self) -> None:
-        """Undeclare everything, then close the session. Idempotent; an unclosed session hangs at exit."""
+        """Undeclare everything, then close the session (a hub's: only leave it). Idempotent; an unclosed session hangs at exit."""
         self._stop.set()
         zs, self._zs = self._zs, None
         if zs is None:
             return
         self._stop_readers()
+        if self._mailbox is not None:
+            self._hub.leave(self._mailbox)  # type: ignore[union-attr]
         for raw in self._raw_subs:
             raw.close()
         self._raw_subs.clear()
@@ -131,11 +144,15 @@ class Node:
         if self._token is not None:
             self._token.undeclare()
             self._token = None
-        zs.close()
+        if self._hub is None:
+            zs.close()
 
     # --- publishing ------------------------------------------------------
-    def _declare_publisher(self, key_expr: str, stream: Stream, express: bool) -> zenoh.ext.AdvancedPublisher:
-        return declare_publisher(self.zenoh_session, key_expr, stream, self.bus.history_of(stream), express=express)
+    def _declare_publisher(self, key_expr: str, stream: Stream, express: bool, *, local: bool = False) -> zenoh.ext.AdvancedPublisher:
+        """``local``: its messages reach this process's nodes by the hub, so Zenoh sends them to other processes only."""
+        return declare_publisher(
+            self.zenoh_session, key_expr, stream, self.bus.history_of(stream), express=express, remote_only=local and self._hub is not None
+        )
 
     def publisher(self, stream: Stream, name: str | None = None, *, session: str | None = None, express: bool = False) -> Publisher[Any]:
         """A publisher on ``teleassist/<session>/<stream>[/<name>]``: reliable, blocking congestion control.
@@ -146,7 +163,8 @@ class Node:
         key_expr = keys.key(session or self.session_id, stream, name)
         if any(p.key_expr == key_expr for p in self._publishers):
             raise RuntimeError(f"a publisher on {key_expr} exists already: reuse it (two would both count seq from 0)")
-        p: Publisher[Any] = Publisher(self, Stream(stream), key_expr, self._declare_publisher(key_expr, stream, express))
+        declared = self._declare_publisher(key_expr, stream, express, local=True)
+        p: Publisher[Any] = Publisher(self, Stream(stream), key_expr, declared, None if self._hub is None else self._hub.route(key_expr))
         self._publishers.append(p)
         return p
 
@@ -199,6 +217,8 @@ class Node:
         )
         sub.subscriber = self.zenoh_session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(self._capacity))
         self._subs.append(sub)
+        if self._mailbox is not None:
+            self._hub.join(Inlet(key_expr, sub, self._mailbox))  # type: ignore[union-attr]
 
     def subscribe_raw(self, key_expr: str, *, capacity: int | None = None) -> RawSubscription:
         """A raw subscription on any key that the caller drains itself (see :class:`~teleassist.bus.subscription.RawSubscription`)."""
@@ -307,6 +327,8 @@ class Node:
                 give(None)
 
         self._deliver = deliver
+        if self._mailbox is not None:
+            self._mailbox.start(handle, self.instance)
         for sub in self._subs:
             args = (sub.subscriber.handler, handle, self._turn)
             self._readers.append(threading.Thread(target=sub.read, args=args, name=f"sub:{sub.key_expr}", daemon=True))
@@ -317,6 +339,8 @@ class Node:
         return deliver
 
     def _stop_readers(self) -> None:
+        if self._mailbox is not None:
+            self._mailbox.stop()
         for sub in self._subs:
             if sub.subscriber is not None:
                 sub.subscriber.undeclare()
@@ -327,6 +351,12 @@ class Node:
         for t in self._readers:
             t.join(2.0)
         self._readers.clear()
+
+    def _dropped(self, key_expr: str) -> None:
+        """One message handed over in-process dropped: this node is too far behind (see :mod:`~teleassist.bus.local`)."""
+        label = keys.metric_label(key_expr)
+        self.metrics.local_dropped.labels(label).inc()
+        self._warn.warning(label + "dropped", f"dropped a message on {key_expr}: {self._capacity} handed over in-process wait already")
 
     def _read_queries(self, queryable: Any) -> None:
         for query in queryable.handler:

@@ -84,6 +84,8 @@ class Subscription:
         """The Zenoh subscriber, once declared (None again once undeclared)."""
         self.tracker = SequenceTracker()
         """Only the reader thread touches it."""
+        self._local_observe = SequenceTracker().observe
+        """The tracker of messages handed over in-process (:meth:`accept`), touched only in the node's turn."""
         self._metrics, self._log, self._warn = metrics, log, _RateLimitedLog(log)
         self._counters: dict[str, _KeyCounters] = {}
 
@@ -137,6 +139,27 @@ class Subscription:
                 self._log.exception("delivery of a message on %s failed", self.key_expr)
             finally:
                 sample = payload = msg = event = None  # freed before the wait, not after the next wake
+
+    def accept(self, key_expr: str, msg: Any, recv_ns: int) -> Received | None:
+        """The checks :meth:`read` makes after its decode, for a message handed over in-process
+        (:mod:`teleassist.bus.local`): the event to hand the service, or None when the message is rejected or
+        dropped. Called in the node's turn. (``read`` keeps its own copy inline: a call costs each
+        received message ~600 instructions.)
+
+        Sequences are tracked apart from the reader's (whose tracker is its thread's alone): a local
+        publisher's messages never come through Zenoh, so no publisher is in both.
+        """
+        c = self._counters.get(key_expr) or self._count(key_expr)
+        if msg.session != self.session:
+            self._reject(c, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
+            return None
+        obs = self._local_observe(key_expr, msg.source, msg.boot_ns, msg.seq)
+        if obs is not IN_ORDER and not self._sequence_ok(obs, c, key_expr, msg):
+            return None
+        c.received.value += 1
+        if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
+            c.latency.observe((recv_ns - msg.origin_ns) * 1e-9)
+        return Received(key_expr, msg, recv_ns, obs)
 
     def _count(self, key_expr: str) -> _KeyCounters:
         label = keys.metric_label(key_expr)
