@@ -142,6 +142,8 @@ class LiveSession:
     duration_s: float = 600.0
     instances: tuple[str, ...] = INSTANCES
     """The services ``teleassist up`` runs (``--only``); a test runs the others itself."""
+    profile: str = "local"
+    """``up --profile``: ``colocated`` runs the control stages as one process, ``control``."""
     lines: list[str] = field(default_factory=list)
     proc: subprocess.Popen[str] | None = None
 
@@ -158,13 +160,27 @@ class LiveSession:
         argv += ["--lake", str(self.lake), "--log-dir", str(self.log_dir), "--duration", str(self.duration_s)]
         if self.instances != INSTANCES:
             argv += [arg for i in self.instances for arg in ("--only", i)]
+        if self.profile != "local":
+            argv += ["--profile", self.profile]
         self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=self.tmp)
         threading.Thread(target=self._follow, daemon=True).start()
-        if not wait_until(lambda: all(self.said(f"{i} is up") for i in self.instances) or self.proc.poll() is not None, 120.0, 0.1):
+        if not wait_until(lambda: all(self.said(f"{i} is up") for i in self.children) or self.proc.poll() is not None, 120.0, 0.1):
             raise AssertionError("the session did not come up:\n" + self.output())
         if self.proc.poll() is not None:
             raise AssertionError("teleassist up exited:\n" + self.output())
         return self
+
+    @property
+    def children(self) -> list[str]:
+        """The supervisor's children: the instances, or in the co-located profile the control stages as one, ``control``."""
+        if self.profile != "colocated":
+            return list(self.instances)
+        return [i for i in self.instances if i not in (*COMMAND_PATH, "simulator")] + ["control"]
+
+    def log(self, instance: str) -> Path:
+        """The log file an instance writes to (in the co-located profile the control stages share ``control.log``)."""
+        child = instance if instance in self.children else "control"
+        return self.log_dir / f"{child}.log"
 
     def _follow(self) -> None:
         assert self.proc is not None and self.proc.stdout is not None

@@ -1,5 +1,6 @@
 """The lake's disk stalls for 10 s during a live session: the robot is commanded throughout, the logger stays up and
-then catches up, and every message is in the lake afterwards.
+then catches up, and every message is in the lake afterwards; in either profile (the control stages as processes of
+their own, or co-located in one).
 
 The lake is an ext4 file system in a loop device, frozen with ``fsfreeze``
 (every write to it blocks until it is thawed, as on a disk that stopped
@@ -51,11 +52,12 @@ def frozen_lake(tmp_path: Path) -> Iterator[Path]:
 
 
 def watchdog_stops(s: LiveSession) -> int:
-    return len(re.findall(r"watchdog: an upstream went silent", (s.log_dir / "simulator.log").read_text()))
+    return len(re.findall(r"watchdog: an upstream went silent", s.log("simulator").read_text()))
 
 
-def test_a_stalled_lake_disk_never_stops_the_robot_and_loses_nothing(frozen_lake: Path, tmp_path: Path) -> None:
-    s = LiveSession(tmp_path, session_toml())
+@pytest.mark.parametrize("profile", ["local", "colocated"])
+def test_a_stalled_lake_disk_never_stops_the_robot_and_loses_nothing(frozen_lake: Path, tmp_path: Path, profile: str) -> None:
+    s = LiveSession(tmp_path, session_toml(), profile=profile)
     assert s.lake == frozen_lake
     s.start()
     rec = Recorder(s.bus, s.session)

@@ -1,4 +1,4 @@
-"""`teleassist up`: start the configured services as supervised processes on the embedded default."""
+"""`teleassist up`: start the configured services as supervised processes on the embedded default (see :mod:`teleassist.runtime.profiles`)."""
 
 from __future__ import annotations
 
@@ -38,12 +38,14 @@ def _add(parser: argparse.ArgumentParser) -> None:
 
 
 def child_specs(args: argparse.Namespace, deployment: DeploymentConfig) -> list[ChildSpec]:
-    """One child per enabled service instance (or per ``--only``), with the command line that runs it."""
+    """One child per enabled service instance (or per ``--only``), with the command line that runs it; in the
+    co-located profile the control stages are one child (:func:`~teleassist.runtime.profiles.colocate`)."""
     from teleassist.errors import UsageError
     from teleassist.runtime.service import service_classes
     from teleassist.runtime.supervisor import ChildSpec, child_argv
 
     installed = service_classes()
+    where = {"config": args.config, "session": deployment.session, "lake": Path(deployment.lake), "extra": _flags(args)}
     specs = []
     for instance, table in deployment.services.items():
         if not table.get("enabled", True) or (getattr(args, "only", None) and instance not in args.only):
@@ -51,19 +53,26 @@ def child_specs(args: argparse.Namespace, deployment: DeploymentConfig) -> list[
         kind = deployment.kind_of(instance)
         if kind not in installed:
             raise UsageError(f"service instance '{instance}' names unknown service {kind!r}; installed: {', '.join(sorted(installed))}")
-        argv = child_argv(kind, instance, config=args.config, session=deployment.session, lake=Path(deployment.lake))
-        if getattr(args, "interface", None):
-            argv += ["--interface", args.interface]  # the session's choice, for every stage of it
-        if args.mode:
-            argv += ["--mode", args.mode]
-        for endpoint in args.connect or []:
-            argv += ["--connect", endpoint]
-        if args.rendezvous:
-            argv += ["--rendezvous", args.rendezvous]
-        specs.append(ChildSpec(instance, kind, argv))
+        specs.append(ChildSpec(instance, kind, child_argv(kind, instance, **where)))
     if not specs:
         raise UsageError("no service to start: the configuration enables none (or --only matched none)")
+    if getattr(args, "profile", None) == "colocated":
+        specs = profiles.colocate(specs, **where)
     return specs
+
+
+def _flags(args: argparse.Namespace) -> list[str]:
+    """The flags every child gets from ``up``'s own: the session's interface and the bus."""
+    flags = []
+    if getattr(args, "interface", None):
+        flags += ["--interface", args.interface]  # the session's choice, for every stage of it
+    if args.mode:
+        flags += ["--mode", args.mode]
+    for endpoint in args.connect or []:
+        flags += ["--connect", endpoint]
+    if args.rendezvous:
+        flags += ["--rendezvous", args.rendezvous]
+    return flags
 
 
 def log_dir_of(args: argparse.Namespace, deployment: DeploymentConfig) -> Path:
@@ -91,8 +100,9 @@ class StageWatch:
     def __init__(self, node: Node, specs: list[ChildSpec]) -> None:
         from teleassist.schemas import Stream
 
-        self.adapters = [s.instance for s in specs if s.kind == "adapter"]
-        self.simulators = [s.instance for s in specs if s.kind == "simulator"]
+        services = [service for s in specs for service in s.services]
+        self.adapters = [instance for kind, instance in services if kind == "adapter"]
+        self.simulators = [instance for kind, instance in services if kind == "simulator"]
         if self.adapters:
             node.subscribe(Stream.MEASURED)
         if self.simulators:
@@ -171,7 +181,7 @@ def _run(args: argparse.Namespace) -> int:
 
     deployment = load_deployment(args.config, overrides=deployment_overrides(args))
     specs = child_specs(args, deployment)  # a configuration mistake fails before anything starts
-    check_deployment(deployment, [s.instance for s in specs])
+    check_deployment(deployment, [instance for s in specs for _, instance in s.services])
     if args.profile == "compose":
         return profiles.run_compose(args, deployment, specs, log_dir_of(args, deployment))
     with Node(service="supervisor", session=deployment.session, bus=deployment.bus) as node:

@@ -1,4 +1,15 @@
-"""Topologies of ``teleassist up``: ``local`` (the peer mesh on loopback) and ``compose``.
+"""Topologies of ``teleassist up``: ``local`` (the peer mesh on loopback), ``colocated`` and ``compose``.
+
+``--profile colocated`` is ``local`` with the control stages (adapter,
+inference, policy, simulator) as nodes of one process on one Zenoh session
+(``teleassist colocate``, :mod:`teleassist.runtime.colocated`): a message
+between two of them is handed over as the object itself, without encoding
+or a network hop, and still goes out on Zenoh to the logger and every other
+process. The other services (logger, study) keep a process each. The
+stages decide exactly as in processes of their own (``tests/e2e``), each
+keeps its liveliness token and heartbeats (the watchdog and ``teleassist
+health`` see each), and the group lives and dies together: a stage that
+fails takes the process down and the supervisor restarts all of it.
 
 ``--profile compose`` runs what ``deploy/docker-compose.yml`` runs, as local
 processes: a router first (``teleassist router``, with the compose router's
@@ -28,7 +39,13 @@ if TYPE_CHECKING:  # the CLI imports this module to build `up --help`: the bus l
     from teleassist.runtime.config import DeploymentConfig
     from teleassist.runtime.supervisor import ChildSpec
 
-PROFILES = ("local", "compose")
+PROFILES = ("local", "colocated", "compose")
+
+CONTROL_KINDS = ("adapter", "inference", "policy", "simulator")
+"""The service kinds the co-located profile runs in one process: the robot's command path."""
+
+COLOCATED = "control"
+"""The co-located process's name: its log is ``control.log`` and ``up`` reports it so."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -37,7 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--profile",
         choices=PROFILES,
         default="local",
-        help="local: peer mesh on loopback; compose: a router plus every service in client mode, as in deploy/docker-compose.yml (default: local)",
+        help="local: peer mesh on loopback, a process per service; colocated: local, with adapter, inference, policy and simulator "
+        "as nodes of one process that hand messages over in-process; compose: a router plus every service in client mode, as in "
+        "deploy/docker-compose.yml (default: local)",
     )
     parser.add_argument(
         "--router-config",
@@ -50,6 +69,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="ENDPOINT",
         help="compose profile: where the router listens, replacing the file's endpoints (default: the bus default, tcp/127.0.0.1:7447)",
     )
+
+
+def colocate(specs: Sequence[ChildSpec], *, config: Path | None, session: str, lake: Path, extra: Sequence[str]) -> list[ChildSpec]:
+    """The control stages' children as one, ``teleassist colocate`` of their instances, where the first of them was."""
+    from teleassist.runtime.supervisor import ChildSpec, colocated_argv
+
+    control = [s for s in specs if s.kind in CONTROL_KINDS]
+    if not control:
+        return list(specs)
+    instances = [s.instance for s in control]
+    merged = ChildSpec(
+        COLOCATED,
+        "colocated",
+        colocated_argv(instances, config=config, session=session, lake=lake, extra=extra),
+        stages=tuple((s.kind, s.instance) for s in control),
+    )
+    first = specs.index(control[0])
+    rest = [s for s in specs if s not in control]
+    return [*rest[:first], merged, *rest[first:]]
 
 
 def client_bus(bus: BusConfig, router_endpoint: str) -> BusConfig:

@@ -33,7 +33,7 @@ from typing import ClassVar, Generic, TypeVar
 
 from prometheus_client import CollectorRegistry, Counter, start_http_server
 
-from teleassist.bus import Event, Node, Tick
+from teleassist.bus import Event, Hub, Node, Tick
 from teleassist.errors import PluginError
 from teleassist.runtime.config import DeploymentConfig, ServiceConfig
 from teleassist.schemas import Heartbeat, Stream
@@ -136,11 +136,14 @@ class ServiceRunner(Generic[C]):
     ``node`` while it runs.
     """
 
-    def __init__(self, cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger, freeze: bool = False) -> None:
+    def __init__(
+        self, cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger, freeze: bool = False, hub: Hub | None = None
+    ) -> None:
         self.cls, self.config, self.context, self.log = cls, config, context, log
         self.freeze = freeze
         """``gc.freeze()`` after setup: for a process of its own (a full collection of a service's start-up objects
-        took ~14 ms, a latency stall); never in a shared process such as a test's, whose garbage it would pin."""
+        took ~14 ms, a latency stall); never in a shared process such as a test's, whose garbage it would pin.
+        ``hub``: a node on the process's shared session (:mod:`teleassist.runtime.colocated`)."""
         self.registry = CollectorRegistry()
         self.node = Node(
             service=cls.kind,
@@ -149,10 +152,13 @@ class ServiceRunner(Generic[C]):
             bus=context.deployment.bus,
             registry=self.registry,
             log=log,
+            hub=hub,
         )
         self.service: Service[C] | None = None
         self.running = threading.Event()
         """Set once ``setup`` is done and the loop runs."""
+        self.torn_down = threading.Event()
+        """Set once the loop ended and ``teardown`` ran (the session is still open: the rest is closing)."""
 
     def request_stop(self) -> None:
         self.node.request_stop()
@@ -205,6 +211,7 @@ class ServiceRunner(Generic[C]):
                 beats.publish(
                     Heartbeat(service=cls.kind, instance=context.instance, state="stopping", pid=os.getpid(), interval_s=interval)
                 )
+                self.torn_down.set()
             finally:
                 if server is not None:
                     server.shutdown()

@@ -54,6 +54,13 @@ class ChildSpec:
     instance: str
     kind: str
     argv: Sequence[str]
+    stages: tuple[tuple[str, str], ...] = ()
+    """``(kind, instance)`` of each service the child runs, when it runs several (``teleassist colocate``); else empty."""
+
+    @property
+    def services(self) -> tuple[tuple[str, str], ...]:
+        """``(kind, instance)`` of every service the child runs: each announces its own liveliness token."""
+        return self.stages or ((self.kind, self.instance),)
 
 
 @dataclass
@@ -286,17 +293,26 @@ def last_line(path: Path, *, limit: int = 300) -> str:
 
 def child_argv(kind: str, instance: str, *, config: Path | None, session: str, lake: Path, extra: Sequence[str] = ()) -> list[str]:
     """The command line of one supervised service (the same one a compose container runs)."""
-    argv = [sys.executable, "-m", "teleassist", "run", kind, "--instance", instance, "--session", session, "--lake", str(lake)]
+    return _teleassist(["run", kind, "--instance", instance], config=config, session=session, lake=lake, extra=extra)
+
+
+def colocated_argv(instances: Sequence[str], *, config: Path | None, session: str, lake: Path, extra: Sequence[str] = ()) -> list[str]:
+    """The command line of one supervised process running several services (:mod:`teleassist.runtime.colocated`)."""
+    return _teleassist(["colocate", *instances], config=config, session=session, lake=lake, extra=extra)
+
+
+def _teleassist(verb: list[str], *, config: Path | None, session: str, lake: Path, extra: Sequence[str]) -> list[str]:
+    argv = [sys.executable, "-m", "teleassist", *verb, "--session", session, "--lake", str(lake)]
     if config is not None:
         argv += ["--config", str(config)]
     return argv + list(extra)
 
 
 def alive_checker(node_alive: Callable[[str], list[str]], session: str) -> Callable[[ChildSpec], bool]:
-    """An ``is_alive`` for :class:`Supervisor` from a bus node's liveliness query."""
+    """An ``is_alive`` for :class:`Supervisor` from a bus node's liveliness query: every service of the child announced itself."""
 
     def is_alive(spec: ChildSpec) -> bool:
-        return bool(node_alive(keys.alive_key(session, spec.kind, spec.instance)))
+        return all(node_alive(keys.alive_key(session, kind, instance)) for kind, instance in spec.services)
 
     return is_alive
 
