@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 
 from teleassist.cli import Command
@@ -39,8 +40,9 @@ def _run(args: argparse.Namespace) -> int:
         stages.append(Stage(cls, service_config(deployment, instance, cls.Config), context))
     check_configs(deployment, {s.context.instance: s.config for s in stages})
     levels = ("debug", "info", "warning", "error")
-    level = min((s.config.log_level for s in stages), key=levels.index)  # the most verbose stage's: nobody's lines are lost
-    log = logs.configure(PROCESS, level, stages=args.instances)
+    log = logs.configure(PROCESS, min((s.config.log_level for s in stages), key=levels.index), stages=args.instances)
+    for s in stages:  # each stage at its own level, under the process's most verbose one
+        logging.getLogger(f"teleassist.{s.context.instance}").setLevel(s.config.log_level.upper())
     return Colocated(stages, deployment.bus, log=log, freeze=True).run()
 
 
