@@ -57,11 +57,14 @@ class SequenceTracker:
     """Classifies each (key, source, boot_ns, seq) against what was seen before. Pure state, no I/O.
 
     Almost every message is the next one of the previous message's publisher,
-    so :meth:`observe` asks that publisher's track first and looks the
-    (key, source) up only for any other message (:meth:`_classify`).
+    so :meth:`observe` asks that publisher's track first (``last``, of
+    ``last_source`` on ``last_key``) and looks the (key, source) up only for
+    any other message (:meth:`_classify`). A subscription's reader makes that
+    first test itself, inline (a call costs each message ~600 instructions),
+    and calls :meth:`observe` only when it fails.
     """
 
-    __slots__ = ("_last", "_last_key", "_last_source", "_tracks")
+    __slots__ = ("_tracks", "last", "last_key", "last_source")
 
     def __init__(self) -> None:
         self._tracks: dict[tuple[str, str], Track] = {}
@@ -69,8 +72,8 @@ class SequenceTracker:
 
     def observe(self, key_expr: str, source: str, boot_ns: int, seq: int) -> Observation:
         """The verdict on one message, which is then remembered (a reader calls this once per message)."""
-        last = self._last
-        if seq == last.last_seq + 1 and boot_ns == last.boot_ns and source == self._last_source and key_expr == self._last_key:
+        last = self.last
+        if seq == last.last_seq + 1 and boot_ns == last.boot_ns and source == self.last_source and key_expr == self.last_key:
             last.last_seq = seq
             return IN_ORDER
         return self._classify(key_expr, source, boot_ns, seq)
@@ -92,12 +95,12 @@ class SequenceTracker:
             track.last_seq = seq
         else:
             verdict = _DUPLICATE if seq == track.last_seq else _OUT_OF_ORDER
-        self._last, self._last_key, self._last_source = track, key_expr, source
+        self.last, self.last_key, self.last_source = track, key_expr, source
         return verdict
 
     def _forget_last(self) -> None:
         """No last publisher: the next message is looked up (a key of None matches none)."""
-        self._last, self._last_key, self._last_source = Track(0, 0), None, None
+        self.last, self.last_key, self.last_source = Track(0, 0), None, None
 
     def snapshot(self) -> list[tuple[str, str, int, int]]:
         """``(key_expr, source, boot_ns, last_seq)`` per tracked publisher: what a restarted

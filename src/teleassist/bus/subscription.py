@@ -93,11 +93,12 @@ class Subscription:
         """Check each of ``samples`` (a Zenoh channel) and hand the message's event to ``handle`` in its ``turn``.
 
         Every Python step here costs most right after a wake (other processes
-        ran meanwhile), so an in-order message runs only these checks, and a
-        message's objects are freed before the wait for the next sample, not
-        after its wake.
+        ran meanwhile), so an in-order message runs only these checks (the
+        tracker's in-order test among them, inline), and a message's objects
+        are freed before the wait for the next sample, not after its wake.
         """
         decode, observe, now = self.decoder.decode, self.tracker.observe, time.time_ns
+        tracker = self.tracker
         session = self.session
         take, give = turn.take, turn.give
         reject = self._reject
@@ -123,9 +124,19 @@ class Subscription:
                 if msg.session != session:
                     reject(c, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
                     continue
-                obs = observe(key_expr, msg.source, msg.boot_ns, msg.seq)
-                if obs is not IN_ORDER and not self._sequence_ok(obs, c, key_expr, msg):
-                    continue
+                last, seq = tracker.last, msg.seq
+                if (
+                    seq == last.last_seq + 1
+                    and msg.boot_ns == last.boot_ns
+                    and msg.source == tracker.last_source
+                    and key_expr == tracker.last_key
+                ):
+                    last.last_seq = seq  # observe()'s in-order shortcut, inline
+                    obs = IN_ORDER
+                else:
+                    obs = observe(key_expr, msg.source, msg.boot_ns, seq)
+                    if obs is not IN_ORDER and not self._sequence_ok(obs, c, key_expr, msg):
+                        continue
                 received.value += 1
                 if latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
                     latency.observe((recv_ns - msg.origin_ns) * 1e-9)
