@@ -10,16 +10,19 @@ bare (zenoh put of the same bytes, FIFO channel receive):
   by hop (3 hops), and this process receives the last hop.
 
 Bare runs on Zenoh's own defaults (no timestamps), so the ratio counts all
-that the runtime adds, history included. Two diagnostic variants:
+that the runtime adds, history included. Three diagnostic variants:
 
 * **codec**, a floor: at every hop only what any typed Python relay must do
   (msgspec decode of the probe, a new probe, encode, put) without the
   runtime's checks, metrics and dispatch. Its ratio to bare shows how much
   of the overhead is the Python message work itself.
+* **timestamps**, bare on a session that stamps every sample with its
+  clock, as the runtime's sessions do (a history query asks for an age).
 * **history**, bare with the runtime's publisher: timestamps on and Zenoh's
   advanced publisher keeping the stream's history (cache, sample numbers,
-  heartbeats, liveliness; :mod:`teleassist.bus.history`). Its ratio to bare
-  is what the history costs.
+  liveliness; :mod:`teleassist.bus.history`). Its ratio to bare is what the
+  history costs, and its ratio to timestamps what the advanced publisher
+  itself costs against a plain one on the same session.
 
 Blocks of the variants alternate so that machine noise hits all alike,
 and their order turns each round, so that each variant comes first, second
@@ -75,6 +78,10 @@ def history_publisher(s: zenoh.Session, key: str) -> zenoh.ext.AdvancedPublisher
     return declare_publisher(s, key, Stream.PROBE, DEFAULT_HISTORY[Stream.PROBE])
 
 
+def timestamps_key(hop: int) -> str:
+    return f"benchtimestamps/hop{hop}"
+
+
 def codec_key(hop: int) -> str:
     return f"benchcodec/hop{hop}"
 
@@ -126,6 +133,16 @@ def relay_bare(bus: BusConfig, hop_in: int, hop_out: int) -> None:
         bare_key(hop_out), congestion_control=zenoh.CongestionControl.BLOCK, express=False
     )  # the QoS of the runtime's publishers
     sub = s.declare_subscriber(bare_key(hop_in), zenoh.handlers.FifoChannel(65536))
+    print("ready", flush=True)
+    while True:
+        pub.put(sub.recv().payload)
+
+
+def relay_timestamps(bus: BusConfig, hop_in: int, hop_out: int) -> None:
+    """The bare relay on a timestamping session (the runtime's), with a plain publisher."""
+    s = zenoh.open(bus.zenoh())
+    pub = s.declare_publisher(timestamps_key(hop_out), congestion_control=zenoh.CongestionControl.BLOCK, express=False)
+    sub = s.declare_subscriber(timestamps_key(hop_in), zenoh.handlers.FifoChannel(65536))
     print("ready", flush=True)
     while True:
         pub.put(sub.recv().payload)
@@ -209,6 +226,17 @@ class BareEnd:
         self.s.close()
 
 
+class TimestampsEnd(BareEnd):
+    """The timestamps variant's driver: the bare loop on a timestamping session."""
+
+    key = staticmethod(timestamps_key)
+
+    def __init__(self, bus: BusConfig, first_hop: int, last_hop: int) -> None:
+        self.s = zenoh.open(bus.zenoh())
+        self.sub = self.s.declare_subscriber(self.key(last_hop), zenoh.handlers.FifoChannel(65536))
+        self.pub = self.s.declare_publisher(self.key(first_hop), congestion_control=zenoh.CongestionControl.BLOCK, express=False)
+
+
 class HistoryEnd(BareEnd):
     """The history variant's driver: the bare loop through the runtime's publisher, timestamps on."""
 
@@ -249,7 +277,7 @@ def spawn_relay(kind: str, bus: BusConfig, hop_in: int, hop_out: int) -> subproc
     return proc
 
 
-RELAYS = {"runtime": relay_runtime, "bare": relay_bare, "codec": relay_codec, "history": relay_history}
+RELAYS = {"runtime": relay_runtime, "bare": relay_bare, "codec": relay_codec, "timestamps": relay_timestamps, "history": relay_history}
 VARIANTS = tuple(RELAYS)
 
 
@@ -263,6 +291,7 @@ def measure(bus: BusConfig, hops: int, rounds: int, payload_size: int, block: in
         "runtime": RuntimeEnd(bus, 0, hops),
         "bare": BareEnd(bus, 0, hops),
         "codec": CodecEnd(bus, 0, hops),
+        "timestamps": TimestampsEnd(bus, 0, hops),
         "history": HistoryEnd(bus, 0, hops),
     }
     time.sleep(0.5)
@@ -270,7 +299,7 @@ def measure(bus: BusConfig, hops: int, rounds: int, payload_size: int, block: in
     payload = b"x" * payload_size
     bare_payload = b"x" * probe_bytes  # bare zenoh carries as many bytes as the runtime's encoded probe
     try:
-        sent = {"runtime": payload, "bare": bare_payload, "codec": payload, "history": bare_payload}
+        sent = {"runtime": payload, "bare": bare_payload, "codec": payload, "timestamps": bare_payload, "history": bare_payload}
         for kind in VARIANTS:
             ends[kind].block(sent[kind], 200)  # warm-up
         out: dict[str, list[int]] = {kind: [] for kind in VARIANTS}
@@ -319,27 +348,31 @@ def main() -> int:
         for run in range(1, args.repeat + 1):
             for name, hops in (("pingpong", 1), ("relay3", 3)):
                 r = measure(bus, hops, args.rounds, args.payload)
-                rt, bare, codec, hist = (percentiles_us(r[kind]) for kind in VARIANTS)
+                rt, bare, codec, stamped, hist = (percentiles_us(r[kind]) for kind in VARIANTS)
                 ratio = rt["p50"] / bare["p50"]
                 results[name].append(
                     {
                         "runtime_us": rt,
                         "bare_us": bare,
                         "codec_us": codec,
+                        "timestamps_us": stamped,
                         "history_us": hist,
                         "ratio_p50": ratio,
                         "codec_ratio_p50": codec["p50"] / bare["p50"],
                         "history_ratio_p50": hist["p50"] / bare["p50"],
                         "history_ratio_p99": hist["p99"] / bare["p99"],
+                        "advanced_ratio_p50": hist["p50"] / stamped["p50"],
+                        "advanced_ratio_p99": hist["p99"] / stamped["p99"],
                     }
                 )
                 print(f"run {run} {name:9} {'':8} {'p50':>9} {'p99':>9} {'p99.9':>9}   (µs, {int(rt['n'])} messages each)")
-                for kind, p in (("runtime", rt), ("bare", bare), ("codec", codec), ("history", hist)):
-                    print(f"{'':15} {kind:8} {p['p50']:9.1f} {p['p99']:9.1f} {p['p99.9']:9.1f}")
+                for kind, p in (("runtime", rt), ("bare", bare), ("codec", codec), ("timestamps", stamped), ("history", hist)):
+                    print(f"{'':15} {kind:10} {p['p50']:9.1f} {p['p99']:9.1f} {p['p99.9']:9.1f}")
                 print(
                     f"{'':15} overhead ratio at p50: {ratio:.3f} (target <= 1.2); codec floor (decode + encode only): "
                     f"{codec['p50'] / bare['p50']:.3f}; history's cost (bare with the runtime's publisher) "
-                    f"p50 {hist['p50'] / bare['p50']:.3f}, p99 {hist['p99'] / bare['p99']:.3f}",
+                    f"p50 {hist['p50'] / bare['p50']:.3f}, p99 {hist['p99'] / bare['p99']:.3f}; the advanced publisher against a plain "
+                    f"one, both timestamped: p50 {hist['p50'] / stamped['p50']:.3f}, p99 {hist['p99'] / stamped['p99']:.3f}",
                     flush=True,
                 )
     finally:
@@ -347,17 +380,21 @@ def main() -> int:
     medians = {}
     for name, runs in results.items():
         ratios = [r["ratio_p50"] for r in runs]
-        m = {k: float(np.median([r[k] for r in runs])) for k in ("ratio_p50", "codec_ratio_p50", "history_ratio_p50", "history_ratio_p99")}
+        m = {
+            k: float(np.median([r[k] for r in runs]))
+            for k in ("ratio_p50", "codec_ratio_p50", "history_ratio_p50", "history_ratio_p99", "advanced_ratio_p50", "advanced_ratio_p99")
+        }
         m["p99_us"] = float(np.median([r["runtime_us"]["p99"] for r in runs]))
         medians[name] = m
         print(
-            f"{name}: p50 ratio per run {', '.join(f'{x:.3f}' for x in ratios)}; median {m['ratio_p50']:.3f} (target <= 1.2; met in {sum(x <= 1.2 for x in ratios)} of {len(ratios)}); codec floor median {m['codec_ratio_p50']:.3f}; history p50 {m['history_ratio_p50']:.3f}, p99 {m['history_ratio_p99']:.3f}"
+            f"{name}: p50 ratio per run {', '.join(f'{x:.3f}' for x in ratios)}; median {m['ratio_p50']:.3f} (target <= 1.2; met in {sum(x <= 1.2 for x in ratios)} of {len(ratios)}); codec floor median {m['codec_ratio_p50']:.3f}; history p50 {m['history_ratio_p50']:.3f}, p99 {m['history_ratio_p99']:.3f}; advanced over plain p50 {m['advanced_ratio_p50']:.3f}, p99 {m['advanced_ratio_p99']:.3f}"
         )
     for name, m in medians.items():
         print(bench_line(f"bus_{name}_p50_ratio", "<=1.2", m["ratio_p50"], "ratio", m["ratio_p50"]))
         print(bench_line(f"bus_{name}_p99_us", "-", m["p99_us"], "us"))
         print(bench_line(f"bus_{name}_codec_floor_p50_ratio", "-", m["codec_ratio_p50"], "ratio", m["codec_ratio_p50"]))
         print(bench_line(f"bus_{name}_history_p50_ratio", "-", m["history_ratio_p50"], "ratio", m["history_ratio_p50"]))
+        print(bench_line(f"bus_{name}_advanced_over_plain_p50_ratio", "-", m["advanced_ratio_p50"], "ratio", m["advanced_ratio_p50"]))
     print(json.dumps({"runs": results, "medians": medians}))
     return 0
 

@@ -231,8 +231,21 @@ def measure(args: argparse.Namespace, profile: str, condition: str) -> Measured:
     config = work / "bench.toml"
     config.write_text(CONFIG.format(lake=work / "lake", rendezvous=bus.rendezvous, log=log, policy=args.policy, dev=dev, form=args.form))
     log_dir = work / "logs"
+    nice = [] if not args.nice else ["nice", "-n", str(args.nice)]  # every service inherits it; the bare chain runs at 0
     up = subprocess.Popen(
-        [sys.executable, "-m", "teleassist", "up", "--config", str(config), "--profile", PROFILES[profile], "--log-dir", str(log_dir)],
+        [
+            *nice,
+            sys.executable,
+            "-m",
+            "teleassist",
+            "up",
+            "--config",
+            str(config),
+            "--profile",
+            PROFILES[profile],
+            "--log-dir",
+            str(log_dir),
+        ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -349,6 +362,12 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3, help="whole runs of every profile and condition (default 3)")
     ap.add_argument("--profile", action="append", choices=list(PROFILES), help="profiles to measure (repeatable; default both)")
     ap.add_argument("--condition", action="append", choices=CONDITIONS, help="conditions to measure (repeatable; default all three)")
+    ap.add_argument(
+        "--nice",
+        type=int,
+        default=0,
+        help="run the session (`up`, hence every service) at this niceness, e.g. -10 (below 0 needs root); the bare chain stays at 0",
+    )
     args = ap.parse_args()
     profiles = args.profile or list(PROFILES)
     conditions = args.condition or list(CONDITIONS)
@@ -359,6 +378,7 @@ def main() -> int:
 
     print(
         f"raw sample -> applied command, {args.rate:g} Hz, policy {args.policy}, form {args.form}, 3 hops, {args.events} events per session"
+        + (f", the session at niceness {args.nice}" if args.nice else "")
     )
     print(f"{'':34} {'p50':>8} {'p99':>8} {'p99.9':>8}  (µs)   ratio to its bare chain at p50, p99")
     runs: list[dict[str, dict[str, dict]]] = []
