@@ -12,7 +12,9 @@ per message.
 Stages: the runtime's receive of one message (decode, session, age,
 sequence, counters, the event handed to the handler in the node's turn)
 and the decode alone; a publish (header stamp,
-encode; the put is a no-op) and the codec floor's build-and-encode; and the
+encode; the put is a no-op) and the codec floor's build-and-encode; a
+co-located hop (the publish and the in-process hand-off to the next node's
+handler, :mod:`teleassist.bus.local`); and the
 pipeline's cores per event: the adapter (js bytes -> raw sample -> measured
 action), the inference (known goal), the policy (the inference that decides a
 measured command, after the measured action arrived) and the simulator (apply).
@@ -100,7 +102,35 @@ def _bus_inputs(n: int) -> tuple[Callable[[bool], None], ...]:
         for i in range(n):
             no_put.put(codec_probe(payload, i, 5, 1))
 
-    return _when_run(run_receive), _when_run(run_decode), _when_run(run_publish), _when_run(run_codec)
+    return _when_run(run_receive), _when_run(run_decode), _when_run(run_publish), _when_run(run_codec), _local_handoff(n)
+
+
+def _local_handoff(n: int) -> Callable[[bool], None]:
+    """A co-located hop: a publisher on a hub hands each message to another node's subscription and handler (a no-op put)."""
+    from teleassist.bus import Hub, Node, Publisher
+    from teleassist.bus.local import Inlet
+    from teleassist.bus.subscription import Subscription
+    from teleassist.schemas import LatencyProbe, Stream, decoder, keys
+
+    hub = Hub()  # never opened: the routes need no session
+    sender, receiver = Node(service="relay", session="bench", hub=hub), Node(service="sink", session="bench", hub=hub)
+    key = keys.key("bench", Stream.PROBE, "hop1")
+    sub = Subscription(key, Stream.PROBE, decoder(Stream.PROBE), session="bench", metrics=receiver.metrics, log=receiver.log)
+    hub.join(Inlet(key, sub, receiver._mailbox))  # type: ignore[arg-type]
+
+    class NoPut:
+        def put(self, payload: bytes) -> None:
+            pass
+
+    pub = Publisher(sender, Stream.PROBE, key, NoPut(), hub.route(key))  # type: ignore[arg-type]
+    receiver._mailbox.start(lambda event: None, "sink")  # type: ignore[union-attr]
+    payload = b"x" * 128
+
+    def run_handoff() -> None:
+        for _ in range(n):
+            pub.publish(LatencyProbe(hop=1, payload=payload), origin_ns=5)
+
+    return _when_run(run_handoff)
 
 
 def _pipeline_inputs(stage: str, n: int) -> Callable[[bool], None]:
@@ -226,6 +256,7 @@ STAGES = {
     "bus_decode": "msgspec decode alone (of the sample's bytes, as the codec floor)",
     "bus_publish": "runtime publish (stamp + encode; no-op put)",
     "codec_build_encode": "codec floor: build + encode (no-op put)",
+    "local_handoff": "co-located hop: runtime publish (no-op put) and the in-process hand-off to the next node's handler",
     "adapter": "adapter core: js bytes -> measured action",
     "inference": "inference core: known-goal result",
     "policy": "policy core: the inference that decides a command",
@@ -235,9 +266,15 @@ STAGES = {
 
 def child(stage: str, n: int, run: bool) -> None:
     """Build the inputs of ``n`` messages, then (``run``) run the stage over them: the parent counts the difference."""
-    if stage.startswith(("bus_", "codec_")):
-        receive, decode, publish, codec = _bus_inputs(n)
-        work = {"bus_receive": receive, "bus_decode": decode, "bus_publish": publish, "codec_build_encode": codec}[stage]
+    if stage.startswith(("bus_", "codec_", "local_")):
+        receive, decode, publish, codec, handoff = _bus_inputs(n)
+        work = {
+            "bus_receive": receive,
+            "bus_decode": decode,
+            "bus_publish": publish,
+            "codec_build_encode": codec,
+            "local_handoff": handoff,
+        }[stage]
     else:
         work = _pipeline_inputs(stage, n)
     work(run)
@@ -297,6 +334,11 @@ def main() -> int:
             f"a runtime hop costs {extra:,.0f} instructions more than the codec floor's (receive beyond decode, publish beyond build + encode)"
         )
         print(bench_line("hop_instructions_runtime_over_codec", "-", extra, "instructions"))
+    if {"bus_receive", "bus_publish", "local_handoff"} <= set(counts):
+        over_bus = counts["bus_publish"] + counts["bus_receive"] - counts["local_handoff"]
+        print(
+            f"a co-located hop costs {over_bus:,.0f} instructions less than a publish and a receive over the bus (network and wake not counted)"
+        )
     return 0
 
 

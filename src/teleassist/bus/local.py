@@ -12,18 +12,22 @@ message passes its subscription's checks (:meth:`Subscription.accept
 <teleassist.bus.subscription.Subscription.accept>`: session, sequence,
 counters, latency); a handler's failure is logged, never raised into the
 publisher. A published message is queued for every local subscriber at once,
-in the subscriber's :class:`Mailbox`, and then delivered breadth first on
-the publishing thread: so each publisher's messages reach a node in the
-order it published them, and every subscriber has a message before anything
-another one publishes on it (the policy its measured action before the
-command or inference result that the inference derives from it), as
-separate processes see them.
+in the subscriber's :class:`Mailbox`, and only then delivered, on the
+publishing thread, to each subscriber in turn (what a handler publishes is
+delivered within its own call, so the chain adapter -> inference -> policy
+-> simulator runs on the thread that read the raw sample). So each
+publisher's messages reach a node in the order it published them, and every
+subscriber has a message queued before anything another one publishes on it
+(the policy its measured action before the inference result derived from
+it), as separate processes see them.
 
 Nobody waits for a turn while holding another: a node whose turn is taken
 (it is busy, or it is the publisher itself, e.g. the simulator receiving its
 own heartbeats) keeps the message queued for its own dispatcher thread,
 which delivers once the turn is free. So nodes that publish to each other
-cannot deadlock. A node with :data:`~teleassist.bus.node.CHANNEL_CAPACITY`
+cannot deadlock, as long as no handler waits for another node of the
+process (a query to its queryable would wait for a turn the asking thread
+may hold: the control stages ask none). A node with :data:`~teleassist.bus.node.CHANNEL_CAPACITY`
 messages queued has fallen far behind (seconds of input at the control
 rates): further messages to it are dropped and counted
 (``teleassist_bus_local_dropped_total``) instead of holding up the publisher;
@@ -43,6 +47,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import zenoh
@@ -71,7 +76,8 @@ Item = tuple[Inlet, str, Any]
 class Mailbox:
     """The messages handed to one node in-process that it has not seen yet, in the order they were published to it.
 
-    A publisher appends (:meth:`put`); whoever then holds the node's turn
+    A publisher appends (:meth:`Route.hand_off`: or drops and counts, when
+    ``capacity`` messages wait already); whoever then holds the node's turn
     delivers what waits, oldest first (:meth:`pump`): the publishing thread
     when the turn is free, else the node's dispatcher thread once it is. So a
     publisher's messages reach the node in the order it published them,
@@ -81,6 +87,8 @@ class Mailbox:
 
     def __init__(self, turn: Turn, capacity: int, log: logging.Logger, dropped: Callable[[str], None]) -> None:
         self._turn = turn
+        self._try_take = partial(turn.get, False)
+        """Take the node's turn if it is free, else raise ``queue.Empty`` (a C call: this runs on every message)."""
         self._capacity = capacity
         self._log = log
         self._dropped = dropped
@@ -91,19 +99,14 @@ class Mailbox:
         self._stopping = False
         self._thread: threading.Thread | None = None
 
-    def put(self, inlet: Inlet, key_expr: str, msg: Any) -> None:
-        """Queue one message (or drop and count it when the node is :data:`capacity` behind); never waits."""
-        if len(self._pending) >= self._capacity:
-            self._dropped(key_expr)
-            return
-        self._pending.append((inlet, key_expr, msg))
-
     def pump(self) -> None:
         """Deliver what waits now if the node's turn is free, else wake the dispatcher to; never waits."""
         handle = self._handle
         if handle is None:
             return  # not started (its start delivers what waits) or stopped
-        if not self._turn.try_take():
+        try:
+            self._try_take()
+        except queue.Empty:  # busy, or this thread holds it (the node published this itself)
             self._wake.put(None)
             return
         try:
@@ -166,7 +169,16 @@ class Route:
         self._hub, self.key_expr, self.inlets = hub, key_expr, inlets
 
     def hand_off(self, msg: Any) -> None:
-        self._hub.hand_off(self.inlets, self.key_expr, msg)
+        """Queue ``msg`` for every subscriber, then deliver to each whose turn is free (see the module)."""
+        inlets, key_expr = self.inlets, self.key_expr
+        for inlet in inlets:  # Mailbox.put, inline (a call per message and subscriber costs more than the append)
+            mailbox = inlet.mailbox
+            if len(mailbox._pending) < mailbox._capacity:
+                mailbox._pending.append((inlet, key_expr, msg))
+            else:
+                mailbox._dropped(key_expr)
+        for inlet in inlets:
+            inlet.mailbox.pump()
 
     def forget(self) -> None:
         """Its publisher is undeclared: nothing more is routed here."""
@@ -185,7 +197,6 @@ class Hub:
         self._lock = threading.Lock()
         self._inlets: list[Inlet] = []
         self._routes: list[Route] = []
-        self._thread = threading.local()
 
     def open(self) -> Hub:
         self._zs = zenoh.open(self.bus.zenoh())
@@ -238,20 +249,3 @@ class Hub:
         """Drop a publisher's route (it is undeclared)."""
         with self._lock:
             self._routes = [r for r in self._routes if r is not route]
-
-    # --- delivery ----------------------------------------------------------
-    def hand_off(self, inlets: tuple[Inlet, ...], key_expr: str, msg: Any) -> None:
-        """Queue ``msg`` for each of ``inlets``, then deliver: breadth first, what their handlers publish meanwhile after (see the module)."""
-        for inlet in inlets:
-            inlet.mailbox.put(inlet, key_expr, msg)
-        local = self._thread
-        due: deque[Mailbox] | None = getattr(local, "due", None)
-        if due is not None:  # a handler this thread runs published it: delivered after what is on its way already
-            due.extend(inlet.mailbox for inlet in inlets)
-            return
-        due = local.due = deque(inlet.mailbox for inlet in inlets)
-        try:
-            while due:
-                due.popleft().pump()
-        finally:
-            local.due = None

@@ -84,7 +84,7 @@ class Subscription:
         """The Zenoh subscriber, once declared (None again once undeclared)."""
         self.tracker = SequenceTracker()
         """Only the reader thread touches it."""
-        self._local_observe = SequenceTracker().observe
+        self._local = SequenceTracker()
         """The tracker of messages handed over in-process (:meth:`accept`), touched only in the node's turn."""
         self._metrics, self._log, self._warn = metrics, log, _RateLimitedLog(log)
         self._counters: dict[str, _KeyCounters] = {}
@@ -164,9 +164,15 @@ class Subscription:
         if msg.session != self.session:
             self._reject(c, "session_mismatch", f"rejected message on {key_expr}: header session {msg.session!r} does not match the key")
             return None
-        obs = self._local_observe(key_expr, msg.source, msg.boot_ns, msg.seq)
-        if obs is not IN_ORDER and not self._sequence_ok(obs, c, key_expr, msg):
-            return None
+        tracker = self._local
+        last, seq = tracker.last, msg.seq
+        if seq == last.last_seq + 1 and msg.boot_ns == last.boot_ns and msg.source == tracker.last_source and key_expr == tracker.last_key:
+            last.last_seq = seq  # observe()'s in-order shortcut, inline, as in read()
+            obs = IN_ORDER
+        else:
+            obs = tracker.observe(key_expr, msg.source, msg.boot_ns, seq)
+            if obs is not IN_ORDER and not self._sequence_ok(obs, c, key_expr, msg):
+                return None
         c.received.value += 1
         if c.latency is not None and msg.origin_ns and recv_ns > msg.origin_ns:
             c.latency.observe((recv_ns - msg.origin_ns) * 1e-9)

@@ -21,11 +21,3 @@ class Turn(queue.SimpleQueue):  # type: ignore[type-arg]
     def __init__(self) -> None:
         super().__init__()
         self.put(None)
-
-    def try_take(self) -> bool:
-        """Take the token if nobody holds it (this thread included); never waits."""
-        try:
-            self.get(False)
-        except queue.Empty:
-            return False
-        return True
