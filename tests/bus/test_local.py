@@ -78,8 +78,8 @@ def test_a_node_of_the_hub_gets_the_message_object_in_process_and_another_proces
 
 
 def test_every_local_subscriber_gets_a_message_before_what_it_sets_off(hub: Hub, session_id: str) -> None:
-    """Breadth first: the policy sees each measured action before the command the inference publishes on it (however the
-    turns fall: the measured action is queued for the policy before the inference is handed it)."""
+    """The policy sees each measured action before the command the inference publishes on it, however the turns fall:
+    the measured action is queued for the policy before the inference is handed it."""
     with (
         Node(service="adapter", session=session_id, hub=hub) as adapter,
         Node(service="inference", session=session_id, hub=hub) as inference,
