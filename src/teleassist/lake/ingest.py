@@ -79,7 +79,7 @@ class _Parsed(msgspec.Struct):
     error: str = ""
     """Why the key names no stream (a ``bad_key``); empty for a stream's key and an overflow note."""
     decoder: msgspec.msgpack.Decoder[Header] | None = None
-    """The stream's decoder, or once a key's type is known on a multi-type stream, that type's own (about 2x faster)."""
+    """The stream's decoder, or once a key's type is known on a multi-type stream, that type's own (faster than the union's)."""
 
 
 class SegmentLander:

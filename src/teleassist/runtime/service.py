@@ -33,7 +33,7 @@ from typing import ClassVar, Generic, TypeVar
 
 from prometheus_client import CollectorRegistry, Counter, start_http_server
 
-from teleassist.bus import Event, Node, Tick
+from teleassist.bus import Event, Hub, Node, Tick
 from teleassist.errors import PluginError
 from teleassist.runtime.config import DeploymentConfig, ServiceConfig
 from teleassist.schemas import Heartbeat, Stream
@@ -137,7 +137,15 @@ class ServiceRunner(Generic[C]):
     """
 
     def __init__(
-        self, cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger, freeze: bool = False, link_wait_s: float = 0.0
+        self,
+        cls: type[Service[C]],
+        config: C,
+        context: Context,
+        *,
+        log: logging.Logger,
+        freeze: bool = False,
+        hub: Hub | None = None,
+        link_wait_s: float = 0.0,
     ) -> None:
         self.cls, self.config, self.context, self.log = cls, config, context, log
         self.link_wait_s = link_wait_s
@@ -146,7 +154,8 @@ class ServiceRunner(Generic[C]):
         history query comes for it (a restarted service's first heartbeat once went missing from the lake so)."""
         self.freeze = freeze
         """``gc.freeze()`` after setup: for a process of its own (a full collection of a service's start-up objects
-        took ~14 ms, a latency stall); never in a shared process such as a test's, whose garbage it would pin."""
+        is a latency stall); never in a shared process such as a test's, whose garbage it would pin.
+        ``hub``: a node on the process's shared session (:mod:`teleassist.runtime.colocated`)."""
         self.registry = CollectorRegistry()
         self.node = Node(
             service=cls.kind,
@@ -155,10 +164,13 @@ class ServiceRunner(Generic[C]):
             bus=context.deployment.bus,
             registry=self.registry,
             log=log,
+            hub=hub,
         )
         self.service: Service[C] | None = None
         self.running = threading.Event()
         """Set once ``setup`` is done and the loop runs."""
+        self.torn_down = threading.Event()
+        """Set once the loop ended and ``teardown`` ran (the session is still open: the rest is closing)."""
 
     def request_stop(self) -> None:
         self.node.request_stop()
@@ -213,6 +225,7 @@ class ServiceRunner(Generic[C]):
                 beats.publish(
                     Heartbeat(service=cls.kind, instance=context.instance, state="stopping", pid=os.getpid(), interval_s=interval)
                 )
+                self.torn_down.set()
             finally:
                 if server is not None:
                     server.shutdown()
