@@ -107,6 +107,7 @@ def check(bus: BusConfig, session: str, instances: Sequence[str], *, timeout_s: 
                 *_, kind, instance = str(reply.ok.key_expr).split("/")
                 kinds[instance] = kind
         waiting = {i for i in instances if kinds.get(i) not in (None, ROUTER_KIND)}
+        wanted = frozenset(waiting)
         beats: dict[str, Heartbeat] = {}
         if waiting:
             dec = decoder(Stream.HEARTBEAT)
@@ -121,13 +122,13 @@ def check(bus: BusConfig, session: str, instances: Sequence[str], *, timeout_s: 
                         beat = dec.decode(sample.payload.to_bytes())
                     except msgspec.DecodeError:
                         continue
-                    if beat.instance in waiting:
+                    if beat.instance in wanted:  # the latest beat of each: one heard early is not stale when the last arrives
                         beats[beat.instance] = beat
                         waiting.discard(beat.instance)
+        now = time.time_ns()  # before the close, which a stalled peer can hold up
     finally:
         with contextlib.suppress(zenoh.ZError):  # a stalled (SIGSTOPped) peer cannot acknowledge the close: the answer stands
             zs.close()
-    now = time.time_ns()
     out = []
     for instance in instances:
         beat = beats.get(instance)
