@@ -51,4 +51,4 @@ def test_the_colocated_process_runs_each_stage_as_a_service_and_is_restarted_who
     assert not s.said("ignored SIGTERM"), s.output()  # SIGTERM closed every stage and the session in time
     log = (s.log_dir / "control.log").read_text()
     assert all(re.search(rf"service={stage} msg=stopping", log) for stage in STAGES)
-    check_lake(s, rec, [])
+    check_lake(s, rec, [], [(stage, t_kill) for stage in STAGES])  # the four died at once, each may miss its last puts

@@ -43,7 +43,7 @@ def _run(args: argparse.Namespace) -> int:
     log = logs.configure(PROCESS, min((s.config.log_level for s in stages), key=levels.index), stages=args.instances)
     for s in stages:  # each stage at its own level, under the process's most verbose one
         logging.getLogger(f"teleassist.{s.context.instance}").setLevel(s.config.log_level.upper())
-    return Colocated(stages, deployment.bus, log=log, freeze=True).run()
+    return Colocated(stages, deployment.bus, log=log, freeze=True, link_wait_s=1.0).run()
 
 
 COMMAND = Command(

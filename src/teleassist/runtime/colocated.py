@@ -45,16 +45,27 @@ class Stage:
 class Colocated:
     """The services of one process. ``run`` blocks until a stop (``request_stop``, SIGINT/SIGTERM) or a stage's failure.
 
-    ``freeze``: ``gc.freeze()`` once every stage is set up (a process of its own, as ``run_service`` does).
+    ``freeze``: ``gc.freeze()`` once every stage is set up, and ``link_wait_s``: the first stage waits that long at most
+    for the links to the services already on the bus (the others share its session), both as ``run_service`` does for
+    a process of its own.
     """
 
-    def __init__(self, stages: Sequence[Stage], bus: BusConfig, *, log: logging.Logger, freeze: bool = False) -> None:
+    def __init__(
+        self, stages: Sequence[Stage], bus: BusConfig, *, log: logging.Logger, freeze: bool = False, link_wait_s: float = 0.0
+    ) -> None:
         self.hub = Hub(bus)
         self.log = log
         self.freeze = freeze
         self.runners: list[ServiceRunner[Any]] = [
-            ServiceRunner(s.cls, s.config, s.context, log=logging.getLogger(f"teleassist.{s.context.instance}"), hub=self.hub)
-            for s in stages
+            ServiceRunner(
+                s.cls,
+                s.config,
+                s.context,
+                log=logging.getLogger(f"teleassist.{s.context.instance}"),
+                hub=self.hub,
+                link_wait_s=link_wait_s if i == 0 else 0.0,
+            )
+            for i, s in enumerate(stages)
         ]
         self.running = threading.Event()
         """Set once every stage's loop runs."""
