@@ -274,7 +274,7 @@ def check_router(conf: Any, *, where: str = "router") -> list[Finding]:
                 "warning",
                 f"{where} access_control",
                 "no access control: every authenticated client may publish commands",
-                "access_control.enabled = true (see deploy/zenoh/lab-router.json5)",
+                "access_control.enabled = true (see deploy/zenoh/onboard-router.json5)",
             )
         )
     if tls.get("listen_private_key"):

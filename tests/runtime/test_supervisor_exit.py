@@ -61,12 +61,12 @@ def test_up_exits_1_with_its_table_when_a_service_keeps_exiting(tmp_path: Path, 
     assert "instance  service  restarts  last exit  state     pids" in out and "not every service ran through:\nadapter exited " in out
 
 
-def test_a_session_whose_stages_stayed_silent_ends_with_a_warning(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+def test_a_session_whose_stages_stayed_silent_warns_and_fails(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "lab.toml"
     path.write_text(
         f'lake = "{tmp_path / "lake"}"\n[services.adapter]\nsource = "bus"\n[services.simulator]\nclock = "wall"\nschedule = {{ trials = "study" }}\n'
     )
-    assert main(["up", "--config", str(path), "--duration", "6"]) == 0
+    assert main(["up", "--config", str(path), "--duration", "6"]) == 1  # a session that did nothing is a failure
     out = capfd.readouterr().out
     assert "[up] warning: the adapter (adapter) published no measured action in this session: no input reached the pipeline" in out
     assert "[up] warning: the simulator (simulator) applied no command in this session: the robot never moved or switched mode" in out

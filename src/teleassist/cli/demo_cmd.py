@@ -136,7 +136,8 @@ def _run(args: argparse.Namespace) -> int:
     print(f"\nevery message of session {deployment.session} is in {lake}/ (Parquet); next:")
     print(f"  teleassist lake info --lake {lake}")
     print(f"  teleassist analyze --lake {lake} --out {lake}-report")
-    return code
+    finished = any(e.kind == "end" for e in events)
+    return 1 if code == 0 and (watch.warnings() or not finished) else code  # a demo that ran no trial did not work
 
 
 COMMAND = Command(

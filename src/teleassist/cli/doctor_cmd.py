@@ -23,7 +23,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
         default=[],
         type=Path,
         metavar="FILE",
-        help="also check a router configuration (zenohd JSON5), e.g. deploy/zenoh/lab-router.json5 (repeatable)",
+        help="also check a router configuration (zenohd JSON5), e.g. deploy/zenoh/onboard-router.json5 (repeatable)",
     )
     parser.add_argument(
         "--lake", type=Path, metavar="DIR", help="also check that the participant ids in this lake are pseudonyms (default: no lake check)"

@@ -13,7 +13,7 @@ def _add(parser: argparse.ArgumentParser) -> None:
         "--config",
         type=Path,
         metavar="FILE",
-        help="router configuration in zenohd's JSON5 format, e.g. deploy/zenoh/lab-router.json5 (default: loopback tcp/127.0.0.1:7447, no scouting)",
+        help="router configuration in zenohd's JSON5 format, e.g. deploy/zenoh/onboard-router.json5 (default: loopback tcp/127.0.0.1:7447, no scouting)",
     )
     parser.add_argument(
         "--listen",

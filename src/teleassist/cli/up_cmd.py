@@ -190,7 +190,7 @@ def _run(args: argparse.Namespace) -> int:
         on_stop_signals(sup.request_stop)
         code = supervise(sup, node, watch, args.duration)
         report(sup, watch)
-    return code
+    return 1 if code == 0 and watch.warnings() else code  # a session in which a stage stayed silent did not work
 
 
 COMMAND = Command(help="start the configured services as supervised processes; Ctrl-C stops them", add_arguments=_add, run=_run)

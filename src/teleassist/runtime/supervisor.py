@@ -190,11 +190,11 @@ class Supervisor:
 
     # --- the whole run ---------------------------------------------------
     def run(self, duration_s: float | None = None) -> int:
-        """Start everything, supervise until stop or ``duration_s``, stop everything.
+        """Start everything, supervise until stop or ``duration_s`` after everything started, stop everything.
 
         Returns 0 when every child ran through, 1 when one was given up, exited more than once, or was down at the end.
         """
-        end = None if duration_s is None else time.monotonic() + duration_s
+        end = None
         try:
             for child in self.children:
                 if self._stop.is_set():
@@ -203,6 +203,8 @@ class Supervisor:
                 self._wait_ready(child)
                 if child.proc is not None and child.proc.poll() is not None:
                     self._reap(child, time.monotonic())  # it died while starting: reported now, restarted by the loop
+            if duration_s is not None:  # the session's time, not its start-up's (tens of seconds on a busy host)
+                end = time.monotonic() + duration_s
             while not self._stop.is_set() and (end is None or time.monotonic() < end):
                 now = time.monotonic()
                 for child in self.children:
