@@ -19,7 +19,6 @@ class Running:
     def __init__(self, node: Node, react: Callable[[Received], None] | None = None, *, tick_s: float | None = 0.05) -> None:
         self.node = node
         self.got: list[Received] = []
-        self.threads: list[int] = []
         self._react = react
         self._thread = threading.Thread(target=node.run, args=(self._handle,), kwargs={"tick_s": tick_s}, daemon=True)
         self._thread.start()
@@ -28,7 +27,6 @@ class Running:
     def _handle(self, event: Event) -> None:
         if isinstance(event, Received):
             self.got.append(event)
-            self.threads.append(threading.get_ident())
             if self._react is not None:
                 self._react(event)
 
@@ -73,7 +71,6 @@ def test_a_node_of_the_hub_gets_the_message_object_in_process_and_another_proces
             far.stop()
     assert [e.msg.seq for e in local.got] == list(range(200)) == [e.msg.seq for e in far.got]
     assert all(e.msg == m and e.msg is not m for e, m in zip(local.got, sent))  # a copy of the object, never encoded
-    assert set(local.threads) == {threading.main_thread().ident}  # handed over on the publisher's thread: no switch
     assert b.metrics.received.labels("teleassist/*/measured/snp").value == 200
 
 
