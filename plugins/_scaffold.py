@@ -264,12 +264,21 @@ teleassist's `plugins/README.md`.
 
 def scaffold(name: str, directory: Path, *, force: bool = False) -> list[Path]:
     """Write the package ``teleassist-<name>`` into ``directory``; returns the files written."""
+    return write_package("interface", name, directory, (PYPROJECT, MODULE, TEST, README), force=force)
+
+
+def write_package(kind: str, name: str, directory: Path, templates: tuple[Template, ...], *, force: bool = False) -> list[Path]:
+    """Write a plugin package of ``kind`` from its (pyproject, module, test, README) templates; returns the files written.
+
+    The name is checked once for every kind of scaffold: a valid module name, and no installed plugin of that kind
+    already has it (two plugins cannot share a name).
+    """
     if not _NAME.match(name) or keyword.iskeyword(name):
-        raise UsageError(f"invalid interface name {name!r}: use 1-40 characters a-z, 0-9 and _, starting with a letter")
-    taken = [p for p in installed("interface") if p.name == name]
+        raise UsageError(f"invalid {kind} name {name!r}: use 1-40 characters a-z, 0-9 and _, starting with a letter")
+    taken = [p for p in installed(kind) if p.name == name]
     if taken:
         raise UsageError(
-            f"an interface plugin {name!r} is already installed ({taken[0].package} {taken[0].version}, {taken[0].value}); "
+            f"{'an' if kind[0] in 'aeiou' else 'a'} {kind} plugin {name!r} is already installed ({taken[0].package} {taken[0].version}, {taken[0].value}); "
             "two plugins cannot share a name: choose another"
         )
     root = directory / f"teleassist-{name.replace('_', '-')}"
@@ -282,13 +291,8 @@ def scaffold(name: str, directory: Path, *, force: bool = False) -> list[Path]:
         "module": module,
         "cls": "".join(p.capitalize() for p in name.split("_")),
     }
-    files = {
-        root / "pyproject.toml": PYPROJECT,
-        root / "src" / module / "__init__.py": MODULE,
-        root / "tests" / f"test_{name}.py": TEST,
-        root / "README.md": README,
-    }
-    for path, template in files.items():
+    paths = (root / "pyproject.toml", root / "src" / module / "__init__.py", root / "tests" / f"test_{name}.py", root / "README.md")
+    for path, template in zip(paths, templates, strict=True):
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(template.substitute(values))
-    return list(files)
+    return list(paths)

@@ -11,14 +11,10 @@ contract kit. A robot author edits it from there.
 
 from __future__ import annotations
 
-import keyword
-import re
 from pathlib import Path
 from string import Template
 
-from teleassist.errors import UsageError
-
-_NAME = re.compile(r"^[a-z][a-z0-9_]{0,39}$")
+from teleassist.plugins._scaffold import write_package
 
 PYPROJECT = Template("""\
 [build-system]
@@ -219,25 +215,4 @@ the trials. The contract is documented in teleassist's `plugins/README.md`.
 
 def scaffold_robot(name: str, directory: Path, *, force: bool = False) -> list[Path]:
     """Write the robot package ``teleassist-<name>`` into ``directory``; returns the files written."""
-    if not _NAME.match(name) or keyword.iskeyword(name):
-        raise UsageError(f"invalid robot name {name!r}: use 1-40 characters a-z, 0-9 and _, starting with a letter")
-    root = directory / f"teleassist-{name.replace('_', '-')}"
-    if root.exists() and any(root.iterdir()) and not force:
-        raise UsageError(f"{root} already exists and is not empty; pass --force to overwrite")
-    module = f"teleassist_{name}"
-    values = {
-        "name": name,
-        "dist": f"teleassist-{name.replace('_', '-')}",
-        "module": module,
-        "cls": "".join(p.capitalize() for p in name.split("_")),
-    }
-    files = {
-        root / "pyproject.toml": PYPROJECT,
-        root / "src" / module / "__init__.py": MODULE,
-        root / "tests" / f"test_{name}.py": TEST,
-        root / "README.md": README,
-    }
-    for path, template in files.items():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(template.substitute(values))
-    return list(files)
+    return write_package("robot", name, directory, (PYPROJECT, MODULE, TEST, README), force=force)

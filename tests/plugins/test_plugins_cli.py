@@ -67,6 +67,9 @@ def test_new_scaffolds_a_package_and_refuses_to_overwrite(tmp_path: Path, capsys
         "two plugins cannot share a name: choose another"
     )
     assert not (tmp_path / "teleassist-joystick").exists()
+    assert main(["plugins", "new", "--kind", "robot", "arm6", "--dir", str(tmp_path)]) == 2  # robots likewise
+    assert "a robot plugin 'arm6' is already installed" in capsys.readouterr().err
+    assert not (tmp_path / "teleassist-arm6").exists()
 
 
 def test_the_scaffold_passes_the_contract_kit_before_it_is_installed(tmp_path: Path) -> None:
