@@ -233,6 +233,10 @@ class ServiceRunner(Generic[C]):
         return 0
 
 
+PROCESS_LINK_WAIT_S = 1.0
+"""How long a service process (or a co-located group) waits at most for its links before its first put, s."""
+
+
 def run_service(cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger) -> int:
     """Run one service until SIGINT/SIGTERM; returns the exit code."""
-    return ServiceRunner(cls, config, context, log=log, freeze=True, link_wait_s=1.0).run()
+    return ServiceRunner(cls, config, context, log=log, freeze=True, link_wait_s=PROCESS_LINK_WAIT_S).run()
