@@ -46,6 +46,7 @@ from _common import bench_line, free_port
 
 from teleassist.bus import BusConfig
 from teleassist.lake import layout
+from teleassist.runtime.supervisor import Backoff
 from teleassist.schemas import Stream, keys
 
 SESSION = "relink"
@@ -128,7 +129,10 @@ def main() -> int:
     log = work / "logs" / "logger.log"
     kills: list[float] = []
     try:
-        for _ in range(args.restarts):
+        backoff = Backoff()
+        for i in range(args.restarts):
+            if i and i % (backoff.max_restarts - 1) == 0:  # let the logger run long enough that the supervisor does not give it up
+                time.sleep(backoff.reset_after_s + 1.0)
             time.sleep(rng.uniform(1.0, 3.0))
             pids = re.findall(r"\[up\] logger \(\w+\) started, pid (\d+)", "".join(lines))
             recording_before = log.read_text().count("msg=recording")
