@@ -55,10 +55,15 @@ def test_up_exits_1_with_its_table_when_a_service_keeps_exiting(tmp_path: Path, 
     (tmp_path / "dev").mkdir()
     path = tmp_path / "lab.toml"
     path.write_text(f'lake = "{tmp_path / "lake"}"\n[services.adapter]\nsource = "device"\ndevice = {{ dev_dir = "{tmp_path / "dev"}" }}\n')
-    assert main(["up", "--config", str(path), "--duration", "25"]) == 1  # long enough for two exits on a loaded host
+    # Given up after its sixth quick exit (~25 s idle, longer loaded), which ends the session long before the duration.
+    assert main(["up", "--config", str(path), "--duration", "180"]) == 1
     out = capfd.readouterr().out
     assert "adapter exited with code 1; restarting in 0.5 s" in out and "found no device at all; devices found: none" in out
-    assert "instance  service  restarts  last exit  state     pids" in out and "not every service ran through:\nadapter exited " in out
+    assert "adapter exited with code 1 6 times in a row; giving up and stopping the session" in out
+    header, row = out.split("[up] all services stopped\n", 1)[1].splitlines()[:2]
+    assert header.split() == ["instance", "service", "restarts", "last", "exit", "state", "pids"]
+    assert row.split()[:5] == ["adapter", "adapter", "5", "1", "failed"]
+    assert "not every service ran through:\nadapter was given up (log: " in out
 
 
 def test_a_session_whose_stages_stayed_silent_warns_and_fails(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
