@@ -9,8 +9,7 @@ import duckdb
 from mcap.reader import make_reader
 
 from teleassist.cli import main
-from teleassist.schemas import STREAM_TYPES
-from teleassist.schemas import keys as K
+from teleassist.schemas import STREAM_TYPES, Stream, keys
 
 ROS_TYPES = {"odom": "nav_msgs/msg/Odometry", "cmd_vel": "geometry_msgs/msg/Twist", "joy": "sensor_msgs/msg/Joy"}
 
@@ -29,13 +28,13 @@ def expected_channels(rows: Counter[tuple[str, str]]) -> tuple[Counter[str], Cou
     own: Counter[str] = Counter()
     ros: Counter[str] = Counter()
     for (key, tag), n in rows.items():
-        _, stream, name = K.parse(key)
+        _, stream, name = keys.parse(key)
         own[f"/{key}/{tag}" if len(STREAM_TYPES[stream]) > 1 else f"/{key}"] += n
-        if stream is K.Stream.STATE:
+        if stream is Stream.STATE:
             prefix = "/teleassist" + (f"/{name}" if name else "")
             ros[f"{prefix}/odom"] += n
             ros[f"{prefix}/cmd_vel"] += n
-        elif stream is K.Stream.RAW:
+        elif stream is Stream.RAW:
             ros[f"/teleassist/{name.replace('-', '_')}/joy"] += n
     return own, ros
 

@@ -31,8 +31,7 @@ from pipeline_helpers import collect, deployment_file
 from ros2_standin import JAZZY, StandInBase
 
 from teleassist.bus import BusConfig, Node, wait_until
-from teleassist.schemas import TrialEvent
-from teleassist.schemas import keys as K
+from teleassist.schemas import Stream, TrialEvent
 from teleassist.task import SUCCESS_DISTANCE, Trial
 
 pytestmark = pytest.mark.slow
@@ -98,7 +97,7 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("TELEASSIST_")}
     with zenoh.open(bus.zenoh()) as ros, Node(service="probe", session=session, bus=bus) as probe:
         standin = StandInBase(ros)
-        probe.subscribe(K.Stream.TRIAL)
+        probe.subscribe(Stream.TRIAL)
         lines: list[str] = []
         proc = subprocess.Popen(
             [sys.executable, "-m", "teleassist", "up", "--config", str(config), "--log-dir", str(tmp / "logs")],
