@@ -183,10 +183,13 @@ def _die_with_parent(parent: int) -> None:
 
 def serve(lake: Path, writer: str, compression: str, policy: CompactPolicy | None, requests: IO[bytes], replies: IO[bytes]) -> None:
     """Land every request read from ``requests`` until EOF, one reply line each."""
+    import pyarrow as pa
+
     from teleassist.lake.compact import compact_partition
     from teleassist.lake.ingest import SegmentLander
 
     lander = SegmentLander(lake, writer, compression=compression)
+    pool = pa.default_memory_pool()
     decode = msgspec.json.Decoder(LandRequest).decode
     for line in requests:
         req = decode(line)
@@ -214,6 +217,7 @@ def serve(lake: Path, writer: str, compression: str, policy: CompactPolicy | Non
             )
         replies.write(msgspec.json.encode(reply) + b"\n")
         replies.flush()
+        pool.release_unused()  # Arrow's allocator keeps what a compaction freed: resident memory rose with each larger merge
 
 
 def main(argv: list[str] | None = None) -> int:
