@@ -29,6 +29,10 @@ class LoggerConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """Period of ``wal_fsync = "interval"``, s."""
     batch_max: int = 4096
     """Most messages per WAL write."""
+    write_interval_s: float = 0.02
+    """The WAL writer takes what arrived at most this often: one wake per interval, not one per message, so the
+    recorder leaves the cores to the control path (what arrives meanwhile waits in memory; a crash loses none
+    of it that the publishers' history still holds), s."""
     max_buffer_bytes: int = 64 << 20
     """Received payload bytes held in memory while the WAL cannot take them (a slow or stalled disk); beyond this,
     messages are dropped and counted per stream (never a wait: the logger never slows a publisher), bytes."""
@@ -56,3 +60,5 @@ class LoggerConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
                 raise msgspec.ValidationError(f"unknown stream {name!r} in streams; one of {', '.join(s.value for s in Stream)}")
         if min(self.rotate_s, self.rotate_bytes, self.batch_max, self.max_buffer_bytes, self.land_timeout_s) <= 0:
             raise msgspec.ValidationError("rotate_s, rotate_bytes, batch_max, max_buffer_bytes and land_timeout_s must be positive")
+        if not 0 <= self.write_interval_s < self.rotate_s:
+            raise msgspec.ValidationError("write_interval_s must be at least 0 and below rotate_s")

@@ -153,6 +153,8 @@ class Logger(Service[LoggerConfig]):
                     self._enqueue(*wal.seal(), recovering=False)
                 if inbox.closed and not records:
                     return
+                if records and not inbox.closed:
+                    time.sleep(cfg.write_interval_s)  # let the next ones gather: one wake per interval, not per message
         except OSError as exc:  # full or failing disk: nothing more can be received durably
             self._failure = f"cannot write the WAL in {wal.directory}: {exc}"
             self.log.error("stopping", extra={"fields": {"reason": self._failure}})
