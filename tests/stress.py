@@ -24,7 +24,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-FAILED = re.compile(r"^(?:FAILED|ERROR) (\S+)", re.M)
+FAILED = re.compile(r"^(\S+::\S+) (?:FAILED|ERROR)\b", re.M)
+"""A failing test's verbose line, printed when it fails: a run killed at its limit still names its failures."""
 SUMMARY = re.compile(r"^=+ (.*(?:passed|failed|error).*) in [\d.]+s", re.M)
 
 
@@ -39,7 +40,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--load", type=int, default=os.cpu_count() or 1, metavar="P", help="busy processes beside the suite (default: one per core)"
     )
-    parser.add_argument("--limit", type=float, default=1800.0, metavar="S", help="a run longer than this is a hang, seconds (default 1800)")
+    parser.add_argument(
+        "--limit",
+        type=float,
+        default=7200.0,
+        metavar="S",
+        help="a run longer than this is a hang, seconds (default 7200: a backstop; each test has its own deadline)",
+    )
     parser.add_argument(
         "--log-dir",
         type=Path,
@@ -59,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         for run in range(1, args.runs + 1):
             log = args.log_dir / f"run-{run:02d}.log"
             t0 = time.monotonic()
-            cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *args.pytest_args]
+            cmd = [sys.executable, "-m", "pytest", "-v", "-p", "no:cacheprovider", *args.pytest_args]
             with log.open("w") as out:
                 proc = subprocess.Popen(cmd, cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
                 try:
