@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 import msgspec
 
@@ -53,6 +53,9 @@ class LoggerConfig(ServiceConfig, kw_only=True, forbid_unknown_fields=True):
     """Parts below this size are small, bytes."""
     compact_target_bytes: int = 128 << 20
     """Size merged parts grow to, bytes."""
+    nice: Annotated[int, msgspec.Meta(ge=-20, le=19)] = 10
+    """Added to the process's niceness at start: recording and landing take the cores only when the control path
+    leaves them (what arrives meanwhile waits in memory, bounded by ``max_buffer_bytes``)."""
 
     def __post_init__(self) -> None:
         for name in self.streams:

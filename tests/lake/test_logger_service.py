@@ -160,6 +160,30 @@ def test_a_second_logger_on_the_same_wal_refuses_to_start(tmp_path: Path, bus: B
     assert first.stop() == 0
 
 
+def _thread_niceness(pid: int) -> set[int]:
+    """The niceness of every thread of a process (Linux keeps one per thread; /proc/PID/task/TID/stat field 19)."""
+    found = set()
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            found.add(int(task.joinpath("stat").read_text().rsplit(")", 1)[1].split()[16]))
+        except (OSError, IndexError):  # a thread that ended meanwhile
+            continue
+    return found
+
+
+def test_the_logger_and_its_landing_process_yield_the_cores(tmp_path: Path, bus: BusConfig, session_id: str, logger_factory) -> None:
+    """Every thread of both, Zenoh's included, runs 10 nicer than it was started: the control path gets the cores first."""
+    logger = logger_factory(session_id, tmp_path / "lake").start()
+    assert logger.proc is not None
+    pid = logger.proc.pid
+    assert wait_until(lambda: len(child_pids(pid, "teleassist.lake.lander")) == 1, 10.0), logger.output()
+    (lander,) = child_pids(pid, "teleassist.lake.lander")
+    expected = {min(os.nice(0) + 10, 19)}
+    assert _thread_niceness(pid) == expected
+    assert _thread_niceness(lander) == expected
+    assert logger.stop() == 0
+
+
 def test_a_killed_landing_process_is_replaced_and_loses_nothing(tmp_path: Path, bus: BusConfig, session_id: str, logger_factory) -> None:
     lake = tmp_path / "lake"
     logger = logger_factory(session_id, lake, "rotate_s=0.1", "streams=['measured']")  # idle until we publish

@@ -28,7 +28,7 @@ def _run(args: argparse.Namespace) -> int:
     from teleassist.runtime.colocated import Colocated, Stage
     from teleassist.runtime.config import load_deployment, service_config
     from teleassist.runtime.preflight import check_configs
-    from teleassist.runtime.service import PROCESS_LINK_WAIT_S, Context, service_class
+    from teleassist.runtime.service import PROCESS_LINK_WAIT_S, Context, service_class, take_niceness
     from teleassist.runtime.supervisor import die_with_parent
 
     die_with_parent()
@@ -43,6 +43,7 @@ def _run(args: argparse.Namespace) -> int:
     log = logs.configure(PROCESS, min((s.config.log_level for s in stages), key=levels.index), stages=args.instances)
     for s in stages:  # each stage at its own level, under the process's most verbose one
         logging.getLogger(f"teleassist.{s.context.instance}").setLevel(s.config.log_level.upper())
+    take_niceness(min(s.config.nice for s in stages), log)
     return Colocated(stages, deployment.bus, log=log, freeze=True, link_wait_s=PROCESS_LINK_WAIT_S).run()
 
 

@@ -69,6 +69,10 @@ class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     """Heartbeat period, seconds; the simulator's watchdog trips after 200 ms without input."""
     log_level: Literal["debug", "info", "warning", "error"] = "info"
     """Log level of this service."""
+    nice: Annotated[int, msgspec.Meta(ge=-20, le=19)] = 0
+    """Added to the niceness the service's process starts with (a co-located group takes its stages' lowest):
+    above 0 it leaves the cores to the others when they are short (the logger's default, 10: the lake yields to
+    the control path); below 0 needs CAP_SYS_NICE, and without it the service says so and runs as it is."""
 
 
 DEFAULT_INTERFACE = "sip_and_puff"

@@ -21,6 +21,7 @@ included.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import logging
 import os
@@ -237,6 +238,25 @@ PROCESS_LINK_WAIT_S = 1.0
 """How long a service process (or a co-located group) waits at most for its links before its first put, s."""
 
 
+def take_niceness(nice: int, log: logging.Logger) -> None:
+    """Add ``nice`` to this process's niceness: on Linux each thread has its own, so every thread's (imports start some),
+    and the threads started later inherit it."""
+    if not nice:
+        return
+    tasks = Path("/proc/self/task")
+    try:
+        if not tasks.is_dir():
+            os.nice(nice)
+            return
+        for task in tasks.iterdir():
+            tid = int(task.name)
+            with contextlib.suppress(ProcessLookupError):  # a thread that ended meanwhile
+                os.setpriority(os.PRIO_PROCESS, tid, max(-20, min(19, os.getpriority(os.PRIO_PROCESS, tid) + nice)))
+    except PermissionError:
+        log.warning("niceness not changed: lowering it needs CAP_SYS_NICE", extra={"fields": {"nice": nice}})
+
+
 def run_service(cls: type[Service[C]], config: C, context: Context, *, log: logging.Logger) -> int:
     """Run one service until SIGINT/SIGTERM; returns the exit code."""
+    take_niceness(config.nice, log)
     return ServiceRunner(cls, config, context, log=log, freeze=True, link_wait_s=PROCESS_LINK_WAIT_S).run()
