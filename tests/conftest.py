@@ -1,13 +1,13 @@
-"""Shared test helpers: free loopback ports and bus configurations that never collide."""
+"""Shared test helpers: free loopback ports and bus configurations that never collide; the suite's order."""
 
 from __future__ import annotations
 
-import socket
 import uuid
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 import pytest
+from ports import free_port
 
 from teleassist.bus import BusConfig, Node
 from teleassist.studies.argallab2020 import fixture_pack
@@ -16,10 +16,12 @@ if TYPE_CHECKING:
     from pipeline_helpers import Services
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Modules with slow tests first: pytest-xdist hands out whole modules in this order (``--dist loadfile
+    --no-loadscope-reorder``), so the long ones start early and the short ones fill the workers' ends, not one
+    worker left alone with a long module while the others idle."""
+    slow = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow)  # stable: each module's tests stay together, in order
 
 
 @pytest.fixture

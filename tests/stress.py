@@ -24,8 +24,13 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-FAILED = re.compile(r"^(\S+::\S+) (?:FAILED|ERROR)\b", re.M)
-"""A failing test's verbose line, printed when it fails: a run killed at its limit still names its failures."""
+FAILED = re.compile(
+    r"^(?:(\S+::\S+) (?:FAILED|ERROR)\b|\[gw\d+\] \[ *\d+%\] (?:FAILED|ERROR) (\S+::\S+))"
+    r"|worker 'gw\d+' crashed while running '(\S+)'",
+    re.M,
+)
+"""A failing test's verbose line, printed when it fails (pytest's, or a pytest-xdist worker's; a crashed worker
+names the test it ran): a run killed at its limit still names its failures."""
 SUMMARY = re.compile(r"^=+ (.*(?:passed|failed|error).*) in [\d.]+s", re.M)
 
 
@@ -77,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
                     proc.wait()
                     code, verdict = -1, "HANG"
             text = log.read_text(errors="replace")
-            failed = FAILED.findall(text)
+            failed = [next(name for name in m if name) for m in FAILED.findall(text) if any(m)]
             failures.update(failed)
             bad_runs += code != 0
             summary = SUMMARY.findall(text)

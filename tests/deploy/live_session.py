@@ -24,7 +24,7 @@ from typing import Any
 
 import msgspec
 import zenoh
-from deploy_helpers import free_port
+from ports import free_port
 
 from teleassist.bus import BusConfig, wait_until
 from teleassist.schemas import Heartbeat, RobotState, decoder, keys

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-from deploy_helpers import free_port
+from ports import free_port
 
 from teleassist.bus import wait_until
 from teleassist.cli import main

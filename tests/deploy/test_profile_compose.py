@@ -23,7 +23,8 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from deploy_helpers import DEPLOY, free_port
+from deploy_helpers import DEPLOY
+from ports import free_port
 
 from teleassist.bus import BusConfig, wait_until
 from teleassist.runtime.config import load_deployment
@@ -120,6 +121,7 @@ def scrape_names(url: str) -> set[str]:
     return names
 
 
+@pytest.mark.slow
 def test_up_profile_compose_runs_every_service_as_a_client_of_the_router(up: Up) -> None:
     # every service is healthy through the router, as a compose healthcheck asks
     results = check(up.bus, up.session, ["router", *up.instances], timeout_s=5.0)
@@ -142,6 +144,7 @@ def test_up_profile_compose_runs_every_service_as_a_client_of_the_router(up: Up)
         assert wait_until(lambda: sub.try_recv() is not None, 30.0), "no robot state through the router"
 
 
+@pytest.mark.slow
 def test_a_killed_router_is_restarted_and_the_clients_come_back(up: Up) -> None:
     pid = int(re.findall(r"router \(router\) started, pid (\d+)", "".join(up.lines))[-1])
     os.kill(pid, signal.SIGKILL)
@@ -157,6 +160,7 @@ def test_a_killed_router_is_restarted_and_the_clients_come_back(up: Up) -> None:
     assert wait_until(all_healthy, 60.0, 0.5), "the services did not come back after the router restart"
 
 
+@pytest.mark.slow
 def test_every_metric_on_the_dashboard_is_registered_by_a_running_service(up: Up) -> None:
     urls = up.metrics_urls()
     assert set(urls) == set(up.instances), f"no metrics endpoint logged for {set(up.instances) - set(urls)}"

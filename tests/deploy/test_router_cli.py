@@ -8,7 +8,8 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-from deploy_helpers import DEPLOY, RouterProcess, free_port
+from deploy_helpers import DEPLOY, RouterProcess
+from ports import free_port
 
 from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.cli import main

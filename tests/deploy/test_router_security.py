@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from deploy_helpers import DEPLOY, Certs, RouterProcess, free_port
+from deploy_helpers import DEPLOY, Certs, RouterProcess
+from ports import free_port
 
 from teleassist.bus import BusConfig
 from teleassist.schemas import AssistanceControl, Heartbeat, MeasuredAction, RobotCommand, Stream, encode, keys

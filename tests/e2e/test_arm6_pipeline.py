@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import polars as pl
+import pytest
 from pipeline_helpers import collect, deployment_file, session_done
 
 from teleassist.analysis import views
@@ -38,6 +39,7 @@ seed = 11
 """
 
 
+@pytest.mark.slow
 def test_an_arm_session_over_the_bus_equals_its_twin_and_is_analysed(tmp_path: Path, bus, session_id: str) -> None:  # type: ignore[no-untyped-def]
     config = deployment_file(tmp_path, bus, session_id, SERVICES)
     deployment = load_deployment(config)

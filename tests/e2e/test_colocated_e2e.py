@@ -64,6 +64,7 @@ def of(messages: list[Any], kind: type) -> list[Any]:
     return [m for m in messages if isinstance(m, kind)]
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_the_colocated_profile_decides_as_the_default_profile_message_for_message(tmp_path: Path, bus: BusConfig, session_id: str) -> None:
     twin = run_in_process(load_deployment(deployment_file(tmp_path, bus, session_id, SESSION)))

@@ -15,6 +15,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from pipeline_helpers import collect, deployment_file, session_done
 
 from teleassist.bus import Node
@@ -49,6 +50,7 @@ store = "{store}"
 """
 
 
+@pytest.mark.slow
 def test_a_live_session_on_the_interface_form_equals_the_in_process_one(tmp_path: Path, bus, session_id: str) -> None:  # type: ignore[no-untyped-def]
     store = tmp_path / "models"
     config = deployment_file(tmp_path, bus, session_id, SERVICES.format(store=store))

@@ -51,6 +51,7 @@ def up(config: Path, *flags: str) -> subprocess.Popen[str]:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("interface", ["sip_and_puff", "joystick", "head_array"])
 def test_a_seeded_synthetic_session_over_the_bus_equals_the_in_process_session(
     tmp_path: Path, bus, session_id: str, interface: str

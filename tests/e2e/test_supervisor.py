@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 from pipeline_helpers import collect, deployment_file
 
 from teleassist.bus import Node
@@ -65,6 +66,7 @@ def _processes_of(session: str) -> list[int]:
     return out
 
 
+@pytest.mark.slow
 def test_a_killed_service_is_restarted_and_sigint_stops_everything_cleanly(tmp_path: Path, bus, session_id: str) -> None:  # type: ignore[no-untyped-def]
     config = deployment_file(tmp_path, bus, session_id, SERVICES)
     deployment = load_deployment(config)

@@ -95,6 +95,7 @@ eta_um = 0.2
 """
 
 
+@pytest.mark.slow
 def test_the_pipeline_runs_with_it_over_the_bus(external: tuple[str, Path], tmp_path: Path, bus, session_id: str) -> None:  # type: ignore[no-untyped-def]
     """The four services as processes, its mapping, discretiser, keyboard emulation (the synthetic user's hands) and motion paradigm: the session equals its in-process twin."""
     import signal

@@ -14,7 +14,6 @@ import math
 import os
 import re
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -28,6 +27,7 @@ import msgspec
 import pytest
 import zenoh
 from pipeline_helpers import collect, deployment_file
+from ports import free_port
 from ros2_standin import JAZZY, StandInBase
 
 from teleassist.bus import BusConfig, Node, wait_until
@@ -89,9 +89,7 @@ def _follow(proc: subprocess.Popen[str], lines: list[str]) -> None:
 @pytest.fixture(scope="module")
 def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
     tmp = tmp_path_factory.mktemp("ros2-live")
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        bus = BusConfig(rendezvous=f"tcp/127.0.0.1:{s.getsockname()[1]}")
+    bus = BusConfig(rendezvous=f"tcp/127.0.0.1:{free_port()}")
     session = "ros2live"
     config = deployment_file(tmp, bus, session, SERVICES)
     env = {k: v for k, v in os.environ.items() if not k.startswith("TELEASSIST_")}

@@ -51,6 +51,7 @@ def test_a_child_down_at_the_end_of_a_duration_run_makes_it_exit_1(tmp_path: Pat
     assert sup.children[0].down_at_end and "late exited 1 time, and was not running at the end" in sup.verdict()
 
 
+@pytest.mark.slow
 def test_up_exits_1_with_its_table_when_a_service_keeps_exiting(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
     (tmp_path / "dev").mkdir()
     path = tmp_path / "lab.toml"
@@ -66,6 +67,7 @@ def test_up_exits_1_with_its_table_when_a_service_keeps_exiting(tmp_path: Path, 
     assert "not every service ran through:\nadapter was given up (log: " in out
 
 
+@pytest.mark.slow
 def test_a_session_whose_stages_stayed_silent_warns_and_fails(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "lab.toml"
     path.write_text(

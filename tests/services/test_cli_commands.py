@@ -69,6 +69,7 @@ def test_the_demo_summarises_per_trial_and_per_condition() -> None:
     assert summary([]) == "no trial finished"
 
 
+@pytest.mark.slow
 def test_teleassist_demo_runs_a_session_and_prints_its_summary(tmp_path: Path, bus: BusConfig, session_id: str) -> None:
     config = deployment_file(
         tmp_path,

@@ -14,6 +14,7 @@ from teleassist.studies.argallab2020.interface_agreement import agreement, inten
 pytestmark = pytest.mark.fixtures
 
 
+@pytest.mark.slow
 def test_every_logged_decision_is_compared_with_a_model_trained_on_the_other_participant(argallab_pack: Path) -> None:
     models = intent_models(argallab_pack / "calibration", ["003"])
     assert models["003"].training.participants == ("002",)  # never the participant it is evaluated on
@@ -28,6 +29,7 @@ def test_every_logged_decision_is_compared_with_a_model_trained_on_the_other_par
         assert 0.0 < r.agreement < 1.0 and r.no_result < 0.01 * r.events
 
 
+@pytest.mark.slow
 def test_the_command_writes_the_table(argallab_pack: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["evaluate", "interface-agreement", "--src", str(argallab_pack), "--participants", "002", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out

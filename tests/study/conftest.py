@@ -20,15 +20,6 @@ import pytest
 from teleassist.bus import BusConfig, Node, Received
 from teleassist.schemas import Stream
 
-
-def free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 SMALL = {
     "phase1_blocks": 1,
     "phase2_repeats": 1,

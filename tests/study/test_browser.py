@@ -25,13 +25,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from ports import free_port
 
 from teleassist.bus import BusConfig, Node, wait_until
 from teleassist.runtime.service import service_classes
 from teleassist.schemas import CalibrationResponse, MeasuredAction, QuestionnaireResponse, SipPuffSample, Stream, UserModelAnnouncement
 
 from .browser import chrome, require_browser, screenshot, shots_dir
-from .conftest import SMALL, StudyProcess, Watcher, deployment, free_port
+from .conftest import SMALL, StudyProcess, Watcher, deployment
 
 pytestmark = pytest.mark.slow
 
