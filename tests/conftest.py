@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 import uuid
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
@@ -14,6 +16,11 @@ from teleassist.studies.argallab2020 import fixture_pack
 
 if TYPE_CHECKING:
     from pipeline_helpers import Services
+
+# The suite starts hundreds of Python processes (every service of every session it runs): where the
+# environment forbids bytecode, each of them would compile teleassist's sources again.
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
