@@ -10,7 +10,10 @@ messages, as any high-rate stream should).
    ratio is against the mean of the two around it (this shared machine's
    ceiling drifts by +-30 % within minutes).
 2. **logger** (for each ``--fsync`` policy): ``teleassist run logger`` records
-   the same traffic while the bare subscriber counts it again. Ingest rate =
+   the same traffic while the bare subscriber counts it again, at the bare
+   subscriber's priority (``nice=0``: a deployed logger runs at 10 and yields the
+   cores to the publishers, which is the scheduler's doing, not its capacity).
+   Ingest rate =
    messages / time until the logger's WAL counter reached the total; then
    the logger is stopped, and every message must be in the lake exactly once
    (checked by sequence number per publisher) — zero loss or the run fails.
@@ -134,7 +137,18 @@ class LoggerProc:
         cfg.write_text(f'session = "{SESSION}"\nlake = "{lake}"\n')
         self.log = workdir / f"logger-{fsync}.log"
         argv = [sys.executable, "-m", "teleassist", "run", "logger", "--config", str(cfg), "--rendezvous", bus.rendezvous]
-        argv += ["--set", "metrics_port=0", "--set", f"wal_fsync={fsync}", "--set", "rotate_s=1.0", "--set", "streams=['raw']"]
+        argv += [
+            "--set",
+            "metrics_port=0",
+            "--set",
+            "nice=0",
+            "--set",
+            f"wal_fsync={fsync}",
+            "--set",
+            "rotate_s=1.0",
+            "--set",
+            "streams=['raw']",
+        ]
         argv += ["--set", f"rotate_bytes={min(64 << 20, max(1 << 20, backlog_bytes // 4))}"]
         self.proc = subprocess.Popen(argv, stdout=self.log.open("wb"), stderr=subprocess.STDOUT)
         deadline = time.monotonic() + 30
